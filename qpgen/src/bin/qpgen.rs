@@ -1,0 +1,220 @@
+//! `qpgen`: generate a projection solver from a polytope file, or check the file.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Context};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use qpgen::math::geometry;
+use qpgen::validate::CenterSource;
+use qpgen::{Method, Options, Scalar};
+
+/// Generate an exact, allocation-free, no_std projection solver for a convex polytope.
+///
+/// `qpgen polytope.json` prints the solver for `argmin |x - y|^2 s.t. A x <= b` as Rust
+/// source; `qpgen check polytope.json` validates the file and prints a summary.
+#[derive(Parser, Debug)]
+#[command(name = "qpgen", version, args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    generate: Option<GenerateArgs>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Generate the solver (the default when no subcommand is given).
+    Generate(GenerateArgs),
+    /// Validate a polytope file and print a summary (rows removed, centre, vertices, volume).
+    Check(CheckArgs),
+}
+
+#[derive(Args, Debug)]
+struct GenerateArgs {
+    /// The polytope file (JSON).
+    polytope: PathBuf,
+    /// Write the solver to FILE instead of stdout (written whole or not at all).
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Floating-point type of the solver.
+    #[arg(long, value_enum, default_value_t = ScalarArg::F64)]
+    scalar: ScalarArg,
+    /// Name of the generated module [default: the polytope's name].
+    #[arg(long, value_name = "NAME")]
+    module: Option<String>,
+    /// Solution method.
+    #[arg(long, value_enum, default_value_t = MethodArg::ActiveSet)]
+    method: MethodArg,
+    /// Iteration limit [default: 4 (m + n), at least 20].
+    #[arg(long, value_name = "N")]
+    max_iterations: Option<u32>,
+    /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
+    #[arg(long, requires = "output")]
+    check: bool,
+}
+
+#[derive(Args, Debug)]
+struct CheckArgs {
+    /// The polytope file (JSON).
+    polytope: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ScalarArg {
+    F32,
+    F64,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MethodArg {
+    /// Dual active-set method (Goldfarb-Idnani), exact, warm-started.
+    ActiveSet,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match (cli.command, cli.generate) {
+        (Some(Command::Generate(args)), _) | (None, Some(args)) => generate(&args),
+        (Some(Command::Check(args)), _) => check(&args),
+        (None, None) => {
+            eprintln!("error: no polytope file given\n\nUsage: qpgen <POLYTOPE> (see qpgen --help)");
+            return ExitCode::FAILURE;
+        }
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The path as written into headers: relative to the current directory when possible, `/`-separated.
+fn display_path(path: &Path) -> String {
+    let rel = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf());
+    rel.to_string_lossy().replace('\\', "/")
+}
+
+fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
+    let mut options = Options::default()
+        .scalar(match args.scalar {
+            ScalarArg::F32 => Scalar::F32,
+            ScalarArg::F64 => Scalar::F64,
+        })
+        .method(match args.method {
+            MethodArg::ActiveSet => Method::ActiveSet,
+        });
+    if let Some(name) = &args.module {
+        options = options.module_name(name.clone());
+    }
+    if let Some(limit) = args.max_iterations {
+        options = options.max_iterations(limit);
+    }
+    let source = display_path(&args.polytope);
+    let output = args.output.as_deref().map(display_path);
+    let code = qpgen::generate_file(&args.polytope, &source, output.as_deref(), &options)?;
+    match &args.output {
+        None => {
+            std::io::stdout()
+                .write_all(code.as_bytes())
+                .context("writing to stdout")?;
+        }
+        Some(path) if args.check => {
+            let old = std::fs::read_to_string(path).unwrap_or_default();
+            if old.replace("\r\n", "\n") != code {
+                eprintln!("{} is out of date; regenerate it with: {}", path.display(),
+                    qpgen::regenerate_command(&source, output.as_deref(), &options));
+                return Ok(ExitCode::FAILURE);
+            }
+        }
+        Some(path) => write_atomically(path, code.as_bytes())?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes to a temporary file beside `path`, then renames it: never a partial output file.
+fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let Some(name) = path.file_name() else {
+        bail!("{}: not a file path", path.display());
+    };
+    let tmp = dir.join(format!(".{}.qpgen-tmp", name.to_string_lossy()));
+    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| format!("{x:.6}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
+    let file = qpgen::read(&args.polytope)?;
+    let poly = qpgen::validate(&file, &args.polytope)?;
+    let unit = poly.unit.clone().unwrap_or_default();
+    println!("{}: polytope `{}` is valid", args.polytope.display(), poly.name);
+    println!("  variables       n = {} [{}]{}", poly.dim, poly.variables.join(", "),
+        if unit.is_empty() { String::new() } else { format!(" in {unit}") });
+    println!(
+        "  inequalities    m = {} kept of {} {}",
+        poly.num_rows(),
+        poly.input_rows,
+        if poly.from_vertices { "hull facets" } else { "rows" }
+    );
+    if poly.removed.is_empty() {
+        println!("  rows removed    none");
+    } else {
+        println!("  rows removed    {}", poly.removed.len());
+        for r in &poly.removed {
+            println!("    {r}");
+        }
+    }
+    println!(
+        "  Chebyshev ball  centre {} radius {:.6}",
+        fmt_vec(&poly.chebyshev_center),
+        poly.chebyshev_radius
+    );
+    println!(
+        "  safe point      {} ({})",
+        fmt_vec(&poly.center),
+        match poly.center_source {
+            CenterSource::InteriorPoint => "interior_point of the file",
+            CenterSource::Chebyshev => "Chebyshev centre",
+        }
+    );
+    for (name, (lo, hi)) in poly.variables.iter().zip(&poly.bounds) {
+        println!("  bounds          {name} in [{lo:.6}, {hi:.6}]");
+    }
+    if let Some(w) = &poly.weights {
+        println!("  weights         {}", fmt_vec(w));
+    }
+    let normals: Vec<Vec<f64>> = poly.rows.iter().map(|r| r.normal.clone()).collect();
+    let offsets: Vec<f64> = poly.rows.iter().map(|r| r.offset).collect();
+    match geometry::vertices(&normals, &offsets, &poly.center) {
+        Some(vertices) => {
+            let counts = geometry::active_counts(&normals, &offsets, &poly.center, &vertices);
+            let degenerate = counts.iter().filter(|&&c| c > poly.dim).count();
+            let most = counts.iter().copied().max().unwrap_or(0);
+            println!(
+                "  vertices        {} ({degenerate} degenerate: more than {} rows active; at most {most})",
+                vertices.len(),
+                poly.dim
+            );
+            if let Some(volume) = geometry::volume(&normals, &offsets, &poly.center, &vertices) {
+                let u = if unit.is_empty() { String::new() } else { format!(" {unit}^{}", poly.dim) };
+                println!("  volume          {volume:.6e}{u}");
+            }
+        }
+        None => println!("  vertices        not enumerated (too many row subsets)"),
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,198 @@
+//! Code generation: [`SolverData`] to a [`TokenStream`] with `quote!`. No IO here.
+
+mod active_set;
+
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::error::Error;
+use crate::math::solver_data::{solver_data, SolverData};
+use crate::options::{Method, Options, Scalar};
+use crate::validate::{CenterSource, Polytope};
+
+/// Generates the solver module for `poly`.
+///
+/// # Errors
+/// [`Error::Options`] when the module name is not a Rust identifier or the polytope cannot be
+/// represented in the chosen scalar type.
+pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
+    let module = module_name(poly, options)?;
+    let data = solver_data(poly, options.scalar_type(), options.max_iterations_override())
+        .map_err(Error::Options)?;
+    let body = match options.method_kind() {
+        Method::ActiveSet => active_set::solver(&data),
+    };
+    let common = common_items(poly, &data);
+    let doc = module_doc(poly, &data, options);
+    let ident = format_ident!("{}", module);
+    Ok(quote! {
+        #(#[doc = #doc])*
+        #[allow(clippy::excessive_precision, clippy::unreadable_literal, clippy::approx_constant)]
+        pub mod #ident {
+            #common
+            #body
+        }
+    })
+}
+
+/// The module name: the option, else the polytope name made into a snake-case identifier.
+fn module_name(poly: &Polytope, options: &Options) -> Result<String, Error> {
+    if let Some(name) = options.module_name_override() {
+        return if is_identifier(name) {
+            Ok(name.to_string())
+        } else {
+            Err(Error::Options(format!(
+                "module name {name:?} is not a Rust identifier (use letters, digits and _, not starting with a digit)"
+            )))
+        };
+    }
+    let mut s: String = poly
+        .name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+        .collect();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
+        s.insert_str(0, "polytope_");
+    }
+    if is_identifier(&s) {
+        Ok(s)
+    } else {
+        Ok(format!("{s}_"))
+    }
+}
+
+fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && s != "_"
+        && syn::parse_str::<syn::Ident>(s).is_ok()
+}
+
+/// A literal of the target scalar type, e.g. `0.5f64`.
+pub(crate) fn lit(scalar: Scalar, v: f64) -> Literal {
+    match scalar {
+        #[allow(clippy::cast_possible_truncation)]
+        Scalar::F32 => Literal::f32_suffixed(v as f32),
+        Scalar::F64 => Literal::f64_suffixed(v),
+    }
+}
+
+pub(crate) fn vector(scalar: Scalar, v: &[f64]) -> TokenStream {
+    let items = v.iter().map(|&x| lit(scalar, x));
+    quote! { [#(#items),*] }
+}
+
+pub(crate) fn matrix(scalar: Scalar, rows: &[Vec<f64>]) -> TokenStream {
+    let items = rows.iter().map(|r| vector(scalar, r));
+    quote! { [#(#items),*] }
+}
+
+fn module_doc(poly: &Polytope, data: &SolverData, options: &Options) -> Vec<String> {
+    let unit = poly.unit.as_deref().map_or(String::new(), |u| format!(" ({u})"));
+    let mut doc = vec![
+        format!(
+            " Projection onto the polytope `{}`: `x* = argmin |x - y|{} subject to A x <= B`.",
+            poly.name,
+            if data.sqrt_w.is_some() { "_W^2" } else { "^2" }
+        ),
+        String::new(),
+        format!(
+            " {} variables{unit} [{}], {} inequalities ({} in the file; {} removed as zero, duplicate or redundant rows).",
+            data.n,
+            poly.variables.join(", "),
+            data.m,
+            poly.input_rows,
+            poly.removed.len()
+        ),
+        format!(
+            " Method: {}, scalar `{}`, at most {} iterations.",
+            options.method_kind().name(),
+            data.scalar.name(),
+            data.max_iterations
+        ),
+        format!(
+            " Safe point: the {}.",
+            match poly.center_source {
+                CenterSource::InteriorPoint => "file's interior point",
+                CenterSource::Chebyshev => "Chebyshev centre",
+            }
+        ),
+    ];
+    doc.extend(active_set::contract_doc(data));
+    doc
+}
+
+/// Items every method shares: sizes, data, status and solution types.
+fn common_items(poly: &Polytope, data: &SolverData) -> TokenStream {
+    let scalar = data.scalar;
+    let real = format_ident!("{}", scalar.name());
+    let n = Literal::usize_unsuffixed(data.n);
+    let m = Literal::usize_unsuffixed(data.m);
+    let a = matrix(scalar, &data.a);
+    let b = vector(scalar, &data.b);
+    let center = vector(scalar, &data.center);
+    let names = &poly.variables;
+    let feas_tol = lit(scalar, data.feas_tol);
+    let rows_doc = format!(
+        " Row `i` of the file's `A` for each row here: {:?}.",
+        data.source_rows
+    );
+    quote! {
+        /// The floating-point type of this solver.
+        pub type Real = #real;
+        /// Number of variables `n`.
+        pub const N_VARS: usize = #n;
+        /// Number of inequalities `m` (after validation).
+        pub const N_CONSTRAINTS: usize = #m;
+        /// Variable names, in order.
+        pub const VARIABLES: [&str; N_VARS] = [#(#names),*];
+        /// Constraint normals: row `i` of `A x <= B`, scaled to unit length.
+        #[doc = #rows_doc]
+        pub const A: [[Real; N_VARS]; N_CONSTRAINTS] = #a;
+        /// Right-hand sides of `A x <= B`, scaled with their rows.
+        pub const B: [Real; N_CONSTRAINTS] = #b;
+        /// A point strictly inside the polytope. It is returned for invalid input, and the
+        /// solver works in coordinates centred on it.
+        pub const SAFE_POINT: [Real; N_VARS] = #center;
+        /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
+        /// row by row, evaluated in `Real` arithmetic.
+        pub const FEAS_TOL: Real = #feas_tol;
+
+        /// What happened in a call to [`Solver::project`].
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum Status {
+            /// The input was already inside the polytope; it is returned unchanged.
+            Inside,
+            /// The input was outside; the result is its projection.
+            Solved,
+            /// The iteration limit was reached; the result is a feasible point on the segment
+            /// from the safe point towards the last iterate, not the projection.
+            MaxIterations,
+            /// A numerical problem stopped the solver; the result is a feasible point on the
+            /// segment from the safe point towards the last iterate, or the safe point itself.
+            NumericalError,
+            /// The input had a NaN or infinite entry; the result is [`SAFE_POINT`].
+            InvalidInput,
+        }
+
+        impl Status {
+            /// True when the result is the exact projection (statuses `Inside` and `Solved`).
+            #[must_use]
+            pub const fn is_optimal(self) -> bool {
+                matches!(self, Status::Inside | Status::Solved)
+            }
+        }
+
+        /// Result of a projection: always a point of the polytope (within [`FEAS_TOL`]).
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Solution {
+            /// The point.
+            pub x: [Real; N_VARS],
+            /// How it was obtained.
+            pub status: Status,
+            /// Solver iterations used.
+            pub iterations: u32,
+        }
+    }
+}

@@ -1,0 +1,178 @@
+//! Errors: one [`Error`] for the library, with the file path in every variant, and
+//! [`ValidationError`] for each way a polytope file can be wrong.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// Everything that can go wrong between reading a polytope file and rendering its solver.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON, or its JSON does not fit the polytope schema.
+    #[error("{}:{line}:{column}: {message}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the problem.
+        line: usize,
+        /// 1-based column of the problem.
+        column: usize,
+        /// What is wrong there.
+        message: String,
+    },
+    /// The file is well-formed but does not describe a usable polytope.
+    #[error("{}: invalid polytope:{}", path.display(), ErrorList(errors))]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Every problem found, in file order.
+        errors: Vec<ValidationError>,
+    },
+    /// The generator options cannot be used with this polytope.
+    #[error("invalid options: {0}")]
+    Options(String),
+    /// The generator produced tokens that do not parse as a Rust file (a bug in qpgen).
+    #[error("internal error: generated code does not parse: {0}")]
+    Render(String),
+}
+
+struct ErrorList<'a>(&'a [ValidationError]);
+
+impl fmt::Display for ErrorList<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let [only] = self.0 {
+            return write!(f, " {only}");
+        }
+        for e in self.0 {
+            write!(f, "\n  - {e}")?;
+        }
+        Ok(())
+    }
+}
+
+/// One problem with a polytope. `field` strings use JSON paths with 0-based indices, e.g. `A[3][1]`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ValidationError {
+    /// `version` is newer than this qpgen understands.
+    #[error("version: format version {found} is not supported (this qpgen reads version {supported})")]
+    UnsupportedVersion {
+        /// The version in the file.
+        found: u32,
+        /// The newest version supported.
+        supported: u32,
+    },
+    /// A required field is absent.
+    #[error("{field}: missing ({hint})")]
+    Missing {
+        /// The field.
+        field: &'static str,
+        /// What to write instead.
+        hint: &'static str,
+    },
+    /// Two fields that exclude each other are both present.
+    #[error("`{first}` and `{second}` are both given; give one of them")]
+    Conflict {
+        /// One field.
+        first: &'static str,
+        /// The other.
+        second: &'static str,
+    },
+    /// The polytope has no inequalities (or no vertices) at all.
+    #[error("{field}: has no rows; a polytope needs at least n + 1 inequalities")]
+    NoRows {
+        /// `A` or `vertices`.
+        field: &'static str,
+    },
+    /// A row or vector has the wrong length.
+    #[error("{field}: has {found} entries, expected {expected} ({why})")]
+    DimMismatch {
+        /// The field, e.g. `A[3]` or `b`.
+        field: String,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        found: usize,
+        /// Where the expected length comes from.
+        why: &'static str,
+    },
+    /// A number is NaN or infinite.
+    #[error("{field}: is {value}, numbers must be finite")]
+    NonFinite {
+        /// The field.
+        field: String,
+        /// The offending value.
+        value: f64,
+    },
+    /// A row `0 x <= b` with `b < 0`: no point satisfies it.
+    #[error("A[{row}]: all coefficients are zero and b[{row}] = {b} < 0, so no point satisfies it (the polytope is empty)")]
+    InfeasibleZeroRow {
+        /// The row.
+        row: usize,
+        /// Its right-hand side.
+        b: f64,
+    },
+    /// No point satisfies all the inequalities.
+    #[error("the polytope is empty: no point satisfies all {rows} inequalities")]
+    Empty {
+        /// How many rows were checked.
+        rows: usize,
+    },
+    /// The polytope is flat: it contains no ball of positive radius.
+    #[error("the polytope has an empty interior (largest inscribed ball radius {radius:e}); it must be full-dimensional")]
+    EmptyInterior {
+        /// Chebyshev radius found.
+        radius: f64,
+    },
+    /// The polytope is unbounded in a direction.
+    #[error("the polytope is unbounded: it extends without limit along {direction}")]
+    Unbounded {
+        /// Human-readable direction, e.g. `+x2`.
+        direction: String,
+    },
+    /// The given interior point is not strictly inside.
+    #[error("interior_point: is not strictly inside the polytope: row A[{row}] has slack {slack:e} (must be > {min_slack:e})")]
+    NotInterior {
+        /// The row that excludes it (file index).
+        row: usize,
+        /// `b - a x` at the point.
+        slack: f64,
+        /// The least slack accepted.
+        min_slack: f64,
+    },
+    /// A weight is zero, negative or non-finite.
+    #[error("weights[{index}]: is {value}, weights must be positive and finite")]
+    BadWeight {
+        /// The index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The vertex list is too large for the built-in hull computation.
+    #[error("vertices: {count} vertices in {dim} dimensions is too many for the built-in hull ({why})")]
+    TooManyVertices {
+        /// Number of vertices.
+        count: usize,
+        /// Dimension.
+        dim: usize,
+        /// The limit that was hit.
+        why: String,
+    },
+    /// The variable names are not usable.
+    #[error("variables: {0}")]
+    BadVariables(String),
+    /// An LP needed for validation did not solve.
+    #[error("internal LP ({what}) failed: {status}")]
+    LpFailed {
+        /// Which LP.
+        what: String,
+        /// Solver status.
+        status: String,
+    },
+}

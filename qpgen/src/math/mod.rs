@@ -1,0 +1,6 @@
+//! Pure `f64` computations on polytopes: LPs, vertices, volumes, hulls, solver constants.
+//! No tokens and no IO here.
+
+pub mod geometry;
+pub mod lp;
+pub mod solver_data;

@@ -1,0 +1,148 @@
+//! The numbers a generated solver is built from: rows in the solver's coordinates, the safe
+//! point, tolerances and limits, all rounded to the target scalar type (held as `f64`).
+
+use crate::options::Scalar;
+use crate::validate::Polytope;
+
+/// Constants of one generated solver. Every `f64` here is exactly representable in `scalar`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverData {
+    /// Target scalar type.
+    pub scalar: Scalar,
+    /// Number of variables.
+    pub n: usize,
+    /// Number of rows.
+    pub m: usize,
+    /// Public rows `A` (unit normals, original coordinates).
+    pub a: Vec<Vec<f64>>,
+    /// Public right-hand side `b`.
+    pub b: Vec<f64>,
+    /// File index of each row.
+    pub source_rows: Vec<usize>,
+    /// Safe point `c`, the origin of the solver's coordinates.
+    pub center: Vec<f64>,
+    /// Rows in solver coordinates `z = sqrt(W) (x - c)`, unit-normalised.
+    pub normals: Vec<Vec<f64>>,
+    /// Right-hand sides in solver coordinates; all strictly positive.
+    pub offsets: Vec<f64>,
+    /// `sqrt(W)` (weights scaled so that the largest is 1), if weighted.
+    pub sqrt_w: Option<Vec<f64>>,
+    /// `1 / sqrt(W)`, if weighted.
+    pub inv_sqrt_w: Option<Vec<f64>>,
+    /// Largest offset: the length scale of the polytope in solver coordinates.
+    pub scale: f64,
+    /// Relative tolerance: stop when no row is violated by more than `tol_rel (scale + |z0|)`.
+    pub tol_rel: f64,
+    /// A row whose part orthogonal to the working rows is shorter than this is dependent on them.
+    pub tol_dep: f64,
+    /// Every returned point satisfies `normals x <= offsets + feas_tol` in solver coordinates.
+    pub feas_tol: f64,
+    /// Inputs farther than this from `c` (max norm, solver coordinates) are moved radially to it.
+    pub input_limit: f64,
+    /// Iteration limit.
+    pub max_iterations: u32,
+}
+
+/// Rounds `v` to the nearest value of `scalar`.
+#[must_use]
+#[allow(clippy::cast_possible_truncation)]
+pub fn round(scalar: Scalar, v: f64) -> f64 {
+    match scalar {
+        Scalar::F32 => f64::from(v as f32),
+        Scalar::F64 => v,
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn normalise(v: &[f64]) -> (Vec<f64>, f64) {
+    let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    (v.iter().map(|x| x / norm).collect(), norm)
+}
+
+/// Computes the solver constants of `poly` for `scalar`.
+///
+/// # Errors
+/// A message when the safe point is too close to a facet to stay strictly inside after
+/// rounding to `scalar`.
+pub fn solver_data(
+    poly: &Polytope,
+    scalar: Scalar,
+    max_iterations: Option<u32>,
+) -> Result<SolverData, String> {
+    let r = |v: f64| round(scalar, v);
+    let n = poly.dim;
+    let m = poly.rows.len();
+    let center: Vec<f64> = poly.center.iter().map(|&v| r(v)).collect();
+    let a: Vec<Vec<f64>> = poly
+        .rows
+        .iter()
+        .map(|row| row.normal.iter().map(|&v| r(v)).collect())
+        .collect();
+    let b: Vec<f64> = poly.rows.iter().map(|row| r(row.offset)).collect();
+
+    // Weights scaled so that the largest is 1: the same minimiser, and sqrt(W) (y - c)
+    // cannot overflow.
+    let weights = poly.weights.as_ref().map(|w| {
+        let max = w.iter().fold(0.0_f64, |acc, v| acc.max(*v));
+        w.iter().map(|v| v / max).collect::<Vec<f64>>()
+    });
+    let sqrt_w = weights
+        .as_ref()
+        .map(|w| w.iter().map(|v| r(v.sqrt())).collect::<Vec<f64>>());
+    let inv_sqrt_w = sqrt_w
+        .as_ref()
+        .map(|s| s.iter().map(|v| r(1.0 / v)).collect::<Vec<f64>>());
+
+    // Row j in solver coordinates: (a_j W^-1/2) z <= b_j - a_j c, then normalised.
+    let mut normals = Vec::with_capacity(m);
+    let mut offsets = Vec::with_capacity(m);
+    for row in &poly.rows {
+        let scaled: Vec<f64> = match &inv_sqrt_w {
+            Some(inv) => row.normal.iter().zip(inv).map(|(a, s)| a * s).collect(),
+            None => row.normal.clone(),
+        };
+        let (unit, norm) = normalise(&scaled);
+        let offset = (row.offset - dot(&row.normal, &center)) / norm;
+        normals.push(unit.iter().map(|&v| r(v)).collect::<Vec<f64>>());
+        offsets.push(r(offset));
+    }
+    let scale = offsets.iter().fold(0.0_f64, |acc, v| acc.max(*v));
+    let (tol_rel, tol_dep, feas_rel) = match scalar {
+        Scalar::F64 => (1e-12, 1e-10, 1e-11),
+        Scalar::F32 => (2e-6, 1e-4, 1e-5),
+    };
+    let feas_tol = r(feas_rel * scale);
+    for (row, &o) in poly.rows.iter().zip(&offsets) {
+        if o <= 16.0 * feas_tol {
+            return Err(format!(
+                "the safe point is only {o:e} from the facet of A[{}]; after rounding to {} it \
+                 is not safely inside (give an interior_point farther from the boundary)",
+                row.source,
+                scalar.name()
+            ));
+        }
+    }
+    let default_iterations = u32::try_from(4 * (m + n)).unwrap_or(u32::MAX).max(20);
+    Ok(SolverData {
+        scalar,
+        n,
+        m,
+        a,
+        b,
+        source_rows: poly.rows.iter().map(|row| row.source).collect(),
+        center,
+        normals,
+        offsets,
+        sqrt_w,
+        inv_sqrt_w,
+        scale,
+        tol_rel: r(tol_rel),
+        tol_dep: r(tol_dep),
+        feas_tol,
+        input_limit: r(scale / tol_rel),
+        max_iterations: max_iterations.unwrap_or(default_iterations),
+    })
+}

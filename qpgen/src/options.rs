@@ -1,0 +1,128 @@
+//! Generator options, built with a small builder.
+
+/// Floating-point type of the generated solver.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Scalar {
+    /// `f32`: single precision, for MCUs with a single-precision FPU (Cortex-M4F).
+    F32,
+    /// `f64`: double precision.
+    #[default]
+    F64,
+}
+
+impl Scalar {
+    /// The Rust type name, `f32` or `f64`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Scalar::F32 => "f32",
+            Scalar::F64 => "f64",
+        }
+    }
+
+    /// Parses `f32` or `f64`.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "f32" => Some(Scalar::F32),
+            "f64" => Some(Scalar::F64),
+            _ => None,
+        }
+    }
+}
+
+/// Solution method of the generated solver.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Dual active-set method (Goldfarb-Idnani, specialised to the identity Hessian).
+    #[default]
+    ActiveSet,
+}
+
+impl Method {
+    /// The name used on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::ActiveSet => "active-set",
+        }
+    }
+
+    /// Parses a method name as written on the command line.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "active-set" => Some(Method::ActiveSet),
+            _ => None,
+        }
+    }
+}
+
+/// What to generate. Start from [`Options::default`] and chain the setters.
+///
+/// ```
+/// use qpgen::{Options, Scalar};
+/// let opts = Options::default().scalar(Scalar::F32).module_name("wrist");
+/// assert_eq!(opts.scalar_type(), Scalar::F32);
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Options {
+    scalar: Scalar,
+    method: Method,
+    module_name: Option<String>,
+    max_iterations: Option<u32>,
+}
+
+impl Options {
+    /// Sets the scalar type (default `f64`).
+    #[must_use]
+    pub fn scalar(mut self, scalar: Scalar) -> Self {
+        self.scalar = scalar;
+        self
+    }
+
+    /// Sets the method (default active set).
+    #[must_use]
+    pub fn method(mut self, method: Method) -> Self {
+        self.method = method;
+        self
+    }
+
+    /// Sets the name of the generated module (default: the polytope's name).
+    #[must_use]
+    pub fn module_name(mut self, name: impl Into<String>) -> Self {
+        self.module_name = Some(name.into());
+        self
+    }
+
+    /// Sets the iteration limit (default `4 (m + n)`).
+    #[must_use]
+    pub fn max_iterations(mut self, limit: u32) -> Self {
+        self.max_iterations = Some(limit);
+        self
+    }
+
+    /// The scalar type.
+    #[must_use]
+    pub fn scalar_type(&self) -> Scalar {
+        self.scalar
+    }
+
+    /// The method.
+    #[must_use]
+    pub fn method_kind(&self) -> Method {
+        self.method
+    }
+
+    /// The module name, if set.
+    #[must_use]
+    pub fn module_name_override(&self) -> Option<&str> {
+        self.module_name.as_deref()
+    }
+
+    /// The iteration limit, if set.
+    #[must_use]
+    pub fn max_iterations_override(&self) -> Option<u32> {
+        self.max_iterations
+    }
+}

@@ -1,0 +1,551 @@
+//! Validation: the only place where input is rejected. Turns a [`PolytopeFile`] into a
+//! [`Polytope`] whose rows are unit-normalised, free of zero, duplicate and redundant rows,
+//! and which is known to be non-empty, bounded and full-dimensional.
+
+use std::path::Path;
+
+use crate::error::{Error, ValidationError};
+use crate::math::geometry;
+use crate::math::lp::{maximize, LpOutcome};
+use crate::model::{PolytopeFile, FORMAT_VERSION};
+
+/// Two unit rows whose entries differ by at most this are the same row.
+pub const DUPLICATE_TOL: f64 = 1e-12;
+/// A row is redundant when the rest of the polytope keeps `a x <= b + REDUNDANCY_TOL * scale`.
+/// Removing such a row can grow the polytope by at most this much, which is below the
+/// solvers' feasibility tolerance.
+pub const REDUNDANCY_TOL: f64 = 1e-10;
+/// A polytope whose largest inscribed ball has radius below this (times its scale) is flat.
+pub const FLAT_TOL: f64 = 1e-7;
+/// The interior point must have at least this slack (times the scale) on every row.
+pub const INTERIOR_TOL: f64 = 1e-9;
+
+/// One inequality `normal . x <= offset` of a validated polytope, with `|normal| = 1`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Unit normal.
+    pub normal: Vec<f64>,
+    /// Right-hand side after normalisation.
+    pub offset: f64,
+    /// Index of the row in the file's `A` (or of the hull facet for a vertex list).
+    pub source: usize,
+}
+
+/// Why a row of the file is not in the validated polytope.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Removal {
+    /// All coefficients are zero and `b >= 0`: every point satisfies it.
+    ZeroRow,
+    /// After normalisation it equals row `of` (the tighter one of the two is kept).
+    Duplicate {
+        /// File index of the row that is kept.
+        of: usize,
+    },
+    /// The other rows already imply it.
+    Redundant,
+}
+
+/// A row removed during validation, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RemovedRow {
+    /// File index of the row.
+    pub index: usize,
+    /// The reason.
+    pub reason: Removal,
+}
+
+impl std::fmt::Display for RemovedRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.reason {
+            Removal::ZeroRow => write!(f, "A[{}]: all-zero row (0 <= b holds everywhere)", self.index),
+            Removal::Duplicate { of } => write!(f, "A[{}]: duplicate of A[{of}]", self.index),
+            Removal::Redundant => write!(f, "A[{}]: redundant (implied by the other rows)", self.index),
+        }
+    }
+}
+
+/// Where the solver's safe point comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CenterSource {
+    /// The file's `interior_point`.
+    InteriorPoint,
+    /// The Chebyshev centre (centre of the largest inscribed ball).
+    Chebyshev,
+}
+
+/// A validated polytope `{x : normal_i . x <= offset_i}`: non-empty, bounded, full-dimensional,
+/// with no zero, duplicate or redundant rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polytope {
+    /// Name (the file's `name`, else the file stem).
+    pub name: String,
+    /// Number of variables `n`.
+    pub dim: usize,
+    /// The kept rows, in file order.
+    pub rows: Vec<Row>,
+    /// Rows of the file that were removed, in file order.
+    pub removed: Vec<RemovedRow>,
+    /// Number of rows in the file (or hull facets for a vertex list).
+    pub input_rows: usize,
+    /// Whether the file gave a vertex list.
+    pub from_vertices: bool,
+    /// Variable names (`x1`, `x2`, ... when the file has none).
+    pub variables: Vec<String>,
+    /// Unit of the variables, if given.
+    pub unit: Option<String>,
+    /// Safe point: strictly interior, used as the solver's fallback and origin.
+    pub center: Vec<f64>,
+    /// Where `center` comes from.
+    pub center_source: CenterSource,
+    /// Chebyshev centre.
+    pub chebyshev_center: Vec<f64>,
+    /// Chebyshev radius (largest inscribed ball).
+    pub chebyshev_radius: f64,
+    /// Bounding box `[lo, hi]` per variable.
+    pub bounds: Vec<(f64, f64)>,
+    /// Diagonal weights of a weighted projection, if any.
+    pub weights: Option<Vec<f64>>,
+}
+
+impl Polytope {
+    /// Number of kept rows `m`.
+    #[must_use]
+    pub fn num_rows(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Length scale of the polytope: the largest distance from the safe point to a facet plane.
+    #[must_use]
+    pub fn scale(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| r.offset - dot(&r.normal, &self.center))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Validates a parsed polytope file. `path` is used in error messages only.
+///
+/// # Errors
+/// [`Error::Invalid`] listing every problem found.
+pub fn validate(file: &PolytopeFile, path: &Path) -> Result<Polytope, Error> {
+    validate_inner(file, path).map_err(|errors| Error::Invalid {
+        path: path.to_path_buf(),
+        errors,
+    })
+}
+
+fn check_finite(errors: &mut Vec<ValidationError>, field: String, v: f64) {
+    if !v.is_finite() {
+        errors.push(ValidationError::NonFinite { field, value: v });
+    }
+}
+
+/// Checks the shape and finiteness of a list of vectors; returns their common length.
+fn check_matrix(
+    errors: &mut Vec<ValidationError>,
+    name: &str,
+    rows: &[Vec<f64>],
+    why: &'static str,
+) -> usize {
+    let dim = rows.first().map_or(0, Vec::len);
+    if dim == 0 && !rows.is_empty() {
+        errors.push(ValidationError::DimMismatch {
+            field: format!("{name}[0]"),
+            expected: 1,
+            found: 0,
+            why: "a row needs at least one entry",
+        });
+    }
+    for (i, row) in rows.iter().enumerate() {
+        if row.len() != dim {
+            errors.push(ValidationError::DimMismatch {
+                field: format!("{name}[{i}]"),
+                expected: dim,
+                found: row.len(),
+                why,
+            });
+        }
+        for (k, &v) in row.iter().enumerate() {
+            check_finite(errors, format!("{name}[{i}][{k}]"), v);
+        }
+    }
+    dim
+}
+
+fn check_vector(
+    errors: &mut Vec<ValidationError>,
+    name: &str,
+    v: &[f64],
+    expected: usize,
+    why: &'static str,
+) {
+    if v.len() != expected {
+        errors.push(ValidationError::DimMismatch {
+            field: name.to_string(),
+            expected,
+            found: v.len(),
+            why,
+        });
+    }
+    for (i, &x) in v.iter().enumerate() {
+        check_finite(errors, format!("{name}[{i}]"), x);
+    }
+}
+
+#[allow(clippy::too_many_lines)]
+fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<ValidationError>> {
+    let mut errors = Vec::new();
+    if let Some(v) = file.version {
+        if v == 0 || v > FORMAT_VERSION {
+            return Err(vec![ValidationError::UnsupportedVersion {
+                found: v,
+                supported: FORMAT_VERSION,
+            }]);
+        }
+    }
+
+    // Shape: A and b, or vertices.
+    let (raw_rows, from_vertices): (Vec<(Vec<f64>, f64)>, bool) =
+        match (&file.a, &file.b, &file.vertices) {
+            (Some(_), _, Some(_)) => {
+                return Err(vec![ValidationError::Conflict {
+                    first: "A",
+                    second: "vertices",
+                }])
+            }
+            (None, Some(_), Some(_)) => {
+                return Err(vec![ValidationError::Conflict {
+                    first: "b",
+                    second: "vertices",
+                }])
+            }
+            (None, None, None) => {
+                return Err(vec![ValidationError::Missing {
+                    field: "A",
+                    hint: "give `A` and `b`, or `vertices`",
+                }])
+            }
+            (None, Some(_), None) => {
+                return Err(vec![ValidationError::Missing {
+                    field: "A",
+                    hint: "`b` is given, so `A` is needed too",
+                }])
+            }
+            (Some(_), None, None) => {
+                return Err(vec![ValidationError::Missing {
+                    field: "b",
+                    hint: "`A` is given, so `b` is needed too",
+                }])
+            }
+            (Some(a), Some(b), None) => {
+                if a.is_empty() {
+                    return Err(vec![ValidationError::NoRows { field: "A" }]);
+                }
+                check_matrix(&mut errors, "A", a, "the length of A[0]");
+                if b.len() != a.len() {
+                    errors.push(ValidationError::DimMismatch {
+                        field: "b".into(),
+                        expected: a.len(),
+                        found: b.len(),
+                        why: "one entry per row of A",
+                    });
+                }
+                for (i, &v) in b.iter().enumerate() {
+                    check_finite(&mut errors, format!("b[{i}]"), v);
+                }
+                if !errors.is_empty() {
+                    return Err(errors);
+                }
+                (a.iter().cloned().zip(b.iter().copied()).collect(), false)
+            }
+            (None, None, Some(vs)) => {
+                if vs.is_empty() {
+                    return Err(vec![ValidationError::NoRows { field: "vertices" }]);
+                }
+                let dim = check_matrix(&mut errors, "vertices", vs, "the length of vertices[0]");
+                if !errors.is_empty() {
+                    return Err(errors);
+                }
+                match geometry::hull_from_vertices(vs) {
+                    Ok(rows) => (rows, true),
+                    Err(geometry::HullError::Flat) => {
+                        return Err(vec![ValidationError::EmptyInterior { radius: 0.0 }])
+                    }
+                    Err(geometry::HullError::TooLarge(why)) => {
+                        return Err(vec![ValidationError::TooManyVertices {
+                            count: vs.len(),
+                            dim,
+                            why,
+                        }])
+                    }
+                }
+            }
+        };
+    let dim = raw_rows[0].0.len();
+    let input_rows = raw_rows.len();
+
+    // Metadata that depends on the dimension.
+    let variables = match &file.variables {
+        Some(names) => {
+            if names.len() != dim {
+                errors.push(ValidationError::DimMismatch {
+                    field: "variables".into(),
+                    expected: dim,
+                    found: names.len(),
+                    why: "one name per column of A",
+                });
+            }
+            for (i, name) in names.iter().enumerate() {
+                if name.trim().is_empty() {
+                    errors.push(ValidationError::BadVariables(format!("variables[{i}] is empty")));
+                } else if names[..i].contains(name) {
+                    errors.push(ValidationError::BadVariables(format!(
+                        "variables[{i}] repeats the name {name:?}"
+                    )));
+                }
+            }
+            names.clone()
+        }
+        None => (1..=dim).map(|i| format!("x{i}")).collect(),
+    };
+    if let Some(w) = &file.weights {
+        check_vector(&mut errors, "weights", w, dim, "one weight per variable");
+        for (index, &value) in w.iter().enumerate() {
+            if value.is_finite() && value <= 0.0 {
+                errors.push(ValidationError::BadWeight { index, value });
+            }
+        }
+    }
+    if let Some(p) = &file.interior_point {
+        check_vector(&mut errors, "interior_point", p, dim, "one entry per variable");
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+
+    // Zero rows, normalisation, duplicates.
+    let mut removed = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
+    for (index, (a, b)) in raw_rows.into_iter().enumerate() {
+        if a.iter().all(|&v| v == 0.0) {
+            if b < 0.0 {
+                errors.push(ValidationError::InfeasibleZeroRow { row: index, b });
+            } else {
+                removed.push(RemovedRow {
+                    index,
+                    reason: Removal::ZeroRow,
+                });
+            }
+            continue;
+        }
+        // Scale first by the largest entry so that tiny or huge rows do not under/overflow.
+        let big = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let scaled: Vec<f64> = a.iter().map(|v| v / big).collect();
+        let norm2 = scaled.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let normal: Vec<f64> = scaled.iter().map(|v| v / norm2).collect();
+        let offset = b / big / norm2;
+        if !offset.is_finite() || normal.iter().any(|v| !v.is_finite()) {
+            errors.push(ValidationError::NonFinite {
+                field: format!("b[{index}] / |A[{index}]|"),
+                value: offset,
+            });
+            continue;
+        }
+        let dup = rows.iter().position(|r| {
+            r.normal
+                .iter()
+                .zip(&normal)
+                .all(|(x, y)| (x - y).abs() <= DUPLICATE_TOL)
+        });
+        match dup {
+            Some(k) => {
+                // Keep the tighter of the two.
+                if offset < rows[k].offset {
+                    removed.push(RemovedRow {
+                        index: rows[k].source,
+                        reason: Removal::Duplicate { of: index },
+                    });
+                    rows[k] = Row {
+                        normal,
+                        offset,
+                        source: index,
+                    };
+                } else {
+                    removed.push(RemovedRow {
+                        index,
+                        reason: Removal::Duplicate { of: rows[k].source },
+                    });
+                }
+            }
+            None => rows.push(Row {
+                normal,
+                offset,
+                source: index,
+            }),
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    if rows.is_empty() {
+        return Err(vec![ValidationError::Unbounded {
+            direction: "every direction (no non-zero rows)".into(),
+        }]);
+    }
+
+    // Boundedness: min and max of every coordinate.
+    let normals: Vec<Vec<f64>> = rows.iter().map(|r| r.normal.clone()).collect();
+    let offsets: Vec<f64> = rows.iter().map(|r| r.offset).collect();
+    let mut bounds = vec![(0.0, 0.0); dim];
+    for k in 0..dim {
+        for sign in [1.0, -1.0] {
+            let mut c = vec![0.0; dim];
+            c[k] = sign;
+            match maximize(&c, &normals, &offsets) {
+                LpOutcome::Optimal { value, .. } => {
+                    if sign > 0.0 {
+                        bounds[k].1 = value;
+                    } else {
+                        bounds[k].0 = -value;
+                    }
+                }
+                LpOutcome::Unbounded => {
+                    let s = if sign > 0.0 { '+' } else { '-' };
+                    errors.push(ValidationError::Unbounded {
+                        direction: format!("{s}{} (variable {k})", variables[k]),
+                    });
+                }
+                LpOutcome::Infeasible => {
+                    return Err(vec![ValidationError::Empty { rows: rows.len() }])
+                }
+                LpOutcome::Failed(s) => unreachable_lp("bounding box", &s)?,
+            }
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    // Chebyshev centre: max r s.t. a_j x + r <= b_j, 0 <= r <= cap.
+    let cap = bounds.iter().fold(1.0_f64, |m, (lo, hi)| m.max(hi - lo));
+    let mut lp_rows: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| {
+            let mut v = r.normal.clone();
+            v.push(1.0);
+            v
+        })
+        .collect();
+    let mut lp_rhs: Vec<f64> = rows.iter().map(|r| r.offset).collect();
+    let mut e_r = vec![0.0; dim];
+    e_r.push(1.0);
+    lp_rows.push(e_r.clone());
+    lp_rhs.push(cap);
+    let mut neg_r = vec![0.0; dim];
+    neg_r.push(-1.0);
+    lp_rows.push(neg_r);
+    lp_rhs.push(0.0);
+    let (chebyshev_center, chebyshev_radius) = match maximize(&e_r, &lp_rows, &lp_rhs) {
+        LpOutcome::Optimal { x, value } => (x[..dim].to_vec(), value),
+        LpOutcome::Infeasible => return Err(vec![ValidationError::Empty { rows: rows.len() }]),
+        LpOutcome::Unbounded => unreachable_lp("Chebyshev centre", "unbounded")?,
+        LpOutcome::Failed(s) => unreachable_lp("Chebyshev centre", &s)?,
+    };
+
+    let scale = 1.0
+        + rows
+            .iter()
+            .map(|r| (r.offset - dot(&r.normal, &chebyshev_center)).abs())
+            .fold(0.0, f64::max);
+    if chebyshev_radius <= FLAT_TOL * scale {
+        return Err(vec![ValidationError::EmptyInterior {
+            radius: chebyshev_radius,
+        }]);
+    }
+
+    // Redundancy, one LP per row against the rows still kept.
+    let mut k = 0;
+    while k < rows.len() {
+        let others: Vec<Vec<f64>> = rows
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .map(|(_, r)| r.normal.clone())
+            .chain(std::iter::once(rows[k].normal.clone()))
+            .collect();
+        let mut rhs: Vec<f64> = rows
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .map(|(_, r)| r.offset)
+            .collect();
+        rhs.push(rows[k].offset + scale);
+        let redundant = match maximize(&rows[k].normal, &others, &rhs) {
+            LpOutcome::Optimal { value, .. } => value <= rows[k].offset + REDUNDANCY_TOL * scale,
+            _ => false,
+        };
+        if redundant {
+            let r = rows.remove(k);
+            removed.push(RemovedRow {
+                index: r.source,
+                reason: Removal::Redundant,
+            });
+        } else {
+            k += 1;
+        }
+    }
+    removed.sort_by_key(|r| r.index);
+
+    // Safe point.
+    let (center, center_source) = match &file.interior_point {
+        Some(p) => {
+            let min_slack = INTERIOR_TOL * scale;
+            for r in &rows {
+                let slack = r.offset - dot(&r.normal, p);
+                if slack <= min_slack {
+                    return Err(vec![ValidationError::NotInterior {
+                        row: r.source,
+                        slack,
+                        min_slack,
+                    }]);
+                }
+            }
+            (p.clone(), CenterSource::InteriorPoint)
+        }
+        None => (chebyshev_center.clone(), CenterSource::Chebyshev),
+    };
+
+    let name = file.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("polytope")
+            .to_string()
+    });
+    Ok(Polytope {
+        name,
+        dim,
+        rows,
+        removed,
+        input_rows,
+        from_vertices,
+        variables,
+        unit: file.unit.clone(),
+        center,
+        center_source,
+        chebyshev_center,
+        chebyshev_radius,
+        bounds,
+        weights: file.weights.clone(),
+    })
+}
+
+fn unreachable_lp<T>(what: &str, status: &str) -> Result<T, Vec<ValidationError>> {
+    Err(vec![ValidationError::LpFailed {
+        what: what.into(),
+        status: status.into(),
+    }])
+}
