@@ -89,9 +89,7 @@ pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options)
     if options.method_kind() != Method::default() {
         cmd.push_str(&format!(" --method {}", options.method_kind().name()));
     }
-    if options.scalar_type() != Scalar::default() {
-        cmd.push_str(&format!(" --scalar {}", options.scalar_type().name()));
-    }
+    cmd.push_str(&format!(" --scalar {}", options.scalar_type().name()));
     if let Some(name) = options.module_name_override() {
         cmd.push_str(&format!(" --module {name}"));
     }

@@ -1,1 +1,82 @@
-//! Shared helpers for the integration tests.
+//! Shared helpers for the integration tests: the list of committed solvers and paths.
+
+use std::path::{Path, PathBuf};
+
+use qpgen::{Options, Scalar};
+
+/// One committed solver in `generated/src/`.
+#[derive(Clone, Copy, Debug)]
+pub struct Committed {
+    /// Polytope file, relative to the workspace root.
+    pub polytope: &'static str,
+    /// Module name.
+    pub module: &'static str,
+    /// Scalar type.
+    pub scalar: Scalar,
+    /// Output file, relative to the workspace root.
+    pub output: &'static str,
+}
+
+impl Committed {
+    /// The generator options of this solver.
+    #[must_use]
+    pub fn options(&self) -> Options {
+        Options::default().scalar(self.scalar).module_name(self.module)
+    }
+
+    /// The command-line arguments that regenerate it (after `qpgen`).
+    #[must_use]
+    pub fn args(&self) -> Vec<String> {
+        vec![
+            self.polytope.to_string(),
+            "--scalar".into(),
+            self.scalar.name().into(),
+            "--module".into(),
+            self.module.into(),
+            "-o".into(),
+            self.output.into(),
+        ]
+    }
+}
+
+/// Every solver committed in `generated/src/`, with the options it was generated with.
+pub const COMMITTED: &[Committed] = &[
+    Committed { polytope: "polytopes/hull28.json", module: "hull28", scalar: Scalar::F64, output: "generated/src/hull28.rs" },
+    Committed { polytope: "polytopes/hull28.json", module: "hull28_f32", scalar: Scalar::F32, output: "generated/src/hull28_f32.rs" },
+    Committed { polytope: "polytopes/box_cut.json", module: "box_cut", scalar: Scalar::F64, output: "generated/src/box_cut.rs" },
+    Committed { polytope: "polytopes/arm6_velocity.json", module: "arm6_velocity", scalar: Scalar::F64, output: "generated/src/arm6_velocity.rs" },
+];
+
+/// The workspace root.
+#[must_use]
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+}
+
+/// Whether golden files may be overwritten: `QPGEN_BLESS=1` and not under CI.
+#[must_use]
+pub fn bless() -> bool {
+    std::env::var_os("QPGEN_BLESS").is_some_and(|v| v == "1") && std::env::var_os("CI").is_none()
+}
+
+/// A readable line diff of two texts (first differences only).
+#[must_use]
+pub fn diff(expected: &str, actual: &str) -> String {
+    let mut out = String::new();
+    let mut shown = 0;
+    let (e, a): (Vec<&str>, Vec<&str>) = (expected.lines().collect(), actual.lines().collect());
+    for i in 0..e.len().max(a.len()) {
+        let (x, y) = (e.get(i).copied(), a.get(i).copied());
+        if x != y {
+            out.push_str(&format!("line {}:\n  - {}\n  + {}\n", i + 1, x.unwrap_or("<none>"), y.unwrap_or("<none>")));
+            shown += 1;
+            if shown == 10 {
+                out.push_str("  ...\n");
+                break;
+            }
+        }
+    }
+    out
+}

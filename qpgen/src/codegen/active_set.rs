@@ -299,10 +299,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 for i in (0..N_VARS).rev() {
                     if i < self.len {
                         let mut acc = r[i];
-                        for j in (i + 1)..N_VARS {
-                            if j < self.len {
-                                acc -= self.mu[j][i] * r[j];
-                            }
+                        for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
+                            acc -= mu_j[i] * rj;
                         }
                         r[i] = acc;
                     }
@@ -353,8 +351,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 for i in 0..N_VARS {
                     if i < self.len {
                         let mut acc = dot(&self.normal[i], z0) - self.offset[i];
-                        for j in 0..i {
-                            acc -= self.mu[i][j] * q[j];
+                        for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
+                            acc -= mu_ij * qj;
                         }
                         q[i] = acc;
                     }
@@ -409,7 +407,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             let mut iterations: u32 = 0;
             while iterations < MAX_ITERATIONS {
                 let add = most_violated(z);
-                if !(add.violation > tol) {
+                if add.violation <= tol || add.violation.is_nan() {
                     return (Status::Solved, iterations);
                 }
                 // Multiplier of the row being added.
@@ -420,7 +418,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     let r = ws.back_substitute(&h);
                     let dd = dot(&d, &d);
                     let violation = dot(&add.normal, z) - add.offset;
-                    let dependent = !(dd > TOL_DEP_SQ);
+                    let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                     if dependent && violation <= loose {
                         // Parallel to the working rows and violated only at rounding level:
                         // adding it could only swap rows back and forth.
@@ -440,7 +438,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                         }
                     }
                     let t = if full <= partial { full } else { partial };
-                    if !(t < Real::INFINITY) {
+                    if !t.is_finite() {
                         // No step: the rows are inconsistent (rounding), or a NaN appeared.
                         return (Status::NumericalError, iterations);
                     }
