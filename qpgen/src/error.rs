@@ -43,6 +43,21 @@ pub enum Error {
     Render(String),
 }
 
+/// Formats a number for a message: plain for ordinary magnitudes, scientific otherwise.
+pub(crate) struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        let a = v.abs();
+        if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&a) {
+            write!(f, "{}", (v * 1e6).round() / 1e6)
+        } else {
+            write!(f, "{v:.3e}")
+        }
+    }
+}
+
 struct ErrorList<'a>(&'a [ValidationError]);
 
 impl fmt::Display for ErrorList<'_> {
@@ -125,7 +140,7 @@ pub enum ValidationError {
         rows: usize,
     },
     /// The polytope is flat: it contains no ball of positive radius.
-    #[error("the polytope has an empty interior (largest inscribed ball radius {radius:e}); it must be full-dimensional")]
+    #[error("the polytope has an empty interior (largest inscribed ball radius {}); it must be full-dimensional", Num(*radius))]
     EmptyInterior {
         /// Chebyshev radius found.
         radius: f64,
@@ -137,7 +152,7 @@ pub enum ValidationError {
         direction: String,
     },
     /// The given interior point is not strictly inside.
-    #[error("interior_point: is not strictly inside the polytope: row A[{row}] has slack {slack:e} (must be > {min_slack:e})")]
+    #[error("interior_point: is not strictly inside the polytope: row A[{row}] has slack b - a x = {} (must be > {})", Num(*slack), Num(*min_slack))]
     NotInterior {
         /// The row that excludes it (file index).
         row: usize,

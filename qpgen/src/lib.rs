@@ -41,7 +41,36 @@ pub use validate::{validate, Polytope};
 /// # Errors
 /// [`Error::Json`] with the line and column of the problem.
 pub fn parse_str(text: &str, path: &Path) -> Result<PolytopeFile, Error> {
-    serde_json::from_str(text).map_err(|e| json_error(text, path, &e))
+    let start = text.trim_start_matches('\u{feff}');
+    if let Some((line, column, c)) = first_char(start) {
+        if c != '{' {
+            return Err(Error::Json {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: format!(
+                    "found {c:?}: a polytope file is a JSON object such as {{\"A\": [[1, 0], ...], \"b\": [...]}}"
+                ),
+            });
+        }
+    }
+    serde_json::from_str(start).map_err(|e| json_error(start, path, &e))
+}
+
+/// The first non-whitespace character with its 1-based line and column.
+fn first_char(text: &str) -> Option<(usize, usize, char)> {
+    let (mut line, mut column) = (1, 1);
+    for c in text.chars() {
+        match c {
+            '\n' => {
+                line += 1;
+                column = 1;
+            }
+            c if c.is_whitespace() => column += 1,
+            c => return Some((line, column, c)),
+        }
+    }
+    None
 }
 
 /// Reads and parses a polytope file.
@@ -114,6 +143,9 @@ fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {
         .nth(line.saturating_sub(1))
         .and_then(|l| l.get(column.saturating_sub(1)..))
         .unwrap_or("");
+    if message == "number out of range" {
+        message.push_str(": numbers must be finite, at most about 1.8e308 in magnitude");
+    }
     let token = rest.trim_start_matches(['-', '+']);
     if token.starts_with("NaN") || token.starts_with("Infinity") || token.starts_with("inf") {
         message = format!(

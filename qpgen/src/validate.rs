@@ -417,7 +417,7 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
                 LpOutcome::Unbounded => {
                     let s = if sign > 0.0 { '+' } else { '-' };
                     errors.push(ValidationError::Unbounded {
-                        direction: format!("{s}{} (variable {k})", variables[k]),
+                        direction: format!("{s}{}", variables[k]),
                     });
                 }
                 LpOutcome::Infeasible => {

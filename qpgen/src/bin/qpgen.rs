@@ -153,7 +153,8 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 }
 
 fn fmt_vec(v: &[f64]) -> String {
-    let items: Vec<String> = v.iter().map(|x| format!("{x:.6}")).collect();
+    // `+ 0.0` turns -0 into 0.
+    let items: Vec<String> = v.iter().map(|x| format!("{:.6}", x + 0.0)).collect();
     format!("[{}]", items.join(", "))
 }
 
@@ -192,7 +193,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
     );
     for (name, (lo, hi)) in poly.variables.iter().zip(&poly.bounds) {
-        println!("  bounds          {name} in [{lo:.6}, {hi:.6}]");
+        println!("  bounds          {name} in [{:.6}, {:.6}]", lo + 0.0, hi + 0.0);
     }
     if let Some(w) = &poly.weights {
         println!("  weights         {}", fmt_vec(w));
@@ -211,7 +212,8 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             );
             if let Some(volume) = geometry::volume(&normals, &offsets, &poly.center, &vertices) {
                 let u = if unit.is_empty() { String::new() } else { format!(" {unit}^{}", poly.dim) };
-                println!("  volume          {volume:.6e}{u}");
+                let what = ["length ", "area   ", "volume "][poly.dim.clamp(1, 3) - 1];
+                println!("  {what}         {volume:.6e}{u}");
             }
         }
         None => println!("  vertices        not enumerated (too many row subsets)"),
