@@ -114,21 +114,21 @@ pub fn generate_file(
 /// The `qpgen` command line that reproduces `options` for `source`.
 #[must_use]
 pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options) -> String {
-    let mut cmd = format!("qpgen {}", source.replace('\\', "/"));
+    let mut args = vec!["qpgen".to_string(), source.replace('\\', "/")];
     if options.method_kind() != Method::default() {
-        cmd.push_str(&format!(" --method {}", options.method_kind().name()));
+        args.extend(["--method".into(), options.method_kind().name().into()]);
     }
-    cmd.push_str(&format!(" --scalar {}", options.scalar_type().name()));
+    args.extend(["--scalar".into(), options.scalar_type().name().into()]);
     if let Some(name) = options.module_name_override() {
-        cmd.push_str(&format!(" --module {name}"));
+        args.extend(["--module".into(), name.to_string()]);
     }
     if let Some(limit) = options.max_iterations_override() {
-        cmd.push_str(&format!(" --max-iterations {limit}"));
+        args.extend(["--max-iterations".into(), limit.to_string()]);
     }
     if let Some(out) = output {
-        cmd.push_str(&format!(" -o {}", out.replace('\\', "/")));
+        args.extend(["-o".into(), out.replace('\\', "/")]);
     }
-    cmd
+    args.join(" ")
 }
 
 fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {

@@ -10,7 +10,7 @@ use qpgen::math::geometry;
 use qpgen::validate::CenterSource;
 use qpgen::{Method, Options, Scalar};
 
-/// Generate an exact, allocation-free, no_std projection solver for a convex polytope.
+/// Generate an exact, allocation-free, `no_std` projection solver for a convex polytope.
 ///
 /// `qpgen polytope.json` prints the solver for `argmin |x - y|^2 s.t. A x <= b` as Rust
 /// source; `qpgen check polytope.json` validates the file and prints a summary.

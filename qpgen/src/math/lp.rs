@@ -25,6 +25,7 @@ pub enum LpOutcome {
 
 /// Maximises `c' x` subject to `rows[i] . x <= rhs[i]` (dense rows of equal length `c.len()`).
 #[must_use]
+#[allow(clippy::many_single_char_names)]
 pub fn maximize(c: &[f64], rows: &[Vec<f64>], rhs: &[f64]) -> LpOutcome {
     let n = c.len();
     let m = rows.len();

@@ -67,6 +67,7 @@ fn normalise(v: &[f64]) -> (Vec<f64>, f64) {
 /// # Errors
 /// A message when the safe point is too close to a facet to stay strictly inside after
 /// rounding to `scalar`.
+#[allow(clippy::many_single_char_names)]
 pub fn solver_data(
     poly: &Polytope,
     scalar: Scalar,

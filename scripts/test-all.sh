@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Runs every check of the workspace: the README's test command and what CI runs.
+# Needs the thumbv7em-none-eabihf target (`rustup target add thumbv7em-none-eabihf`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "format"
+cargo fmt --all -- --check
+
+step "clippy (warnings denied; pedantic on qpgen)"
+cargo clippy --workspace --all-targets -- -D warnings
+cargo clippy -p qpgen --lib --bins -- -D warnings -W clippy::pedantic
+
+step "tests (unit, CLI goldens, freshness, property tests against Clarabel)"
+cargo test --workspace
+
+step "docs"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
+
+step "no_std build of the generated solvers and the controller for Cortex-M4F"
+cargo build -p generated -p firmware-sim --target thumbv7em-none-eabihf
+cargo build --release -p generated -p firmware-sim --target thumbv7em-none-eabihf
+
+step "link-time proof that the solvers have no panic path"
+cargo build --profile no-panic -p generated --example no_panic
+
+step "committed solvers are fresh (each file's own regenerate command, with --check)"
+for file in generated/src/*.rs; do
+  [ "$file" = generated/src/lib.rs ] && continue
+  args=$(sed -n '2s|^// Regenerate with: qpgen ||p' "$file")
+  [ -n "$args" ] || { echo "$file: no regenerate command on line 2" >&2; exit 1; }
+  # shellcheck disable=SC2086 # the arguments are split on purpose
+  cargo run --quiet -p qpgen -- $args --check
+done
+
+step "all checks passed"
