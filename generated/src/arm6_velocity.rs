@@ -175,6 +175,159 @@ pub mod arm6_velocity {
         ],
         [0f64, -0.816496580927726f64, -0.5773502691896257f64, 0f64, 0f64, 0f64],
     ];
+    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
+    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
+        [
+            1f64,
+            -1f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0.7071067811865476f64,
+            0.7071067811865476f64,
+            -0.7071067811865476f64,
+            -0.7071067811865476f64,
+            0f64,
+            0f64,
+            0f64,
+        ],
+        [
+            0f64,
+            0f64,
+            1f64,
+            -1f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0.5773502691896257f64,
+            0.5773502691896257f64,
+            -0.5773502691896257f64,
+            -0.5773502691896257f64,
+            0.7071067811865476f64,
+            -0.7071067811865476f64,
+            0.7071067811865476f64,
+            -0.7071067811865476f64,
+            0f64,
+            0f64,
+            -0.816496580927726f64,
+        ],
+        [
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            1f64,
+            -1f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0.8164965809277259f64,
+            -0.8164965809277259f64,
+            -0.8164965809277259f64,
+            0.8164965809277259f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            -0.5773502691896257f64,
+        ],
+        [
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            1f64,
+            -1f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0.5773502691896258f64,
+            -0.5773502691896258f64,
+            0f64,
+        ],
+        [
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            1f64,
+            -1f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0.5773502691896258f64,
+            -0.5773502691896258f64,
+            0f64,
+        ],
+        [
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            1f64,
+            -1f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0f64,
+            0.5773502691896258f64,
+            -0.5773502691896258f64,
+            0f64,
+        ],
+    ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
         150f64,
@@ -200,6 +353,32 @@ pub mod arm6_velocity {
         129.9038105676658f64,
         129.9038105676658f64,
         155.13435037626795f64,
+    ];
+    /// `-OFFSETS`, the start of the row scan.
+    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
+        -150f64,
+        -150f64,
+        -150f64,
+        -150f64,
+        -127.27922061357856f64,
+        -127.27922061357856f64,
+        -112.5f64,
+        -112.5f64,
+        -112.5f64,
+        -112.5f64,
+        -112.5f64,
+        -112.5f64,
+        -138.56406460551017f64,
+        -155.88457268119896f64,
+        -138.56406460551017f64,
+        -155.88457268119896f64,
+        -176.7766952966369f64,
+        -176.7766952966369f64,
+        -176.7766952966369f64,
+        -176.7766952966369f64,
+        -129.9038105676658f64,
+        -129.9038105676658f64,
+        -155.13435037626795f64,
     ];
     /// `sqrt(W)`, with the weights scaled so that the largest is 1.
     const SQRT_W: [Real; N_VARS] = [
@@ -290,7 +469,8 @@ pub mod arm6_velocity {
                 }
                 norm = INPUT_LIMIT;
             }
-            if most_violated(&z0).violation <= 0.0 {
+            let first = most_violated(&z0);
+            if first.violation <= 0.0 {
                 self.reset();
                 return Solution {
                     x: *y,
@@ -301,8 +481,15 @@ pub mod arm6_velocity {
             let tol = TOL_REL * (SCALE + norm);
             let loose = tol + TOL_DEP * (SCALE + norm);
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
-            let (status, iterations) = dual_active_set(&mut ws, &mut z, tol, loose);
-            let status = make_feasible(&mut z, status);
+            let known = if ws.len == 0 { Some(first) } else { None };
+            let (status, iterations, last) = dual_active_set(
+                &mut ws,
+                &mut z,
+                tol,
+                loose,
+                known,
+            );
+            let status = make_feasible(&mut z, status, last);
             if status == Status::Solved {
                 self.active = ws.index;
                 self.n_active = ws.len;
@@ -344,36 +531,30 @@ pub mod arm6_velocity {
         }
     }
     /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy)]
     struct Violation {
         /// Row index.
         index: usize,
-        /// Its normal.
-        normal: [Real; N_VARS],
-        /// Its offset.
-        offset: Real,
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
     /// Finds the most violated row at `z`.
     fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut best = Violation {
-            index: 0,
-            normal: [0.0; N_VARS],
-            offset: 0.0,
-            violation: Real::NEG_INFINITY,
-        };
-        for (index, (normal, offset)) in NORMALS.iter().zip(&OFFSETS).enumerate() {
-            let violation = dot(normal, z) - offset;
-            if violation > best.violation {
-                best = Violation {
-                    index,
-                    normal: *normal,
-                    offset: *offset,
-                    violation,
-                };
+        let mut violations = NEG_OFFSETS;
+        for (column, zk) in NORMALS_T.iter().zip(z) {
+            for (v, a) in violations.iter_mut().zip(column) {
+                *v += a * zk;
             }
         }
-        best
+        let mut largest = Real::NEG_INFINITY;
+        for v in &violations {
+            largest = if *v > largest { *v } else { largest };
+        }
+        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
+        Violation {
+            index,
+            violation: largest,
+        }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
@@ -477,12 +658,13 @@ pub mod arm6_velocity {
             let dd = dot(&d, &d);
             dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
-        /// Removes the row at position `pos` and rebuilds the basis.
+        /// Removes the row at position `pos`. The basis of the rows before it stays; the
+        /// rows after it are added again.
         fn remove(&mut self, pos: usize) {
             let old = *self;
-            *self = WorkingSet::EMPTY;
+            self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
-                if i < old.len && i != pos {
+                if i > pos && i < old.len {
                     self.try_add(
                         old.index[i],
                         &old.normal[i],
@@ -555,28 +737,42 @@ pub mod arm6_velocity {
         (WorkingSet::EMPTY, *z0)
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    ///
+    /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         tol: Real,
         loose: Real,
-    ) -> (Status, u32) {
+        known: Option<Violation>,
+    ) -> (Status, u32, Option<Real>) {
         let mut iterations: u32 = 0;
+        let mut known = known;
         while iterations < MAX_ITERATIONS {
-            let add = most_violated(z);
-            if add.violation <= tol || add.violation.is_nan() {
-                return (Status::Solved, iterations);
+            let add = match known.take() {
+                Some(scan) => scan,
+                None => most_violated(z),
+            };
+            if add.violation <= tol {
+                return (Status::Solved, iterations, Some(add.violation));
             }
+            let (Some(normal), Some(offset)) = (
+                NORMALS.get(add.index),
+                OFFSETS.get(add.index),
+            ) else {
+                return (Status::NumericalError, iterations, None);
+            };
             let mut u: Real = 0.0;
             loop {
                 iterations += 1;
-                let (d, h) = ws.split(&add.normal);
+                let (d, h) = ws.split(normal);
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
-                let violation = dot(&add.normal, z) - add.offset;
+                let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                 if dependent && violation <= loose {
-                    return (Status::Solved, iterations);
+                    return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };
                 let mut partial = Real::INFINITY;
@@ -592,7 +788,7 @@ pub mod arm6_velocity {
                 }
                 let t = if full <= partial { full } else { partial };
                 if !t.is_finite() {
-                    return (Status::NumericalError, iterations);
+                    return (Status::NumericalError, iterations, None);
                 }
                 axpy(z, -t, &d);
                 for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
@@ -600,8 +796,8 @@ pub mod arm6_velocity {
                 }
                 u += t;
                 if full <= partial {
-                    if !ws.push(add.index, &add.normal, add.offset, u, (&d, dd, &h)) {
-                        return (Status::NumericalError, iterations);
+                    if !ws.push(add.index, normal, *offset, u, (&d, dd, &h)) {
+                        return (Status::NumericalError, iterations, None);
                     }
                     break;
                 }
@@ -609,21 +805,29 @@ pub mod arm6_velocity {
                     ws.remove(pos);
                 }
                 if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations);
+                    return (Status::MaxIterations, iterations, None);
                 }
             }
         }
-        (Status::MaxIterations, iterations)
+        (Status::MaxIterations, iterations, None)
     }
     /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
     /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails.
-    fn make_feasible(z: &mut [Real; N_VARS], status: Status) -> Status {
+    /// that fails. `violation` is the largest row violation at `z`, if known.
+    fn make_feasible(
+        z: &mut [Real; N_VARS],
+        status: Status,
+        violation: Option<Real>,
+    ) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
             *z = [0.0; N_VARS];
             return Status::NumericalError;
         }
-        if most_violated(z).violation <= FEAS_TOL {
+        let violation = match violation {
+            Some(v) => v,
+            None => most_violated(z).violation,
+        };
+        if violation <= FEAS_TOL {
             return status;
         }
         let mut t: Real = 1.0;

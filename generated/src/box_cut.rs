@@ -144,6 +144,81 @@ pub mod box_cut {
         [-0.7753154475159134f64, 0.34962306137441523f64, -0.5259749725969676f64],
         [-0.6742746611682984f64, 0.5004405397767903f64, 0.5430588802830605f64],
     ];
+    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
+    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
+        [
+            1f64,
+            0f64,
+            0.5009206355278023f64,
+            0.09707906056676466f64,
+            0.25279952397119376f64,
+            -0.26877752920562525f64,
+            0.6415043887405185f64,
+            0.5261721063869776f64,
+            -0.6175582582616854f64,
+            -0.9355932558771591f64,
+            0.9624770521246743f64,
+            -0.26078692627482764f64,
+            0.6056884349581073f64,
+            -0.36799837789001427f64,
+            -0.6131753346659798f64,
+            0.6498258315033382f64,
+            0.895799814642813f64,
+            0.20608115311127795f64,
+            -0.8158337046113312f64,
+            -0.4852134822589233f64,
+            -0.7753154475159134f64,
+            -0.6742746611682984f64,
+        ],
+        [
+            0f64,
+            1f64,
+            -0.6036603818762583f64,
+            -0.6677810029192197f64,
+            0.697283585005948f64,
+            0.32716885102304194f64,
+            0.28943006055813175f64,
+            0.8287614590168162f64,
+            -0.7863096615093854f64,
+            0.13297823771427392f64,
+            -0.16448567517352056f64,
+            -0.3000407723361451f64,
+            -0.7283896528319218f64,
+            -0.9230545852252467f64,
+            -0.3169388084798918f64,
+            0.3993508941324394f64,
+            0.10093186857512486f64,
+            -0.3280330604259133f64,
+            -0.5601567224903569f64,
+            0.6414025805449802f64,
+            0.34962306137441523f64,
+            0.5004405397767903f64,
+        ],
+        [
+            0f64,
+            0f64,
+            0.6202198483243121f64,
+            -0.7380001274658938f64,
+            0.6707369102421536f64,
+            0.9059355290054485f64,
+            0.7104240700257629f64,
+            -0.19051865658934647f64,
+            -0.018409613515476684f64,
+            0.3270811028653027f64,
+            -0.2158295317979173f64,
+            0.917586897258269f64,
+            0.3202967895646025f64,
+            0.11201529612051267f64,
+            -0.7235784688868308f64,
+            -0.64671883540424f64,
+            0.4328457577380604f64,
+            0.9219136996486901f64,
+            0.14366562800131627f64,
+            -0.5942815883942644f64,
+            -0.5259749725969676f64,
+            0.5430588802830605f64,
+        ],
+    ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
         35f64,
@@ -168,6 +243,31 @@ pub mod box_cut {
         52.31169324348152f64,
         48.2901506774561f64,
         49.331703544071075f64,
+    ];
+    /// `-OFFSETS`, the start of the row scan.
+    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
+        -35f64,
+        -35f64,
+        -22.420412644807072f64,
+        -43.753999652938035f64,
+        -35.30905391705881f64,
+        -24.735568476822806f64,
+        -26.28216806113298f64,
+        -27.520501906267643f64,
+        -28.607658645045177f64,
+        -52.2646978378348f64,
+        -41.311944025416096f64,
+        -30.322797166214997f64,
+        -32.29794007233012f64,
+        -30.250300793572368f64,
+        -27.809355391001134f64,
+        -26.248005442809305f64,
+        -30.09431416830668f64,
+        -27.06015466518302f64,
+        -28.320772536346794f64,
+        -52.31169324348152f64,
+        -48.2901506774561f64,
+        -49.331703544071075f64,
     ];
     /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
     pub const SCALE: Real = 52.31169324348152f64;
@@ -239,7 +339,8 @@ pub mod box_cut {
                 }
                 norm = INPUT_LIMIT;
             }
-            if most_violated(&z0).violation <= 0.0 {
+            let first = most_violated(&z0);
+            if first.violation <= 0.0 {
                 self.reset();
                 return Solution {
                     x: *y,
@@ -250,8 +351,15 @@ pub mod box_cut {
             let tol = TOL_REL * (SCALE + norm);
             let loose = tol + TOL_DEP * (SCALE + norm);
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
-            let (status, iterations) = dual_active_set(&mut ws, &mut z, tol, loose);
-            let status = make_feasible(&mut z, status);
+            let known = if ws.len == 0 { Some(first) } else { None };
+            let (status, iterations, last) = dual_active_set(
+                &mut ws,
+                &mut z,
+                tol,
+                loose,
+                known,
+            );
+            let status = make_feasible(&mut z, status, last);
             if status == Status::Solved {
                 self.active = ws.index;
                 self.n_active = ws.len;
@@ -293,36 +401,30 @@ pub mod box_cut {
         }
     }
     /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy)]
     struct Violation {
         /// Row index.
         index: usize,
-        /// Its normal.
-        normal: [Real; N_VARS],
-        /// Its offset.
-        offset: Real,
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
     /// Finds the most violated row at `z`.
     fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut best = Violation {
-            index: 0,
-            normal: [0.0; N_VARS],
-            offset: 0.0,
-            violation: Real::NEG_INFINITY,
-        };
-        for (index, (normal, offset)) in NORMALS.iter().zip(&OFFSETS).enumerate() {
-            let violation = dot(normal, z) - offset;
-            if violation > best.violation {
-                best = Violation {
-                    index,
-                    normal: *normal,
-                    offset: *offset,
-                    violation,
-                };
+        let mut violations = NEG_OFFSETS;
+        for (column, zk) in NORMALS_T.iter().zip(z) {
+            for (v, a) in violations.iter_mut().zip(column) {
+                *v += a * zk;
             }
         }
-        best
+        let mut largest = Real::NEG_INFINITY;
+        for v in &violations {
+            largest = if *v > largest { *v } else { largest };
+        }
+        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
+        Violation {
+            index,
+            violation: largest,
+        }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
@@ -426,12 +528,13 @@ pub mod box_cut {
             let dd = dot(&d, &d);
             dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
-        /// Removes the row at position `pos` and rebuilds the basis.
+        /// Removes the row at position `pos`. The basis of the rows before it stays; the
+        /// rows after it are added again.
         fn remove(&mut self, pos: usize) {
             let old = *self;
-            *self = WorkingSet::EMPTY;
+            self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
-                if i < old.len && i != pos {
+                if i > pos && i < old.len {
                     self.try_add(
                         old.index[i],
                         &old.normal[i],
@@ -504,28 +607,42 @@ pub mod box_cut {
         (WorkingSet::EMPTY, *z0)
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    ///
+    /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         tol: Real,
         loose: Real,
-    ) -> (Status, u32) {
+        known: Option<Violation>,
+    ) -> (Status, u32, Option<Real>) {
         let mut iterations: u32 = 0;
+        let mut known = known;
         while iterations < MAX_ITERATIONS {
-            let add = most_violated(z);
-            if add.violation <= tol || add.violation.is_nan() {
-                return (Status::Solved, iterations);
+            let add = match known.take() {
+                Some(scan) => scan,
+                None => most_violated(z),
+            };
+            if add.violation <= tol {
+                return (Status::Solved, iterations, Some(add.violation));
             }
+            let (Some(normal), Some(offset)) = (
+                NORMALS.get(add.index),
+                OFFSETS.get(add.index),
+            ) else {
+                return (Status::NumericalError, iterations, None);
+            };
             let mut u: Real = 0.0;
             loop {
                 iterations += 1;
-                let (d, h) = ws.split(&add.normal);
+                let (d, h) = ws.split(normal);
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
-                let violation = dot(&add.normal, z) - add.offset;
+                let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                 if dependent && violation <= loose {
-                    return (Status::Solved, iterations);
+                    return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };
                 let mut partial = Real::INFINITY;
@@ -541,7 +658,7 @@ pub mod box_cut {
                 }
                 let t = if full <= partial { full } else { partial };
                 if !t.is_finite() {
-                    return (Status::NumericalError, iterations);
+                    return (Status::NumericalError, iterations, None);
                 }
                 axpy(z, -t, &d);
                 for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
@@ -549,8 +666,8 @@ pub mod box_cut {
                 }
                 u += t;
                 if full <= partial {
-                    if !ws.push(add.index, &add.normal, add.offset, u, (&d, dd, &h)) {
-                        return (Status::NumericalError, iterations);
+                    if !ws.push(add.index, normal, *offset, u, (&d, dd, &h)) {
+                        return (Status::NumericalError, iterations, None);
                     }
                     break;
                 }
@@ -558,21 +675,29 @@ pub mod box_cut {
                     ws.remove(pos);
                 }
                 if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations);
+                    return (Status::MaxIterations, iterations, None);
                 }
             }
         }
-        (Status::MaxIterations, iterations)
+        (Status::MaxIterations, iterations, None)
     }
     /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
     /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails.
-    fn make_feasible(z: &mut [Real; N_VARS], status: Status) -> Status {
+    /// that fails. `violation` is the largest row violation at `z`, if known.
+    fn make_feasible(
+        z: &mut [Real; N_VARS],
+        status: Status,
+        violation: Option<Real>,
+    ) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
             *z = [0.0; N_VARS];
             return Status::NumericalError;
         }
-        if most_violated(z).violation <= FEAS_TOL {
+        let violation = match violation {
+            Some(v) => v,
+            None => most_violated(z).violation,
+        };
+        if violation <= FEAS_TOL {
             return status;
         }
         let mut t: Real = 1.0;

@@ -162,6 +162,99 @@ pub mod hull28 {
         [-0.5390129434921235f64, -0.8011057716489651f64, -0.26018183906389997f64],
         [-0.5552659161206087f64, -0.8152754561389375f64, -0.16433408962290416f64],
     ];
+    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
+    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
+        [
+            0.7481872351825857f64,
+            -0.47614745392045454f64,
+            -0.4702248867577425f64,
+            0.4417758405010809f64,
+            -0.36822435451726293f64,
+            0.4133406865533941f64,
+            0.4532770598168089f64,
+            -0.4006235981714418f64,
+            0.6103202563915395f64,
+            0.6666962370406736f64,
+            0.6667529163156956f64,
+            -0.31971119995570163f64,
+            -0.4617684236144723f64,
+            -0.09119033232770558f64,
+            -0.4993911390596856f64,
+            -0.15566620656150276f64,
+            -0.32036453634911966f64,
+            -0.2316225690585531f64,
+            -0.2425542153744741f64,
+            -0.39333067013138323f64,
+            -0.6444978583149172f64,
+            -0.825735932640416f64,
+            -0.8267900773691288f64,
+            -0.5973765261893457f64,
+            -0.9775592835474101f64,
+            -0.9790450686309253f64,
+            -0.5390129434921235f64,
+            -0.5552659161206087f64,
+        ],
+        [
+            -0.3051410827405571f64,
+            0.31838463470425427f64,
+            0.2885566907343751f64,
+            0.2596624971501722f64,
+            0.6653794904328824f64,
+            0.7626879794593969f64,
+            0.2087777965338868f64,
+            -0.2262545332957706f64,
+            -0.7637886249374435f64,
+            -0.6987389227161602f64,
+            -0.7002335565784076f64,
+            -0.6532056471889712f64,
+            0.7870874448235216f64,
+            -0.9541664530619709f64,
+            -0.5728068338726185f64,
+            -0.4447724973586435f64,
+            -0.6335158733723909f64,
+            0.6127413785770052f64,
+            0.6217381798685172f64,
+            0.2613316020903641f64,
+            -0.2579153926786882f64,
+            -0.07963525607669851f64,
+            0.08413520858929159f64,
+            -0.8006054880054143f64,
+            -0.09933483137553197f64,
+            -0.1505866230843515f64,
+            -0.8011057716489651f64,
+            -0.8152754561389375f64,
+        ],
+        [
+            0.5891559901535066f64,
+            0.8197041091206674f64,
+            0.8340405218609552f64,
+            -0.8587255058068908f64,
+            0.6493696624047224f64,
+            0.4974500204319136f64,
+            -0.8665747161775978f64,
+            0.8878680187681502f64,
+            0.21008598490697755f64,
+            0.25938397289976467f64,
+            0.2551734994588372f64,
+            -0.6863724434323705f64,
+            0.40897833335494116f64,
+            0.2850450896631974f64,
+            0.6500006317669978f64,
+            -0.8820121641610772f64,
+            -0.704289856547026f64,
+            -0.7555785786285019f64,
+            -0.7447208123168417f64,
+            -0.881474207043451f64,
+            -0.719793137538059f64,
+            -0.5584070160161502f64,
+            -0.5561829147318231f64,
+            -0.04660620702827537f64,
+            0.1857698533828055f64,
+            -0.1370927515863553f64,
+            -0.26018183906389997f64,
+            -0.16433408962290416f64,
+        ],
+    ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833924197259023f64,
@@ -192,6 +285,37 @@ pub mod hull28 {
         37.985493055997885f64,
         31.757111706304613f64,
         32.35307905918979f64,
+    ];
+    /// `-OFFSETS`, the start of the row scan.
+    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
+        -26.833924197259023f64,
+        -15.944647647240782f64,
+        -16.304731289184375f64,
+        -18.392427482245953f64,
+        -14.516729348635709f64,
+        -23.425284755436934f64,
+        -18.368448461268233f64,
+        -22.556503447004495f64,
+        -21.409797074098446f64,
+        -19.749600907854102f64,
+        -19.733360225302697f64,
+        -25.044207551817692f64,
+        -20.073922444598683f64,
+        -33.41256500659797f64,
+        -30.260759589013713f64,
+        -26.204765692982676f64,
+        -24.936601956238633f64,
+        -25.461721197026474f64,
+        -25.60695431926023f64,
+        -30.669149895814783f64,
+        -31.664143595079338f64,
+        -34.615082721407674f64,
+        -35.53021811563835f64,
+        -33.42120900889182f64,
+        -36.512116448510895f64,
+        -37.985493055997885f64,
+        -31.757111706304613f64,
+        -32.35307905918979f64,
     ];
     /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
     pub const SCALE: Real = 37.985493055997885f64;
@@ -263,7 +387,8 @@ pub mod hull28 {
                 }
                 norm = INPUT_LIMIT;
             }
-            if most_violated(&z0).violation <= 0.0 {
+            let first = most_violated(&z0);
+            if first.violation <= 0.0 {
                 self.reset();
                 return Solution {
                     x: *y,
@@ -274,8 +399,15 @@ pub mod hull28 {
             let tol = TOL_REL * (SCALE + norm);
             let loose = tol + TOL_DEP * (SCALE + norm);
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
-            let (status, iterations) = dual_active_set(&mut ws, &mut z, tol, loose);
-            let status = make_feasible(&mut z, status);
+            let known = if ws.len == 0 { Some(first) } else { None };
+            let (status, iterations, last) = dual_active_set(
+                &mut ws,
+                &mut z,
+                tol,
+                loose,
+                known,
+            );
+            let status = make_feasible(&mut z, status, last);
             if status == Status::Solved {
                 self.active = ws.index;
                 self.n_active = ws.len;
@@ -317,36 +449,30 @@ pub mod hull28 {
         }
     }
     /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy)]
     struct Violation {
         /// Row index.
         index: usize,
-        /// Its normal.
-        normal: [Real; N_VARS],
-        /// Its offset.
-        offset: Real,
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
     /// Finds the most violated row at `z`.
     fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut best = Violation {
-            index: 0,
-            normal: [0.0; N_VARS],
-            offset: 0.0,
-            violation: Real::NEG_INFINITY,
-        };
-        for (index, (normal, offset)) in NORMALS.iter().zip(&OFFSETS).enumerate() {
-            let violation = dot(normal, z) - offset;
-            if violation > best.violation {
-                best = Violation {
-                    index,
-                    normal: *normal,
-                    offset: *offset,
-                    violation,
-                };
+        let mut violations = NEG_OFFSETS;
+        for (column, zk) in NORMALS_T.iter().zip(z) {
+            for (v, a) in violations.iter_mut().zip(column) {
+                *v += a * zk;
             }
         }
-        best
+        let mut largest = Real::NEG_INFINITY;
+        for v in &violations {
+            largest = if *v > largest { *v } else { largest };
+        }
+        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
+        Violation {
+            index,
+            violation: largest,
+        }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
@@ -450,12 +576,13 @@ pub mod hull28 {
             let dd = dot(&d, &d);
             dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
-        /// Removes the row at position `pos` and rebuilds the basis.
+        /// Removes the row at position `pos`. The basis of the rows before it stays; the
+        /// rows after it are added again.
         fn remove(&mut self, pos: usize) {
             let old = *self;
-            *self = WorkingSet::EMPTY;
+            self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
-                if i < old.len && i != pos {
+                if i > pos && i < old.len {
                     self.try_add(
                         old.index[i],
                         &old.normal[i],
@@ -528,28 +655,42 @@ pub mod hull28 {
         (WorkingSet::EMPTY, *z0)
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    ///
+    /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         tol: Real,
         loose: Real,
-    ) -> (Status, u32) {
+        known: Option<Violation>,
+    ) -> (Status, u32, Option<Real>) {
         let mut iterations: u32 = 0;
+        let mut known = known;
         while iterations < MAX_ITERATIONS {
-            let add = most_violated(z);
-            if add.violation <= tol || add.violation.is_nan() {
-                return (Status::Solved, iterations);
+            let add = match known.take() {
+                Some(scan) => scan,
+                None => most_violated(z),
+            };
+            if add.violation <= tol {
+                return (Status::Solved, iterations, Some(add.violation));
             }
+            let (Some(normal), Some(offset)) = (
+                NORMALS.get(add.index),
+                OFFSETS.get(add.index),
+            ) else {
+                return (Status::NumericalError, iterations, None);
+            };
             let mut u: Real = 0.0;
             loop {
                 iterations += 1;
-                let (d, h) = ws.split(&add.normal);
+                let (d, h) = ws.split(normal);
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
-                let violation = dot(&add.normal, z) - add.offset;
+                let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                 if dependent && violation <= loose {
-                    return (Status::Solved, iterations);
+                    return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };
                 let mut partial = Real::INFINITY;
@@ -565,7 +706,7 @@ pub mod hull28 {
                 }
                 let t = if full <= partial { full } else { partial };
                 if !t.is_finite() {
-                    return (Status::NumericalError, iterations);
+                    return (Status::NumericalError, iterations, None);
                 }
                 axpy(z, -t, &d);
                 for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
@@ -573,8 +714,8 @@ pub mod hull28 {
                 }
                 u += t;
                 if full <= partial {
-                    if !ws.push(add.index, &add.normal, add.offset, u, (&d, dd, &h)) {
-                        return (Status::NumericalError, iterations);
+                    if !ws.push(add.index, normal, *offset, u, (&d, dd, &h)) {
+                        return (Status::NumericalError, iterations, None);
                     }
                     break;
                 }
@@ -582,21 +723,29 @@ pub mod hull28 {
                     ws.remove(pos);
                 }
                 if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations);
+                    return (Status::MaxIterations, iterations, None);
                 }
             }
         }
-        (Status::MaxIterations, iterations)
+        (Status::MaxIterations, iterations, None)
     }
     /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
     /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails.
-    fn make_feasible(z: &mut [Real; N_VARS], status: Status) -> Status {
+    /// that fails. `violation` is the largest row violation at `z`, if known.
+    fn make_feasible(
+        z: &mut [Real; N_VARS],
+        status: Status,
+        violation: Option<Real>,
+    ) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
             *z = [0.0; N_VARS];
             return Status::NumericalError;
         }
-        if most_violated(z).violation <= FEAS_TOL {
+        let violation = match violation {
+            Some(v) => v,
+            None => most_violated(z).violation,
+        };
+        if violation <= FEAS_TOL {
             return status;
         }
         let mut t: Real = 1.0;

@@ -162,6 +162,99 @@ pub mod hull28_f32 {
         [-0.53901297f32, -0.8011058f32, -0.26018184f32],
         [-0.5552659f32, -0.81527543f32, -0.16433409f32],
     ];
+    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
+    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
+        [
+            0.74818724f32,
+            -0.47614744f32,
+            -0.4702249f32,
+            0.44177583f32,
+            -0.36822435f32,
+            0.4133407f32,
+            0.45327705f32,
+            -0.4006236f32,
+            0.61032027f32,
+            0.66669625f32,
+            0.66675293f32,
+            -0.3197112f32,
+            -0.46176842f32,
+            -0.09119033f32,
+            -0.49939114f32,
+            -0.1556662f32,
+            -0.32036453f32,
+            -0.23162256f32,
+            -0.24255422f32,
+            -0.39333066f32,
+            -0.6444979f32,
+            -0.8257359f32,
+            -0.8267901f32,
+            -0.5973765f32,
+            -0.97755927f32,
+            -0.9790451f32,
+            -0.53901297f32,
+            -0.5552659f32,
+        ],
+        [
+            -0.3051411f32,
+            0.31838465f32,
+            0.2885567f32,
+            0.2596625f32,
+            0.66537946f32,
+            0.762688f32,
+            0.2087778f32,
+            -0.22625454f32,
+            -0.76378864f32,
+            -0.69873893f32,
+            -0.7002336f32,
+            -0.65320563f32,
+            0.78708744f32,
+            -0.9541665f32,
+            -0.57280684f32,
+            -0.4447725f32,
+            -0.6335159f32,
+            0.61274135f32,
+            0.6217382f32,
+            0.2613316f32,
+            -0.2579154f32,
+            -0.079635255f32,
+            0.08413521f32,
+            -0.8006055f32,
+            -0.09933483f32,
+            -0.15058662f32,
+            -0.8011058f32,
+            -0.81527543f32,
+        ],
+        [
+            0.589156f32,
+            0.8197041f32,
+            0.8340405f32,
+            -0.8587255f32,
+            0.64936966f32,
+            0.49745002f32,
+            -0.8665747f32,
+            0.88786805f32,
+            0.21008599f32,
+            0.25938398f32,
+            0.2551735f32,
+            -0.68637246f32,
+            0.40897834f32,
+            0.2850451f32,
+            0.65000063f32,
+            -0.8820122f32,
+            -0.70428985f32,
+            -0.7555786f32,
+            -0.7447208f32,
+            -0.8814742f32,
+            -0.71979314f32,
+            -0.558407f32,
+            -0.5561829f32,
+            -0.046606205f32,
+            0.18576986f32,
+            -0.13709275f32,
+            -0.26018184f32,
+            -0.16433409f32,
+        ],
+    ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833923f32,
@@ -192,6 +285,37 @@ pub mod hull28_f32 {
         37.985493f32,
         31.757113f32,
         32.35308f32,
+    ];
+    /// `-OFFSETS`, the start of the row scan.
+    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
+        -26.833923f32,
+        -15.944648f32,
+        -16.304731f32,
+        -18.392427f32,
+        -14.516729f32,
+        -23.425285f32,
+        -18.368448f32,
+        -22.556503f32,
+        -21.409798f32,
+        -19.749601f32,
+        -19.73336f32,
+        -25.044207f32,
+        -20.073923f32,
+        -33.412563f32,
+        -30.26076f32,
+        -26.204765f32,
+        -24.936602f32,
+        -25.461721f32,
+        -25.606955f32,
+        -30.66915f32,
+        -31.664145f32,
+        -34.61508f32,
+        -35.530216f32,
+        -33.421207f32,
+        -36.512115f32,
+        -37.985493f32,
+        -31.757113f32,
+        -32.35308f32,
     ];
     /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
     pub const SCALE: Real = 37.985493f32;
@@ -263,7 +387,8 @@ pub mod hull28_f32 {
                 }
                 norm = INPUT_LIMIT;
             }
-            if most_violated(&z0).violation <= 0.0 {
+            let first = most_violated(&z0);
+            if first.violation <= 0.0 {
                 self.reset();
                 return Solution {
                     x: *y,
@@ -274,8 +399,15 @@ pub mod hull28_f32 {
             let tol = TOL_REL * (SCALE + norm);
             let loose = tol + TOL_DEP * (SCALE + norm);
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
-            let (status, iterations) = dual_active_set(&mut ws, &mut z, tol, loose);
-            let status = make_feasible(&mut z, status);
+            let known = if ws.len == 0 { Some(first) } else { None };
+            let (status, iterations, last) = dual_active_set(
+                &mut ws,
+                &mut z,
+                tol,
+                loose,
+                known,
+            );
+            let status = make_feasible(&mut z, status, last);
             if status == Status::Solved {
                 self.active = ws.index;
                 self.n_active = ws.len;
@@ -317,36 +449,30 @@ pub mod hull28_f32 {
         }
     }
     /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy)]
     struct Violation {
         /// Row index.
         index: usize,
-        /// Its normal.
-        normal: [Real; N_VARS],
-        /// Its offset.
-        offset: Real,
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
     /// Finds the most violated row at `z`.
     fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut best = Violation {
-            index: 0,
-            normal: [0.0; N_VARS],
-            offset: 0.0,
-            violation: Real::NEG_INFINITY,
-        };
-        for (index, (normal, offset)) in NORMALS.iter().zip(&OFFSETS).enumerate() {
-            let violation = dot(normal, z) - offset;
-            if violation > best.violation {
-                best = Violation {
-                    index,
-                    normal: *normal,
-                    offset: *offset,
-                    violation,
-                };
+        let mut violations = NEG_OFFSETS;
+        for (column, zk) in NORMALS_T.iter().zip(z) {
+            for (v, a) in violations.iter_mut().zip(column) {
+                *v += a * zk;
             }
         }
-        best
+        let mut largest = Real::NEG_INFINITY;
+        for v in &violations {
+            largest = if *v > largest { *v } else { largest };
+        }
+        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
+        Violation {
+            index,
+            violation: largest,
+        }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
@@ -450,12 +576,13 @@ pub mod hull28_f32 {
             let dd = dot(&d, &d);
             dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
-        /// Removes the row at position `pos` and rebuilds the basis.
+        /// Removes the row at position `pos`. The basis of the rows before it stays; the
+        /// rows after it are added again.
         fn remove(&mut self, pos: usize) {
             let old = *self;
-            *self = WorkingSet::EMPTY;
+            self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
-                if i < old.len && i != pos {
+                if i > pos && i < old.len {
                     self.try_add(
                         old.index[i],
                         &old.normal[i],
@@ -528,28 +655,42 @@ pub mod hull28_f32 {
         (WorkingSet::EMPTY, *z0)
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    ///
+    /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         tol: Real,
         loose: Real,
-    ) -> (Status, u32) {
+        known: Option<Violation>,
+    ) -> (Status, u32, Option<Real>) {
         let mut iterations: u32 = 0;
+        let mut known = known;
         while iterations < MAX_ITERATIONS {
-            let add = most_violated(z);
-            if add.violation <= tol || add.violation.is_nan() {
-                return (Status::Solved, iterations);
+            let add = match known.take() {
+                Some(scan) => scan,
+                None => most_violated(z),
+            };
+            if add.violation <= tol {
+                return (Status::Solved, iterations, Some(add.violation));
             }
+            let (Some(normal), Some(offset)) = (
+                NORMALS.get(add.index),
+                OFFSETS.get(add.index),
+            ) else {
+                return (Status::NumericalError, iterations, None);
+            };
             let mut u: Real = 0.0;
             loop {
                 iterations += 1;
-                let (d, h) = ws.split(&add.normal);
+                let (d, h) = ws.split(normal);
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
-                let violation = dot(&add.normal, z) - add.offset;
+                let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                 if dependent && violation <= loose {
-                    return (Status::Solved, iterations);
+                    return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };
                 let mut partial = Real::INFINITY;
@@ -565,7 +706,7 @@ pub mod hull28_f32 {
                 }
                 let t = if full <= partial { full } else { partial };
                 if !t.is_finite() {
-                    return (Status::NumericalError, iterations);
+                    return (Status::NumericalError, iterations, None);
                 }
                 axpy(z, -t, &d);
                 for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
@@ -573,8 +714,8 @@ pub mod hull28_f32 {
                 }
                 u += t;
                 if full <= partial {
-                    if !ws.push(add.index, &add.normal, add.offset, u, (&d, dd, &h)) {
-                        return (Status::NumericalError, iterations);
+                    if !ws.push(add.index, normal, *offset, u, (&d, dd, &h)) {
+                        return (Status::NumericalError, iterations, None);
                     }
                     break;
                 }
@@ -582,21 +723,29 @@ pub mod hull28_f32 {
                     ws.remove(pos);
                 }
                 if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations);
+                    return (Status::MaxIterations, iterations, None);
                 }
             }
         }
-        (Status::MaxIterations, iterations)
+        (Status::MaxIterations, iterations, None)
     }
     /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
     /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails.
-    fn make_feasible(z: &mut [Real; N_VARS], status: Status) -> Status {
+    /// that fails. `violation` is the largest row violation at `z`, if known.
+    fn make_feasible(
+        z: &mut [Real; N_VARS],
+        status: Status,
+        violation: Option<Real>,
+    ) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
             *z = [0.0; N_VARS];
             return Status::NumericalError;
         }
-        if most_violated(z).violation <= FEAS_TOL {
+        let violation = match violation {
+            Some(v) => v,
+            None => most_violated(z).violation,
+        };
+        if violation <= FEAS_TOL {
             return status;
         }
         let mut t: Real = 1.0;

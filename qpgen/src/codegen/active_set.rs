@@ -38,7 +38,13 @@ pub(super) fn contract_doc(data: &SolverData) -> Vec<String> {
 pub(super) fn solver(data: &SolverData) -> TokenStream {
     let s = data.scalar;
     let normals = matrix(s, &data.normals);
+    let columns: Vec<Vec<f64>> = (0..data.n)
+        .map(|k| data.normals.iter().map(|row| row[k]).collect())
+        .collect();
+    let normals_t = matrix(s, &columns);
     let offsets = vector(s, &data.offsets);
+    let neg: Vec<f64> = data.offsets.iter().map(|v| -v).collect();
+    let neg_offsets = vector(s, &neg);
     let scale = lit(s, data.scale);
     let tol_rel = lit(s, data.tol_rel);
     let tol_dep_sq = lit(s, data.tol_dep * data.tol_dep);
@@ -96,8 +102,12 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     quote! {
         /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
         const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = #normals;
+        /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
+        const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = #normals_t;
         /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
         const OFFSETS: [Real; N_CONSTRAINTS] = #offsets;
+        /// `-OFFSETS`, the start of the row scan.
+        const NEG_OFFSETS: [Real; N_CONSTRAINTS] = #neg_offsets;
         #weight_consts
         /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
         pub const SCALE: Real = #scale;
@@ -166,15 +176,18 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     }
                     norm = INPUT_LIMIT;
                 }
-                if most_violated(&z0).violation <= 0.0 {
+                let first = most_violated(&z0);
+                if first.violation <= 0.0 {
                     self.reset();
                     return Solution { x: *y, status: Status::Inside, iterations: 0 };
                 }
                 let tol = TOL_REL * (SCALE + norm);
                 let loose = tol + TOL_DEP * (SCALE + norm);
                 let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
-                let (status, iterations) = dual_active_set(&mut ws, &mut z, tol, loose);
-                let status = make_feasible(&mut z, status);
+                // From a cold start the first scan is the one just done.
+                let known = if ws.len == 0 { Some(first) } else { None };
+                let (status, iterations, last) = dual_active_set(&mut ws, &mut z, tol, loose, known);
+                let status = make_feasible(&mut z, status, last);
                 if status == Status::Solved {
                     self.active = ws.index;
                     self.n_active = ws.len;
@@ -214,32 +227,29 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         }
 
         /// The most violated row at a point (the first one on ties).
+        #[derive(Clone, Copy)]
         struct Violation {
             /// Row index.
             index: usize,
-            /// Its normal.
-            normal: [Real; N_VARS],
-            /// Its offset.
-            offset: Real,
             /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
             violation: Real,
         }
 
         /// Finds the most violated row at `z`.
         fn most_violated(z: &[Real; N_VARS]) -> Violation {
-            let mut best = Violation {
-                index: 0,
-                normal: [0.0; N_VARS],
-                offset: 0.0,
-                violation: Real::NEG_INFINITY,
-            };
-            for (index, (normal, offset)) in NORMALS.iter().zip(&OFFSETS).enumerate() {
-                let violation = dot(normal, z) - offset;
-                if violation > best.violation {
-                    best = Violation { index, normal: *normal, offset: *offset, violation };
+            // Both loops run over all rows without branches, so they vectorise.
+            let mut violations = NEG_OFFSETS;
+            for (column, zk) in NORMALS_T.iter().zip(z) {
+                for (v, a) in violations.iter_mut().zip(column) {
+                    *v += a * zk;
                 }
             }
-            best
+            let mut largest = Real::NEG_INFINITY;
+            for v in &violations {
+                largest = if *v > largest { *v } else { largest };
+            }
+            let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
+            Violation { index, violation: largest }
         }
 
         /// Linearly independent working rows with their multipliers and an orthogonal basis
@@ -333,12 +343,13 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
             }
 
-            /// Removes the row at position `pos` and rebuilds the basis.
+            /// Removes the row at position `pos`. The basis of the rows before it stays; the
+            /// rows after it are added again.
             fn remove(&mut self, pos: usize) {
                 let old = *self;
-                *self = WorkingSet::EMPTY;
+                self.len = if pos < old.len { pos } else { old.len };
                 for i in 0..N_VARS {
-                    if i < old.len && i != pos {
+                    if i > pos && i < old.len {
                         self.try_add(old.index[i], &old.normal[i], old.offset[i], old.lambda[i]);
                     }
                 }
@@ -403,26 +414,37 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         }
 
         /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
-        fn dual_active_set(ws: &mut WorkingSet, z: &mut [Real; N_VARS], tol: Real, loose: Real) -> (Status, u32) {
+        ///
+        /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+        /// count and the largest row violation at the returned `z`, if known.
+        fn dual_active_set(ws: &mut WorkingSet, z: &mut [Real; N_VARS], tol: Real, loose: Real, known: Option<Violation>) -> (Status, u32, Option<Real>) {
             let mut iterations: u32 = 0;
+            let mut known = known;
             while iterations < MAX_ITERATIONS {
-                let add = most_violated(z);
-                if add.violation <= tol || add.violation.is_nan() {
-                    return (Status::Solved, iterations);
+                let add = match known.take() {
+                    Some(scan) => scan,
+                    None => most_violated(z),
+                };
+                if add.violation <= tol {
+                    return (Status::Solved, iterations, Some(add.violation));
                 }
+                let (Some(normal), Some(offset)) = (NORMALS.get(add.index), OFFSETS.get(add.index)) else {
+                    // NaN: no row compared.
+                    return (Status::NumericalError, iterations, None);
+                };
                 // Multiplier of the row being added.
                 let mut u: Real = 0.0;
                 loop {
                     iterations += 1;
-                    let (d, h) = ws.split(&add.normal);
+                    let (d, h) = ws.split(normal);
                     let r = ws.back_substitute(&h);
                     let dd = dot(&d, &d);
-                    let violation = dot(&add.normal, z) - add.offset;
+                    let violation = dot(normal, z) - offset;
                     let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                     if dependent && violation <= loose {
                         // Parallel to the working rows and violated only at rounding level:
                         // adding it could only swap rows back and forth.
-                        return (Status::Solved, iterations);
+                        return (Status::Solved, iterations, None);
                     }
                     let full = if dependent { Real::INFINITY } else { violation / dd };
                     // Ratio test: the first working row whose multiplier reaches zero.
@@ -440,7 +462,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     let t = if full <= partial { full } else { partial };
                     if !t.is_finite() {
                         // No step: the rows are inconsistent (rounding), or a NaN appeared.
-                        return (Status::NumericalError, iterations);
+                        return (Status::NumericalError, iterations, None);
                     }
                     axpy(z, -t, &d);
                     for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
@@ -448,8 +470,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     }
                     u += t;
                     if full <= partial {
-                        if !ws.push(add.index, &add.normal, add.offset, u, (&d, dd, &h)) {
-                            return (Status::NumericalError, iterations);
+                        if !ws.push(add.index, normal, *offset, u, (&d, dd, &h)) {
+                            return (Status::NumericalError, iterations, None);
                         }
                         break;
                     }
@@ -457,22 +479,26 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                         ws.remove(pos);
                     }
                     if iterations >= MAX_ITERATIONS {
-                        return (Status::MaxIterations, iterations);
+                        return (Status::MaxIterations, iterations, None);
                     }
                 }
             }
-            (Status::MaxIterations, iterations)
+            (Status::MaxIterations, iterations, None)
         }
 
         /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
         /// back along the segment to the safe point, and replaced by the safe point when even
-        /// that fails.
-        fn make_feasible(z: &mut [Real; N_VARS], status: Status) -> Status {
+        /// that fails. `violation` is the largest row violation at `z`, if known.
+        fn make_feasible(z: &mut [Real; N_VARS], status: Status, violation: Option<Real>) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
             }
-            if most_violated(z).violation <= FEAS_TOL {
+            let violation = match violation {
+                Some(v) => v,
+                None => most_violated(z).violation,
+            };
+            if violation <= FEAS_TOL {
                 return status;
             }
             let mut t: Real = 1.0;

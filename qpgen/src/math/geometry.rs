@@ -49,11 +49,14 @@ const PIVOT_REL: f64 = 1e-10;
 /// Points closer than `1e-12` times the bounding-box diameter are merged; points within
 /// `1e-10` times the diameter of a facet's plane lie on that facet.
 ///
-/// The hull is computed by gift wrapping: one facet is found by rotating a supporting plane,
-/// then each facet's ridges (the facets of its own point set, found recursively one dimension
-/// lower) are rotated about to reach the neighbouring facets. The work is output-sensitive,
-/// roughly `O(#points * n * #ridges)` at the top level plus the recursive hulls of the facets,
-/// and it handles non-simplicial facets (a cube's square faces) exactly.
+/// The hull is computed by gift wrapping rather than by trying all `n`-subsets of points: one
+/// facet is found by rotating a supporting plane, then the plane of each facet is rotated about
+/// each of its ridges to reach the neighbouring facet. A simplex facet's ridges are its
+/// `(n-1)`-subsets; other facets' ridges are the facets of their own point sets, found
+/// recursively one dimension lower (each face's hull once, memoised). The work is
+/// output-sensitive, about `3 * #points` point-plane tests (`O(n)` each) per (facet, ridge)
+/// pair plus the recursive hulls, and non-simplicial facets (a cube's squares) come out whole.
+/// For example the 64 vertices of a 6-cube take about 5e5 tests, not `C(64, 6) * 64 = 4.8e9`.
 ///
 /// # Errors
 /// [`HullError::Flat`] when there are fewer than `n + 1` distinct points or they are affinely
@@ -450,8 +453,9 @@ fn initial_facet(points: &[Vec<f64>], ctx: &mut Ctx) -> Result<Facet, HullError>
 /// index of one point of the ridge.
 ///
 /// The ridges' point sets are the facets of the facet's points in coordinates of its plane,
-/// one dimension lower (memoised in `ctx` by point ids); each ridge's normal is then the part
-/// of `ridge point - facet centroid` orthogonal to `normal` and to the ridge's own directions.
+/// one dimension lower (memoised in `ctx` by point ids; for a simplex, its subsets of `n - 1`
+/// points); each ridge's normal is then the part of `ridge point - facet centroid` orthogonal
+/// to `normal` and to the ridge's own directions.
 fn facet_ridges(
     points: &[Vec<f64>],
     ids: &[usize],
@@ -462,7 +466,12 @@ fn facet_ridges(
     let n = normal.len();
     let centre = centroid(contact.iter().map(|&j| points[j].as_slice()), n);
     let key: Vec<usize> = contact.iter().map(|&j| ids[j]).collect();
-    let ridge_sets = if let Some(known) = ctx.ridges.get(&key) {
+    let ridge_sets = if key.len() == n {
+        // A simplex (n affinely independent points in an (n-1)-flat): each ridge drops one.
+        (0..n)
+            .map(|k| [&key[..k], &key[k + 1..]].concat())
+            .collect()
+    } else if let Some(known) = ctx.ridges.get(&key) {
         known.clone()
     } else {
         let basis = complement(&[normal.to_vec()], n);
