@@ -30,7 +30,10 @@ wrappers! {
 
 fn main() {
     // Inputs from the environment so that nothing is constant-folded away.
-    let v: f64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(200.0);
+    let v: f64 = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(200.0);
     let mut s64 = hull28::Solver::new();
     let mut s32 = hull28_f32::Solver::new();
     let mut sb = box_cut::Solver::new();

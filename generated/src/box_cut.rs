@@ -12,7 +12,7 @@
 /// For every input, NaN and infinities included, [`Solver::project`] returns a point `x`
 /// that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 1e-12 and `SCALE` = 5.231169324348152e1; inputs farther than 5.231169324348152e13
+/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 52.31169324348152; inputs farther than 523116932434815.2
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -32,8 +32,8 @@ pub mod box_cut {
     /// Constraint normals: row `i` of `A x <= B`, scaled to unit length.
     /// Row `i` of the file's `A` for each row here: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21].
     pub const A: [[Real; N_VARS]; N_CONSTRAINTS] = [
-        [1f64, 0f64, 0f64],
-        [0f64, 1f64, 0f64],
+        [1.0f64, 0.0f64, 0.0f64],
+        [0.0f64, 1.0f64, 0.0f64],
         [0.5009206355278023f64, -0.6036603818762583f64, 0.6202198483243121f64],
         [0.09707906056676466f64, -0.6677810029192197f64, -0.7380001274658938f64],
         [0.2527995239711937f64, 0.6972835850059479f64, 0.6707369102421535f64],
@@ -57,8 +57,8 @@ pub mod box_cut {
     ];
     /// Right-hand sides of `A x <= B`, scaled with their rows.
     pub const B: [Real; N_CONSTRAINTS] = [
-        170f64,
-        170f64,
+        170.0f64,
+        170.0f64,
         92.28022641154766f64,
         -132.92077977253905f64,
         254.11975651166364f64,
@@ -82,10 +82,10 @@ pub mod box_cut {
     ];
     /// A point strictly inside the polytope. It is returned for invalid input, and the
     /// solver works in coordinates centred on it.
-    pub const SAFE_POINT: [Real; N_VARS] = [135f64, 135f64, 135f64];
+    pub const SAFE_POINT: [Real; N_VARS] = [135.0f64, 135.0f64, 135.0f64];
     /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
     /// row by row, evaluated in `Real` arithmetic.
-    pub const FEAS_TOL: Real = 0.0000000005231169324348152f64;
+    pub const FEAS_TOL: Real = 5.231169324348152e-10f64;
     /// What happened in a call to [`Solver::project`].
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {
@@ -121,8 +121,8 @@ pub mod box_cut {
     }
     /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
     const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = [
-        [1f64, 0f64, 0f64],
-        [0f64, 1f64, 0f64],
+        [1.0f64, 0.0f64, 0.0f64],
+        [0.0f64, 1.0f64, 0.0f64],
         [0.5009206355278023f64, -0.6036603818762583f64, 0.6202198483243121f64],
         [0.09707906056676466f64, -0.6677810029192197f64, -0.7380001274658938f64],
         [0.25279952397119376f64, 0.697283585005948f64, 0.6707369102421536f64],
@@ -147,8 +147,8 @@ pub mod box_cut {
     /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
     const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
         [
-            1f64,
-            0f64,
+            1.0f64,
+            0.0f64,
             0.5009206355278023f64,
             0.09707906056676466f64,
             0.25279952397119376f64,
@@ -171,8 +171,8 @@ pub mod box_cut {
             -0.6742746611682984f64,
         ],
         [
-            0f64,
-            1f64,
+            0.0f64,
+            1.0f64,
             -0.6036603818762583f64,
             -0.6677810029192197f64,
             0.697283585005948f64,
@@ -195,8 +195,8 @@ pub mod box_cut {
             0.5004405397767903f64,
         ],
         [
-            0f64,
-            0f64,
+            0.0f64,
+            0.0f64,
             0.6202198483243121f64,
             -0.7380001274658938f64,
             0.6707369102421536f64,
@@ -221,8 +221,8 @@ pub mod box_cut {
     ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
-        35f64,
-        35f64,
+        35.0f64,
+        35.0f64,
         22.420412644807072f64,
         43.753999652938035f64,
         35.30905391705881f64,
@@ -246,8 +246,8 @@ pub mod box_cut {
     ];
     /// `-OFFSETS`, the start of the row scan.
     const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
-        -35f64,
-        -35f64,
+        -35.0f64,
+        -35.0f64,
         -22.420412644807072f64,
         -43.753999652938035f64,
         -35.30905391705881f64,
@@ -272,13 +272,11 @@ pub mod box_cut {
     /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
     pub const SCALE: Real = 52.31169324348152f64;
     /// Relative stopping tolerance on the row violations.
-    pub const TOL_REL: Real = 0.000000000001f64;
-    /// A row whose part orthogonal to the working rows is shorter than this is dependent.
-    const TOL_DEP: Real = 0.0000000001f64;
-    /// Square of [`TOL_DEP`].
-    const TOL_DEP_SQ: Real = 0.000000000000000000010000000000000001f64;
+    pub const TOL_REL: Real = 1e-13f64;
+    /// A row whose part orthogonal to the working rows has a squared length below this (`1e-10` squared) is dependent on them.
+    const TOL_DEP_SQ: Real = 1e-20f64;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
-    pub const INPUT_LIMIT: Real = 52311693243481.52f64;
+    pub const INPUT_LIMIT: Real = 523116932434815.2f64;
     /// Iteration limit of one call.
     pub const MAX_ITERATIONS: u32 = 100u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -349,14 +347,15 @@ pub mod box_cut {
                 };
             }
             let tol = TOL_REL * (SCALE + norm);
-            let loose = tol + TOL_DEP * (SCALE + norm);
+            let reach = 2.0 * (SCALE + norm);
+            let reach_sq = reach * reach;
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
             let known = if ws.len == 0 { Some(first) } else { None };
             let (status, iterations, last) = dual_active_set(
                 &mut ws,
                 &mut z,
                 tol,
-                loose,
+                reach_sq,
                 known,
             );
             let status = make_feasible(&mut z, status, last);
@@ -608,13 +607,14 @@ pub mod box_cut {
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
-    /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// `reach_sq` bounds the squared distance of the iterates from the rows' intersection
+    /// points; `known` is the scan of `z` if the caller has it. Returns the status, the iteration
     /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         tol: Real,
-        loose: Real,
+        reach_sq: Real,
         known: Option<Violation>,
     ) -> (Status, u32, Option<Real>) {
         let mut iterations: u32 = 0;
@@ -641,7 +641,8 @@ pub mod box_cut {
                 let dd = dot(&d, &d);
                 let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
-                if dependent && violation <= loose {
+                let excess = violation - tol;
+                if dependent && (excess <= 0.0 || excess * excess <= dd * reach_sq) {
                     return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };

@@ -12,7 +12,7 @@
 /// For every input, NaN and infinities included, [`Solver::project`] returns a point `x`
 /// that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 1.9999999949504854e-6 and `SCALE` = 3.798549270629883e1; inputs farther than 1.8992746e7
+/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 2.5e-7 and `SCALE` = 37.985493; inputs farther than 151941970.0
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -94,7 +94,7 @@ pub mod hull28_f32 {
     ];
     /// A point strictly inside the polytope. It is returned for invalid input, and the
     /// solver works in coordinates centred on it.
-    pub const SAFE_POINT: [Real; N_VARS] = [135f32, 135f32, 135f32];
+    pub const SAFE_POINT: [Real; N_VARS] = [135.0f32, 135.0f32, 135.0f32];
     /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
     /// row by row, evaluated in `Real` arithmetic.
     pub const FEAS_TOL: Real = 0.00037985493f32;
@@ -320,13 +320,11 @@ pub mod hull28_f32 {
     /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
     pub const SCALE: Real = 37.985493f32;
     /// Relative stopping tolerance on the row violations.
-    pub const TOL_REL: Real = 0.000002f32;
-    /// A row whose part orthogonal to the working rows is shorter than this is dependent.
-    const TOL_DEP: Real = 0.0001f32;
-    /// Square of [`TOL_DEP`].
-    const TOL_DEP_SQ: Real = 0.000000009999999f32;
+    pub const TOL_REL: Real = 2.5e-7f32;
+    /// A row whose part orthogonal to the working rows has a squared length below this (`0.0001` squared) is dependent on them.
+    const TOL_DEP_SQ: Real = 1e-8f32;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
-    pub const INPUT_LIMIT: Real = 18992746f32;
+    pub const INPUT_LIMIT: Real = 151941970.0f32;
     /// Iteration limit of one call.
     pub const MAX_ITERATIONS: u32 = 124u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -397,14 +395,15 @@ pub mod hull28_f32 {
                 };
             }
             let tol = TOL_REL * (SCALE + norm);
-            let loose = tol + TOL_DEP * (SCALE + norm);
+            let reach = 2.0 * (SCALE + norm);
+            let reach_sq = reach * reach;
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
             let known = if ws.len == 0 { Some(first) } else { None };
             let (status, iterations, last) = dual_active_set(
                 &mut ws,
                 &mut z,
                 tol,
-                loose,
+                reach_sq,
                 known,
             );
             let status = make_feasible(&mut z, status, last);
@@ -656,13 +655,14 @@ pub mod hull28_f32 {
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
-    /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// `reach_sq` bounds the squared distance of the iterates from the rows' intersection
+    /// points; `known` is the scan of `z` if the caller has it. Returns the status, the iteration
     /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         tol: Real,
-        loose: Real,
+        reach_sq: Real,
         known: Option<Violation>,
     ) -> (Status, u32, Option<Real>) {
         let mut iterations: u32 = 0;
@@ -689,7 +689,8 @@ pub mod hull28_f32 {
                 let dd = dot(&d, &d);
                 let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
-                if dependent && violation <= loose {
+                let excess = violation - tol;
+                if dependent && (excess <= 0.0 || excess * excess <= dd * reach_sq) {
                     return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };

@@ -76,7 +76,9 @@ impl fmt::Display for ErrorList<'_> {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ValidationError {
     /// `version` is newer than this qpgen understands.
-    #[error("version: format version {found} is not supported (this qpgen reads version {supported})")]
+    #[error(
+        "version: format version {found} is not supported (this qpgen reads version {supported})"
+    )]
     UnsupportedVersion {
         /// The version in the file.
         found: u32,
@@ -170,7 +172,9 @@ pub enum ValidationError {
         value: f64,
     },
     /// The vertex list is too large for the built-in hull computation.
-    #[error("vertices: {count} vertices in {dim} dimensions is too many for the built-in hull ({why})")]
+    #[error(
+        "vertices: {count} vertices in {dim} dimensions is too many for the built-in hull ({why})"
+    )]
     TooManyVertices {
         /// Number of vertices.
         count: usize,

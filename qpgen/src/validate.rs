@@ -57,9 +57,17 @@ pub struct RemovedRow {
 impl std::fmt::Display for RemovedRow {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self.reason {
-            Removal::ZeroRow => write!(f, "A[{}]: all-zero row (0 <= b holds everywhere)", self.index),
+            Removal::ZeroRow => write!(
+                f,
+                "A[{}]: all-zero row (0 <= b holds everywhere)",
+                self.index
+            ),
             Removal::Duplicate { of } => write!(f, "A[{}]: duplicate of A[{of}]", self.index),
-            Removal::Redundant => write!(f, "A[{}]: redundant (implied by the other rows)", self.index),
+            Removal::Redundant => write!(
+                f,
+                "A[{}]: redundant (implied by the other rows)",
+                self.index
+            ),
         }
     }
 }
@@ -302,7 +310,9 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
             }
             for (i, name) in names.iter().enumerate() {
                 if name.trim().is_empty() {
-                    errors.push(ValidationError::BadVariables(format!("variables[{i}] is empty")));
+                    errors.push(ValidationError::BadVariables(format!(
+                        "variables[{i}] is empty"
+                    )));
                 } else if names[..i].contains(name) {
                     errors.push(ValidationError::BadVariables(format!(
                         "variables[{i}] repeats the name {name:?}"
@@ -322,7 +332,13 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         }
     }
     if let Some(p) = &file.interior_point {
-        check_vector(&mut errors, "interior_point", p, dim, "one entry per variable");
+        check_vector(
+            &mut errors,
+            "interior_point",
+            p,
+            dim,
+            "one entry per variable",
+        );
     }
     if !errors.is_empty() {
         return Err(errors);

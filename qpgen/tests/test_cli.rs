@@ -24,7 +24,9 @@ fn bless() -> bool {
 
 /// Compares `actual` with the golden file, printing the first differing lines.
 fn golden(path: &Path, actual: &str) {
-    let expected = std::fs::read_to_string(path).unwrap_or_default().replace("\r\n", "\n");
+    let expected = std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .replace("\r\n", "\n");
     if expected == actual {
         return;
     }
@@ -59,7 +61,11 @@ fn temp_dir(name: &str) -> PathBuf {
 #[test]
 fn help_text_is_pinned() {
     let mut text = String::new();
-    for args in [&["--help"][..], &["generate", "--help"], &["check", "--help"]] {
+    for args in [
+        &["--help"][..],
+        &["generate", "--help"],
+        &["check", "--help"],
+    ] {
         let out = qpgen(args);
         assert!(out.status.success(), "{args:?}");
         text.push_str(&format!("$ qpgen {}\n", args.join(" ")));
@@ -82,12 +88,18 @@ fn every_invalid_file_gives_a_clear_error_and_writes_nothing() {
     let out_dir = temp_dir("invalid");
     let mut report = String::new();
     for file in &files {
-        let rel = format!("tests/fixtures/invalid/{}", file.file_name().unwrap().to_string_lossy());
+        let rel = format!(
+            "tests/fixtures/invalid/{}",
+            file.file_name().unwrap().to_string_lossy()
+        );
         // `check`: exit 1 and one error line naming the file.
         let out = qpgen(&["check", &rel]);
         assert_eq!(out.status.code(), Some(1), "{rel}: check should fail");
         let stderr = String::from_utf8(out.stderr).unwrap();
-        assert!(stderr.starts_with(&format!("error: {rel}")), "{rel}: {stderr}");
+        assert!(
+            stderr.starts_with(&format!("error: {rel}")),
+            "{rel}: {stderr}"
+        );
         assert!(out.stdout.is_empty(), "{rel}: nothing on stdout");
         // Generation: same error, and the output file is not created.
         let target = out_dir.join("solver.rs");
@@ -98,7 +110,11 @@ fn every_invalid_file_gives_a_clear_error_and_writes_nothing() {
         assert!(!target.exists(), "{rel}: no output file on error");
         report.push_str(&stderr);
     }
-    assert_eq!(std::fs::read_dir(&out_dir).unwrap().count(), 0, "no temporary files left");
+    assert_eq!(
+        std::fs::read_dir(&out_dir).unwrap().count(),
+        0,
+        "no temporary files left"
+    );
     golden(&dir.join("expected_errors.txt"), &report);
 }
 
@@ -107,17 +123,30 @@ fn an_existing_output_file_survives_an_error() {
     let dir = temp_dir("survive");
     let target = dir.join("solver.rs");
     std::fs::write(&target, "// previous solver\n").unwrap();
-    let out = qpgen(&["tests/fixtures/invalid/empty.json", "-o", &target.to_string_lossy()]);
+    let out = qpgen(&[
+        "tests/fixtures/invalid/empty.json",
+        "-o",
+        &target.to_string_lossy(),
+    ]);
     assert_eq!(out.status.code(), Some(1));
-    assert_eq!(std::fs::read_to_string(&target).unwrap(), "// previous solver\n");
+    assert_eq!(
+        std::fs::read_to_string(&target).unwrap(),
+        "// previous solver\n"
+    );
 }
 
 #[test]
 fn stdout_and_file_output_match_the_library() {
     let src = "tests/fixtures/valid/triangle_weighted.json";
     let out = qpgen(&[src, "--scalar", "f32", "--module", "tri"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let options = qpgen::Options::default().scalar(qpgen::Scalar::F32).module_name("tri");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let options = qpgen::Options::default()
+        .scalar(qpgen::Scalar::F32)
+        .module_name("tri");
     let lib = qpgen::generate_file(&manifest_dir().join(src), src, None, &options).unwrap();
     assert_eq!(String::from_utf8(out.stdout).unwrap(), lib);
     assert!(lib.contains("pub type Real = f32;"));
@@ -125,15 +154,34 @@ fn stdout_and_file_output_match_the_library() {
     let dir = temp_dir("file");
     let target = dir.join("tri.rs");
     let t = target.to_string_lossy().to_string();
-    assert!(qpgen(&[src, "--scalar", "f32", "--module", "tri", "-o", &t]).status.success());
+    assert!(
+        qpgen(&[src, "--scalar", "f32", "--module", "tri", "-o", &t])
+            .status
+            .success()
+    );
     let written = std::fs::read_to_string(&target).unwrap();
-    assert_eq!(written.lines().skip(2).collect::<Vec<_>>(), lib.lines().skip(2).collect::<Vec<_>>());
+    assert_eq!(
+        written.lines().skip(2).collect::<Vec<_>>(),
+        lib.lines().skip(2).collect::<Vec<_>>()
+    );
     // --check: fresh passes, stale fails with the regenerate command.
-    assert!(qpgen(&[src, "--scalar", "f32", "--module", "tri", "-o", &t, "--check"]).status.success());
-    let stale = qpgen(&[src, "--scalar", "f64", "--module", "tri", "-o", &t, "--check"]);
+    assert!(
+        qpgen(&[src, "--scalar", "f32", "--module", "tri", "-o", &t, "--check"])
+            .status
+            .success()
+    );
+    let stale = qpgen(&[
+        src, "--scalar", "f64", "--module", "tri", "-o", &t, "--check",
+    ]);
     assert_eq!(stale.status.code(), Some(1));
-    assert!(String::from_utf8(stale.stderr).unwrap().contains("is out of date; regenerate it with: qpgen"));
-    assert_eq!(std::fs::read_to_string(&target).unwrap(), written, "--check never writes");
+    assert!(String::from_utf8(stale.stderr)
+        .unwrap()
+        .contains("is out of date; regenerate it with: qpgen"));
+    assert_eq!(
+        std::fs::read_to_string(&target).unwrap(),
+        written,
+        "--check never writes"
+    );
 }
 
 #[test]
@@ -141,26 +189,40 @@ fn golden_generated_solver() {
     let src = "tests/fixtures/valid/triangle_weighted.json";
     let out = qpgen(&[src, "--module", "triangle"]);
     assert!(out.status.success());
-    golden(&manifest_dir().join("tests/fixtures/valid/triangle_weighted.expected.rs"), &String::from_utf8(out.stdout).unwrap());
+    golden(
+        &manifest_dir().join("tests/fixtures/valid/triangle_weighted.expected.rs"),
+        &String::from_utf8(out.stdout).unwrap(),
+    );
 }
 
 #[test]
 fn bad_options_are_rejected() {
-    let out = qpgen(&["tests/fixtures/valid/messy_square.json", "--module", "not an ident"]);
+    let out = qpgen(&[
+        "tests/fixtures/valid/messy_square.json",
+        "--module",
+        "not an ident",
+    ]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8(out.stderr).unwrap().contains("is not a Rust identifier"));
+    assert!(String::from_utf8(out.stderr)
+        .unwrap()
+        .contains("is not a Rust identifier"));
     let out = qpgen(&["tests/fixtures/valid/messy_square.json", "--scalar", "f16"]);
     assert_eq!(out.status.code(), Some(2), "clap usage error");
     let out = qpgen(&["tests/fixtures/does_not_exist.json"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8(out.stderr).unwrap().starts_with("error: tests/fixtures/does_not_exist.json: "));
+    assert!(String::from_utf8(out.stderr)
+        .unwrap()
+        .starts_with("error: tests/fixtures/does_not_exist.json: "));
 }
 
 #[test]
 fn check_reports_removed_rows_and_geometry() {
     let out = qpgen(&["check", "tests/fixtures/valid/messy_square.json"]);
     assert!(out.status.success());
-    golden(&manifest_dir().join("tests/fixtures/valid/messy_square.check.txt"), &String::from_utf8(out.stdout).unwrap());
+    golden(
+        &manifest_dir().join("tests/fixtures/valid/messy_square.check.txt"),
+        &String::from_utf8(out.stdout).unwrap(),
+    );
     let out = qpgen(&["check", "../polytopes/hull28.json"]);
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("n = 3"), "{text}");

@@ -12,7 +12,10 @@ fn validate(text: &str) -> Result<qpgen::Polytope, qpgen::Error> {
 
 #[test]
 fn rows_are_normalised_and_the_tighter_duplicate_is_kept() {
-    let p = validate(r#"{"A": [[2, 0], [0, 1e-6], [-1e6, 0], [0, -1], [4, 0]], "b": [4, 1e-6, 0, 0, 6]}"#).unwrap();
+    let p = validate(
+        r#"{"A": [[2, 0], [0, 1e-6], [-1e6, 0], [0, -1], [4, 0]], "b": [4, 1e-6, 0, 0, 6]}"#,
+    )
+    .unwrap();
     assert_eq!(p.num_rows(), 4);
     // 2 x1 <= 4 is x1 <= 2 and 4 x1 <= 6 is x1 <= 1.5: the tighter row 4 is kept.
     let kept: Vec<usize> = p.rows.iter().map(|r| r.source).collect();
@@ -31,13 +34,18 @@ fn rows_are_normalised_and_the_tighter_duplicate_is_kept() {
 #[test]
 fn vertex_form_equals_inequality_form() {
     let from_v = validate(r#"{"vertices": [[0, 0], [1, 0], [0, 1], [1, 1], [0.5, 0.5]]}"#).unwrap();
-    let from_h = validate(r#"{"A": [[1, 0], [-1, 0], [0, 1], [0, -1]], "b": [1, 0, 1, 0]}"#).unwrap();
+    let from_h =
+        validate(r#"{"A": [[1, 0], [-1, 0], [0, 1], [0, -1]], "b": [1, 0, 1, 0]}"#).unwrap();
     assert!(from_v.from_vertices);
     assert_eq!(from_v.num_rows(), 4);
     assert!((from_v.chebyshev_radius - 0.5).abs() < 1e-8);
     for r in &from_v.rows {
         let same = from_h.rows.iter().any(|h| {
-            h.normal.iter().zip(&r.normal).all(|(a, b)| (a - b).abs() < 1e-12) && (h.offset - r.offset).abs() < 1e-12
+            h.normal
+                .iter()
+                .zip(&r.normal)
+                .all(|(a, b)| (a - b).abs() < 1e-12)
+                && (h.offset - r.offset).abs() < 1e-12
         });
         assert!(same, "{r:?}");
     }
@@ -46,7 +54,8 @@ fn vertex_form_equals_inequality_form() {
 #[test]
 fn weakly_redundant_rows_are_removed() {
     // x1 + x2 <= 2 touches the unit square only at its corner (1, 1).
-    let p = validate(r#"{"A": [[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1]], "b": [1, 0, 1, 0, 2]}"#).unwrap();
+    let p = validate(r#"{"A": [[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1]], "b": [1, 0, 1, 0, 2]}"#)
+        .unwrap();
     assert_eq!(p.num_rows(), 4);
     assert_eq!(p.removed[0].index, 4);
     assert_eq!(p.removed[0].reason, Removal::Redundant);
@@ -54,7 +63,9 @@ fn weakly_redundant_rows_are_removed() {
 
 #[test]
 fn every_error_is_collected_with_its_field() {
-    let err = validate(r#"{"A": [[1, 0], [0, 1, 3], [1, 2]], "b": [1, 2]}"#).unwrap_err().to_string();
+    let err = validate(r#"{"A": [[1, 0], [0, 1, 3], [1, 2]], "b": [1, 2]}"#)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("A[1]: has 3 entries, expected 2"), "{err}");
     assert!(err.contains("b: has 2 entries, expected 3"), "{err}");
 }

@@ -79,7 +79,9 @@ fn main() -> ExitCode {
         (Some(Command::Generate(args)), _) | (None, Some(args)) => generate(&args),
         (Some(Command::Check(args)), _) => check(&args),
         (None, None) => {
-            eprintln!("error: no polytope file given\n\nUsage: qpgen <POLYTOPE> (see qpgen --help)");
+            eprintln!(
+                "error: no polytope file given\n\nUsage: qpgen <POLYTOPE> (see qpgen --help)"
+            );
             return ExitCode::FAILURE;
         }
     };
@@ -128,8 +130,11 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
         Some(path) if args.check => {
             let old = std::fs::read_to_string(path).unwrap_or_default();
             if old.replace("\r\n", "\n") != code {
-                eprintln!("{} is out of date; regenerate it with: {}", path.display(),
-                    qpgen::regenerate_command(&source, output.as_deref(), &options));
+                eprintln!(
+                    "{} is out of date; regenerate it with: {}",
+                    path.display(),
+                    qpgen::regenerate_command(&source, output.as_deref(), &options)
+                );
                 return Ok(ExitCode::FAILURE);
             }
         }
@@ -140,7 +145,10 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
 
 /// Writes to a temporary file beside `path`, then renames it: never a partial output file.
 fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let Some(name) = path.file_name() else {
         bail!("{}: not a file path", path.display());
     };
@@ -162,14 +170,30 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     let file = qpgen::read(&args.polytope)?;
     let poly = qpgen::validate(&file, &args.polytope)?;
     let unit = poly.unit.clone().unwrap_or_default();
-    println!("{}: polytope `{}` is valid", args.polytope.display(), poly.name);
-    println!("  variables       n = {} [{}]{}", poly.dim, poly.variables.join(", "),
-        if unit.is_empty() { String::new() } else { format!(" in {unit}") });
+    println!(
+        "{}: polytope `{}` is valid",
+        args.polytope.display(),
+        poly.name
+    );
+    println!(
+        "  variables       n = {} [{}]{}",
+        poly.dim,
+        poly.variables.join(", "),
+        if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" in {unit}")
+        }
+    );
     println!(
         "  inequalities    m = {} kept of {} {}",
         poly.num_rows(),
         poly.input_rows,
-        if poly.from_vertices { "hull facets" } else { "rows" }
+        if poly.from_vertices {
+            "hull facets"
+        } else {
+            "rows"
+        }
     );
     if poly.removed.is_empty() {
         println!("  rows removed    none");
@@ -193,7 +217,11 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
     );
     for (name, (lo, hi)) in poly.variables.iter().zip(&poly.bounds) {
-        println!("  bounds          {name} in [{:.6}, {:.6}]", lo + 0.0, hi + 0.0);
+        println!(
+            "  bounds          {name} in [{:.6}, {:.6}]",
+            lo + 0.0,
+            hi + 0.0
+        );
     }
     if let Some(w) = &poly.weights {
         println!("  weights         {}", fmt_vec(w));
@@ -211,7 +239,11 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
                 poly.dim
             );
             if let Some(volume) = geometry::volume(&normals, &offsets, &poly.center, &vertices) {
-                let u = if unit.is_empty() { String::new() } else { format!(" {unit}^{}", poly.dim) };
+                let u = if unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {unit}^{}", poly.dim)
+                };
                 let what = ["length ", "area   ", "volume "][poly.dim.clamp(1, 3) - 1];
                 println!("  {what}         {volume:.6e}{u}");
             }

@@ -10,7 +10,7 @@
 use proc_macro2::TokenStream;
 use quote::quote;
 
-use super::{lit, matrix, vector};
+use super::{lit, matrix, show, vector};
 use crate::math::solver_data::SolverData;
 
 /// Doc lines stating the accuracy contract.
@@ -25,8 +25,8 @@ pub(super) fn contract_doc(data: &SolverData) -> Vec<String> {
             .into(),
         " no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of".into(),
         format!(
-            " the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = {:e} and `SCALE` = {:e}; inputs farther than {:e}",
-            data.tol_rel, data.scale, data.input_limit
+            " the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = {} and `SCALE` = {}; inputs farther than {}",
+            show(data.scalar, data.tol_rel), show(data.scalar, data.scale), show(data.scalar, data.input_limit)
         ),
         " are first moved towards the safe point to that distance (the stated accuracy already exceeds".into(),
         " the polytope's size there).".into(),
@@ -47,8 +47,12 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let neg_offsets = vector(s, &neg);
     let scale = lit(s, data.scale);
     let tol_rel = lit(s, data.tol_rel);
-    let tol_dep_sq = lit(s, data.tol_dep * data.tol_dep);
-    let tol_dep = lit(s, data.tol_dep);
+    let tol_dep_sq = lit(s, data.tol_dep_sq);
+    let tol_dep_doc = format!(
+        " A row whose part orthogonal to the working rows has a squared length below this \
+         (`{}` squared) is dependent on them.",
+        show(s, data.tol_dep)
+    );
     let input_limit = lit(s, data.input_limit);
     let max_iterations = data.max_iterations;
     let pullback = lit(
@@ -113,9 +117,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         pub const SCALE: Real = #scale;
         /// Relative stopping tolerance on the row violations.
         pub const TOL_REL: Real = #tol_rel;
-        /// A row whose part orthogonal to the working rows is shorter than this is dependent.
-        const TOL_DEP: Real = #tol_dep;
-        /// Square of [`TOL_DEP`].
+        #[doc = #tol_dep_doc]
         const TOL_DEP_SQ: Real = #tol_dep_sq;
         /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
         pub const INPUT_LIMIT: Real = #input_limit;
@@ -182,11 +184,13 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     return Solution { x: *y, status: Status::Inside, iterations: 0 };
                 }
                 let tol = TOL_REL * (SCALE + norm);
-                let loose = tol + TOL_DEP * (SCALE + norm);
+                // Square of a bound on how far the iterates get from the polytope's rows.
+                let reach = 2.0 * (SCALE + norm);
+                let reach_sq = reach * reach;
                 let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
                 // From a cold start the first scan is the one just done.
                 let known = if ws.len == 0 { Some(first) } else { None };
-                let (status, iterations, last) = dual_active_set(&mut ws, &mut z, tol, loose, known);
+                let (status, iterations, last) = dual_active_set(&mut ws, &mut z, tol, reach_sq, known);
                 let status = make_feasible(&mut z, status, last);
                 if status == Status::Solved {
                     self.active = ws.index;
@@ -415,9 +419,10 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
 
         /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
         ///
-        /// `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+        /// `reach_sq` bounds the squared distance of the iterates from the rows' intersection
+        /// points; `known` is the scan of `z` if the caller has it. Returns the status, the iteration
         /// count and the largest row violation at the returned `z`, if known.
-        fn dual_active_set(ws: &mut WorkingSet, z: &mut [Real; N_VARS], tol: Real, loose: Real, known: Option<Violation>) -> (Status, u32, Option<Real>) {
+        fn dual_active_set(ws: &mut WorkingSet, z: &mut [Real; N_VARS], tol: Real, reach_sq: Real, known: Option<Violation>) -> (Status, u32, Option<Real>) {
             let mut iterations: u32 = 0;
             let mut known = known;
             while iterations < MAX_ITERATIONS {
@@ -441,9 +446,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     let dd = dot(&d, &d);
                     let violation = dot(normal, z) - offset;
                     let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
-                    if dependent && violation <= loose {
-                        // Parallel to the working rows and violated only at rounding level:
-                        // adding it could only swap rows back and forth.
+                    let excess = violation - tol;
+                    if dependent && (excess <= 0.0 || excess * excess <= dd * reach_sq) {
+                        // Parallel to the working rows (|d| tiny) and violated by no more than
+                        // |d| times the reach: swapping it in could only trade places with a
+                        // working row and back. The final check restores feasibility.
                         return (Status::Solved, iterations, None);
                     }
                     let full = if dependent { Real::INFINITY } else { violation / dd };

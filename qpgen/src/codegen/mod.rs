@@ -17,8 +17,12 @@ use crate::validate::{CenterSource, Polytope};
 /// represented in the chosen scalar type.
 pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
     let module = module_name(poly, options)?;
-    let data = solver_data(poly, options.scalar_type(), options.max_iterations_override())
-        .map_err(Error::Options)?;
+    let data = solver_data(
+        poly,
+        options.scalar_type(),
+        options.max_iterations_override(),
+    )
+    .map_err(Error::Options)?;
     let body = match options.method_kind() {
         Method::ActiveSet => active_set::solver(&data),
     };
@@ -49,7 +53,13 @@ fn module_name(poly: &Polytope, options: &Options) -> Result<String, Error> {
     let mut s: String = poly
         .name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
         .collect();
     if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
         s.insert_str(0, "polytope_");
@@ -70,11 +80,28 @@ fn is_identifier(s: &str) -> bool {
 }
 
 /// A literal of the target scalar type, e.g. `0.5f64`.
+///
+/// The digits are the shortest that round-trip (`{:?}`), with an exponent for very small or
+/// large magnitudes, so `1e-20f64` rather than twenty zeros.
 pub(crate) fn lit(scalar: Scalar, v: f64) -> Literal {
-    match scalar {
+    #[allow(clippy::cast_possible_truncation)]
+    let text = match scalar {
+        Scalar::F32 => format!("{:?}f32", v as f32),
+        Scalar::F64 => format!("{v:?}f64"),
+    };
+    text.parse().unwrap_or_else(|_| match scalar {
         #[allow(clippy::cast_possible_truncation)]
         Scalar::F32 => Literal::f32_suffixed(v as f32),
         Scalar::F64 => Literal::f64_suffixed(v),
+    })
+}
+
+/// How a constant of the target type reads in docs: its shortest round-trip digits.
+pub(crate) fn show(scalar: Scalar, v: f64) -> String {
+    match scalar {
+        #[allow(clippy::cast_possible_truncation)]
+        Scalar::F32 => format!("{:?}", v as f32),
+        Scalar::F64 => format!("{v:?}"),
     }
 }
 
@@ -89,7 +116,10 @@ pub(crate) fn matrix(scalar: Scalar, rows: &[Vec<f64>]) -> TokenStream {
 }
 
 fn module_doc(poly: &Polytope, data: &SolverData, options: &Options) -> Vec<String> {
-    let unit = poly.unit.as_deref().map_or(String::new(), |u| format!(" ({u})"));
+    let unit = poly
+        .unit
+        .as_deref()
+        .map_or(String::new(), |u| format!(" ({u})"));
     let mut doc = vec![
         format!(
             " Projection onto the polytope `{}`: `x* = argmin |x - y|{} subject to A x <= B`.",

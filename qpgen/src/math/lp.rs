@@ -87,7 +87,12 @@ mod tests {
 
     #[test]
     fn box_lp() {
-        let rows = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![-1.0, 0.0], vec![0.0, -1.0]];
+        let rows = vec![
+            vec![1.0, 0.0],
+            vec![0.0, 1.0],
+            vec![-1.0, 0.0],
+            vec![0.0, -1.0],
+        ];
         let rhs = [1.0, 2.0, 3.0, 4.0];
         match maximize(&[1.0, 1.0], &rows, &rhs) {
             LpOutcome::Optimal { value, .. } => assert!((value - 3.0).abs() < 1e-8, "{value}"),
@@ -98,6 +103,9 @@ mod tests {
             LpOutcome::Unbounded
         );
         let empty = vec![vec![1.0], vec![-1.0]];
-        assert_eq!(maximize(&[1.0], &empty, &[-1.0, -1.0]), LpOutcome::Infeasible);
+        assert_eq!(
+            maximize(&[1.0], &empty, &[-1.0, -1.0]),
+            LpOutcome::Infeasible
+        );
     }
 }

@@ -35,6 +35,8 @@ pub struct SolverData {
     pub tol_rel: f64,
     /// A row whose part orthogonal to the working rows is shorter than this is dependent on them.
     pub tol_dep: f64,
+    /// `tol_dep` squared (the test the solver makes, without square roots).
+    pub tol_dep_sq: f64,
     /// Every returned point satisfies `normals x <= offsets + feas_tol` in solver coordinates.
     pub feas_tol: f64,
     /// Inputs farther than this from `c` (max norm, solver coordinates) are moved radially to it.
@@ -111,9 +113,12 @@ pub fn solver_data(
         offsets.push(r(offset));
     }
     let scale = offsets.iter().fold(0.0_f64, |acc, v| acc.max(*v));
-    let (tol_rel, tol_dep, feas_rel) = match scalar {
-        Scalar::F64 => (1e-12, 1e-10, 1e-11),
-        Scalar::F32 => (2e-6, 1e-4, 1e-5),
+    // Stopping tolerance about 450 (f64) or 2 (f32) units of rounding; dependence at an
+    // angle of 1e-10 (f64) or 1e-4 (f32) radians; feasibility guaranteed to 1e-11 (f64) or
+    // 1e-5 (f32) of the polytope's size.
+    let (tol_rel, tol_dep, tol_dep_sq, feas_rel) = match scalar {
+        Scalar::F64 => (1e-13, 1e-10, 1e-20, 1e-11),
+        Scalar::F32 => (2.5e-7, 1e-4, 1e-8, 1e-5),
     };
     let feas_tol = r(feas_rel * scale);
     for (row, &o) in poly.rows.iter().zip(&offsets) {
@@ -142,6 +147,7 @@ pub fn solver_data(
         scale,
         tol_rel: r(tol_rel),
         tol_dep: r(tol_dep),
+        tol_dep_sq: r(tol_dep_sq),
         feas_tol,
         input_limit: r(scale / tol_rel),
         max_iterations: max_iterations.unwrap_or(default_iterations),
