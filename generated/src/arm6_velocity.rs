@@ -9,10 +9,10 @@
 ///
 /// # Contract
 ///
-/// For every input, NaN and infinities included, [`Solver::project`] returns a point `x`
-/// that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`
+/// For every input, NaN and infinities included, [`Solver::project`](arm6_velocity::Solver::project) returns a point `x`
+/// that satisfies every row within [`FEAS_TOL`](arm6_velocity::FEAS_TOL), and a [`Status`](arm6_velocity::Status). With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 176.7766952966369; inputs farther than 1767766952966368.8
+/// the input from [`SAFE_POINT`](arm6_velocity::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 176.7766952966369; inputs farther than 1767766952966368.8
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -405,7 +405,7 @@ pub mod arm6_velocity {
         2.0f64,
         2.0f64,
     ];
-    /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
+    /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 176.7766952966369f64;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 1e-13f64;

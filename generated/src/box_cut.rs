@@ -9,10 +9,10 @@
 ///
 /// # Contract
 ///
-/// For every input, NaN and infinities included, [`Solver::project`] returns a point `x`
-/// that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`
+/// For every input, NaN and infinities included, [`Solver::project`](box_cut::Solver::project) returns a point `x`
+/// that satisfies every row within [`FEAS_TOL`](box_cut::FEAS_TOL), and a [`Status`](box_cut::Status). With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 52.31169324348152; inputs farther than 523116932434815.2
+/// the input from [`SAFE_POINT`](box_cut::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 52.31169324348152; inputs farther than 523116932434815.2
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -269,7 +269,7 @@ pub mod box_cut {
         -48.2901506774561f64,
         -49.331703544071075f64,
     ];
-    /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
+    /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 52.31169324348152f64;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 1e-13f64;

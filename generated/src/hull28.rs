@@ -9,10 +9,10 @@
 ///
 /// # Contract
 ///
-/// For every input, NaN and infinities included, [`Solver::project`] returns a point `x`
-/// that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`
+/// For every input, NaN and infinities included, [`Solver::project`](hull28::Solver::project) returns a point `x`
+/// that satisfies every row within [`FEAS_TOL`](hull28::FEAS_TOL), and a [`Status`](hull28::Status). With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 37.985493055997885; inputs farther than 379854930559978.8
+/// the input from [`SAFE_POINT`](hull28::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 37.985493055997885; inputs farther than 379854930559978.8
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -317,7 +317,7 @@ pub mod hull28 {
         -31.757111706304613f64,
         -32.35307905918979f64,
     ];
-    /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
+    /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 37.985493055997885f64;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 1e-13f64;

@@ -9,10 +9,10 @@
 ///
 /// # Contract
 ///
-/// For every input, NaN and infinities included, [`Solver::project`] returns a point `x`
-/// that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`
+/// For every input, NaN and infinities included, [`Solver::project`](hull28_f32::Solver::project) returns a point `x`
+/// that satisfies every row within [`FEAS_TOL`](hull28_f32::FEAS_TOL), and a [`Status`](hull28_f32::Status). With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = 2.5e-7 and `SCALE` = 37.985493; inputs farther than 151941970.0
+/// the input from [`SAFE_POINT`](hull28_f32::SAFE_POINT) in solver coordinates, `TOL_REL` = 2.5e-7 and `SCALE` = 37.985493; inputs farther than 151941970.0
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -317,7 +317,7 @@ pub mod hull28_f32 {
         -31.757113f32,
         -32.35308f32,
     ];
-    /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
+    /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 37.985493f32;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 2.5e-7f32;

@@ -16,8 +16,8 @@
 //! # Ok::<(), qpgen::Error>(())
 //! ```
 //!
-//! Data flows one way: [`model`] (the file) → [`validate`] ([`Polytope`]) → [`math`] (numbers)
-//! → [`generate`] (tokens) → [`render`] (text).
+//! Data flows one way: [`model`] (the file) → [`validate()`] ([`Polytope`]) → [`math`] (numbers)
+//! → [`generate()`] (tokens) → [`render()`] (text).
 
 pub mod codegen;
 pub mod error;
@@ -91,7 +91,7 @@ pub fn read(path: &Path) -> Result<PolytopeFile, Error> {
 /// `output` the output path used in the regenerate command, if any.
 ///
 /// # Errors
-/// Any error of [`read`], [`validate`], [`generate`] or [`render`].
+/// Any error of [`read`], [`validate()`], [`generate()`] or [`render()`].
 pub fn generate_file(
     path: &Path,
     source: &str,

@@ -1,7 +1,7 @@
 //! The polytope file as it is written on disk: serde structs and nothing else.
 //!
 //! These types are the JSON schema. They hold what the user wrote, unchecked;
-//! [`crate::validate`] turns them into a [`crate::Polytope`].
+//! [`crate::validate()`] turns them into a [`crate::Polytope`].
 
 use serde::{Deserialize, Serialize};
 

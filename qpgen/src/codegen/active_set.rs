@@ -14,18 +14,18 @@ use super::{lit, matrix, show, vector};
 use crate::math::solver_data::SolverData;
 
 /// Doc lines stating the accuracy contract.
-pub(super) fn contract_doc(data: &SolverData) -> Vec<String> {
+///
+/// The lines document the module from outside, so links name the module: `module`.
+pub(super) fn contract_doc(data: &SolverData, module: &str) -> Vec<String> {
     vec![
         String::new(),
         " # Contract".into(),
         String::new(),
-        " For every input, NaN and infinities included, [`Solver::project`] returns a point `x`"
-            .into(),
-        " that satisfies every row within [`FEAS_TOL`], and a [`Status`]. With status `Solved`"
-            .into(),
+        format!(" For every input, NaN and infinities included, [`Solver::project`]({module}::Solver::project) returns a point `x`"),
+        format!(" that satisfies every row within [`FEAS_TOL`]({module}::FEAS_TOL), and a [`Status`]({module}::Status). With status `Solved`"),
         " no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of".into(),
         format!(
-            " the input from [`SAFE_POINT`] in solver coordinates, `TOL_REL` = {} and `SCALE` = {}; inputs farther than {}",
+            " the input from [`SAFE_POINT`]({module}::SAFE_POINT) in solver coordinates, `TOL_REL` = {} and `SCALE` = {}; inputs farther than {}",
             show(data.scalar, data.tol_rel), show(data.scalar, data.scale), show(data.scalar, data.input_limit)
         ),
         " are first moved towards the safe point to that distance (the stated accuracy already exceeds".into(),
@@ -113,7 +113,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         /// `-OFFSETS`, the start of the row scan.
         const NEG_OFFSETS: [Real; N_CONSTRAINTS] = #neg_offsets;
         #weight_consts
-        /// Largest of [`OFFSETS`]: the polytope's length scale in solver coordinates.
+        /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
         pub const SCALE: Real = #scale;
         /// Relative stopping tolerance on the row violations.
         pub const TOL_REL: Real = #tol_rel;

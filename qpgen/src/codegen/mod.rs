@@ -27,7 +27,7 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
         Method::ActiveSet => active_set::solver(&data),
     };
     let common = common_items(poly, &data);
-    let doc = module_doc(poly, &data, options);
+    let doc = module_doc(poly, &data, options, &module);
     let ident = format_ident!("{}", module);
     Ok(quote! {
         #(#[doc = #doc])*
@@ -115,7 +115,7 @@ pub(crate) fn matrix(scalar: Scalar, rows: &[Vec<f64>]) -> TokenStream {
     quote! { [#(#items),*] }
 }
 
-fn module_doc(poly: &Polytope, data: &SolverData, options: &Options) -> Vec<String> {
+fn module_doc(poly: &Polytope, data: &SolverData, options: &Options, module: &str) -> Vec<String> {
     let unit = poly
         .unit
         .as_deref()
@@ -149,7 +149,7 @@ fn module_doc(poly: &Polytope, data: &SolverData, options: &Options) -> Vec<Stri
             }
         ),
     ];
-    doc.extend(active_set::contract_doc(data));
+    doc.extend(active_set::contract_doc(data, module));
     doc
 }
 
