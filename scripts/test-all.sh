@@ -11,10 +11,15 @@ cargo fmt --all -- --check
 
 step "clippy (warnings denied; pedantic on qpgen)"
 cargo clippy --workspace --all-targets -- -D warnings
+cargo clippy -p firmware-sim --all-targets --all-features -- -D warnings
 cargo clippy -p qpgen --lib --bins -- -D warnings -W clippy::pedantic
 
 step "tests (unit, CLI goldens, freshness, property tests against Clarabel)"
 cargo test --workspace
+cargo test -p firmware-sim --features host
+
+step "full-grid SPM classification against the spec's counts (release: about 1 s)"
+cargo test --release -p firmware-sim --lib grid
 
 step "docs"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet

@@ -1,7 +1,64 @@
-//! The SPM orientation controller. So far only the projection step: the joint reference is
-//! projected onto the workspace polytope with the generated `f32` solver.
-#![cfg_attr(not(test), no_std)]
+//! The SPM orientation controller for the Agile Wrist: kinematics, feasibility of joint
+//! configurations, and the projection of the joint reference onto the workspace polytope.
+//!
+//! ```
+//! use firmware_sim::kinematics::{ik, Spm};
+//! use firmware_sim::real::Real;
+//! use nalgebra::UnitQuaternion;
+//!
+//! let spm = Spm::<f64>::agile_wrist();
+//! let theta = ik(&spm, &UnitQuaternion::identity()).unwrap();
+//! assert!(theta.iter().all(|t| (t.to_deg() - 135.0).abs() < 1e-9));
+//! ```
+//!
+//! # Modules
+//!
+//! * [`kinematics`]: geometry, inverse kinematics, forward kinematics, Jacobian and conditioning
+//!   index of a symmetric 3-RRR spherical parallel manipulator.
+//! * [`collision_model`]: the geometric self-collision model (rules C1-C3).
+//! * [`feasibility`]: FK from home + conditioning + collisions, the verdict on a configuration.
+//! * `grid` (feature `host`): the parallel classification of a joint-space grid.
+//! * [`workspace`] and [`constrain`]: the projection step on the generated `f32` solver.
+//!
+//! # Conventions
+//!
+//! The kinematics follow `spm-kinematics.md` (the project's specification) exactly:
+//!
+//! * base frame: `+z` normal to the base towards the top platform, `y` in the plane of `z` and
+//!   `u_1`; legs numbered counter-clockwise about `+z`, `eta_i = (i - 1) 120 deg`;
+//! * `theta_i` is a right-handed rotation about the base axis `u_i` (pointing from the centre to
+//!   the motor); `theta_i = 0` puts the elbow axis `w_i` in the plane of `z` and `u_i`, on the
+//!   `+z` side;
+//! * every angle in the API is in **radians** ([`real::Real::deg`] and [`real::Real::to_deg`]
+//!   convert); the grid tool and its files use degrees;
+//! * orientations are Hamilton unit quaternions ([`nalgebra::UnitQuaternion`]), active, of the top
+//!   platform relative to its home pose, in the base frame: `v_i = q v_home,i q*`;
+//! * IK uses the fixed working mode `sigma = (-1, -1, -1)` and wraps each `theta_i` into
+//!   `[theta_home,i - 180 deg, theta_home,i + 180 deg)`; for the Agile Wrist
+//!   `theta_home = [135, 135, 135] deg`;
+//! * `J = A^-1 B` maps joint rates to the platform's angular velocity in the base frame;
+//! * legs in error values are numbered 1, 2, 3.
+//!
+//! Everything is generic over [`real::Real`] (`f64` and `f32`); the validation values of the
+//! spec are checked in `f64`. The library is `no_std`, allocation-free, has no `unsafe` and
+//! returns errors as values.
+//!
+//! # Feature flags
+//!
+//! * `host`: the std-only parts, the `grid` module and the `spm-grid` binary (serde, clap, anyhow).
+#![cfg_attr(not(any(test, feature = "host")), no_std)]
 #![forbid(unsafe_code)]
+#![deny(missing_docs)]
+// `!(x >= limit)` is deliberate throughout: a NaN fails every such test and so counts as
+// infeasible, unreachable or singular, never as fine.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod collision_model;
+pub mod feasibility;
+#[cfg(any(test, feature = "host"))]
+pub mod grid;
+pub mod kinematics;
+pub mod real;
 
 pub use generated::hull28_f32 as workspace;
 
