@@ -1,5 +1,7 @@
 //! Shared helpers for the integration tests: the list of committed solvers and paths.
 
+pub mod reference;
+
 use std::path::{Path, PathBuf};
 
 use qpgen::{Options, Scalar};
