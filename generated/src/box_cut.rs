@@ -12,7 +12,7 @@
 /// For every input, NaN and infinities included, [`Solver::project`](box_cut::Solver::project) returns a point `x`
 /// that satisfies every row within [`FEAS_TOL`](box_cut::FEAS_TOL), and a [`Status`](box_cut::Status). With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`](box_cut::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-13 and `SCALE` = 52.31169324348152; inputs farther than 523116932434815.2
+/// the input from [`SAFE_POINT`](box_cut::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 52.31169324348152; inputs farther than 3487446216232101.5
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -272,11 +272,14 @@ pub mod box_cut {
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 52.31169324348152f64;
     /// Relative stopping tolerance on the row violations.
-    pub const TOL_REL: Real = 1e-13f64;
+    pub const TOL_REL: Real = 1e-15f64;
+    /// Rounding level of a row violation relative to `SCALE + |z0|`: a row that depends on
+    /// the working rows and is violated by less than this counts as satisfied.
+    const NOISE_REL: Real = 1.5e-14f64;
     /// A row whose part orthogonal to the working rows has a squared length below this (`1e-10` squared) is dependent on them.
     const TOL_DEP_SQ: Real = 1e-20f64;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
-    pub const INPUT_LIMIT: Real = 523116932434815.2f64;
+    pub const INPUT_LIMIT: Real = 3487446216232101.5f64;
     /// Iteration limit of one call.
     pub const MAX_ITERATIONS: u32 = 100u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -347,6 +350,7 @@ pub mod box_cut {
                 };
             }
             let tol = TOL_REL * (SCALE + norm);
+            let noise = NOISE_REL * (SCALE + norm);
             let reach = 2.0 * (SCALE + norm);
             let reach_sq = reach * reach;
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
@@ -354,8 +358,7 @@ pub mod box_cut {
             let (status, iterations, last) = dual_active_set(
                 &mut ws,
                 &mut z,
-                tol,
-                reach_sq,
+                (tol, noise, reach_sq),
                 known,
             );
             let status = make_feasible(&mut z, status, last);
@@ -607,16 +610,17 @@ pub mod box_cut {
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
-    /// `reach_sq` bounds the squared distance of the iterates from the rows' intersection
-    /// points; `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
+    /// the squared distance of the iterates from the rows' intersections; `known` is the scan
+    /// of `z` if the caller has it. Returns the status, the iteration
     /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        tol: Real,
-        reach_sq: Real,
+        limits: (Real, Real, Real),
         known: Option<Violation>,
     ) -> (Status, u32, Option<Real>) {
+        let (tol, noise, reach_sq) = limits;
         let mut iterations: u32 = 0;
         let mut known = known;
         while iterations < MAX_ITERATIONS {
@@ -642,7 +646,8 @@ pub mod box_cut {
                 let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                 let excess = violation - tol;
-                if dependent && (excess <= 0.0 || excess * excess <= dd * reach_sq) {
+                if dependent && (violation <= noise || excess * excess <= dd * reach_sq)
+                {
                     return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };

@@ -12,7 +12,7 @@
 /// For every input, NaN and infinities included, [`Solver::project`](hull28_f32::Solver::project) returns a point `x`
 /// that satisfies every row within [`FEAS_TOL`](hull28_f32::FEAS_TOL), and a [`Status`](hull28_f32::Status). With status `Solved`
 /// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`](hull28_f32::SAFE_POINT) in solver coordinates, `TOL_REL` = 2.5e-7 and `SCALE` = 37.985493; inputs farther than 151941970.0
+/// the input from [`SAFE_POINT`](hull28_f32::SAFE_POINT) in solver coordinates, `TOL_REL` = 2.5e-7 and `SCALE` = 37.985493; inputs farther than 4748186.5
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 #[allow(
@@ -321,10 +321,13 @@ pub mod hull28_f32 {
     pub const SCALE: Real = 37.985493f32;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 2.5e-7f32;
+    /// Rounding level of a row violation relative to `SCALE + |z0|`: a row that depends on
+    /// the working rows and is violated by less than this counts as satisfied.
+    const NOISE_REL: Real = 8e-6f32;
     /// A row whose part orthogonal to the working rows has a squared length below this (`0.0001` squared) is dependent on them.
     const TOL_DEP_SQ: Real = 1e-8f32;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
-    pub const INPUT_LIMIT: Real = 151941970.0f32;
+    pub const INPUT_LIMIT: Real = 4748186.5f32;
     /// Iteration limit of one call.
     pub const MAX_ITERATIONS: u32 = 124u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -395,6 +398,7 @@ pub mod hull28_f32 {
                 };
             }
             let tol = TOL_REL * (SCALE + norm);
+            let noise = NOISE_REL * (SCALE + norm);
             let reach = 2.0 * (SCALE + norm);
             let reach_sq = reach * reach;
             let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
@@ -402,8 +406,7 @@ pub mod hull28_f32 {
             let (status, iterations, last) = dual_active_set(
                 &mut ws,
                 &mut z,
-                tol,
-                reach_sq,
+                (tol, noise, reach_sq),
                 known,
             );
             let status = make_feasible(&mut z, status, last);
@@ -655,16 +658,17 @@ pub mod hull28_f32 {
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
-    /// `reach_sq` bounds the squared distance of the iterates from the rows' intersection
-    /// points; `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+    /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
+    /// the squared distance of the iterates from the rows' intersections; `known` is the scan
+    /// of `z` if the caller has it. Returns the status, the iteration
     /// count and the largest row violation at the returned `z`, if known.
     fn dual_active_set(
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        tol: Real,
-        reach_sq: Real,
+        limits: (Real, Real, Real),
         known: Option<Violation>,
     ) -> (Status, u32, Option<Real>) {
+        let (tol, noise, reach_sq) = limits;
         let mut iterations: u32 = 0;
         let mut known = known;
         while iterations < MAX_ITERATIONS {
@@ -690,7 +694,8 @@ pub mod hull28_f32 {
                 let violation = dot(normal, z) - offset;
                 let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                 let excess = violation - tol;
-                if dependent && (excess <= 0.0 || excess * excess <= dd * reach_sq) {
+                if dependent && (violation <= noise || excess * excess <= dd * reach_sq)
+                {
                     return (Status::Solved, iterations, None);
                 }
                 let full = if dependent { Real::INFINITY } else { violation / dd };

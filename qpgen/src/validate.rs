@@ -414,6 +414,8 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         }]);
     }
 
+    drop_far_rows(&mut rows, &mut removed);
+
     // Boundedness: min and max of every coordinate.
     let normals: Vec<Vec<f64>> = rows.iter().map(|r| r.normal.clone()).collect();
     let offsets: Vec<f64> = rows.iter().map(|r| r.offset).collect();
@@ -472,11 +474,13 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         LpOutcome::Failed(s) => unreachable_lp("Chebyshev centre", &s)?,
     };
 
-    let scale = 1.0
-        + rows
-            .iter()
-            .map(|r| (r.offset - dot(&r.normal, &chebyshev_center)).abs())
-            .fold(0.0, f64::max);
+    // Length scale of the tolerances: the diagonal of the bounding box.
+    let scale = bounds
+        .iter()
+        .map(|(lo, hi)| (hi - lo) * (hi - lo))
+        .sum::<f64>()
+        .sqrt()
+        .max(f64::MIN_POSITIVE);
     if chebyshev_radius <= FLAT_TOL * scale {
         return Err(vec![ValidationError::EmptyInterior {
             radius: chebyshev_radius,
@@ -557,6 +561,69 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         bounds,
         weights: file.weights.clone(),
     })
+}
+
+/// Removes rows so far beyond the others that they cannot touch the polytope.
+///
+/// Right-hand sides that span many orders of magnitude (a row at `1e20` beside rows at `1`)
+/// defeat the interior-point LPs. So the offsets above a limit `T` (`1e4` times the median
+/// offset magnitude, plus one) are clamped to `T` and the bounding box of the clamped polytope
+/// is computed. A clamped row whose plane lies strictly beyond that box is slack on the whole
+/// clamped polytope, which is then the polytope of the other rows alone, so the row is
+/// redundant. If any clamped row touches the box, nothing is removed here.
+fn drop_far_rows(rows: &mut Vec<Row>, removed: &mut Vec<RemovedRow>) {
+    let mut magnitudes: Vec<f64> = rows.iter().map(|r| r.offset.abs()).collect();
+    magnitudes.sort_by(f64::total_cmp);
+    let limit = 1e4 * (1.0 + magnitudes[magnitudes.len() / 2]);
+    if rows.iter().all(|r| r.offset <= limit) {
+        return;
+    }
+    let dim = rows[0].normal.len();
+    let normals: Vec<Vec<f64>> = rows.iter().map(|r| r.normal.clone()).collect();
+    let clamped: Vec<f64> = rows.iter().map(|r| r.offset.min(limit)).collect();
+    let mut bounds = vec![(0.0, 0.0); dim];
+    for (k, bound) in bounds.iter_mut().enumerate() {
+        for sign in [1.0, -1.0] {
+            let mut c = vec![0.0; dim];
+            c[k] = sign;
+            let LpOutcome::Optimal { value, .. } = maximize(&c, &normals, &clamped) else {
+                return;
+            };
+            if sign > 0.0 {
+                bound.1 = value;
+            } else {
+                bound.0 = -value;
+            }
+        }
+    }
+    // The largest value of `normal . x` over the box, padded for the LPs' accuracy.
+    let over_box = |normal: &[f64]| -> f64 {
+        normal
+            .iter()
+            .zip(&bounds)
+            .map(|(a, (lo, hi))| (a * lo).max(a * hi))
+            .sum::<f64>()
+    };
+    let far: Vec<bool> = rows.iter().map(|r| r.offset > limit).collect();
+    if rows
+        .iter()
+        .zip(&far)
+        .any(|(r, &f)| f && over_box(&r.normal) >= 0.5 * limit)
+    {
+        return;
+    }
+    let mut k = 0;
+    rows.retain(|r| {
+        let keep = !far[k];
+        k += 1;
+        if !keep {
+            removed.push(RemovedRow {
+                index: r.source,
+                reason: Removal::Redundant,
+            });
+        }
+        keep
+    });
 }
 
 fn unreachable_lp<T>(what: &str, status: &str) -> Result<T, Vec<ValidationError>> {

@@ -47,6 +47,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let neg_offsets = vector(s, &neg);
     let scale = lit(s, data.scale);
     let tol_rel = lit(s, data.tol_rel);
+    let noise_rel = lit(s, data.noise_rel);
     let tol_dep_sq = lit(s, data.tol_dep_sq);
     let tol_dep_doc = format!(
         " A row whose part orthogonal to the working rows has a squared length below this \
@@ -117,6 +118,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         pub const SCALE: Real = #scale;
         /// Relative stopping tolerance on the row violations.
         pub const TOL_REL: Real = #tol_rel;
+        /// Rounding level of a row violation relative to `SCALE + |z0|`: a row that depends on
+        /// the working rows and is violated by less than this counts as satisfied.
+        const NOISE_REL: Real = #noise_rel;
         #[doc = #tol_dep_doc]
         const TOL_DEP_SQ: Real = #tol_dep_sq;
         /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
@@ -184,13 +188,14 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     return Solution { x: *y, status: Status::Inside, iterations: 0 };
                 }
                 let tol = TOL_REL * (SCALE + norm);
+                let noise = NOISE_REL * (SCALE + norm);
                 // Square of a bound on how far the iterates get from the polytope's rows.
                 let reach = 2.0 * (SCALE + norm);
                 let reach_sq = reach * reach;
                 let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
                 // From a cold start the first scan is the one just done.
                 let known = if ws.len == 0 { Some(first) } else { None };
-                let (status, iterations, last) = dual_active_set(&mut ws, &mut z, tol, reach_sq, known);
+                let (status, iterations, last) = dual_active_set(&mut ws, &mut z, (tol, noise, reach_sq), known);
                 let status = make_feasible(&mut z, status, last);
                 if status == Status::Solved {
                     self.active = ws.index;
@@ -419,10 +424,12 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
 
         /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
         ///
-        /// `reach_sq` bounds the squared distance of the iterates from the rows' intersection
-        /// points; `known` is the scan of `z` if the caller has it. Returns the status, the iteration
+        /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
+        /// the squared distance of the iterates from the rows' intersections; `known` is the scan
+        /// of `z` if the caller has it. Returns the status, the iteration
         /// count and the largest row violation at the returned `z`, if known.
-        fn dual_active_set(ws: &mut WorkingSet, z: &mut [Real; N_VARS], tol: Real, reach_sq: Real, known: Option<Violation>) -> (Status, u32, Option<Real>) {
+        fn dual_active_set(ws: &mut WorkingSet, z: &mut [Real; N_VARS], limits: (Real, Real, Real), known: Option<Violation>) -> (Status, u32, Option<Real>) {
+            let (tol, noise, reach_sq) = limits;
             let mut iterations: u32 = 0;
             let mut known = known;
             while iterations < MAX_ITERATIONS {
@@ -447,10 +454,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     let violation = dot(normal, z) - offset;
                     let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
                     let excess = violation - tol;
-                    if dependent && (excess <= 0.0 || excess * excess <= dd * reach_sq) {
-                        // Parallel to the working rows (|d| tiny) and violated by no more than
-                        // |d| times the reach: swapping it in could only trade places with a
-                        // working row and back. The final check restores feasibility.
+                    if dependent && (violation <= noise || excess * excess <= dd * reach_sq) {
+                        // Parallel to the working rows (|d| tiny) and violated at rounding level,
+                        // or by no more than |d| times the reach: swapping it in could only trade
+                        // places with a working row and back. The final check restores
+                        // feasibility.
                         return (Status::Solved, iterations, None);
                     }
                     let full = if dependent { Real::INFINITY } else { violation / dd };

@@ -33,6 +33,9 @@ pub struct SolverData {
     pub scale: f64,
     /// Relative tolerance: stop when no row is violated by more than `tol_rel (scale + |z0|)`.
     pub tol_rel: f64,
+    /// Rounding level of a row violation, relative to `scale + |z0|`: a row that depends on the
+    /// working rows and is violated by less than this is taken as satisfied.
+    pub noise_rel: f64,
     /// A row whose part orthogonal to the working rows is shorter than this is dependent on them.
     pub tol_dep: f64,
     /// `tol_dep` squared (the test the solver makes, without square roots).
@@ -113,12 +116,15 @@ pub fn solver_data(
         offsets.push(r(offset));
     }
     let scale = offsets.iter().fold(0.0_f64, |acc, v| acc.max(*v));
-    // Stopping tolerance about 450 (f64) or 2 (f32) units of rounding; dependence at an
-    // angle of 1e-10 (f64) or 1e-4 (f32) radians; feasibility guaranteed to 1e-11 (f64) or
-    // 1e-5 (f32) of the polytope's size.
-    let (tol_rel, tol_dep, tol_dep_sq, feas_rel) = match scalar {
-        Scalar::F64 => (1e-13, 1e-10, 1e-20, 1e-11),
-        Scalar::F32 => (2.5e-7, 1e-4, 1e-8, 1e-5),
+    // Stopping tolerance about 4.5 (f64) or 2 (f32) units of rounding: a violation v of a row
+    // at an angle a to the working rows puts x about v / a from the projection, so it must be
+    // as small as rounding allows. Rows dependent on the working rows are satisfied below a
+    // noise level of about 64 units of rounding (adding them could only swap rows). Dependence
+    // at an angle of 1e-10 (f64) or 1e-4 (f32) radians; feasibility guaranteed to 1e-11 (f64)
+    // or 1e-5 (f32) of the polytope's size.
+    let (tol_rel, noise_rel, tol_dep, tol_dep_sq, feas_rel) = match scalar {
+        Scalar::F64 => (1e-15, 1.5e-14, 1e-10, 1e-20, 1e-11),
+        Scalar::F32 => (2.5e-7, 8e-6, 1e-4, 1e-8, 1e-5),
     };
     let feas_tol = r(feas_rel * scale);
     for (row, &o) in poly.rows.iter().zip(&offsets) {
@@ -146,10 +152,11 @@ pub fn solver_data(
         inv_sqrt_w,
         scale,
         tol_rel: r(tol_rel),
+        noise_rel: r(noise_rel),
         tol_dep: r(tol_dep),
         tol_dep_sq: r(tol_dep_sq),
         feas_tol,
-        input_limit: r(scale / tol_rel),
+        input_limit: r(scale / noise_rel),
         max_iterations: max_iterations.unwrap_or(default_iterations),
     })
 }
