@@ -490,7 +490,11 @@ pub mod arm6_velocity {
             let noise = NOISE_REL * (SCALE + norm);
             let reach = 2.0 * (SCALE + norm);
             let reach_sq = reach * reach;
-            let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
+            let mut ws = WorkingSet::EMPTY;
+            let mut z = z0;
+            if self.n_active > 0 {
+                warm_start(&mut ws, &mut z, &self.active, self.n_active);
+            }
             let known = if ws.len == 0 { Some(first) } else { None };
             let (status, iterations, last) = dual_active_set(
                 &mut ws,
@@ -706,14 +710,16 @@ pub mod arm6_velocity {
             z
         }
     }
-    /// Rebuilds the previous active set and drops rows with negative multipliers until the
-    /// minimiser on the remaining rows is dual feasible.
+    /// Rebuilds the previous active set in the empty `ws` and drops rows with negative
+    /// multipliers until the minimiser on the remaining rows is dual feasible; `z` goes from
+    /// the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
+        ws: &mut WorkingSet,
+        z: &mut [Real; N_VARS],
         active: &[usize; N_VARS],
         n_active: usize,
-        z0: &[Real; N_VARS],
-    ) -> (WorkingSet, [Real; N_VARS]) {
-        let mut ws = WorkingSet::EMPTY;
+    ) {
+        let z0 = *z;
         for &index in active.iter().take(n_active) {
             if let (Some(normal), Some(offset)) = (
                 NORMALS.get(index),
@@ -724,10 +730,10 @@ pub mod arm6_velocity {
         }
         for _ in 0..=N_VARS {
             if ws.len == 0 {
-                break;
+                return;
             }
-            let z = ws.solve_face(z0);
-            if !z.iter().all(|v| v.is_finite()) {
+            let face = ws.solve_face(&z0);
+            if !face.iter().all(|v| v.is_finite()) {
                 break;
             }
             let mut worst = None;
@@ -740,10 +746,13 @@ pub mod arm6_velocity {
             }
             match worst {
                 Some(pos) => ws.remove(pos),
-                None => return (ws, z),
+                None => {
+                    *z = face;
+                    return;
+                }
             }
         }
-        (WorkingSet::EMPTY, *z0)
+        *ws = WorkingSet::EMPTY;
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///

@@ -401,7 +401,11 @@ pub mod hull28_f32 {
             let noise = NOISE_REL * (SCALE + norm);
             let reach = 2.0 * (SCALE + norm);
             let reach_sq = reach * reach;
-            let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
+            let mut ws = WorkingSet::EMPTY;
+            let mut z = z0;
+            if self.n_active > 0 {
+                warm_start(&mut ws, &mut z, &self.active, self.n_active);
+            }
             let known = if ws.len == 0 { Some(first) } else { None };
             let (status, iterations, last) = dual_active_set(
                 &mut ws,
@@ -617,14 +621,16 @@ pub mod hull28_f32 {
             z
         }
     }
-    /// Rebuilds the previous active set and drops rows with negative multipliers until the
-    /// minimiser on the remaining rows is dual feasible.
+    /// Rebuilds the previous active set in the empty `ws` and drops rows with negative
+    /// multipliers until the minimiser on the remaining rows is dual feasible; `z` goes from
+    /// the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
+        ws: &mut WorkingSet,
+        z: &mut [Real; N_VARS],
         active: &[usize; N_VARS],
         n_active: usize,
-        z0: &[Real; N_VARS],
-    ) -> (WorkingSet, [Real; N_VARS]) {
-        let mut ws = WorkingSet::EMPTY;
+    ) {
+        let z0 = *z;
         for &index in active.iter().take(n_active) {
             if let (Some(normal), Some(offset)) = (
                 NORMALS.get(index),
@@ -635,10 +641,10 @@ pub mod hull28_f32 {
         }
         for _ in 0..=N_VARS {
             if ws.len == 0 {
-                break;
+                return;
             }
-            let z = ws.solve_face(z0);
-            if !z.iter().all(|v| v.is_finite()) {
+            let face = ws.solve_face(&z0);
+            if !face.iter().all(|v| v.is_finite()) {
                 break;
             }
             let mut worst = None;
@@ -651,10 +657,13 @@ pub mod hull28_f32 {
             }
             match worst {
                 Some(pos) => ws.remove(pos),
-                None => return (ws, z),
+                None => {
+                    *z = face;
+                    return;
+                }
             }
         }
-        (WorkingSet::EMPTY, *z0)
+        *ws = WorkingSet::EMPTY;
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///

@@ -192,7 +192,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 // Square of a bound on how far the iterates get from the polytope's rows.
                 let reach = 2.0 * (SCALE + norm);
                 let reach_sq = reach * reach;
-                let (mut ws, mut z) = warm_start(&self.active, self.n_active, &z0);
+                let mut ws = WorkingSet::EMPTY;
+                let mut z = z0;
+                if self.n_active > 0 {
+                    warm_start(&mut ws, &mut z, &self.active, self.n_active);
+                }
                 // From a cold start the first scan is the one just done.
                 let known = if ws.len == 0 { Some(first) } else { None };
                 let (status, iterations, last) = dual_active_set(&mut ws, &mut z, (tol, noise, reach_sq), known);
@@ -389,10 +393,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
-        /// Rebuilds the previous active set and drops rows with negative multipliers until the
-        /// minimiser on the remaining rows is dual feasible.
-        fn warm_start(active: &[usize; N_VARS], n_active: usize, z0: &[Real; N_VARS]) -> (WorkingSet, [Real; N_VARS]) {
-            let mut ws = WorkingSet::EMPTY;
+        /// Rebuilds the previous active set in the empty `ws` and drops rows with negative
+        /// multipliers until the minimiser on the remaining rows is dual feasible; `z` goes from
+        /// the unconstrained minimiser to that minimiser (it stays put if nothing is left).
+        fn warm_start(ws: &mut WorkingSet, z: &mut [Real; N_VARS], active: &[usize; N_VARS], n_active: usize) {
+            let z0 = *z;
             for &index in active.iter().take(n_active) {
                 if let (Some(normal), Some(offset)) = (NORMALS.get(index), OFFSETS.get(index)) {
                     ws.try_add(index, normal, *offset, 0.0);
@@ -400,10 +405,10 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
             for _ in 0..=N_VARS {
                 if ws.len == 0 {
-                    break;
+                    return;
                 }
-                let z = ws.solve_face(z0);
-                if !z.iter().all(|v| v.is_finite()) {
+                let face = ws.solve_face(&z0);
+                if !face.iter().all(|v| v.is_finite()) {
                     break;
                 }
                 let mut worst = None;
@@ -416,10 +421,13 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 }
                 match worst {
                     Some(pos) => ws.remove(pos),
-                    None => return (ws, z),
+                    None => {
+                        *z = face;
+                        return;
+                    }
                 }
             }
-            (WorkingSet::EMPTY, *z0)
+            *ws = WorkingSet::EMPTY;
         }
 
         /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
