@@ -23,7 +23,9 @@ impl Committed {
     /// The generator options of this solver.
     #[must_use]
     pub fn options(&self) -> Options {
-        Options::default().scalar(self.scalar).module_name(self.module)
+        Options::default()
+            .scalar(self.scalar)
+            .module_name(self.module)
     }
 
     /// The command-line arguments that regenerate it (after `qpgen`).
@@ -43,10 +45,30 @@ impl Committed {
 
 /// Every solver committed in `generated/src/`, with the options it was generated with.
 pub const COMMITTED: &[Committed] = &[
-    Committed { polytope: "polytopes/hull28.json", module: "hull28", scalar: Scalar::F64, output: "generated/src/hull28.rs" },
-    Committed { polytope: "polytopes/hull28.json", module: "hull28_f32", scalar: Scalar::F32, output: "generated/src/hull28_f32.rs" },
-    Committed { polytope: "polytopes/box_cut.json", module: "box_cut", scalar: Scalar::F64, output: "generated/src/box_cut.rs" },
-    Committed { polytope: "polytopes/arm6_velocity.json", module: "arm6_velocity", scalar: Scalar::F64, output: "generated/src/arm6_velocity.rs" },
+    Committed {
+        polytope: "polytopes/hull28.json",
+        module: "hull28",
+        scalar: Scalar::F64,
+        output: "generated/src/hull28.rs",
+    },
+    Committed {
+        polytope: "polytopes/hull28.json",
+        module: "hull28_f32",
+        scalar: Scalar::F32,
+        output: "generated/src/hull28_f32.rs",
+    },
+    Committed {
+        polytope: "polytopes/box_cut.json",
+        module: "box_cut",
+        scalar: Scalar::F64,
+        output: "generated/src/box_cut.rs",
+    },
+    Committed {
+        polytope: "polytopes/arm6_velocity.json",
+        module: "arm6_velocity",
+        scalar: Scalar::F64,
+        output: "generated/src/arm6_velocity.rs",
+    },
 ];
 
 /// The workspace root.
@@ -72,7 +94,12 @@ pub fn diff(expected: &str, actual: &str) -> String {
     for i in 0..e.len().max(a.len()) {
         let (x, y) = (e.get(i).copied(), a.get(i).copied());
         if x != y {
-            out.push_str(&format!("line {}:\n  - {}\n  + {}\n", i + 1, x.unwrap_or("<none>"), y.unwrap_or("<none>")));
+            out.push_str(&format!(
+                "line {}:\n  - {}\n  + {}\n",
+                i + 1,
+                x.unwrap_or("<none>"),
+                y.unwrap_or("<none>")
+            ));
             shown += 1;
             if shown == 10 {
                 out.push_str("  ...\n");
