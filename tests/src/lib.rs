@@ -109,3 +109,8 @@ pub fn diff(expected: &str, actual: &str) -> String {
     }
     out
 }
+
+/// The README's Rust examples, compiled and run as doc tests.
+#[doc = include_str!("../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
