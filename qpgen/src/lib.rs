@@ -24,6 +24,7 @@ pub mod error;
 pub mod math;
 pub mod model;
 pub mod options;
+pub mod plot;
 pub mod render;
 pub mod validate;
 
