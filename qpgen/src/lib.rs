@@ -21,6 +21,7 @@
 
 pub mod codegen;
 pub mod error;
+pub mod grid;
 pub mod math;
 pub mod model;
 pub mod options;
