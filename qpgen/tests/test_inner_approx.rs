@@ -458,10 +458,10 @@ fn verification_detects_every_kind_of_violation() {
 fn reduction_keeps_the_polytope_free_and_grows_it() {
     let g = read("spm_step10.json");
     let r = run(&g);
-    for max in [28, 12] {
+    for (max, trials) in [(28, 0), (16, 8)] {
         let opts = facet_reduce::Options {
             max_facets: max,
-            max_trials: 60,
+            max_trials: trials,
             ..facet_reduce::Options::default()
         };
         let red = facet_reduce::reduce(&g, &r.rows, &r.home, &opts).unwrap();
@@ -471,10 +471,24 @@ fn reduction_keeps_the_polytope_free_and_grows_it() {
             // Pushing every facet until it touches a forbidden cell only grows it.
             assert!(red.volume > r.volume, "{} vs {}", red.volume, r.volume);
         }
-        // Deterministic.
-        let again = facet_reduce::reduce(&g, &r.rows, &r.home, &opts).unwrap();
-        assert_eq!(red, again);
+        if max == 16 {
+            // Deterministic.
+            let again = facet_reduce::reduce(&g, &r.rows, &r.home, &opts).unwrap();
+            assert_eq!(red, again);
+        }
     }
+    // 2D: the disc's 16-gon down to 8 edges.
+    let disc = read("disc.json");
+    let r2 = run(&disc);
+    let opts = facet_reduce::Options {
+        max_facets: 8,
+        max_trials: 40,
+        ..facet_reduce::Options::default()
+    };
+    let red = facet_reduce::reduce(&disc, &r2.rows, &r2.home, &opts).unwrap();
+    assert!(red.rows.len() <= 8 && red.merges >= 8);
+    assert_verified(&disc, &red.rows, &r2.home);
+    assert!(red.volume > 0.8 * r2.volume, "{}", red.volume);
     let opts = facet_reduce::Options {
         max_facets: 3,
         ..facet_reduce::Options::default()

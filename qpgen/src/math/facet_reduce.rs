@@ -50,8 +50,6 @@ pub struct Reduced {
     pub merges: usize,
     /// Tilts kept.
     pub turns: usize,
-    /// Facets added by splitting one into two.
-    pub splits: usize,
     /// Push sweeps done.
     pub sweeps: usize,
     /// Tilts tried.
@@ -131,7 +129,6 @@ pub fn reduce(
         volume: 0.0,
         merges: 0,
         turns: 0,
-        splits: 0,
         sweeps: 0,
         trials: 0,
         timed_out: false,
@@ -194,48 +191,7 @@ pub fn reduce(
             angle *= 0.5;
         }
     }
-    // Splits: while facets are left, add the tilted copy of a facet that grows the volume
-    // most (the copy and the original both pushed), then tilt again at small angles.
-    let mut q = fit.drop_redundant(&q);
-    let mut split_angle = MAX_TURN_DEG;
-    while q.len() < options.max_facets && split_angle >= MIN_TURN_DEG {
-        let mut best: Option<(Vec<Row>, f64)> = None;
-        for k in 0..q.len() {
-            for dir in 0..2 * (n - 1) {
-                if out.trials >= options.max_trials || started.elapsed() >= options.time_limit {
-                    break;
-                }
-                out.trials += 1;
-                let Some(a) = tilt(&q[k].0, dir, split_angle.to_radians()) else {
-                    continue;
-                };
-                let Some(b) = fit.max_offset(&q, &a) else {
-                    continue;
-                };
-                let mut trial = q.clone();
-                trial.push((a, b));
-                let others = without(&trial, k);
-                if let Some(bk) = fit.max_offset(&others, &trial[k].0) {
-                    trial[k].1 = bk;
-                }
-                if let Some(v) = fit.volume(&trial) {
-                    if v > vol * (1.0 + GAIN_REL) && best.as_ref().is_none_or(|(_, bv)| v > *bv) {
-                        best = Some((trial, v));
-                    }
-                }
-            }
-        }
-        match best {
-            Some((trial, _)) => {
-                q = trial;
-                fit.sweep(&mut q, &mut out.sweeps);
-                vol = fit.volume(&q).unwrap_or(vol);
-                out.splits += 1;
-                q = fit.drop_redundant(&q);
-            }
-            None => split_angle *= 0.5,
-        }
-    }
+    let q = fit.drop_redundant(&q);
     let mut rows: Vec<Row> = q
         .into_iter()
         .map(|(a, b)| (a.iter().map(|v| v + 0.0).collect(), b + 0.0))

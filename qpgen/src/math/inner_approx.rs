@@ -1,33 +1,36 @@
-//! Convex inner approximation of a labelled grid's feasible set (the paper's Algorithm 1), its
-//! independent verification, and a facet-reduction step.
+//! Convex inner approximation of a labelled grid's feasible set (the paper's Algorithm 1) and
+//! its independent verification. The facet reduction is in [`crate::math::facet_reduce`].
 //!
 //! # The algorithm
 //!
 //! `P` starts as the home point. Each round takes the remaining feasible points nearest to `P`
-//! (Euclidean distance, ties within `1e-9` of a step processed together in grid order) and tries
-//! them one by one: a point whose hull with `P` meets no forbidden cell is added, one whose hull
-//! would meet one is dropped for good. Points inside `P` are absorbed without a test. It ends
-//! when no feasible point remains.
+//! (Euclidean distance; distances within `1e-9` of a step are a tie, and tied points are tried
+//! in grid order) and tries them one by one: a point whose hull with `P` meets no forbidden
+//! cell is added, one whose hull would meet one is dropped for good. Points inside `P` are
+//! absorbed without a test. It ends when no feasible point remains.
 //!
 //! # How it is fast and exact
 //!
 //! * Coordinates are taken in half-steps from `lower`, so grid points have even integer
-//!   coordinates and cell faces odd ones; the home point is rounded to this half-step lattice
-//!   (for the paper's home `135` on the grid `60 + 2k` it is exact). Every predicate is then
-//!   exact integer arithmetic in `f64` ([`crate::math::hull`]).
+//!   coordinates and cell faces odd ones. The home point is rounded to this half-step lattice
+//!   for the construction (for the paper's home `135` on the grid `60 + 2k` it is exact); the
+//!   home point as given must end strictly inside. Every predicate is then exact integer
+//!   arithmetic in `f64` ([`crate::math::hull`]).
 //! * `P` is an incremental hull ([`Hull`]) that keeps only its extreme points: after each
 //!   insertion, horizon vertices that now lie inside a face or an edge are removed, so a flat
 //!   face of many grid points stays two triangles. Inserting `v` walks the facets `v` sees from
 //!   one it sees (the facet that gave `v` its distance, else found by a scan); a point that sees
 //!   none is inside and absorbed.
 //! * Only the new part of `co(P, v)` needs testing: the union of the simplices joining `v` to the
-//!   facets it sees. Each is tested ([`SimplexSat`]) against the forbidden cells that meet its
-//!   bounding box; the grid is the spatial index.
-//! * Distances only shrink as `P` grows, and after inserting `v` a point's distance is the
-//!   smaller of its old one and its distance to the new facets. Exact distances are kept for the
-//!   points within a horizon `H` of `P` (initially two steps) and updated only within `H` of the
-//!   new facets; points farther away are "far" and recomputed (with a doubled `H`) only when no
-//!   near point remains. A heap with lazy deletion gives the nearest point.
+//!   facets it sees. Each is tested exactly ([`SimplexSat`]) against the forbidden cells that can
+//!   meet it: the grid is the spatial index, and the cells are enumerated column by column
+//!   within the simplex's face halfspaces. Cells that blocked recent points are tried first,
+//!   and for far points the segments from `v` to the facet corners are sampled first.
+//! * Distances only shrink as `P` grows: at the end of a round a point's distance is the
+//!   smaller of its old one and its distance to the facets created in the round that are still
+//!   on the boundary. Exact distances are kept for the points within a horizon `H` of `P`
+//!   (initially two steps); points farther away are "far" and computed (with a doubled `H`) only
+//!   when no near point remains. A heap with lazy deletion gives the nearest points.
 //!
 //! # Cells
 //!
