@@ -1223,20 +1223,7 @@ fn shape(dims: &[usize]) -> String {
 }
 
 fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {
-    let (line, column) = (e.line(), e.column());
-    let mut message = e.to_string();
-    if let Some(pos) = message.rfind(" at line ") {
-        message.truncate(pos);
-    }
-    let rest = text
-        .lines()
-        .nth(line.saturating_sub(1))
-        .and_then(|l| l.get(column.saturating_sub(1)..))
-        .unwrap_or("");
-    let token = rest.trim_start_matches(['-', '+']);
-    if token.starts_with("NaN") || token.starts_with("Infinity") || token.starts_with("inf") {
-        message.push_str(": JSON has no NaN or Infinity and every number must be finite");
-    }
+    let (line, column, message) = crate::json_diagnostic(text, e);
     Error::Json {
         path: path.to_path_buf(),
         line,

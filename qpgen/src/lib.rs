@@ -134,12 +134,24 @@ pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options)
 }
 
 fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {
+    let (line, column, message) = json_diagnostic(text, e);
+    Error::Json {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message,
+    }
+}
+
+/// Line, column and message of a JSON error, with hints for the mistakes users make most
+/// (NaN and Infinity, which Python's `json.dumps` writes; numbers out of range). Shared by
+/// every file format of the crate.
+pub(crate) fn json_diagnostic(text: &str, e: &serde_json::Error) -> (usize, usize, String) {
     let (line, column) = (e.line(), e.column());
     let mut message = e.to_string();
     if let Some(pos) = message.rfind(" at line ") {
         message.truncate(pos);
     }
-    // Python's json.dumps and some MATLAB exporters write NaN and Infinity, which JSON lacks.
     let rest = text
         .lines()
         .nth(line.saturating_sub(1))
@@ -155,10 +167,5 @@ fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {
             rest.split([',', ']', '}', ' ']).next().unwrap_or(rest)
         );
     }
-    Error::Json {
-        path: path.to_path_buf(),
-        line,
-        column,
-        message,
-    }
+    (line, column, message)
 }

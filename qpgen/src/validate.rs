@@ -481,7 +481,12 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         .sum::<f64>()
         .sqrt()
         .max(f64::MIN_POSITIVE);
-    if chebyshev_radius <= FLAT_TOL * scale {
+    // A box that is a point (or nearly) relative to where it sits is flat too: the relative
+    // test alone would scale its tolerance down to nothing.
+    let magnitude = bounds
+        .iter()
+        .fold(1.0_f64, |m, (lo, hi)| m.max(lo.abs()).max(hi.abs()));
+    if chebyshev_radius <= FLAT_TOL * scale || scale <= FLAT_TOL * 1e-3 * magnitude {
         return Err(vec![ValidationError::EmptyInterior {
             radius: chebyshev_radius,
         }]);

@@ -750,7 +750,7 @@ fn grid_json_errors() {
     // JSON syntax, NaN, unknown fields: line and column.
     assert_eq!(
         err("{\"lower\": [0],\n \"upper\": [NaN]}"),
-        "g.json:2:12: expected value: JSON has no NaN or Infinity and every number must be finite"
+        "g.json:2:12: expected value: non-finite number \"NaN\"; JSON has no NaN or Infinity and every number must be finite"
     );
     let e = err(r#"{"lower": [0], "labelz": "01"}"#);
     assert!(
