@@ -21,6 +21,23 @@ cargo test -p firmware-sim --features host
 step "full-grid SPM classification against the spec's counts (release: about 1 s)"
 cargo test --release -p firmware-sim --lib grid
 
+step "the committed grid and workspace polytope are what their commands produce (release, ~1 min)"
+cargo build --release -q -p qpgen --bin qpgen
+cargo build --release -q -p firmware-sim --features host --bin spm-grid
+root=$(pwd)
+scratch=$(mktemp -d)
+mkdir -p "$scratch/grids" "$scratch/polytopes"
+(
+  cd "$scratch"
+  "$root/target/release/spm-grid" -o grids/agile_wrist_grid.json
+  "$root/target/release/qpgen" inner-approx grids/agile_wrist_grid.json --max-facets 28 \
+    --full-output polytopes/agile_wrist_full.json -o polytopes/agile_wrist.json -q
+)
+for f in grids/agile_wrist_grid.json polytopes/agile_wrist.json polytopes/agile_wrist_full.json; do
+  cmp "$scratch/$f" "$f" || { echo "$f is stale: regenerate it with the command in its provenance" >&2; exit 1; }
+done
+rm -rf "$scratch"
+
 step "docs"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 

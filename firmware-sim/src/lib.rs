@@ -60,7 +60,9 @@ pub mod grid;
 pub mod kinematics;
 pub mod real;
 
-pub use generated::hull28_f32 as workspace;
+/// The workspace polytope of the Agile Wrist (`polytopes/agile_wrist.json`, joint angles in
+/// degrees): the generated `f32` solver.
+pub use generated::agile_wrist_f32 as workspace;
 
 /// Projects an ideal joint reference (degrees) onto the workspace polytope, warm-started.
 pub fn constrain(solver: &mut workspace::Solver, reference: &[f32; 3]) -> workspace::Solution {

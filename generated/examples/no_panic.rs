@@ -5,7 +5,7 @@
 //! link fails. Build with `cargo build --release -p generated --example no_panic`; CI does.
 //! In debug builds the attribute is off (no optimisation, so no proof is possible).
 
-use generated::{arm6_velocity, box_cut, hull28, hull28_f32};
+use generated::{agile_wrist, agile_wrist_f32, arm6_velocity, box_cut, hull28, hull28_f32};
 
 macro_rules! wrappers {
     ($($module:ident => $cold:ident, $warm:ident;)*) => {$(
@@ -22,6 +22,8 @@ macro_rules! wrappers {
 }
 
 wrappers! {
+    agile_wrist => agile_wrist_cold, agile_wrist_warm;
+    agile_wrist_f32 => agile_wrist_f32_cold, agile_wrist_f32_warm;
     hull28 => hull28_cold, hull28_warm;
     hull28_f32 => hull28_f32_cold, hull28_f32_warm;
     box_cut => box_cut_cold, box_cut_warm;
@@ -34,6 +36,8 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(200.0);
+    let mut w64 = agile_wrist::Solver::new();
+    let mut w32 = agile_wrist_f32::Solver::new();
     let mut s64 = hull28::Solver::new();
     let mut s32 = hull28_f32::Solver::new();
     let mut sb = box_cut::Solver::new();
@@ -41,6 +45,10 @@ fn main() {
     #[allow(clippy::cast_possible_truncation)]
     let v32 = v as f32;
     let results = [
+        agile_wrist_cold(&[v, 135.0, 135.0]).x[0],
+        agile_wrist_warm(&mut w64, &[v, 135.0, 135.0]).x[0],
+        f64::from(agile_wrist_f32_cold(&[v32, 135.0, 135.0]).x[0]),
+        f64::from(agile_wrist_f32_warm(&mut w32, &[v32, 135.0, 135.0]).x[0]),
         hull28_cold(&[v, 135.0, 135.0]).x[0],
         hull28_warm(&mut s64, &[v, 135.0, 135.0]).x[0],
         f64::from(hull28_f32_cold(&[v32, 135.0, 135.0]).x[0]),

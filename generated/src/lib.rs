@@ -5,11 +5,11 @@
 //! when any of them is stale.
 //!
 //! ```
-//! use generated::hull28;
-//! let sol = hull28::project(&[200.0, 135.0, 135.0]);
-//! assert_eq!(sol.status, hull28::Status::Solved);
-//! let inside = hull28::A.iter().zip(hull28::B).all(|(a, b)| {
-//!     a[0] * sol.x[0] + a[1] * sol.x[1] + a[2] * sol.x[2] <= b + hull28::FEAS_TOL
+//! use generated::agile_wrist;
+//! let sol = agile_wrist::project(&[200.0, 135.0, 135.0]);
+//! assert_eq!(sol.status, agile_wrist::Status::Solved);
+//! let inside = agile_wrist::A.iter().zip(agile_wrist::B).all(|(a, b)| {
+//!     a[0] * sol.x[0] + a[1] * sol.x[1] + a[2] * sol.x[2] <= b + agile_wrist::FEAS_TOL
 //! });
 //! assert!(inside);
 //! ```
@@ -17,6 +17,8 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+include!("agile_wrist.rs");
+include!("agile_wrist_f32.rs");
 include!("hull28.rs");
 include!("hull28_f32.rs");
 include!("box_cut.rs");

@@ -2579,3 +2579,107 @@ fn newell_normal(poly: &[[f64; 3]]) -> [f64; 3] {
     }
     n
 }
+
+/// The picture of a workspace estimate in three variables: the boundary points of the
+/// feasible set `V` and of the forbidden set `F` of a labelled grid (points with a neighbour
+/// of the other label along a grid axis; interior points would only hide them) and the
+/// polytope `P = {x : normals x <= offsets}` with the given vertices, seen from two sides.
+///
+/// Returns `None` unless the grid has three variables.
+#[must_use]
+pub fn grid_polytope_svg(
+    grid: &crate::grid::Grid,
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    vertices: &[Vec<f64>],
+    title: &str,
+) -> Option<String> {
+    use crate::grid::Label;
+    if grid.dim() != 3 {
+        return None;
+    }
+    let strides = grid.strides();
+    let mut boundary: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
+    for (index, &label) in grid.labels.iter().enumerate() {
+        let slot = match label {
+            Label::Feasible => 0,
+            Label::Forbidden => 1,
+            Label::Unknown => continue,
+        };
+        let at = grid.multi_index(index);
+        let other = (0..3).any(|k| {
+            let mut neighbours = [None, None];
+            if at[k] > 0 {
+                neighbours[0] = Some(index - strides[k]);
+            }
+            if at[k] + 1 < grid.dims[k] {
+                neighbours[1] = Some(index + strides[k]);
+            }
+            neighbours.iter().flatten().any(|&j| {
+                let l = grid.labels[j];
+                l != label && l != Label::Unknown
+            })
+        });
+        if other {
+            let p = grid.point(index);
+            boundary[slot].push([p[0], p[1], p[2]]);
+        }
+    }
+    let to3 = |v: &[f64]| [v[0], v[1], v[2]];
+    let normals3: Vec<[f64; 3]> = normals.iter().map(|n| to3(n)).collect();
+    let vertices3: Vec<[f64; 3]> = vertices.iter().map(|v| to3(v)).collect();
+    let diameter = grid
+        .step
+        .iter()
+        .zip(&grid.dims)
+        .map(|(s, &d)| s * count_f64(d))
+        .fold(0.0, f64::max);
+    let faces = polytope_faces(&normals3, offsets, &vertices3, 1e-9 * diameter.max(1.0));
+    let [feasible, forbidden] = boundary;
+    let mut v = PointSet3::new(
+        &format!("V boundary ({} points)", feasible.len()),
+        feasible,
+        "#2ca02c",
+    );
+    v.radius = 1.2;
+    v.opacity = 0.35;
+    v.max_points = Some(4000);
+    let mut f = PointSet3::new(
+        &format!("F boundary ({} points)", forbidden.len()),
+        forbidden,
+        "#d62728",
+    );
+    f.radius = 1.2;
+    f.opacity = 0.35;
+    f.max_points = Some(4000);
+    let p = Polytope3::new(&format!("P ({} facets)", faces.len()), faces, "#1f77b4");
+    let labels = grid.variables.clone();
+    let axis_labels = [0, 1, 2].map(|k| match &grid.unit {
+        Some(u) => format!("{} [{u}]", labels[k]),
+        None => labels[k].clone(),
+    });
+    let scene = |sub: &str| Scene3 {
+        title: sub.to_owned(),
+        axis_labels: axis_labels.clone(),
+        points: vec![v.clone(), f.clone()],
+        polytopes: vec![p.clone()],
+        paths: Vec::new(),
+    };
+    let views = [
+        (
+            scene("(a) front"),
+            View {
+                azimuth_deg: 35.0,
+                elevation_deg: 25.0,
+            },
+        ),
+        (
+            scene("(b) back"),
+            View {
+                azimuth_deg: 215.0,
+                elevation_deg: 25.0,
+            },
+        ),
+    ];
+    Some(scenes_svg(&views, 2, 560.0, 520.0, title))
+}

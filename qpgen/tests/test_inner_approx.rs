@@ -820,3 +820,47 @@ fn grid_parsing_never_panics_on_garbage() {
         }
     }
 }
+
+/// The committed workspace polytope of the Agile Wrist passes the independent verification
+/// against the committed grid (and the picture of both is drawn). That both are what their
+/// commands produce is checked by `scripts/test-all.sh` (release builds, about a minute).
+#[test]
+fn committed_agile_wrist_polytope_is_verified() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = temp_dir("committed_agile_wrist");
+    let svg = dir.join("agile_wrist.svg");
+    let out = qpgen(&[
+        "check",
+        root.join("polytopes/agile_wrist.json").to_str().unwrap(),
+        "--forbidden",
+        root.join("grids/agile_wrist_grid.json").to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains(", 0 met") && stdout.contains("  passed"),
+        "{stdout}"
+    );
+    // At most 28 facets and at least 80% of the feasible volume (107,855 points x 8 deg^3).
+    let file: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("polytopes/agile_wrist.json")).unwrap(),
+    )
+    .unwrap();
+    let rows = file["A"].as_array().unwrap().len();
+    assert!(rows <= 28, "{rows} facets");
+    let volume: f64 = stdout
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("volume"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no volume in {stdout}"));
+    assert!(volume >= 0.8 * 107_855.0 * 8.0, "volume {volume}");
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.starts_with("<svg") && picture.contains(&format!("P ({rows} facets)")));
+}

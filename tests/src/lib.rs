@@ -46,6 +46,18 @@ impl Committed {
 /// Every solver committed in `generated/src/`, with the options it was generated with.
 pub const COMMITTED: &[Committed] = &[
     Committed {
+        polytope: "polytopes/agile_wrist.json",
+        module: "agile_wrist",
+        scalar: Scalar::F64,
+        output: "generated/src/agile_wrist.rs",
+    },
+    Committed {
+        polytope: "polytopes/agile_wrist.json",
+        module: "agile_wrist_f32",
+        scalar: Scalar::F32,
+        output: "generated/src/agile_wrist_f32.rs",
+    },
+    Committed {
         polytope: "polytopes/hull28.json",
         module: "hull28",
         scalar: Scalar::F64,

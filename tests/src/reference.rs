@@ -384,6 +384,28 @@ pub struct Problem {
     pub gain: Vec<f64>,
 }
 
+/// The smallest sine of the angle between two of the given unit normals, ignoring pairs that
+/// are parallel to 1e-12 (duplicates); 1 for fewer than two rows.
+///
+/// This is the conditioning of a set of active rows where two of them are nearly parallel: a
+/// point that violates one row by `v` while on the other can be `v / sine` away from their
+/// intersection, so a solver whose stopping test is a violation tolerance (a backward error)
+/// has a forward error of up to that tolerance over this sine.
+#[must_use]
+pub fn smallest_sine(normals: &[&[f64]]) -> f64 {
+    let mut worst: f64 = 1.0;
+    for (i, a) in normals.iter().enumerate() {
+        for b in &normals[i + 1..] {
+            let c = dot(a, b) / (norm2(a) * norm2(b));
+            let sine = (1.0 - c * c).max(0.0).sqrt();
+            if sine > 1e-12 {
+                worst = worst.min(sine);
+            }
+        }
+    }
+    worst
+}
+
 /// Scales a row by its largest entry, then to unit length; returns `(unit normal, offset)`.
 fn normalise(a: &[f64], b: f64) -> (Vec<f64>, f64) {
     let big = norm_inf(a);

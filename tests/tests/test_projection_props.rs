@@ -38,9 +38,9 @@ use std::fmt::Write as _;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 use qpgen_tests::reference::{
-    dist_inf, dot, enumerate_projection, kkt_residual, norm2, norm_inf, round_to, solve_dd,
-    violation_dd, Case, ClarabelProjector, Constants, EnumTolerances, Outcome, Problem, Status,
-    Variant, CLARABEL_TOL,
+    dist_inf, dot, enumerate_projection, kkt_residual, norm2, norm_inf, round_to, smallest_sine,
+    solve_dd, violation_dd, Case, ClarabelProjector, Constants, EnumTolerances, Outcome, Problem,
+    Status, Variant, CLARABEL_TOL,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -62,13 +62,20 @@ const TOL_F64: f64 = 1e-6;
 /// vertex where one multiplier is 1e-5 of the others. 1e-3 keeps a margin of ten while still
 /// catching a wrong active set, which is off by a polytope feature (1e-2 relative or more).
 const TOL_F32: f64 = 1e-3;
-/// f64 solver vs exact enumeration and warm vs cold start (the "exact projection" contract:
-/// `TOL_REL (SCALE + |z0|)` times a small factor). The data are rounded to f64, which moves
-/// the exact projection by up to `eps / sin(angle)` relative where rows meet at a small
-/// angle: 1e-10 at the smallest angle here, 1e-6; so 1e-9 leaves a margin of ten at worst.
-/// (A point that violates a row by `v` can be `v / sin(angle)` from the projection, so a
-/// solver that stops on violations alone needs `TOL_REL <= 1e-15` to meet this at 1e-6.)
+/// f64 solver vs exact enumeration and warm vs cold start (the "exact projection" contract),
+/// for well-conditioned active sets. The data are rounded to f64, which moves the exact
+/// projection by up to `eps / sin(angle)` relative where rows meet at a small angle (1e-10 at
+/// the smallest angle here, 1e-6). The solver stops once no row is violated by more than
+/// `TOL_REL (SCALE + |z0|)`, and a point that violates a row by `v` can be `v / sin(angle)`
+/// from the projection: so the comparison allows `max(ENUM_TOL_F64, STOP_F64 / sine)`, where
+/// `sine` is the smallest angle between rows active at the exact projection ([`smallest_sine`]). Found at a 1e-6
+/// rad ridge: 1.07e-9 (a violation of 9.6e-16, under `TOL_REL`, times 1e6).
 const ENUM_TOL_F64: f64 = 1e-9;
+/// Backward error of the f64 stopping test: `TOL_REL` = 1e-15 of the generated f64 solvers
+/// plus the rounding of the rows (2.2e-16), with a factor of two.
+const STOP_F64: f64 = 2.5e-15;
+/// The same for f32 (`TOL_REL` = 2.5e-7, rows rounded to f32: 6e-8).
+const STOP_F32: f64 = 6.5e-7;
 /// Feasibility and dual-feasibility tolerance of the exact enumeration (relative): the data
 /// are rounded to f64 (a weakly redundant row through a vertex misses it by ~1e-16), and the
 /// double-double arithmetic adds far less than that.
@@ -122,6 +129,9 @@ struct Tols {
     act: f64,
     band: f64,
     eps: f64,
+    /// Backward error of the solver's stopping test, relative (a small multiple of its
+    /// `TOL_REL`), for the conditioned comparison with enumeration.
+    stop: f64,
 }
 
 fn tols(scalar: &str) -> Tols {
@@ -133,6 +143,7 @@ fn tols(scalar: &str) -> Tols {
             act: ACT_TOL_F32,
             band: BAND_F32,
             eps: f64::from(f32::EPSILON),
+            stop: STOP_F32,
         }
     } else {
         Tols {
@@ -142,6 +153,7 @@ fn tols(scalar: &str) -> Tols {
             act: ACT_TOL_F64,
             band: BAND_F64,
             eps: f64::EPSILON,
+            stop: STOP_F64,
         }
     }
 }
@@ -857,12 +869,23 @@ fn check_query(
             return Err(fail("enumeration found no KKT point".into()));
         };
         let err = dist_inf(&z, &e.z);
+        // The solver stops on violations (a backward error of `TOL_REL` relative): where rows
+        // active at the projection (to that level) meet at a small angle, that becomes
+        // `TOL_REL / sine` in `z`.
+        let active: Vec<&[f64]> = (0..p.problem.rows())
+            .filter(|&i| {
+                let slack = dot(&p.problem.normals[i], &e.z) - p.problem.offsets[i];
+                slack.abs() <= t.stop * mag
+            })
+            .map(|i| &p.problem.normals[i][..])
+            .collect();
+        let conditioned = t.enumeration.max(t.stop * smallest_sine(&active).recip());
         st.enumerated[si] += 1;
-        st.enumeration[si].update(err, mag, t.enumeration * mag + allow, || {
+        st.enumeration[si].update(err, mag, conditioned * mag + allow, || {
             format!("{} y = {y:?}", variant.module)
         });
         st.family(p.case.family, si, err / mag);
-        if err > t.enumeration * mag + allow {
+        if err > conditioned * mag + allow {
             return Err(fail(format!(
                 "differs from the exact projection x* = {:?} (active rows {:?}, lambda {:?}) by {err:e} > {:e}",
                 p.problem.to_x(&e.z),

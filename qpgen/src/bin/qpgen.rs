@@ -66,6 +66,10 @@ struct CheckArgs {
     /// the grid box, the grid's home point is inside; exit with status 1 otherwise.
     #[arg(long, value_name = "GRID")]
     forbidden: Option<PathBuf>,
+    /// With --forbidden and three variables: also draw the boundary points of the grid's
+    /// feasible and forbidden sets and the polytope, as an SVG file.
+    #[arg(long, value_name = "SVG", requires = "forbidden")]
+    plot: Option<PathBuf>,
 }
 
 /// Default of `--reduce-trials`.
@@ -321,7 +325,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         None => println!("  vertices        not enumerated (too many row subsets)"),
     }
     if let Some(grid_path) = &args.forbidden {
-        return verify_against(grid_path, &poly, &normals, &offsets);
+        return verify_against(grid_path, args.plot.as_deref(), &poly, &normals, &offsets);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -329,6 +333,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 /// `qpgen check --forbidden GRID`: prints the verification; status 1 when it fails.
 fn verify_against(
     grid_path: &Path,
+    plot: Option<&Path>,
     poly: &qpgen::Polytope,
     normals: &[Vec<f64>],
     offsets: &[f64],
@@ -348,6 +353,15 @@ fn verify_against(
             grid_path.display()
         );
     };
+    if let Some(svg_path) = plot {
+        let vertices = geometry::vertices(normals, offsets, &poly.center)
+            .context("--plot: the vertices of the polytope")?;
+        let title = format!("{} and the grid {}", poly.name, display_path(grid_path));
+        let svg = qpgen::plot::grid_polytope_svg(&grid, normals, offsets, &vertices, &title)
+            .context("--plot supports grids of 3 variables")?;
+        write_atomically(svg_path, svg.as_bytes())?;
+        println!("  plot            {}", svg_path.display());
+    }
     println!("verification against {}", grid_path.display());
     println!("{v}");
     if !v.passed() {
