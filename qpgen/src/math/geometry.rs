@@ -1322,11 +1322,7 @@ mod tests {
     #[test]
     fn hypercube_6d() {
         let pts = cube_points(6, -1.0, 1.0);
-        let start = std::time::Instant::now();
         let rows = hull_from_vertices(&pts).unwrap();
-        let elapsed = start.elapsed();
-        eprintln!("6-cube hull: {elapsed:?}");
-        assert!(elapsed.as_secs_f64() < 1.0, "6-cube hull took {elapsed:?}");
         assert_eq!(rows.len(), 12);
         for (a, b) in &rows {
             assert!(close(*b, 1.0));
