@@ -19,6 +19,7 @@
 //! Data flows one way: [`model`] (the file) → [`validate()`] ([`Polytope`]) → [`math`] (numbers)
 //! → [`generate()`] (tokens) → [`render()`] (text).
 
+pub mod builder;
 pub mod codegen;
 pub mod error;
 pub mod grid;
@@ -31,6 +32,7 @@ pub mod validate;
 
 use std::path::Path;
 
+pub use builder::Builder;
 pub use codegen::generate;
 pub use error::{Error, ValidationError};
 pub use model::PolytopeFile;
