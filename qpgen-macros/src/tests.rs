@@ -1,0 +1,255 @@
+//! The expansion against the committed files and the build-script API, and the error messages.
+
+use std::path::{Path, PathBuf};
+
+use proc_macro2::{Span, TokenStream};
+use quote::{format_ident, quote, ToTokens};
+use syn::{LitInt, LitStr};
+
+use super::expand;
+
+fn manifest_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn root() -> PathBuf {
+    manifest_dir().join("..")
+}
+
+/// The `include_bytes!` path and the rest of an expansion.
+fn split_expansion(tokens: TokenStream) -> (String, TokenStream) {
+    let file: syn::File = syn::parse2(tokens).expect("the expansion parses as items");
+    let mut items = file.items.into_iter();
+    let Some(syn::Item::Const(first)) = items.next() else {
+        panic!("the expansion does not start with a const item");
+    };
+    assert_eq!(first.ident, "_");
+    let syn::Expr::Macro(mac) = *first.expr else {
+        panic!("the const is not a macro call");
+    };
+    assert!(mac.mac.path.is_ident("include_bytes"));
+    let lit: LitStr = syn::parse2(mac.mac.tokens).expect("include_bytes! of a string literal");
+    let rest: TokenStream = items.map(ToTokens::into_token_stream).collect();
+    (lit.value(), rest)
+}
+
+/// For every committed solver: the `projector!` call with the options of its header expands to
+/// tokens that render to the committed file byte for byte, and `qpgen::Builder` with the same
+/// options writes that file too. Together with `test_generated_fresh` (the CLI) this makes the
+/// three front ends equivalent on every committed polytope.
+#[test]
+fn expansion_builder_and_committed_file_agree() {
+    let mut count = 0;
+    for entry in std::fs::read_dir(root().join("generated/src")).unwrap() {
+        let file = entry.unwrap().path();
+        if file.file_name().unwrap() == "lib.rs" {
+            continue;
+        }
+        let committed = std::fs::read_to_string(&file)
+            .unwrap()
+            .replace("\r\n", "\n");
+        let command = committed
+            .lines()
+            .nth(1)
+            .and_then(|l| l.strip_prefix("// Regenerate with: "))
+            .unwrap();
+        let words: Vec<&str> = command.split(' ').collect();
+        let source = words[1];
+        let written = format!("../{source}");
+        let path = LitStr::new(&written, Span::call_site());
+        let mut input = quote!(path = #path);
+        let mut builder = qpgen::Builder::new(root().join(source)).source_name(source);
+        for pair in words[2..].chunks(2) {
+            match pair {
+                ["--scalar", s] => {
+                    let ident = format_ident!("{}", s);
+                    input.extend(quote!(, scalar = #ident));
+                    builder = builder.scalar(qpgen::Scalar::from_name(s).unwrap());
+                }
+                ["--method", m] => {
+                    input.extend(quote!(, method = #m));
+                    builder = builder.method(qpgen::Method::from_name(m).unwrap());
+                }
+                ["--module", m] => {
+                    let ident = format_ident!("{}", m);
+                    input.extend(quote!(, module = #ident));
+                    builder = builder.module_name(*m);
+                }
+                ["--max-iterations", n] => {
+                    let lit = LitInt::new(n, Span::call_site());
+                    input.extend(quote!(, max_iterations = #lit));
+                    builder = builder.max_iterations(n.parse().unwrap());
+                }
+                ["-o", o] => builder = builder.out_file(*o),
+                other => panic!("{}: unexpected arguments {other:?}", file.display()),
+            }
+        }
+        let expansion = expand(input, Some(&manifest_dir())).unwrap();
+        let (included, solver) = split_expansion(expansion);
+        assert_eq!(
+            Path::new(&included),
+            manifest_dir().join(&written),
+            "include_bytes! names the polytope file"
+        );
+        let header = qpgen::Header { source, command };
+        let rendered = qpgen::render(&solver, &header).unwrap();
+        assert!(
+            rendered == committed,
+            "{}: the expansion differs from the committed file",
+            file.display()
+        );
+        let built = builder.generate().unwrap();
+        assert!(
+            built == committed,
+            "{}: the builder's output differs from the committed file",
+            file.display()
+        );
+        count += 1;
+    }
+    assert!(count >= 4, "only {count} committed solvers found");
+}
+
+/// Defaults are the CLI's defaults: no options but `path` gives `qpgen <file>`'s module.
+#[test]
+fn defaults_match_the_cli() {
+    let expansion = expand(
+        quote!(path = "../polytopes/box_cut.json"),
+        Some(&manifest_dir()),
+    )
+    .unwrap();
+    let (_, solver) = split_expansion(expansion);
+    let cli = qpgen::generate_file(
+        &root().join("polytopes/box_cut.json"),
+        "polytopes/box_cut.json",
+        None,
+        &qpgen::Options::default(),
+    )
+    .unwrap();
+    let header = qpgen::Header {
+        source: "polytopes/box_cut.json",
+        command: "qpgen polytopes/box_cut.json --scalar f64",
+    };
+    assert_eq!(qpgen::render(&solver, &header).unwrap(), cli);
+}
+
+/// The messages of every error, one call each.
+fn error(input: TokenStream) -> String {
+    expand(input, Some(&manifest_dir()))
+        .map(|_| "no error".to_string())
+        .unwrap_err()
+        .into_iter()
+        .map(|e| e.to_string())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn argument_errors() {
+    let cases: &[(TokenStream, &str)] = &[
+        (quote!(), "missing option `path`"),
+        (quote!(scalar = f32), "missing option `path`"),
+        (
+            quote!(path = "p.json", scalr = f32),
+            "unknown option `scalr`; the options are `path`, `scalar`, `method`, `module`, `max_iterations`",
+        ),
+        (
+            quote!(path = "p.json", path = "q.json"),
+            "duplicate option `path`",
+        ),
+        (
+            quote!(path = concat!("a", ".json")),
+            "expected a string literal, e.g. `path = \"polytopes/hull28.json\"`; macros and constants are not expanded here",
+        ),
+        (quote!(path = PATH), "expected a string literal"),
+        (
+            quote!(path = "p.json", scalar = f16),
+            "unknown scalar type `f16`: expected `f32` or `f64`, e.g. `scalar = f32`",
+        ),
+        (
+            quote!(path = "p.json", scalar = "f32"),
+            "unknown scalar type this: expected `f32` or `f64`",
+        ),
+        (
+            quote!(path = "p.json", method = "interior-point"),
+            "unknown method \"interior-point\": expected \"active-set\"",
+        ),
+        (
+            quote!(path = "p.json", method = active_set),
+            "expected a string literal, e.g. `method = \"active-set\"`",
+        ),
+        (
+            quote!(path = "p.json", module = "wrist"),
+            "expected the module name as a plain ASCII identifier",
+        ),
+        (
+            quote!(path = "p.json", module = r#type),
+            "expected the module name as a plain ASCII identifier",
+        ),
+        (
+            quote!(path = "p.json", max_iterations = -1),
+            "expected an integer literal, e.g. `max_iterations = 200`",
+        ),
+        (
+            quote!(path = "p.json", max_iterations = 5000000000),
+            "number too large to fit in target type",
+        ),
+        (quote!(path "p.json"), "expected `=`"),
+    ];
+    for (input, expected) in cases {
+        let message = error(input.clone());
+        assert!(
+            message.starts_with(expected),
+            "{input}: expected {expected:?}, got {message:?}"
+        );
+    }
+    // Several problems in one call are all reported.
+    let message = error(quote!(scalr = f32, method = "x", method = "y"));
+    let lines: Vec<&str> = message.lines().collect();
+    assert_eq!(lines.len(), 4, "{message}");
+    assert!(lines[0].starts_with("unknown option `scalr`"));
+    assert!(lines[1].starts_with("unknown method \"x\""));
+    assert_eq!(lines[2], "duplicate option `method`");
+    assert!(lines[3].starts_with("missing option `path`"));
+}
+
+#[test]
+fn file_errors() {
+    let invalid = "../qpgen/tests/fixtures/invalid";
+    let cases = [
+        (
+            "no/such/file.json".to_string(),
+            "no/such/file.json: No such file or directory (os error 2) (a relative path starts at the directory of the crate's Cargo.toml)".to_string(),
+        ),
+        (
+            format!("{invalid}/bad_json.json"),
+            format!("{invalid}/bad_json.json:2:13: expected `,` or `]`"),
+        ),
+        (
+            format!("{invalid}/nan_token.json"),
+            format!("{invalid}/nan_token.json:2:11: expected value: non-finite number \"NaN\"; JSON has no NaN or Infinity and every number must be finite"),
+        ),
+        (
+            format!("{invalid}/ragged_row.json"),
+            format!("{invalid}/ragged_row.json: invalid polytope: A[1]: has 3 entries, expected 2 (the length of A[0])"),
+        ),
+        (
+            format!("{invalid}/unbounded.json"),
+            format!("{invalid}/unbounded.json: invalid polytope: the polytope is unbounded: it extends without limit along -x2"),
+        ),
+    ];
+    for (path, expected) in cases {
+        let lit = LitStr::new(&path, Span::call_site());
+        assert_eq!(error(quote!(path = #lit)), expected);
+    }
+    // Without CARGO_MANIFEST_DIR a relative path is an error; an absolute one works.
+    let message = expand(quote!(path = "../polytopes/box_cut.json"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("CARGO_MANIFEST_DIR is not set"),
+        "{message}"
+    );
+    let absolute = root().join("polytopes/box_cut.json");
+    let lit = LitStr::new(absolute.to_str().unwrap(), Span::call_site());
+    assert!(expand(quote!(path = #lit), None).is_ok());
+}
