@@ -84,6 +84,8 @@ impl Errors {
 /// Every problem with the arguments, combined: syntax, unknown or repeated options, values of
 /// the wrong kind, and a missing `path`.
 pub(crate) fn parse(input: TokenStream) -> syn::Result<Args> {
+    // A missing `path` is reported on the arguments given, or on the call if there are none.
+    let all = input.clone();
     let pairs = Punctuated::<Arg, Token![,]>::parse_terminated.parse2(input)?;
     let mut errors = Errors::default();
     let mut seen: Vec<Ident> = Vec::new();
@@ -125,10 +127,12 @@ pub(crate) fn parse(input: TokenStream) -> syn::Result<Args> {
         }
     }
     if !seen.iter().any(|k| k.unraw() == "path") {
-        errors.at(
-            Span::call_site(),
-            "missing option `path`: the polytope file, e.g. `path = \"polytopes/hull28.json\"` (relative to the crate's Cargo.toml)",
-        );
+        let message = "missing option `path`: the polytope file, e.g. `path = \"polytopes/hull28.json\"` (relative to the crate's Cargo.toml)";
+        if all.is_empty() {
+            errors.at(Span::call_site(), message);
+        } else {
+            errors.push(syn::Error::new_spanned(all, message));
+        }
     }
     match (errors.0, path) {
         (Some(e), _) => Err(e),

@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "tests/ui/fixtures/bad_json.json", scalar = f32);
+
+fn main() {}

@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "polytope.json", method = "interior-point");
+
+fn main() {}

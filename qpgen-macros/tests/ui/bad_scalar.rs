@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "polytope.json", scalar = f16);
+
+fn main() {}

@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "polytope.json", scalar = f32, scalar = f64);
+
+fn main() {}

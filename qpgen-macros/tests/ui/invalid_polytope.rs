@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "tests/ui/fixtures/ragged_row.json", module = ragged);
+
+fn main() {}

@@ -1,0 +1,3 @@
+qpgen_macros::projector!(scalar = f32, module = wrist);
+
+fn main() {}

@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "tests/ui/fixtures/nan.json");
+
+fn main() {}

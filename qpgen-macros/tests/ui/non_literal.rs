@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = concat!("polytopes/", "box_cut.json"));
+
+fn main() {}

@@ -1,0 +1,3 @@
+qpgen_macros::projector!(path = "polytope.json", scalr = f32);
+
+fn main() {}
