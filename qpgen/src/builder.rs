@@ -217,7 +217,9 @@ mod tests {
             if path.file_name().unwrap() == "lib.rs" {
                 continue;
             }
-            let committed = std::fs::read_to_string(&path).unwrap().replace("\r\n", "\n");
+            let committed = std::fs::read_to_string(&path)
+                .unwrap()
+                .replace("\r\n", "\n");
             let command = committed.lines().nth(1).unwrap();
             let args: Vec<&str> = command
                 .strip_prefix("// Regenerate with: qpgen ")
@@ -262,7 +264,10 @@ mod tests {
         // Unchanged content is not rewritten.
         let modified = std::fs::metadata(&out).unwrap().modified().unwrap();
         builder.compile().unwrap();
-        assert_eq!(std::fs::metadata(&out).unwrap().modified().unwrap(), modified);
+        assert_eq!(
+            std::fs::metadata(&out).unwrap().modified().unwrap(),
+            modified
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
