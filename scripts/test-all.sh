@@ -24,8 +24,8 @@ cargo test --release -p firmware-sim --lib grid
 step "docs"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 
-step "no_std build of the generated solvers and the controller for Cortex-M4F"
-cargo build -p generated -p firmware-sim --target thumbv7em-none-eabihf
+step "no_std build of the generated solvers, the controller and the usage example for Cortex-M4F"
+cargo build -p generated -p firmware-sim -p qpgen-usage --target thumbv7em-none-eabihf
 cargo build --release -p generated -p firmware-sim --target thumbv7em-none-eabihf
 
 step "link-time proof that the solvers have no panic path"
