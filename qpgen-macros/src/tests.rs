@@ -241,6 +241,23 @@ fn file_errors() {
         let lit = LitStr::new(&path, Span::call_site());
         assert_eq!(error(quote!(path = #lit)), expected);
     }
+    // Options that do not fit the polytope: a safe point too close to a facet for f32.
+    let dir = std::env::temp_dir().join(format!("qpgen-macros-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let close = dir.join("close.json");
+    std::fs::write(
+        &close,
+        r#"{"A": [[1, 0], [0, 1], [-1, -1]], "b": [1, 1, 0], "interior_point": [0.999999, 0]}"#,
+    )
+    .unwrap();
+    let lit = LitStr::new(close.to_str().unwrap(), Span::call_site());
+    assert!(expand(quote!(path = #lit), None).is_ok(), "f64 fits");
+    let message = error(quote!(path = #lit, scalar = f32));
+    assert!(
+        message.starts_with("invalid options: the safe point is only"),
+        "{message}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
     // Without CARGO_MANIFEST_DIR a relative path is an error; an absolute one works.
     let message = expand(quote!(path = "../polytopes/box_cut.json"), None)
         .unwrap_err()
