@@ -19,6 +19,10 @@
 //! * [`feasibility`]: FK from home + conditioning + collisions, the verdict on a configuration.
 //! * `grid` (feature `host`): the parallel classification of a joint-space grid.
 //! * [`workspace`] and [`constrain`]: the projection step on the generated `f32` solver.
+//! * [`orientation`]: `q = q_base (x) q_ref` from the IMU attitude and the reference.
+//! * [`detector`]: the current-based collision detector (high-pass filter, eq. 7 threshold).
+//! * [`controller`]: the control step, attitude and reference in, joint command (inside the
+//!   workspace polytope) out.
 //!
 //! # Conventions
 //!
@@ -54,10 +58,13 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod collision_model;
+pub mod controller;
+pub mod detector;
 pub mod feasibility;
 #[cfg(any(test, feature = "host"))]
 pub mod grid;
 pub mod kinematics;
+pub mod orientation;
 pub mod real;
 
 pub use generated::hull28_f32 as workspace;
