@@ -230,8 +230,7 @@ impl Controller {
             ik_error: None,
             input_error: None,
         };
-        let out = match orientation::platform_orientation(&input.base_attitude, &input.reference)
-        {
+        let out = match orientation::platform_orientation(&input.base_attitude, &input.reference) {
             Err(e) => StepOutput {
                 input_error: Some(e),
                 ..held
@@ -344,6 +343,14 @@ mod tests {
         ))
     }
 
+    /// An orientation that turns the platform axis `v_1` onto the motor axis `u_1`.
+    fn degenerate() -> [f32; 4] {
+        let spm = Spm::<f32>::agile_wrist();
+        let leg = &spm.legs[0];
+        let q = UnitQuaternion::rotation_between(&leg.v_home, &leg.u).unwrap();
+        to_wxyz(&q)
+    }
+
     fn assert_inside(out: &StepOutput) {
         let deg = to_deg(&out.command);
         assert!(in_workspace(&deg), "{out:?}");
@@ -365,7 +372,10 @@ mod tests {
     #[test]
     fn home_and_small_tilts_pass_through() {
         let mut c = Controller::new();
-        assert!(c.command().iter().all(|t| (t.to_deg() - 135.0).abs() < 1e-4));
+        assert!(c
+            .command()
+            .iter()
+            .all(|t| (t.to_deg() - 135.0).abs() < 1e-4));
         let out = c.step(&input(LEVEL, LEVEL));
         assert_eq!(out.status, StepStatus::Ok);
         assert_eq!(out.projection, workspace::Status::Inside);
@@ -394,7 +404,7 @@ mod tests {
     #[test]
     fn invalid_input_and_unreachable_hold_the_last_command() {
         let mut c = Controller::new();
-        let first = c.step(&input(tilt([0.0, 1.0, 0.0], 20.0), LEVEL));
+        let first = c.step(&input(tilt([0.0, 1.0, 0.0], 5.0), LEVEL));
         assert_eq!(first.status, StepStatus::Ok);
         for bad in [
             [f32::NAN, 0.0, 0.0, 0.0],
@@ -410,11 +420,13 @@ mod tests {
                 assert_eq!(out.ideal, first.command);
             }
         }
-        // Upside down: out of reach of the legs.
-        let out = c.step(&input(tilt([1.0, 0.0, 0.0], 180.0), LEVEL));
+        // With alpha1 = alpha2 = 90 deg every leg reaches every axis except its own motor
+        // axis: v_1 = u_1 leaves theta_1 undetermined.
+        let out = c.step(&input(LEVEL, degenerate()));
         assert_eq!(out.status, StepStatus::Unreachable, "{out:?}");
-        assert!(matches!(out.ik_error, Some(IkError::Unreachable(_))));
+        assert_eq!(out.ik_error, Some(IkError::Degenerate(1)));
         assert_eq!(out.command, first.command);
+        assert_eq!(out.ideal, first.command);
     }
 
     #[test]
@@ -447,7 +459,14 @@ mod tests {
             };
             // Mostly tilts up to large angles; every 7th step an adversarial component.
             let mut att = q(1.0);
-            let reference = if k % 3 == 0 { LEVEL } else { q(1.0) };
+            let reference = match k % 11 {
+                0 => degenerate(),
+                1 | 4 | 7 => LEVEL,
+                _ => q(1.0),
+            };
+            if k % 11 == 0 {
+                att = LEVEL;
+            }
             if k % 7 == 0 {
                 att[k % 4] = specials[k % specials.len()];
             }
@@ -461,7 +480,10 @@ mod tests {
             counts[out.status as usize] += 1;
         }
         // Every path was exercised except the (never expected) fallback ones.
-        assert!(counts[0] > 0 && counts[1] > 0 && counts[2] > 0 && counts[3] > 0, "{counts:?}");
+        assert!(
+            counts[0] > 0 && counts[1] > 0 && counts[2] > 0 && counts[3] > 0,
+            "{counts:?}"
+        );
         assert_eq!(counts[5], 0, "{counts:?}");
     }
 

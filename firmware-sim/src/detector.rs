@@ -136,7 +136,7 @@ impl Default for DetectorParams {
 /// `|x| / limit` clamped to `[0, 1]`, 1 for a NaN or a bad limit.
 fn ratio(x: f32, limit: f32) -> f32 {
     let r = x.abs() / limit;
-    if r >= 0.0 && r <= 1.0 {
+    if (0.0..=1.0).contains(&r) {
         r
     } else {
         1.0
@@ -262,29 +262,39 @@ mod tests {
             (0.5, 3.4817),
         ] {
             let g = gain(&PAPER_EQ12, f);
-            assert!((g - expected).abs() < 2e-4, "|H({f})| = {g}, expected {expected}");
+            assert!(
+                (g - expected).abs() < 2e-4,
+                "|H({f})| = {g}, expected {expected}"
+            );
         }
         // High-pass: the gain rises monotonically from DC to Nyquist.
-        let gains: Vec<f64> = (0..=100).map(|i| gain(&PAPER_EQ12, i as f64 / 200.0)).collect();
+        let gains: Vec<f64> = (0..=100)
+            .map(|i| gain(&PAPER_EQ12, i as f64 / 200.0))
+            .collect();
         assert!(gains.windows(2).all(|w| w[1] > w[0]));
     }
 
     #[test]
     fn filter_implementation_matches_the_transfer_function() {
-        // Steady-state amplitude of a filtered sinusoid equals |H| at its frequency.
+        // Steady-state amplitude of a filtered sinusoid equals |H| at its frequency: fit
+        // sin and cos over a window of whole periods (200 samples).
         for f in [0.05, 0.2, 0.3, 0.45] {
             let mut s = Iir3State::ZERO;
-            let mut peak = 0.0f64;
+            let (mut sin_part, mut cos_part) = (0.0f64, 0.0f64);
             for k in 0..400 {
-                let x = (2.0 * core::f64::consts::PI * f * k as f64).sin() as f32;
-                let y = s.update(&PAPER_EQ12, x);
+                let phase = 2.0 * core::f64::consts::PI * f * k as f64;
+                let y = f64::from(s.update(&PAPER_EQ12, phase.sin() as f32));
                 if k >= 200 {
-                    peak = peak.max(f64::from(y.abs()));
+                    sin_part += y * phase.sin() / 100.0;
+                    cos_part += y * phase.cos() / 100.0;
                 }
             }
+            let amplitude = sin_part.hypot(cos_part);
             let g = gain(&PAPER_EQ12, f);
-            // The sampled peak of a sinusoid is below its amplitude by at most 1 - cos(pi f).
-            assert!(peak <= g * 1.001 && peak >= g * 0.98, "f {f}: {peak} vs {g}");
+            assert!(
+                (amplitude - g).abs() < 1e-4 * (1.0 + g),
+                "f {f}: {amplitude} vs {g}"
+            );
         }
     }
 
@@ -332,8 +342,7 @@ mod tests {
 
     fn motor(seed: u32) -> Motor {
         // Sizes of a mid-size servo carrying a light platform: 120 mA at rest, +30 mA at full
-        // speed, +15 mA at full acceleration (a step when the acceleration switches on), 40 mA
-        // gravity swing, +-1.5 mA sensor noise.
+        // speed, +15 mA at full acceleration, 40 mA gravity swing, +-1.5 mA sensor noise.
         Motor {
             static_ma: 120.0,
             per_speed_ma: 30.0,
@@ -343,41 +352,45 @@ mod tests {
         }
     }
 
-    /// Bang-bang motion between two angles at full acceleration and speed: `(theta, v, a)` per
-    /// 25 ms step.
-    fn trapezoid_profile(p: &DetectorParams, steps: usize) -> Vec<(f32, f32, f32)> {
-        let (lo, hi) = (1.2f32, 2.8f32);
+    /// Smooth back-and-forth motion that reaches full speed and full acceleration: `(theta, v,
+    /// a)` per 25 ms step. The acceleration is a train of triangular pulses (jerk-limited, peak
+    /// `a_max`, 7 steps, area exactly `v_max`), so the speed runs 0 -> v_max, cruises, -> 0,
+    /// dwells, -> -v_max, cruises, -> 0, dwells.
+    fn smooth_profile(p: &DetectorParams, steps: usize) -> Vec<(f32, f32, f32)> {
         let dt = 0.025;
-        let (mut theta, mut v, mut dir) = (lo, 0.0f32, 1.0f32);
-        let mut out = Vec::with_capacity(steps);
-        for _ in 0..steps {
-            // Braking distance at full deceleration.
-            let target = if dir > 0.0 { hi } else { lo };
-            let to_go = (target - theta) * dir;
-            let brake = v * v / (2.0 * p.a_max);
-            let a = if to_go <= brake + v.abs() * dt {
-                if v.abs() < p.a_max * dt {
-                    dir = -dir;
-                    p.a_max * dir
-                } else {
-                    -p.a_max * dir
-                }
-            } else if v.abs() < p.v_max {
-                p.a_max * dir
-            } else {
-                0.0
-            };
-            v = (v + a * dt).clamp(-p.v_max, p.v_max);
-            theta += v * dt;
-            out.push((theta, v, a));
-        }
-        out
+        let pulse: Vec<f32> = [1.0, 2.0, 3.0, 4.0, 3.0, 2.0, 1.0]
+            .iter()
+            .map(|k| k / 4.0 * p.a_max)
+            .collect();
+        let neg: Vec<f32> = pulse.iter().map(|a| -a).collect();
+        let cruise = [0.0f32; 10];
+        let dwell = [0.0f32; 6];
+        let cycle: Vec<f32> = [
+            &pulse[..],
+            &cruise,
+            &neg,
+            &dwell,
+            &neg,
+            &cruise,
+            &pulse,
+            &dwell,
+        ]
+        .concat();
+        let (mut theta, mut v) = (2.0f32, 0.0f32);
+        (0..steps)
+            .map(|k| {
+                let a = cycle[k % cycle.len()];
+                v += a * dt;
+                theta += v * dt;
+                (theta, v, a)
+            })
+            .collect()
     }
 
     #[test]
     fn smooth_motion_at_full_speed_and_acceleration_is_not_a_collision() {
         let p = DetectorParams::DEFAULT;
-        let profile = trapezoid_profile(&p, 800);
+        let profile = smooth_profile(&p, 800);
         assert!(profile.iter().any(|&(_, v, _)| v.abs() >= p.v_max * 0.999));
         assert!(profile.iter().any(|&(_, _, a)| a.abs() >= p.a_max * 0.999));
         let mut d = Detector::default();
@@ -405,7 +418,7 @@ mod tests {
     #[test]
     fn a_stall_spike_is_detected_within_two_steps() {
         let p = DetectorParams::DEFAULT;
-        let profile = trapezoid_profile(&p, 200);
+        let profile = smooth_profile(&p, 200);
         let stall_at = 120;
         let mut d = Detector::default();
         let mut motors = [motor(4), motor(5), motor(6)];

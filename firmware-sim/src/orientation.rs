@@ -148,8 +148,14 @@ mod tests {
             [1.0, f32::INFINITY, 0.0, 0.0],
             [0.0, 0.0, f32::NEG_INFINITY, 0.0],
         ] {
-            assert_eq!(platform_orientation(&bad, &one), Err(OrientationError::NonFinite));
-            assert_eq!(platform_orientation(&one, &bad), Err(OrientationError::NonFinite));
+            assert_eq!(
+                platform_orientation(&bad, &one),
+                Err(OrientationError::NonFinite)
+            );
+            assert_eq!(
+                platform_orientation(&one, &bad),
+                Err(OrientationError::NonFinite)
+            );
         }
         for bad in [
             [0.0; 4],
@@ -157,8 +163,14 @@ mod tests {
             [0.5, 0.5, 0.0, 0.0],
             [3e38, 3e38, 0.0, 0.0],
         ] {
-            assert_eq!(platform_orientation(&bad, &one), Err(OrientationError::NotUnit));
-            assert_eq!(platform_orientation(&one, &bad), Err(OrientationError::NotUnit));
+            assert_eq!(
+                platform_orientation(&bad, &one),
+                Err(OrientationError::NotUnit)
+            );
+            assert_eq!(
+                platform_orientation(&one, &bad),
+                Err(OrientationError::NotUnit)
+            );
         }
         // Slightly off unit norm is accepted and normalised.
         let q = unit_quaternion(&[1.005, 0.0, 0.0, 0.0]).unwrap();
