@@ -18,6 +18,7 @@
 //! * [`collision_model`]: the geometric self-collision model (rules C1-C3).
 //! * [`feasibility`]: FK from home + conditioning + collisions, the verdict on a configuration.
 //! * `grid` (feature `host`): the parallel classification of a joint-space grid.
+//! * `sim` (feature `host`): the closed-loop simulator behind the `spm-sim` binary.
 //! * [`workspace`] and [`constrain`]: the projection step on the generated `f32` solver.
 //! * [`orientation`]: `q = q_base (x) q_ref` from the IMU attitude and the reference.
 //! * [`detector`]: the current-based collision detector (high-pass filter, eq. 7 threshold).
@@ -49,7 +50,8 @@
 //!
 //! # Feature flags
 //!
-//! * `host`: the std-only parts, the `grid` module and the `spm-grid` binary (serde, clap, anyhow).
+//! * `host`: the std-only parts, the `grid` and `sim` modules and the `spm-grid` and `spm-sim`
+//!   binaries (serde, clap, anyhow; `qpgen` for its SVG plots).
 #![cfg_attr(not(any(test, feature = "host")), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -66,6 +68,8 @@ pub mod grid;
 pub mod kinematics;
 pub mod orientation;
 pub mod real;
+#[cfg(feature = "host")]
+pub mod sim;
 
 pub use generated::hull28_f32 as workspace;
 
