@@ -28,8 +28,9 @@ step "no_std build of the generated solvers and the controller for Cortex-M4F"
 cargo build -p generated -p firmware-sim --target thumbv7em-none-eabihf
 cargo build --release -p generated -p firmware-sim --target thumbv7em-none-eabihf
 
-step "link-time proof that the solvers have no panic path"
+step "link-time proof that the solvers and the control step have no panic path"
 cargo build --profile no-panic -p generated --example no_panic
+cargo build --profile no-panic -p firmware-sim --example no_panic_step
 
 step "committed solvers are fresh (each file's own regenerate command, with --check)"
 for file in generated/src/*.rs; do

@@ -6,7 +6,7 @@
 //!    estimated from the last commands (backward differences over `Ts`).
 //! 2. Orientation ([`crate::orientation`]): `q = q_att* (x) q_ref`, the platform orientation in
 //!    the base frame.
-//! 3. Inverse kinematics ([`crate::kinematics::ik`], `f32`): the ideal joint reference `Theta*`.
+//! 3. Inverse kinematics ([`crate::kinematics::ik()`], `f32`): the ideal joint reference `Theta*`.
 //! 4. Projection onto the workspace polytope `P` ([`crate::workspace`], in degrees) with the
 //!    generated `f32` solver, warm-started from the previous step: `theta*`.
 //! 5. A final membership check of the command against `A x <= B + FEAS_TOL`.
@@ -31,7 +31,28 @@
 //! reaction (reverse and return home) is the application's decision.
 //!
 //! No heap, no panics, no `std`; all state (solver warm start, detector filters, last command)
-//! lives in [`Controller`].
+//! lives in [`Controller`]. `examples/no_panic_step.rs` proves the absence of panic paths at
+//! link time.
+//!
+//! ```
+//! use firmware_sim::controller::{in_workspace, Controller, StepInput, StepStatus};
+//!
+//! let mut controller = Controller::new();
+//! // The base tilted by 60 deg about x (IMU attitude, body to world), platform to be level.
+//! let (s, c) = (30f32.to_radians().sin(), 30f32.to_radians().cos());
+//! let out = controller.step(&StepInput {
+//!     base_attitude: [c, s, 0.0, 0.0],
+//!     reference: [1.0, 0.0, 0.0, 0.0],
+//!     currents_ma: [120.0; 3],
+//! });
+//! assert_eq!(out.status, StepStatus::Projected);
+//! assert!(in_workspace(&out.command_deg));
+//! // A NaN attitude holds the last command.
+//! let held = controller.step(&StepInput { base_attitude: [f32::NAN; 4], ..StepInput {
+//!     base_attitude: [1.0, 0.0, 0.0, 0.0], reference: [1.0, 0.0, 0.0, 0.0], currents_ma: [120.0; 3] } });
+//! assert_eq!(held.status, StepStatus::InvalidInput);
+//! assert_eq!(held.command, out.command);
+//! ```
 
 use crate::detector::{Detection, Detector, DetectorParams};
 use crate::kinematics::{ik, IkError, Spm};

@@ -14,7 +14,7 @@ use clap::{Parser, ValueEnum};
 use firmware_sim::sim::{self, Scenario, SimOptions, SimRun};
 
 /// Simulate the SPM orientation controller in closed loop (Ts = 25 ms, servo model, IMU on the
-/// base) and compare unconstrained Theta*, the box S = [110,150]^3 deg and the projection onto
+/// base) and compare unconstrained Theta*, the box S (110 to 150 deg on every joint) and the projection onto
 /// the workspace polytope P.
 #[derive(Debug, Parser)]
 #[command(name = "spm-sim", version)]
