@@ -89,10 +89,10 @@ impl Scenario {
                 (att, UnitQuaternion::identity())
             }
             Self::Tracking => {
-                // The base rocks by up to about 25 deg; the joystick holds a sequence of
-                // roll-pitch-yaw targets, moving between them in 0.6 s.
-                let att = rot(Vector3::x(), 25f64.to_radians() * (0.9 * t).sin())
-                    * rot(Vector3::y(), 20f64.to_radians() * (0.55 * t + 1.0).sin());
+                // The base rocks by up to about 19 deg; the joystick holds a sequence of
+                // roll-pitch-yaw targets for 3 s each, moving between them in 0.6 s.
+                let att = rot(Vector3::x(), 15f64.to_radians() * (0.9 * t).sin())
+                    * rot(Vector3::y(), 12f64.to_radians() * (0.55 * t).sin());
                 let [roll, pitch, yaw] = joystick(t);
                 let reference = rot(Vector3::z(), yaw.to_radians())
                     * rot(Vector3::y(), pitch.to_radians())
@@ -132,11 +132,11 @@ fn rot(axis: Vector3<f64>, angle: f64) -> UnitQuaternion<f64> {
 fn joystick(t: f64) -> [f64; 3] {
     const TARGETS: [[f64; 3]; 8] = [
         [0.0, 0.0, 0.0],
-        [40.0, 0.0, 0.0],
-        [30.0, 40.0, 10.0],
-        [-30.0, 45.0, -15.0],
-        [-45.0, -15.0, 30.0],
-        [0.0, -50.0, 0.0],
+        [25.0, 0.0, 0.0],
+        [20.0, 30.0, 10.0],
+        [-15.0, 15.0, -15.0],
+        [-40.0, -15.0, 30.0],
+        [0.0, -20.0, 0.0],
         [30.0, 30.0, -40.0],
         [0.0, 0.0, 0.0],
     ];

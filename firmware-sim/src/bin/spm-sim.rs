@@ -95,9 +95,8 @@ fn run() -> Result<()> {
                 write(&args.out, &name, &svg)?;
             }
             println!(
-                "  wrote {}/{}{{.csv,-joints.svg,-joint-space.svg}}",
-                args.out.display(),
-                scenario.name()
+                "  wrote {}{{.csv,-joints.svg,-joint-space.svg}}",
+                args.out.join(scenario.name()).display()
             );
         }
     }
