@@ -382,6 +382,8 @@ pub struct StrategySummary {
     pub mean_deviation_deg: f64,
     /// Steps in which the command differs from `Theta*` by more than 0.01 deg.
     pub constrained_steps: usize,
+    /// Smallest `zeta_F` at the actual configuration (NaN steps without FK skipped).
+    pub min_zeta: f64,
 }
 
 /// `Theta*` is 0.01 deg away from the command: the strategy constrained it.
@@ -414,6 +416,11 @@ impl SimRun {
                 max_error_deg: errors.iter().copied().fold(0.0, f64::max),
                 mean_deviation_deg: mean(&deviations),
                 constrained_steps: deviations.iter().filter(|d| **d > CONSTRAINED_DEG).count(),
+                min_zeta: steps
+                    .clone()
+                    .map(|(s, _)| s.zeta)
+                    .filter(|z| !z.is_nan())
+                    .fold(f64::INFINITY, f64::min),
             }
         })
     }

@@ -114,18 +114,19 @@ fn report(run: &SimRun) -> String {
     let n = run.steps.len();
     let _ = writeln!(
         s,
-        "\nscenario {}: {n} steps of 25 ms ({:.1} s)",
+        "\nscenario {}: {n} steps of 25 ms ({:.1} s); errors in deg, zeta = zeta_F at the actual joints",
         run.options.scenario.name(),
         run.options.duration
     );
     let _ = writeln!(
         s,
-        "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>9} {:>8} {:>11} {:>16}",
+        "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>8} {:>9} {:>8} {:>11} {:>16}",
         "strategy",
         "collision",
         "singular",
         "no-FK",
         "infeasible",
+        "min zeta",
         "mean err",
         "max err",
         "constrained",
@@ -135,12 +136,13 @@ fn report(run: &SimRun) -> String {
         let d = run.detector_summary(k);
         let _ = writeln!(
             s,
-            "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>9.2} {:>8.2} {:>11} {:>16}",
+            "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>8.3} {:>9.2} {:>8.2} {:>11} {:>16}",
             st.strategy.label(),
             st.collision_steps,
             st.singular_steps,
             st.no_fk_steps,
             st.infeasible_steps,
+            st.min_zeta,
             st.mean_error_deg,
             st.max_error_deg,
             st.constrained_steps,
