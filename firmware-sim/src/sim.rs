@@ -24,13 +24,15 @@
 //! can still stop at the target), and the actual speed follows it with at most `a_max`
 //! acceleration. Defaults ([`ServoParams::DEFAULT`]): `tau = 50 ms`, `v_max = 3 rad/s`
 //! (172 deg/s; a Dynamixel MX-106 does 4.7 rad/s without load at 12 V), `a_max = 30 rad/s^2`.
+//! The model is kinematic: links in collision do not stop the joints (the collision model flags
+//! those steps), and there is no load or compliance.
 //!
 //! # Motor currents
 //!
 //! A synthetic current per motor (mA): `120 + 30 v / v_max + 15 a / a_max + 40 sin(theta)` plus
 //! +-1.5 mA of deterministic noise, and, while the actual configuration collides, a stall:
-//! +80 mA a step for every motor, up to +400 mA. This only exercises the detector in the loop; the collision
-//! counts of the summary come from the geometric model, not from the detector.
+//! +80 mA a step for every motor, up to +400 mA. This only exercises the detector in the loop;
+//! the collision counts of the summary come from the geometric model, not from the detector.
 
 use std::time::Instant;
 
@@ -386,7 +388,7 @@ pub struct StrategySummary {
     pub min_zeta: f64,
 }
 
-/// `Theta*` is 0.01 deg away from the command: the strategy constrained it.
+/// A command farther than this from `Theta*` (degrees) counts as constrained.
 const CONSTRAINED_DEG: f64 = 0.01;
 
 impl SimRun {
@@ -429,7 +431,8 @@ impl SimRun {
     pub fn step_time_stats(&self) -> Option<[u64; 3]> {
         let mut v = self.step_ns.clone();
         v.sort_unstable();
-        let at = |q: f64| v.get(((v.len() - 1) as f64 * q).round() as usize).copied();
+        let last = v.len().checked_sub(1)?;
+        let at = |q: f64| v.get((last as f64 * q).round() as usize).copied();
         Some([at(0.5)?, at(0.99)?, *v.last()?])
     }
 

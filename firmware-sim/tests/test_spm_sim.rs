@@ -90,6 +90,7 @@ fn runs_are_deterministic_and_files_are_complete() {
     let a = sim::run(&options);
     let b = sim::run(&options);
     assert_eq!(a, b);
+    assert_eq!(a.step_time_stats(), None, "timing was off");
     assert_eq!(a.steps.len(), 120);
     let csv = sim::csv(&a);
     assert_eq!(csv.lines().count(), 121);
