@@ -1,0 +1,124 @@
+//! Build script of the firmware: writes the embedded scenario and, for the bare-metal target,
+//! puts `memory.x` on the linker's search path and links with cortex-m-rt's `link.x`.
+//!
+//! The scenario is a fixed sequence of controller inputs, [`STEPS`] records of 11 little-endian
+//! `f32`: the base attitude `[w, x, y, z]`, the reference `[w, x, y, z]` and three motor
+//! currents in mA. It is computed from closed-form trajectories with libm (pure Rust), so its
+//! bytes are the same on every host; the library decodes it (`spm_firmware::scenario`).
+
+use std::env;
+use std::fs;
+use std::path::PathBuf;
+
+/// Number of control steps (25 ms each: 7.5 s).
+const STEPS: usize = 300;
+/// Control period, seconds.
+const TS: f64 = 0.025;
+
+type Quat = [f64; 4];
+
+fn main() {
+    let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+    let mut bytes = Vec::with_capacity(STEPS * 44);
+    for k in 0..STEPS {
+        let (base, reference, currents) = step(k);
+        for value in base.iter().chain(&reference).chain(&currents) {
+            // Rounding to f32 is the point: the controller's inputs are f32.
+            #[allow(clippy::cast_possible_truncation)]
+            bytes.extend_from_slice(&(*value as f32).to_le_bytes());
+        }
+    }
+    fs::write(out.join("scenario.bin"), bytes).expect("write scenario.bin");
+
+    let target = env::var("TARGET").unwrap_or_default();
+    if target.starts_with("thumb") && target.contains("-none-") {
+        fs::copy("memory.x", out.join("memory.x")).expect("copy memory.x");
+        println!("cargo:rustc-link-search={}", out.display());
+        println!("cargo:rustc-link-arg-bins=-Tlink.x");
+        println!("cargo:rustc-link-arg-examples=-Tlink.x");
+    }
+    println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed=memory.x");
+}
+
+/// The inputs of step `k`: phases of inside points, projected points, unreachable references
+/// and bad sensor data.
+fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
+    #[allow(clippy::cast_precision_loss)]
+    let t = k as f64 * TS;
+    let deg = core::f64::consts::PI / 180.0;
+    let wave = |period: f64| libm::sin(2.0 * core::f64::consts::PI * t / period);
+    let (base, reference) = match k {
+        // Base level, the reference tilts a little about a turning axis: inside P.
+        0..=59 => (
+            IDENTITY,
+            tilt(12.0 * deg * wave(1.5), 2.0 * core::f64::consts::PI * t / 1.5),
+        ),
+        // The base rolls up to 35 deg, the reference holds a small pitch: mostly projected.
+        60..=139 => (
+            axis_angle([1.0, 0.0, 0.0], 35.0 * deg * wave(2.0)),
+            axis_angle([0.0, 1.0, 0.0], 8.0 * deg),
+        ),
+        // A joystick profile up to 45 deg with yaw while the base pitches.
+        140..=219 => (
+            axis_angle([0.0, 1.0, 0.0], 15.0 * deg * wave(1.0)),
+            mul(
+                axis_angle([0.0, 0.0, 1.0], 30.0 * deg * wave(1.7)),
+                tilt(45.0 * deg * wave(2.0).abs(), 0.8 * t),
+            ),
+        ),
+        // Unreachable references: tilts from 60 to 170 deg.
+        220..=269 => (
+            IDENTITY,
+            tilt((60.0 + 110.0 * (t - 5.5) / 1.25) * deg, 0.3 + t),
+        ),
+        // Back towards home.
+        _ => (IDENTITY, tilt(20.0 * deg * (7.5 - t) / 0.75, 1.0)),
+    };
+    let mut base = base;
+    let mut reference = reference;
+    let mut currents = [
+        40.0 * wave(0.9),
+        35.0 * wave(1.1) + 5.0,
+        -30.0 * wave(1.3),
+    ];
+    match k {
+        // An IMU sample with a NaN.
+        50 => base[0] = f64::NAN,
+        // A reference that is not a rotation (all zero).
+        120 => reference = [0.0; 4],
+        // A base attitude that is not normalised (the controller normalises).
+        130 => base = base.map(|c| 1.5 * c),
+        // A stall spike on motor 2.
+        150 => currents[1] = 400.0,
+        // An infinite reference component.
+        200 => reference[2] = f64::INFINITY,
+        // A NaN current sample.
+        210 => currents[0] = f64::NAN,
+        _ => {}
+    }
+    (base, reference, currents)
+}
+
+const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
+
+/// Rotation by `angle` about the unit `axis`, scalar first.
+fn axis_angle(axis: [f64; 3], angle: f64) -> Quat {
+    let (s, c) = (libm::sin(angle / 2.0), libm::cos(angle / 2.0));
+    [c, s * axis[0], s * axis[1], s * axis[2]]
+}
+
+/// Tilt by `angle` about the horizontal axis at azimuth `azimuth`.
+fn tilt(angle: f64, azimuth: f64) -> Quat {
+    axis_angle([libm::cos(azimuth), libm::sin(azimuth), 0.0], angle)
+}
+
+/// Hamilton product `a b`.
+fn mul(a: Quat, b: Quat) -> Quat {
+    [
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ]
+}

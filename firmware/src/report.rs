@@ -1,0 +1,216 @@
+//! Runs the scenario through the control step and reports each step, one line each, and the
+//! instruction-count figures; also parses those lines (for the host test).
+//!
+//! A step line is
+//!
+//! ```text
+//! step <k> <c1> <c2> <c3> proj=<n|-> step=<n> deg=<d1>,<d2>,<d3> <projection status> <step status>
+//! ```
+//!
+//! with the command `c_i` as the hexadecimal bits of its `f32` (radians, exact), the
+//! instruction counts of the projection (`-` when none ran) and of the whole control step, the
+//! command in degrees for reading, then the `Debug` forms of the two statuses.
+
+use core::fmt::{self, Write};
+use core::hint::black_box;
+
+use firmware_sim::real::Real;
+use firmware_sim::workspace;
+
+use crate::control::{control_step, ideal_degrees, ControlState};
+use crate::scenario;
+
+/// Counts instructions between two points of the program.
+pub trait Stopwatch {
+    /// A timestamp, to pass to [`Stopwatch::instructions_since`].
+    fn start(&mut self) -> u32;
+    /// Instructions executed since `start` returned `start`.
+    fn instructions_since(&mut self, start: u32) -> u32;
+}
+
+/// A stopwatch that always reads zero (the host, where instructions are not counted).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoStopwatch;
+
+impl Stopwatch for NoStopwatch {
+    fn start(&mut self) -> u32 {
+        0
+    }
+    fn instructions_since(&mut self, _start: u32) -> u32 {
+        0
+    }
+}
+
+/// The figures over a run, and whether every command was in the workspace.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Verdict {
+    /// Steps whose command is outside the workspace polytope (or not finite); must be 0.
+    pub outside: usize,
+    /// Tracking steps whose command differs from the timed copy of the projection (0 unless the
+    /// control step does more than project its ideal configuration).
+    pub mismatched: usize,
+    /// Instructions per projection (steps with an ideal configuration).
+    pub projection: Figures,
+    /// Instructions per control step (all steps).
+    pub step: Figures,
+}
+
+/// Median and maximum of a set of counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Figures {
+    /// How many counts.
+    pub count: usize,
+    /// The median (the upper one for an even count).
+    pub median: u32,
+    /// The maximum.
+    pub max: u32,
+}
+
+impl Figures {
+    /// The figures of `counts` (sorted in place).
+    pub fn of(counts: &mut [u32]) -> Self {
+        counts.sort_unstable();
+        Self {
+            count: counts.len(),
+            median: counts.get(counts.len() / 2).copied().unwrap_or(0),
+            max: counts.last().copied().unwrap_or(0),
+        }
+    }
+}
+
+impl fmt::Display for Figures {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "n={} median={} max={}", self.count, self.median, self.max)
+    }
+}
+
+/// Runs every step of the scenario: times the control step and, on a copy of the solver that
+/// sees the same inputs (so the same warm start), the projection; writes one line per step and
+/// the summary lines. The timed regions are fenced with [`black_box`] so that the compiler
+/// cannot move the work across the stopwatch reads.
+pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict, fmt::Error> {
+    let mut state = ControlState::new();
+    let mut shadow = workspace::Solver::new();
+    let mut projection_counts = [0u32; scenario::STEPS];
+    let mut step_counts = [0u32; scenario::STEPS];
+    let mut n_projection = 0;
+    let mut outside = 0;
+    let mut mismatched = 0;
+    for ((k, input), step_count) in scenario::inputs().enumerate().zip(&mut step_counts) {
+        let t0 = watch.start();
+        let output = control_step(black_box(&mut state), black_box(&input));
+        black_box(&output);
+        *step_count = watch.instructions_since(t0);
+
+        let mut projection_count = None;
+        if output.ideal.iter().all(|t| t.is_finite()) {
+            let reference = ideal_degrees(&output.ideal);
+            let t1 = watch.start();
+            let solution = firmware_sim::constrain(black_box(&mut shadow), black_box(&reference));
+            black_box(&solution);
+            let count = watch.instructions_since(t1);
+            if let Some(slot) = projection_counts.get_mut(n_projection) {
+                *slot = count;
+                n_projection += 1;
+            }
+            projection_count = Some(count);
+            if solution.x.map(Real::deg) != output.command {
+                mismatched += 1;
+            }
+        }
+        if !in_workspace(&output.command) {
+            outside += 1;
+        }
+        let c = output.command;
+        write!(
+            out,
+            "step {k} {:08x} {:08x} {:08x} proj=",
+            c[0].to_bits(),
+            c[1].to_bits(),
+            c[2].to_bits()
+        )?;
+        match projection_count {
+            Some(n) => write!(out, "{n}")?,
+            None => out.write_char('-')?,
+        }
+        let d = c.map(Real::to_deg);
+        writeln!(
+            out,
+            " step={step_count} deg={:.3},{:.3},{:.3} {:?} {:?}",
+            d[0], d[1], d[2], output.projection, output.status
+        )?;
+    }
+    let verdict = Verdict {
+        outside,
+        mismatched,
+        projection: Figures::of(projection_counts.get_mut(..n_projection).unwrap_or(&mut [])),
+        step: Figures::of(&mut step_counts),
+    };
+    writeln!(out, "summary projection {}", verdict.projection)?;
+    writeln!(out, "summary step {}", verdict.step)?;
+    writeln!(
+        out,
+        "summary outside={} mismatched={}",
+        verdict.outside, verdict.mismatched
+    )?;
+    Ok(verdict)
+}
+
+/// Slack on top of [`workspace::FEAS_TOL`] for a command that went from degrees to radians
+/// and back: a few `f32` ulps at 135 deg (1.5e-5 deg each).
+pub const ROUND_TRIP_SLACK_DEG: f32 = 1e-4;
+
+/// Whether `command` (radians) is finite and inside the workspace polytope: every row of
+/// `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL` (the solver's contract) holds with
+/// [`ROUND_TRIP_SLACK_DEG`] added.
+pub fn in_workspace(command: &[f32; 3]) -> bool {
+    let x = command.map(Real::to_deg);
+    let c = workspace::SAFE_POINT;
+    x.iter().all(|v| v.is_finite())
+        && workspace::A.iter().zip(workspace::B).all(|(a, b)| {
+            let dot = |p: [f32; 3]| a[0] * p[0] + a[1] * p[1] + a[2] * p[2];
+            let centred = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
+            dot(centred) <= b - dot(c) + workspace::FEAS_TOL + ROUND_TRIP_SLACK_DEG
+        })
+}
+
+/// One step line, parsed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepLine<'a> {
+    /// The step number.
+    pub step: usize,
+    /// The command, radians (bit-exact).
+    pub command: [f32; 3],
+    /// Instructions of the projection, if one ran.
+    pub projection_instructions: Option<u32>,
+    /// Instructions of the whole control step.
+    pub step_instructions: u32,
+    /// The `Debug` forms of the projection status and the step status.
+    pub statuses: &'a str,
+}
+
+/// Parses a step line; `None` for any other line or a malformed one.
+pub fn parse_step_line(line: &str) -> Option<StepLine<'_>> {
+    let mut fields = line.trim_end().splitn(9, ' ');
+    if fields.next()? != "step" {
+        return None;
+    }
+    let step = fields.next()?.parse().ok()?;
+    let mut command = [0.0f32; 3];
+    for c in &mut command {
+        *c = f32::from_bits(u32::from_str_radix(fields.next()?, 16).ok()?);
+    }
+    let projection_instructions = match fields.next()?.strip_prefix("proj=")? {
+        "-" => None,
+        n => Some(n.parse().ok()?),
+    };
+    let step_instructions = fields.next()?.strip_prefix("step=")?.parse().ok()?;
+    fields.next()?.strip_prefix("deg=")?;
+    Some(StepLine {
+        step,
+        command,
+        projection_instructions,
+        step_instructions,
+        statuses: fields.next()?,
+    })
+}
