@@ -67,7 +67,8 @@ fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
                 tilt(45.0 * deg * wave(2.0).abs(), 0.8 * t),
             ),
         ),
-        // Unreachable references: tilts from 60 to 170 deg.
+        // Far references, tilts from 60 to 170 deg: reachable (alpha1 = alpha2 = 90 deg puts
+        // every orientation in reach of the IK except the degenerate ones below), far outside P.
         220..=269 => (
             IDENTITY,
             tilt((60.0 + 110.0 * (t - 5.5) / 1.25) * deg, 0.3 + t),
@@ -89,6 +90,14 @@ fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
         120 => reference = [0.0; 4],
         // A base attitude that is not normalised (the controller normalises).
         130 => base = base.map(|c| 1.5 * c),
+        // Degenerate orientations, the only unreachable ones of this geometry: every platform
+        // axis v_i parallel to a base axis u_i (a yaw of 240 deg from home), three ways.
+        230 => (base, reference) = (IDENTITY, axis_angle([0.0, 0.0, 1.0], 240.0 * deg)),
+        240 => {
+            let yaw = axis_angle([0.0, 0.0, 1.0], 120.0 * deg);
+            (base, reference) = (yaw, yaw);
+        }
+        250 => (base, reference) = (IDENTITY, axis_angle([0.0, 0.0, 1.0], -120.0 * deg)),
         // A stall spike on motor 2.
         150 => currents[1] = 400.0,
         // An infinite reference component.

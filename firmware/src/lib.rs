@@ -50,7 +50,9 @@ mod tests {
         }
         println!("inside {inside}, solved {solved}, unreachable {unreachable}, invalid {invalid}");
         assert_eq!(inside + solved + unreachable + invalid, scenario::STEPS);
-        assert!(inside >= 50 && solved >= 50 && unreachable >= 20, "{inside} {solved} {unreachable}");
+        assert!(inside >= 50 && solved >= 50, "{inside} {solved}");
+        // Steps 230, 240 and 250 (degenerate orientations).
+        assert_eq!(unreachable, 3);
         // Steps 50 (NaN attitude), 120 (zero reference) and 200 (infinite reference).
         assert_eq!(invalid, 3);
     }
