@@ -52,7 +52,10 @@ fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
         // Base level, the reference tilts a little about a turning axis: inside P.
         0..=59 => (
             IDENTITY,
-            tilt(12.0 * deg * wave(1.5), 2.0 * core::f64::consts::PI * t / 1.5),
+            tilt(
+                12.0 * deg * wave(1.5),
+                2.0 * core::f64::consts::PI * t / 1.5,
+            ),
         ),
         // The base rolls up to 35 deg, the reference holds a small pitch: mostly projected.
         60..=139 => (
@@ -78,11 +81,7 @@ fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
     };
     let mut base = base;
     let mut reference = reference;
-    let mut currents = [
-        40.0 * wave(0.9),
-        35.0 * wave(1.1) + 5.0,
-        -30.0 * wave(1.3),
-    ];
+    let mut currents = [40.0 * wave(0.9), 35.0 * wave(1.1) + 5.0, -30.0 * wave(1.3)];
     match k {
         // An IMU sample with a NaN.
         50 => base[0] = f64::NAN,

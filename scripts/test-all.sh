@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every check of the workspace: the README's test command and what CI runs.
-# Needs the thumbv7em-none-eabihf target (`rustup target add thumbv7em-none-eabihf`).
+# Needs the thumbv7em-none-eabihf target (`rustup target add thumbv7em-none-eabihf`) and
+# qemu-system-arm (the firmware test skips without it, except under CI).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,8 +14,9 @@ step "clippy (warnings denied; pedantic on qpgen)"
 cargo clippy --workspace --all-targets -- -D warnings
 cargo clippy -p firmware-sim --all-targets --all-features -- -D warnings
 cargo clippy -p qpgen --lib --bins -- -D warnings -W clippy::pedantic
+cargo clippy -p spm-firmware --lib --bins --examples --target thumbv7em-none-eabihf -- -D warnings
 
-step "tests (unit, CLI goldens, freshness, property tests against Clarabel)"
+step "tests (unit, CLI goldens, freshness, property tests against Clarabel, firmware under QEMU vs host)"
 cargo test --workspace
 cargo test -p firmware-sim --features host
 
@@ -30,6 +32,21 @@ cargo build --release -p generated -p firmware-sim --target thumbv7em-none-eabih
 
 step "link-time proof that the solvers have no panic path"
 cargo build --profile no-panic -p generated --example no_panic
+
+step "link-time proof that the firmware's control step has no panic path (thumbv7em)"
+cargo build --profile no-panic -p spm-firmware --example no_panic --target thumbv7em-none-eabihf
+
+step "firmware under QEMU (mps2-an386, -icount shift=5): instruction counts, f32"
+if command -v qemu-system-arm >/dev/null; then
+  # The firmware prints one line per step; keep the calibration and the figures.
+  cargo run --quiet --release -p spm-firmware --config firmware/.cargo/config.toml |
+    grep -E '^(calibration|summary|result)'
+elif [ -n "${CI:-}" ]; then
+  echo "qemu-system-arm is missing (.ci/run installs it)" >&2
+  exit 1
+else
+  echo "skipped: qemu-system-arm not installed"
+fi
 
 step "committed solvers are fresh (each file's own regenerate command, with --check)"
 for file in generated/src/*.rs; do

@@ -69,12 +69,18 @@ mod tests {
         for ((k, input), line) in scenario::inputs().enumerate().zip(&lines) {
             let output = control_step(&mut state, &input);
             assert_eq!(line.step, k);
-            assert_eq!(line.command.map(f32::to_bits), output.command.map(f32::to_bits));
+            assert_eq!(
+                line.command.map(f32::to_bits),
+                output.command.map(f32::to_bits)
+            );
             assert_eq!(
                 line.statuses,
                 format!("{:?} {:?}", output.projection, output.status)
             );
-            assert_eq!(line.projection_instructions.is_some(), output.status == StepStatus::Tracking);
+            assert_eq!(
+                line.projection_instructions.is_some(),
+                output.status == StepStatus::Tracking
+            );
         }
         assert!(parse_step_line("summary step n=1 median=0 max=0").is_none());
         assert!(parse_step_line("step 1 zz 0 0 proj=- step=0 deg=0,0,0 Inside Tracking").is_none());

@@ -48,8 +48,10 @@ mod target {
             SYST::get_current()
         }
         fn instructions_since(&mut self, start: u32) -> u32 {
-            let ticks = ticks_between(start, SYST::get_current()).saturating_sub(self.overhead_ticks);
-            u32::try_from(u64::from(ticks) * self.instructions / self.ticks.max(1)).unwrap_or(u32::MAX)
+            let ticks =
+                ticks_between(start, SYST::get_current()).saturating_sub(self.overhead_ticks);
+            u32::try_from(u64::from(ticks) * self.instructions / self.ticks.max(1))
+                .unwrap_or(u32::MAX)
         }
     }
 

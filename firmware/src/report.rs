@@ -80,7 +80,11 @@ impl Figures {
 
 impl fmt::Display for Figures {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "n={} median={} max={}", self.count, self.median, self.max)
+        write!(
+            f,
+            "n={} median={} max={}",
+            self.count, self.median, self.max
+        )
     }
 }
 

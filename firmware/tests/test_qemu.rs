@@ -63,7 +63,14 @@ fn build_firmware() -> PathBuf {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let output = Command::new(cargo)
         .current_dir(workspace_root())
-        .args(["build", "--release", "-p", "spm-firmware", "--bin", "spm-firmware"])
+        .args([
+            "build",
+            "--release",
+            "-p",
+            "spm-firmware",
+            "--bin",
+            "spm-firmware",
+        ])
         .args(["--target", TARGET, "--message-format=json"])
         .stderr(Stdio::inherit())
         .output()
@@ -210,7 +217,5 @@ fn firmware_under_qemu_matches_the_host() {
     for summary in text.lines().filter(|l| l.starts_with("summary ")) {
         println!("{summary}");
     }
-    println!(
-        "largest firmware-host command difference: {max_diff:e} rad (tolerance {TOL_RAD:e})"
-    );
+    println!("largest firmware-host command difference: {max_diff:e} rad (tolerance {TOL_RAD:e})");
 }
