@@ -34,7 +34,7 @@ step "link-time proof that the solvers have no panic path"
 cargo build --profile no-panic -p generated --example no_panic
 
 step "link-time proof that the firmware's control step has no panic path (thumbv7em)"
-cargo build --profile no-panic -p spm-firmware --example no_panic --target thumbv7em-none-eabihf
+cargo build --profile no-panic -p spm-firmware --example no_panic_control_step --target thumbv7em-none-eabihf
 
 step "firmware under QEMU (mps2-an386, -icount shift=5): instruction counts, f32"
 if command -v qemu-system-arm >/dev/null; then

@@ -90,7 +90,7 @@ impl Default for ControlState {
 /// One control period (becomes `Controller::step` when the controller lands): compose the
 /// orientation `q = q_base q_ref`, IK to `Theta*`, project onto the workspace polytope (in
 /// degrees) with the warm-started solver. Unusable inputs and unreachable orientations hold the
-/// previous command. No heap, no panic (proved at link time by `examples/no_panic.rs`).
+/// previous command. No heap, no panic (proved at link time by `examples/no_panic_control_step.rs`).
 pub fn control_step(state: &mut ControlState, input: &StepInput) -> StepOutput {
     let Some(q) = compose(&input.base_attitude, &input.reference) else {
         return state.hold(StepStatus::InvalidInput);

@@ -8,7 +8,7 @@
 //! optimisation, the `no-panic` profile of the workspace:
 //!
 //! ```sh
-//! cargo build --profile no-panic -p spm-firmware --example no_panic --target thumbv7em-none-eabihf
+//! cargo build --profile no-panic -p spm-firmware --example no_panic_control_step --target thumbv7em-none-eabihf
 //! ```
 //!
 //! (panic = "abort" on this target, so the `no-panic` crate's unwinding-based check does not
@@ -39,7 +39,7 @@ mod target {
     fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
         extern "Rust" {
             // Deliberately undefined: referencing it fails the link.
-            #[link_name = "\n\nerror: the firmware control step has a panic path (spm-firmware examples/no_panic.rs)\n"]
+            #[link_name = "\n\nerror: the firmware control step has a panic path (spm-firmware examples/no_panic_control_step.rs)\n"]
             fn panic_path_in_the_control_step() -> !;
         }
         // SAFETY: never executed; the link fails if this is reachable at all.
