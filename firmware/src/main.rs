@@ -120,6 +120,13 @@ mod target {
             buf: [0; 256],
             len: 0,
         };
+        peripherals.DCB.enable_trace();
+        peripherals.DWT.enable_cycle_counter();
+        let ctrl = peripherals.DWT.ctrl.read();
+        let c0 = cortex_m::peripheral::DWT::cycle_count();
+        cortex_m::asm::delay(1000);
+        let c1 = cortex_m::peripheral::DWT::cycle_count();
+        writeln!(out, "dwt ctrl={ctrl:#x} cyccnt {c0} -> {c1}")?;
         let syst = &mut peripherals.SYST;
         syst.set_clock_source(SystClkSource::Core);
         syst.set_reload(SYST_MASK);
