@@ -3,7 +3,7 @@
 //!
 //! The scenario is a fixed sequence of controller inputs, [`STEPS`] records of 11 little-endian
 //! `f32`: the base attitude `[w, x, y, z]`, the reference `[w, x, y, z]` and three motor
-//! currents in mA. It is computed from closed-form trajectories with libm (pure Rust), so its
+//! currents in mA (the inputs of `firmware_sim::controller::Controller::step`). It is computed from closed-form trajectories with libm (pure Rust), so its
 //! bytes are the same on every host; the library decodes it (`spm_firmware::scenario`).
 
 use std::env;
@@ -41,8 +41,10 @@ fn main() {
     println!("cargo:rerun-if-changed=memory.x");
 }
 
-/// The inputs of step `k`: phases of inside points, projected points, unreachable references
-/// and bad sensor data.
+/// The inputs of step `k`: phases of inside points, projected points, unreachable references,
+/// bad sensor data and current spikes. The controller composes `q = q_att* q_ref` (the
+/// platform orientation in the base frame, `firmware_sim::orientation`): with a level base the
+/// platform follows the reference, a tilted base is compensated.
 fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
     #[allow(clippy::cast_precision_loss)]
     let t = k as f64 * TS;
@@ -57,9 +59,10 @@ fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
                 2.0 * core::f64::consts::PI * t / 1.5,
             ),
         ),
-        // The base rolls up to 35 deg, the reference holds a small pitch: mostly projected.
+        // The base rolls up to 60 deg, the reference holds a small pitch: inside P at small
+        // rolls, projected at large ones (the paper's Fig. 7).
         60..=139 => (
-            axis_angle([1.0, 0.0, 0.0], 35.0 * deg * wave(2.0)),
+            axis_angle([1.0, 0.0, 0.0], 60.0 * deg * wave(2.0)),
             axis_angle([0.0, 1.0, 0.0], 8.0 * deg),
         ),
         // A joystick profile up to 45 deg with yaw while the base pitches.
@@ -87,18 +90,27 @@ fn step(k: usize) -> (Quat, Quat, [f64; 3]) {
         50 => base[0] = f64::NAN,
         // A reference that is not a rotation (all zero).
         120 => reference = [0.0; 4],
-        // A base attitude that is not normalised (the controller normalises).
-        130 => base = base.map(|c| 1.5 * c),
-        // Degenerate orientations, the only unreachable ones of this geometry: every platform
-        // axis v_i parallel to a base axis u_i (a yaw of 240 deg from home), three ways.
+        // A base attitude 0.5 % off unit norm: accepted and normalised by the controller.
+        130 => base = base.map(|c| 1.005 * c),
+        // A base attitude of norm 1.5: not a rotation, rejected.
+        135 => base = base.map(|c| 1.5 * c),
+        // Degenerate orientations, the only unreachable ones of this geometry: the platform
+        // orientation in the base frame, q = q_att* q_ref, is a yaw of -120 deg (= 240 deg)
+        // from home, which puts every platform axis v_i on a motor axis u_i; three ways.
         230 => (base, reference) = (IDENTITY, axis_angle([0.0, 0.0, 1.0], 240.0 * deg)),
         240 => {
-            let yaw = axis_angle([0.0, 0.0, 1.0], 120.0 * deg);
-            (base, reference) = (yaw, yaw);
+            // The base yawed by 60 deg, the reference by -60 deg in the world.
+            (base, reference) = (
+                axis_angle([0.0, 0.0, 1.0], 60.0 * deg),
+                axis_angle([0.0, 0.0, 1.0], -60.0 * deg),
+            );
         }
         250 => (base, reference) = (IDENTITY, axis_angle([0.0, 0.0, 1.0], -120.0 * deg)),
-        // A stall spike on motor 2.
+        // Stall spikes: motor 2, motor 1, motor 3, then all three at once.
         150 => currents[1] = 400.0,
+        180 => currents[0] = -350.0,
+        260 => currents[2] = 300.0,
+        285 => currents = [420.0, 380.0, -400.0],
         // An infinite reference component.
         200 => reference[2] = f64::INFINITY,
         // A NaN current sample.

@@ -1,4 +1,5 @@
-//! Link-time proof that the firmware's control step has no panic path.
+//! Link-time proof that the firmware's control step, `firmware_sim::controller::Controller::step`,
+//! has no panic path.
 //!
 //! For the bare-metal target this is a firmware image whose only work is the control step, on
 //! inputs the optimiser cannot see ([`core::hint::black_box`]), and whose panic handler calls a
@@ -20,18 +21,18 @@ mod target {
     use core::hint::black_box;
 
     use cortex_m_rt::entry;
-    use spm_firmware::control::{control_step, ControlState, StepInput};
+    use firmware_sim::controller::{Controller, StepInput};
 
     #[entry]
     fn main() -> ! {
-        let mut state = ControlState::new();
+        let mut controller = Controller::new();
         loop {
             let input: StepInput = black_box(StepInput {
                 base_attitude: [1.0, 0.0, 0.0, 0.0],
                 reference: [1.0, 0.0, 0.0, 0.0],
                 currents_ma: [0.0; 3],
             });
-            black_box(control_step(black_box(&mut state), &input));
+            black_box(black_box(&mut controller).step(&input));
         }
     }
 

@@ -1,24 +1,39 @@
-//! Runs the scenario through the control step and reports each step, one line each, and the
-//! instruction-count figures; also parses those lines (for the host test).
+//! Runs the scenario through the control step ([`Controller::step`]) and reports each step, one
+//! line each, and the instruction-count figures; also parses those lines (for the host test).
 //!
 //! A step line is
 //!
 //! ```text
-//! step <k> <c1> <c2> <c3> proj=<n|-> step=<n> deg=<d1>,<d2>,<d3> <projection status> <step status>
+//! step <k> <c1> <c2> <c3> proj=<n|-> step=<n> deg=<d1>,<d2>,<d3> col=<f1><f2><f3> <projection status> <step status>
 //! ```
 //!
 //! with the command `c_i` as the hexadecimal bits of its `f32` (radians, exact), the
 //! instruction counts of the projection (`-` when none ran) and of the whole control step, the
-//! command in degrees for reading, then the `Debug` forms of the two statuses.
+//! command in degrees for reading, the collision flags of the three motors (`0` or `1` each),
+//! then the `Debug` forms of the two statuses.
 
 use core::fmt::{self, Write};
 use core::hint::black_box;
 
+use firmware_sim::controller::{to_deg, to_rad, Controller, StepOutput};
 use firmware_sim::real::Real;
 use firmware_sim::workspace;
 
-use crate::control::{control_step, ideal_degrees, ControlState};
 use crate::scenario;
+
+/// The ideal configuration `Theta*` (radians) in the polytope's unit, degrees: the same
+/// conversion the controller applies before its projection
+/// ([`firmware_sim::controller::to_deg`]), so that the timed copy of the projection sees
+/// bit for bit the controller's input.
+pub fn ideal_degrees(theta: &[f32; 3]) -> [f32; 3] {
+    to_deg(theta)
+}
+
+/// Whether the step ran a projection: it did unless the input was rejected or the IK failed
+/// (then `ideal` is the previous command, not an IK result).
+pub fn projection_ran(output: &StepOutput) -> bool {
+    output.input_error.is_none() && output.ik_error.is_none()
+}
 
 /// Counts instructions between two points of the program.
 pub trait Stopwatch {
@@ -46,10 +61,12 @@ impl Stopwatch for NoStopwatch {
 pub struct Verdict {
     /// Steps whose command is outside the workspace polytope (or not finite); must be 0.
     pub outside: usize,
-    /// Tracking steps whose command differs from the timed copy of the projection (0 unless the
-    /// control step does more than project its ideal configuration).
+    /// Steps with a projection where the timed copy of the projection disagrees with the
+    /// controller: another solver status, or (for a fresh command) another command than the
+    /// controller's rule gives (`Theta*` itself when inside `P`, else the solution). 0 unless
+    /// the controller's projection input or warm start differs from the copy's.
     pub mismatched: usize,
-    /// Instructions per projection (steps with an ideal configuration).
+    /// Instructions per projection (steps where the controller ran one).
     pub projection: Figures,
     /// Instructions per control step (all steps).
     pub step: Figures,
@@ -93,7 +110,7 @@ impl fmt::Display for Figures {
 /// the summary lines. The timed regions are fenced with [`black_box`] so that the compiler
 /// cannot move the work across the stopwatch reads.
 pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict, fmt::Error> {
-    let mut state = ControlState::new();
+    let mut controller = Controller::new();
     let mut shadow = workspace::Solver::new();
     let mut projection_counts = [0u32; scenario::STEPS];
     let mut step_counts = [0u32; scenario::STEPS];
@@ -102,12 +119,12 @@ pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict
     let mut mismatched = 0;
     for ((k, input), step_count) in scenario::inputs().enumerate().zip(&mut step_counts) {
         let t0 = watch.start();
-        let output = control_step(black_box(&mut state), black_box(&input));
+        let output = black_box(&mut controller).step(black_box(&input));
         black_box(&output);
         *step_count = watch.instructions_since(t0);
 
         let mut projection_count = None;
-        if output.ideal.iter().all(|t| t.is_finite()) {
+        if projection_ran(&output) {
             let reference = ideal_degrees(&output.ideal);
             let t1 = watch.start();
             let solution = firmware_sim::constrain(black_box(&mut shadow), black_box(&reference));
@@ -118,7 +135,13 @@ pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict
                 n_projection += 1;
             }
             projection_count = Some(count);
-            if solution.x.map(Real::deg) != output.command {
+            let expected = match solution.status {
+                workspace::Status::Inside => output.ideal,
+                _ => to_rad(&solution.x),
+            };
+            if solution.status != output.projection
+                || (output.status.is_fresh() && expected != output.command)
+            {
                 mismatched += 1;
             }
         }
@@ -138,9 +161,10 @@ pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict
             None => out.write_char('-')?,
         }
         let d = c.map(Real::to_deg);
+        let [f1, f2, f3] = output.collision.map(u8::from);
         writeln!(
             out,
-            " step={step_count} deg={:.3},{:.3},{:.3} {:?} {:?}",
+            " step={step_count} deg={:.3},{:.3},{:.3} col={f1}{f2}{f3} {:?} {:?}",
             d[0], d[1], d[2], output.projection, output.status
         )?;
     }
@@ -189,13 +213,15 @@ pub struct StepLine<'a> {
     pub projection_instructions: Option<u32>,
     /// Instructions of the whole control step.
     pub step_instructions: u32,
+    /// The collision flags of the three motors.
+    pub collision: [bool; 3],
     /// The `Debug` forms of the projection status and the step status.
     pub statuses: &'a str,
 }
 
 /// Parses a step line; `None` for any other line or a malformed one.
 pub fn parse_step_line(line: &str) -> Option<StepLine<'_>> {
-    let mut fields = line.trim_end().splitn(9, ' ');
+    let mut fields = line.trim_end().splitn(10, ' ');
     if fields.next()? != "step" {
         return None;
     }
@@ -210,11 +236,24 @@ pub fn parse_step_line(line: &str) -> Option<StepLine<'_>> {
     };
     let step_instructions = fields.next()?.strip_prefix("step=")?.parse().ok()?;
     fields.next()?.strip_prefix("deg=")?;
+    let mut collision = [false; 3];
+    let flags = fields.next()?.strip_prefix("col=")?.as_bytes();
+    if flags.len() != 3 {
+        return None;
+    }
+    for (c, flag) in collision.iter_mut().zip(flags) {
+        *c = match flag {
+            b'0' => false,
+            b'1' => true,
+            _ => return None,
+        };
+    }
     Some(StepLine {
         step,
         command,
         projection_instructions,
         step_instructions,
+        collision,
         statuses: fields.next()?,
     })
 }

@@ -1,7 +1,8 @@
 //! The scenario embedded in the firmware: [`STEPS`] controller inputs written by `build.rs`
-//! (inside points, projected points, unreachable references, NaN and non-rotation inputs).
+//! (inside points, projected points, unreachable references, NaN, infinite and non-unit
+//! quaternions, current spikes).
 
-use crate::control::StepInput;
+use firmware_sim::controller::StepInput;
 
 /// The build script's output: [`STEPS`] records of [`RECORD_BYTES`] bytes.
 const BYTES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/scenario.bin"));

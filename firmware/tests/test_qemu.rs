@@ -1,12 +1,13 @@
 //! Builds the firmware for `thumbv7em-none-eabihf` (release), runs it under
 //! `qemu-system-arm -machine mps2-an386` with a timeout, and checks its report against the host
-//! build of the same control step on the same inputs:
+//! build of the same control step ([`Controller::step`]) on the same inputs:
 //!
 //! * QEMU exits with semihosting status 0 (every command inside the polytope, no fault);
 //! * the calibration confirms 1.25 instructions per SysTick tick at `-icount shift=5`;
 //! * one line per scenario step; each command is inside the workspace polytope and within
-//!   [`TOL_RAD`] of the host's, with the same step status;
-//! * instruction counts are present where a projection ran, and only there.
+//!   [`TOL_RAD`] of the host's, with the same statuses and the same collision flags;
+//! * instruction counts are present where a projection ran, and only there;
+//! * the firmware's own check of the timed projection copy found no mismatch.
 //!
 //! Needs `qemu-system-arm` and the target (`rustup target add thumbv7em-none-eabihf`). Without
 //! QEMU the test is skipped with a message, except under CI (`CI` set), where it fails.
@@ -16,8 +17,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use spm_firmware::control::{control_step, ControlState, StepStatus};
-use spm_firmware::report::{in_workspace, parse_step_line};
+use firmware_sim::controller::Controller;
+use spm_firmware::report::{in_workspace, parse_step_line, projection_ran};
 use spm_firmware::scenario;
 
 /// Largest accepted difference between the firmware's and the host's command, radians. Both
@@ -163,6 +164,10 @@ fn firmware_under_qemu_matches_the_host() {
         "the firmware failed ({status}); output:\n{text}"
     );
     assert!(text.contains("\nresult pass\n"), "no pass line:\n{text}");
+    assert!(
+        text.contains("\nsummary outside=0 mismatched=0\n"),
+        "the timed projection copy disagrees with the controller:\n{text}"
+    );
 
     let factor = calibration(&text);
     assert!(
@@ -173,11 +178,12 @@ fn firmware_under_qemu_matches_the_host() {
     let lines: Vec<_> = text.lines().filter_map(parse_step_line).collect();
     assert_eq!(lines.len(), scenario::STEPS, "one line per step:\n{text}");
 
-    let mut state = ControlState::new();
+    let mut controller = Controller::new();
     let mut max_diff = 0.0f32;
+    let mut collisions = 0;
     for ((k, input), line) in scenario::inputs().enumerate().zip(&lines) {
         assert_eq!(line.step, k);
-        let host = control_step(&mut state, &input);
+        let host = controller.step(&input);
         assert!(
             in_workspace(&line.command),
             "step {k}: firmware command {:?} is outside the workspace",
@@ -194,22 +200,18 @@ fn firmware_under_qemu_matches_the_host() {
             max_diff = max_diff.max(diff);
         }
         let host_statuses = format!("{:?} {:?}", host.projection, host.status);
-        let (fw_projection, fw_status) = line.statuses.split_once(' ').expect("two statuses");
-        assert_eq!(fw_status, format!("{:?}", host.status), "step {k}");
-        // At a facet, a command that agrees within TOL_RAD may be `Inside` on one side and
-        // `Solved` on the other; any other difference is a failure.
-        let flip = matches!(
-            (fw_projection, format!("{:?}", host.projection).as_str()),
-            ("Inside", "Solved") | ("Solved", "Inside")
-        );
-        assert!(
-            line.statuses == host_statuses || flip,
-            "step {k}: firmware `{}`, host `{host_statuses}`",
-            line.statuses
+        assert_eq!(
+            line.statuses, host_statuses,
+            "step {k}: firmware statuses vs host"
         );
         assert_eq!(
+            line.collision, host.collision,
+            "step {k}: firmware collision flags vs host"
+        );
+        collisions += usize::from(line.collision.iter().any(|&c| c));
+        assert_eq!(
             line.projection_instructions.is_some(),
-            host.status == StepStatus::Tracking,
+            projection_ran(&host),
             "step {k}: a projection count exactly when a projection ran"
         );
         assert!(line.step_instructions > 0, "step {k}: no instruction count");
@@ -217,5 +219,10 @@ fn firmware_under_qemu_matches_the_host() {
     for summary in text.lines().filter(|l| l.starts_with("summary ")) {
         println!("{summary}");
     }
+    assert!(
+        collisions > 0,
+        "the scenario's current spikes raised no flag"
+    );
+    println!("steps with a collision flag: {collisions}");
     println!("largest firmware-host command difference: {max_diff:e} rad (tolerance {TOL_RAD:e})");
 }
