@@ -127,6 +127,9 @@ pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options)
     if let Some(limit) = options.max_iterations_override() {
         args.extend(["--max-iterations".into(), limit.to_string()]);
     }
+    if let Some(limit) = options.max_regions_override() {
+        args.extend(["--max-regions".into(), limit.to_string()]);
+    }
     if let Some(out) = output {
         args.extend(["-o".into(), out.replace('\\', "/")]);
     }

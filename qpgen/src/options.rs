@@ -37,6 +37,8 @@ pub enum Method {
     /// Dual active-set method (Goldfarb-Idnani, specialised to the identity Hessian).
     #[default]
     ActiveSet,
+    /// Explicit (piecewise-affine) solution with a point-location tree, for small `n`.
+    Explicit,
 }
 
 impl Method {
@@ -45,6 +47,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Method::ActiveSet => "active-set",
+            Method::Explicit => "explicit",
         }
     }
 
@@ -53,6 +56,7 @@ impl Method {
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
             "active-set" => Some(Method::ActiveSet),
+            "explicit" => Some(Method::Explicit),
             _ => None,
         }
     }
@@ -71,6 +75,7 @@ pub struct Options {
     method: Method,
     module_name: Option<String>,
     max_iterations: Option<u32>,
+    max_regions: Option<usize>,
 }
 
 impl Options {
@@ -100,6 +105,27 @@ impl Options {
     pub fn max_iterations(mut self, limit: u32) -> Self {
         self.max_iterations = Some(limit);
         self
+    }
+
+    /// Sets the most regions of an explicit solver (default
+    /// [`DEFAULT_MAX_REGIONS`](crate::math::explicit::DEFAULT_MAX_REGIONS)); generation fails beyond it.
+    #[must_use]
+    pub fn max_regions(mut self, limit: usize) -> Self {
+        self.max_regions = Some(limit);
+        self
+    }
+
+    /// The region limit, if set.
+    #[must_use]
+    pub fn max_regions_override(&self) -> Option<usize> {
+        self.max_regions
+    }
+
+    /// The region limit in force.
+    #[must_use]
+    pub fn max_regions_limit(&self) -> usize {
+        self.max_regions
+            .unwrap_or(crate::math::explicit::DEFAULT_MAX_REGIONS)
     }
 
     /// The scalar type.

@@ -53,6 +53,10 @@ struct GenerateArgs {
     /// Iteration limit [default: 4 (m + n), at least 20].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
+    /// Explicit method: most regions (faces of the polytope) allowed; generation fails with an
+    /// error beyond it [default: 2000].
+    #[arg(long, value_name = "N")]
+    max_regions: Option<usize>,
     /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
     #[arg(long, requires = "output")]
     check: bool,
@@ -140,6 +144,9 @@ enum ScalarArg {
 enum MethodArg {
     /// Dual active-set method (Goldfarb-Idnani), exact, warm-started.
     ActiveSet,
+    /// Explicit piecewise-affine solution: a point-location tree with an exact worst case, for
+    /// small n.
+    Explicit,
 }
 
 fn main() -> ExitCode {
@@ -181,12 +188,16 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
         })
         .method(match args.method {
             MethodArg::ActiveSet => Method::ActiveSet,
+            MethodArg::Explicit => Method::Explicit,
         });
     if let Some(name) = &args.module {
         options = options.module_name(name.clone());
     }
     if let Some(limit) = args.max_iterations {
         options = options.max_iterations(limit);
+    }
+    if let Some(limit) = args.max_regions {
+        options = options.max_regions(limit);
     }
     let source = display_path(&args.polytope);
     let output = args.output.as_deref().map(display_path);

@@ -13,11 +13,16 @@ use quote::quote;
 use super::{lit, matrix, show, vector};
 use crate::math::solver_data::SolverData;
 
-/// Doc lines stating the accuracy contract.
+/// Doc lines stating the method and the accuracy contract.
 ///
 /// The lines document the module from outside, so links name the module: `module`.
-pub(super) fn contract_doc(data: &SolverData, module: &str) -> Vec<String> {
+pub(super) fn method_doc(data: &SolverData, module: &str) -> Vec<String> {
     vec![
+        format!(
+            " Method: active-set, scalar `{}`, at most {} iterations.",
+            data.scalar.name(),
+            data.max_iterations
+        ),
         String::new(),
         " # Contract".into(),
         String::new(),

@@ -1,6 +1,7 @@
 //! Code generation: [`SolverData`] to a [`TokenStream`] with `quote!`. No IO here.
 
 mod active_set;
+mod explicit;
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -23,11 +24,28 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
         options.max_iterations_override(),
     )
     .map_err(Error::Options)?;
-    let body = match options.method_kind() {
-        Method::ActiveSet => active_set::solver(&data),
+    let (method_doc, body) = match options.method_kind() {
+        Method::ActiveSet => (
+            active_set::method_doc(&data, &module),
+            active_set::solver(&data),
+        ),
+        Method::Explicit => {
+            let (normals, offsets) = crate::math::explicit::solver_rows(poly, &data);
+            let e = crate::math::explicit::build(
+                &normals,
+                &offsets,
+                data.input_limit,
+                options.max_regions_limit(),
+            )
+            .map_err(Error::Options)?;
+            (
+                explicit::doc(&data, &e, &module),
+                explicit::solver(&data, &e),
+            )
+        }
     };
+    let doc = module_doc(poly, &data, method_doc);
     let common = common_items(poly, &data);
-    let doc = module_doc(poly, &data, options, &module);
     let ident = format_ident!("{}", module);
     Ok(quote! {
         #(#[doc = #doc])*
@@ -115,11 +133,14 @@ pub(crate) fn matrix(scalar: Scalar, rows: &[Vec<f64>]) -> TokenStream {
     quote! { [#(#items),*] }
 }
 
-fn module_doc(poly: &Polytope, data: &SolverData, options: &Options, module: &str) -> Vec<String> {
+/// The module's doc lines: what it projects onto, then `method` (its first line names the
+/// method, the rest states the contract) around the safe point's line.
+fn module_doc(poly: &Polytope, data: &SolverData, method: Vec<String>) -> Vec<String> {
     let unit = poly
         .unit
         .as_deref()
         .map_or(String::new(), |u| format!(" ({u})"));
+    let mut method = method.into_iter();
     let mut doc = vec![
         format!(
             " Projection onto the polytope `{}`: `x* = argmin |x - y|{} subject to A x <= B`.",
@@ -135,21 +156,16 @@ fn module_doc(poly: &Polytope, data: &SolverData, options: &Options, module: &st
             poly.input_rows,
             poly.removed.len()
         ),
-        format!(
-            " Method: {}, scalar `{}`, at most {} iterations.",
-            options.method_kind().name(),
-            data.scalar.name(),
-            data.max_iterations
-        ),
-        format!(
-            " Safe point: the {}.",
-            match poly.center_source {
-                CenterSource::InteriorPoint => "file's interior point",
-                CenterSource::Chebyshev => "Chebyshev centre",
-            }
-        ),
     ];
-    doc.extend(active_set::contract_doc(data, module));
+    doc.extend(method.next());
+    doc.push(format!(
+        " Safe point: the {}.",
+        match poly.center_source {
+            CenterSource::InteriorPoint => "file's interior point",
+            CenterSource::Chebyshev => "Chebyshev centre",
+        }
+    ));
+    doc.extend(method);
     doc
 }
 

@@ -2,6 +2,7 @@
 //! No tokens and no IO here.
 
 pub mod box_intersect;
+pub mod explicit;
 pub mod facet_reduce;
 pub mod geometry;
 pub mod hull;

@@ -1,0 +1,1063 @@
+//! The explicit (piecewise-affine) solution of the projection, and a point-location tree.
+//!
+//! In solver coordinates `z` (unit rows `N z <= o`, the safe point at the origin) the
+//! projection `z*(z)` is affine on each of finitely many polyhedral *regions*, one per face `F`
+//! of the polytope `P`:
+//!
+//! ```text
+//! R_F = F + cone{N_i : i in I(F)},      z*(z) = z - U U' (z - p_F)   on R_F,
+//! ```
+//!
+//! where `I(F)` are all rows tight on `F` (more than the codimension at a degenerate face),
+//! `U` an orthonormal basis of their span (the normal space of `F`, from an independent
+//! subset of the rows) and `p_F` a point of `F`. The map is the orthogonal projection onto the
+//! affine hull of `F`; it is the same for every independent subset spanning the normal space.
+//! `z` is in `R_F` exactly when `z*` lies in `F` and `z - z*` lies in the normal cone of `F`
+//! (the cone of the normals of *all* rows tight on `F`), which gives the region's inequalities:
+//! the facets of `F` inside its affine hull, and the facets of the normal cone.
+//!
+//! Faces are enumerated from the vertices: the row set of a face is the intersection of the
+//! row sets of its vertices, and the row sets of all faces are the closure of the vertices'
+//! row sets under intersection (the intersection of two faces' row sets is the row set of the
+//! smallest face containing both). The empty row set is `P` itself.
+//!
+//! The regions tile the space. A binary tree over their boundary hyperplanes locates the
+//! region of a query: built greedily (at each node the hyperplane that minimises the larger
+//! child's number of candidate regions), with every candidate held as its exact piece (the
+//! region clipped to the node's cell and to the box `|z|_inf <= limit` the solver clamps its
+//! inputs into), as a vertex list. A piece goes to a side when one of its vertices is
+//! beyond the hyperplane by more than the tolerance; pieces thinner than the tolerance are
+//! dropped. The tree's depth is the exact worst-case number of hyperplane tests.
+//!
+//! Boundary ties are harmless: the projection is continuous and every region's map is the
+//! projection onto an affine subspace (1-Lipschitz), so evaluating the map of a region `R_G`
+//! at a point `z` within `d` of `R_G` gives `z*(z)` to within `2 d`. A query that rounding (or
+//! a dropped sliver) sends across a boundary is within rounding of the region it lands in.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::math::solver_data::SolverData;
+use crate::validate::Polytope;
+
+/// Default of the region limit (`--max-regions`).
+pub const DEFAULT_MAX_REGIONS: usize = 2000;
+
+/// Most `n`-subsets of rows the vertex enumeration tries.
+const SUBSET_LIMIT: u128 = 5_000_000;
+/// Feasibility, activity and merge tolerance of vertices, times `SCALE`.
+const VERTEX_TOL: f64 = 1e-11;
+/// A pivot below this makes an `n x n` system singular (rows have unit length).
+const PIVOT_TOL: f64 = 1e-12;
+/// A row whose part orthogonal to the previous rows is shorter than this is dependent.
+const RANK_TOL: f64 = 1e-9;
+/// Side tolerance of the tree, times `SCALE + |v|_inf` at a piece vertex `v`.
+const SIDE_TOL: f64 = 1e-10;
+/// Deepest tree built; a node deeper than this becomes a leaf (reported as inexact).
+const MAX_DEPTH: usize = 64;
+
+/// One region: a face of the polytope with its affine solution map `z* = map z + offset`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Region {
+    /// Dimension of the face (`n` for the interior, 0 for a vertex).
+    pub dim: usize,
+    /// All rows tight on the face.
+    pub rows: Vec<usize>,
+    /// An independent subset of `rows` spanning the face's normal space.
+    pub basis: Vec<usize>,
+    /// `I - U U'`, `n x n`.
+    pub map: Vec<Vec<f64>>,
+    /// `U U' p_F`.
+    pub offset: Vec<f64>,
+    /// The region's inequalities `g . z <= c`, as indices into [`Explicit::planes`] with the
+    /// side: `false` for `g . z <= c`, `true` for `g . z >= c`.
+    pub bounds: Vec<(usize, bool)>,
+}
+
+/// A child of a tree node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Child {
+    /// Another node.
+    Node(usize),
+    /// A leaf: the region.
+    Region(usize),
+}
+
+/// A tree node: go to `children[0]` when `normal . z <= offset`, else to `children[1]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// Unit normal of the hyperplane.
+    pub normal: Vec<f64>,
+    /// Its offset.
+    pub offset: f64,
+    /// Left (`<=`) and right children.
+    pub children: [Child; 2],
+}
+
+/// The explicit solution and its point-location tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Explicit {
+    /// Number of variables.
+    pub n: usize,
+    /// Regions; region 0 is the interior (identity map).
+    pub regions: Vec<Region>,
+    /// Distinct boundary hyperplanes `(g, c)` of the regions, unit `g`.
+    pub planes: Vec<(Vec<f64>, f64)>,
+    /// Tree nodes; node 0 is the root.
+    pub nodes: Vec<Node>,
+    /// Depth of the deepest leaf: the most hyperplane tests of one query.
+    pub depth: usize,
+    /// Number of leaves.
+    pub leaves: usize,
+    /// Leaves whose cell still held more than one region when no hyperplane could separate
+    /// them (expected 0; the solver is then exact only up to the final feasibility check).
+    pub inexact_leaves: usize,
+    /// Number of vertices, and of degenerate ones (more than `n` rows tight).
+    pub vertices: (usize, usize),
+}
+
+impl Explicit {
+    /// Number of regions per face dimension, from 0 (vertices) to `n` (the interior).
+    #[must_use]
+    pub fn regions_by_dim(&self) -> Vec<usize> {
+        let mut counts = vec![0; self.n + 1];
+        for r in &self.regions {
+            if let Some(c) = counts.get_mut(r.dim) {
+                *c += 1;
+            }
+        }
+        counts
+    }
+
+    /// The one-line worst-case report.
+    #[must_use]
+    pub fn summary(&self) -> String {
+        let by_dim = self.regions_by_dim();
+        let names = ["vertices", "edges", "2-faces"];
+        let parts: Vec<String> = by_dim
+            .iter()
+            .enumerate()
+            .take(self.n)
+            .map(|(d, c)| {
+                if d + 1 == self.n {
+                    format!("{c} facets")
+                } else if let Some(name) = names.get(d) {
+                    format!("{c} {name}")
+                } else {
+                    format!("{c} {d}-faces")
+                }
+            })
+            .collect();
+        format!(
+            "{} regions (the interior, {}; {} degenerate vertices), tree of {} nodes and {} leaves, depth {}: at most {} hyperplane tests per query",
+            self.regions.len(),
+            parts.join(", "),
+            self.vertices.1,
+            self.nodes.len(),
+            self.leaves,
+            self.depth,
+            self.depth
+        )
+    }
+}
+
+/// The rows of `poly` in the solver coordinates of `data` (its rounded safe point and
+/// weights), normalised but not rounded to the target type: the explicit solution is computed
+/// for the polytope as given, then rounded once.
+#[must_use]
+pub fn solver_rows(poly: &Polytope, data: &SolverData) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let mut normals = Vec::with_capacity(poly.rows.len());
+    let mut offsets = Vec::with_capacity(poly.rows.len());
+    for row in &poly.rows {
+        let scaled: Vec<f64> = match &data.inv_sqrt_w {
+            Some(inv) => row.normal.iter().zip(inv).map(|(a, s)| a * s).collect(),
+            None => row.normal.clone(),
+        };
+        let norm = dot(&scaled, &scaled).sqrt();
+        normals.push(scaled.iter().map(|v| v / norm).collect());
+        offsets.push((row.offset - dot(&row.normal, &data.center)) / norm);
+    }
+    (normals, offsets)
+}
+
+/// Computes the regions and the tree for `{z : normals z <= offsets}` (unit rows, the origin
+/// strictly inside), for queries in the box `|z|_inf <= limit`.
+///
+/// # Errors
+/// A message when there are more than `max_regions` regions, too many row subsets to
+/// enumerate the vertices, or no vertex.
+#[allow(clippy::too_many_lines)]
+pub fn build(
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    limit: f64,
+    max_regions: usize,
+) -> Result<Explicit, String> {
+    let n = normals.first().map_or(0, Vec::len);
+    let m = normals.len();
+    let scale = offsets.iter().fold(0.0_f64, |a, v| a.max(*v));
+    if n == 0 || m <= n || !(scale > 0.0) {
+        return Err("the explicit method needs a bounded polytope with an interior".into());
+    }
+    let vertices = enumerate_vertices(normals, offsets, scale)?;
+    if vertices.is_empty() {
+        return Err("no vertex found (numerical problem)".into());
+    }
+    let degenerate = vertices.iter().filter(|(_, rows)| rows.len() > n).count();
+
+    // Faces: closure of the vertices' row sets under intersection, plus the interior.
+    let mut faces: BTreeSet<Vec<usize>> = BTreeSet::new();
+    faces.insert(Vec::new());
+    let mut work: Vec<Vec<usize>> = Vec::new();
+    for (_, rows) in &vertices {
+        if faces.insert(rows.clone()) {
+            work.push(rows.clone());
+        }
+    }
+    while let Some(f) = work.pop() {
+        let existing: Vec<Vec<usize>> = faces.iter().cloned().collect();
+        for g in existing {
+            let both: Vec<usize> = f.iter().copied().filter(|i| g.contains(i)).collect();
+            if !both.is_empty() && faces.insert(both.clone()) {
+                work.push(both);
+                if faces.len() > max_regions {
+                    return Err(too_many(n, faces.len(), max_regions));
+                }
+            }
+        }
+        if faces.len() > max_regions {
+            return Err(too_many(n, faces.len(), max_regions));
+        }
+    }
+    if faces.len() > max_regions {
+        return Err(too_many(n, faces.len(), max_regions));
+    }
+    // Interior first, then by decreasing dimension (fewer rows first), then by rows.
+    let mut faces: Vec<Vec<usize>> = faces.into_iter().collect();
+    faces.sort_by(|a, b| a.len().cmp(&b.len()).then_with(|| a.cmp(b)));
+
+    // Per face: basis, dimension, a point (centroid of its vertices), the map.
+    struct FaceData {
+        rows: Vec<usize>,
+        basis: Vec<usize>,
+        u: Vec<Vec<f64>>,
+        point: Vec<f64>,
+        dim: usize,
+    }
+    let mut data: Vec<FaceData> = Vec::with_capacity(faces.len());
+    for rows in &faces {
+        let (basis, u) = independent(normals, rows);
+        let on: Vec<&Vec<f64>> = vertices
+            .iter()
+            .filter(|(_, vr)| rows.iter().all(|i| vr.contains(i)))
+            .map(|(v, _)| v)
+            .collect();
+        let mut point = vec![0.0; n];
+        if !rows.is_empty() {
+            for v in &on {
+                axpy(&mut point, 1.0, v);
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let k = on.len().max(1) as f64;
+            for p in &mut point {
+                *p /= k;
+            }
+        }
+        data.push(FaceData {
+            rows: rows.clone(),
+            dim: n - u.len(),
+            basis,
+            u,
+            point,
+        });
+    }
+
+    // Region inequalities.
+    let mut planes = Planes::default();
+    let mut regions = Vec::with_capacity(data.len());
+    for f in &data {
+        let mut map = vec![vec![0.0; n]; n];
+        for (i, row) in map.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        for u in &f.u {
+            for (i, row) in map.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v -= u[i] * u[j];
+                }
+            }
+        }
+        let mut offset = vec![0.0; n];
+        for u in &f.u {
+            axpy(&mut offset, dot(u, &f.point), u);
+        }
+        if f.dim == 0 {
+            // A vertex: the map is the constant vertex, exactly.
+            offset.clone_from(&f.point);
+            for row in &mut map {
+                row.fill(0.0);
+            }
+        }
+        let mut bounds = Vec::new();
+        // Normal cone facets: c . (z - p) >= 0 for unit c in span(U).
+        for c in cone_facets(normals, &f.rows, &f.u) {
+            let (idx, flip) = planes.add(&c, dot(&c, &f.point), scale);
+            bounds.push((idx, !flip));
+        }
+        // Facets of F within its affine hull: faces G covered by F (one dimension lower).
+        // Of the rows that make a facet G of F, the one least orthogonal to aff(F).
+        let along = |k: usize| -> f64 {
+            let g: Vec<f64> = (0..n).map(|j| dot(&map[j], &normals[k])).collect();
+            dot(&g, &g)
+        };
+        let mut facet_rows: BTreeSet<usize> = BTreeSet::new();
+        for g in &data {
+            if g.dim + 1 == f.dim && f.rows.iter().all(|i| g.rows.contains(i)) {
+                let k = g
+                    .rows
+                    .iter()
+                    .copied()
+                    .filter(|k| !f.rows.contains(k))
+                    .max_by(|&a, &b| along(a).total_cmp(&along(b)));
+                if let Some(k) = k {
+                    facet_rows.insert(k);
+                }
+            }
+        }
+        for k in facet_rows {
+            // normal_k . (map z + offset) <= offset_k.
+            let g: Vec<f64> = (0..n).map(|j| dot(&map[j], &normals[k])).collect();
+            let c = offsets[k] - dot(&normals[k], &offset);
+            let len = dot(&g, &g).sqrt();
+            if len > RANK_TOL {
+                let g: Vec<f64> = g.iter().map(|v| v / len).collect();
+                let (idx, flip) = planes.add(&g, c / len, scale);
+                bounds.push((idx, flip));
+            }
+        }
+        bounds.sort_unstable();
+        bounds.dedup();
+        regions.push(Region {
+            dim: f.dim,
+            rows: f.rows.clone(),
+            basis: f.basis.clone(),
+            map,
+            offset,
+            bounds,
+        });
+    }
+
+    let mut tree = Tree {
+        n,
+        scale,
+        planes: &planes.list,
+        regions: &regions,
+        nodes: Vec::new(),
+        depth: 0,
+        leaves: 0,
+        inexact: 0,
+        bx: box_constraints(n, limit),
+    };
+    let mut pieces = Vec::with_capacity(regions.len());
+    for r in 0..regions.len() {
+        let cons = tree.region_constraints(r);
+        if let Some(p) = tree.piece(r, cons) {
+            pieces.push(p);
+        }
+    }
+    let root = tree.grow(pieces, 0);
+    if let Child::Region(r) = root {
+        // A single region (cannot happen for a bounded polytope): a one-test tree.
+        tree.nodes.push(Node {
+            normal: vec![0.0; n],
+            offset: 0.0,
+            children: [Child::Region(r), Child::Region(r)],
+        });
+        tree.depth = 1;
+    }
+    let (nodes, depth, leaves, inexact) = (tree.nodes, tree.depth, tree.leaves, tree.inexact);
+    Ok(Explicit {
+        n,
+        regions,
+        planes: planes.list,
+        nodes,
+        depth,
+        leaves,
+        inexact_leaves: inexact,
+        vertices: (vertices.len(), degenerate),
+    })
+}
+
+fn too_many(n: usize, found: usize, limit: usize) -> String {
+    format!(
+        "the explicit solution has more than {limit} regions (at least {found} faces of the polytope in {n} variables), \
+         above the limit --max-regions {limit}; raise the limit or use --method active-set"
+    )
+}
+
+/// Vertices with their tight rows, from all `n`-subsets of rows.
+fn enumerate_vertices(
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    scale: f64,
+) -> Result<Vec<(Vec<f64>, Vec<usize>)>, String> {
+    let n = normals[0].len();
+    let m = normals.len();
+    let mut subsets: u128 = 1;
+    for k in 0..n {
+        subsets = subsets * (m - k) as u128 / (k + 1) as u128;
+    }
+    if subsets > SUBSET_LIMIT {
+        return Err(format!(
+            "the explicit method enumerates the vertices from all {n}-subsets of the {m} rows, {subsets} of them, \
+             more than {SUBSET_LIMIT}; use --method active-set"
+        ));
+    }
+    let tol = VERTEX_TOL * scale;
+    let mut found: Vec<(Vec<f64>, Vec<usize>)> = Vec::new();
+    let mut idx: Vec<usize> = (0..n).collect();
+    loop {
+        let rows: Vec<(&[f64], f64)> = idx
+            .iter()
+            .map(|&i| (normals[i].as_slice(), offsets[i]))
+            .collect();
+        if let Some(x) = solve(&rows, n) {
+            let feasible = normals
+                .iter()
+                .zip(offsets)
+                .all(|(a, b)| dot(a, &x) - b <= tol);
+            if feasible {
+                let tight: Vec<usize> = (0..m)
+                    .filter(|&i| offsets[i] - dot(&normals[i], &x) <= tol)
+                    .collect();
+                match found.iter_mut().find(|(v, _)| dist_inf(v, &x) <= tol) {
+                    Some((_, rows)) => {
+                        for i in tight {
+                            if !rows.contains(&i) {
+                                rows.push(i);
+                            }
+                        }
+                        rows.sort_unstable();
+                    }
+                    None => found.push((x, tight)),
+                }
+            }
+        }
+        if !next_combination(&mut idx, m) {
+            break;
+        }
+    }
+    found.sort_by(|a, b| a.1.cmp(&b.1));
+    Ok(found)
+}
+
+/// Greedy independent subset of `rows` (in order) and an orthonormal basis of its span.
+fn independent(normals: &[Vec<f64>], rows: &[usize]) -> (Vec<usize>, Vec<Vec<f64>>) {
+    let mut basis = Vec::new();
+    let mut u: Vec<Vec<f64>> = Vec::new();
+    for &i in rows {
+        if let Some(d) = orthogonal_part(&normals[i], &u) {
+            basis.push(i);
+            u.push(d);
+        }
+    }
+    (basis, u)
+}
+
+/// The unit part of `v` orthogonal to the orthonormal `u`, if longer than [`RANK_TOL`].
+fn orthogonal_part(v: &[f64], u: &[Vec<f64>]) -> Option<Vec<f64>> {
+    let mut d = v.to_vec();
+    for _ in 0..2 {
+        for w in u {
+            let c = dot(&d, w);
+            axpy(&mut d, -c, w);
+        }
+    }
+    let len = dot(&d, &d).sqrt();
+    (len > RANK_TOL * dot(v, v).sqrt()).then(|| d.iter().map(|x| x / len).collect())
+}
+
+/// Unit normals `c` (in the span of `u`) of the facets of the cone of `normals[rows]`,
+/// pointing into the cone.
+fn cone_facets(normals: &[Vec<f64>], rows: &[usize], u: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let d = u.len();
+    if d == 0 {
+        return Vec::new();
+    }
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    let mut idx: Vec<usize> = (0..d - 1).collect();
+    loop {
+        // Orthonormal basis of the span of the chosen d-1 generators.
+        let mut w: Vec<Vec<f64>> = Vec::new();
+        for &k in &idx {
+            if let Some(p) = orthogonal_part(&normals[rows[k]], &w) {
+                w.push(p);
+            }
+        }
+        if w.len() + 1 == d {
+            // The direction of span(u) orthogonal to w: the longest remainder of u's vectors.
+            let best = u
+                .iter()
+                .filter_map(|b| {
+                    let mut r = b.clone();
+                    for _ in 0..2 {
+                        for x in &w {
+                            let c = dot(&r, x);
+                            axpy(&mut r, -c, x);
+                        }
+                    }
+                    let len = dot(&r, &r).sqrt();
+                    (len > 1e-6).then(|| (len, r))
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((len, r)) = best {
+                let c: Vec<f64> = r.iter().map(|x| x / len).collect();
+                let s: Vec<f64> = rows.iter().map(|&i| dot(&c, &normals[i])).collect();
+                let sign = if s.iter().all(|v| *v >= -RANK_TOL) {
+                    Some(1.0)
+                } else if s.iter().all(|v| *v <= RANK_TOL) {
+                    Some(-1.0)
+                } else {
+                    None
+                };
+                if let Some(sign) = sign {
+                    let c: Vec<f64> = c.iter().map(|x| x * sign).collect();
+                    if !out.iter().any(|o| dist_inf(o, &c) < 1e-9) {
+                        out.push(c);
+                    }
+                }
+            }
+        }
+        if d == 1 || !next_combination(&mut idx, rows.len()) {
+            break;
+        }
+    }
+    out
+}
+
+/// The distinct hyperplanes, with a canonical sign (first non-zero entry positive).
+#[derive(Default)]
+struct Planes {
+    list: Vec<(Vec<f64>, f64)>,
+    index: BTreeMap<Vec<i64>, Vec<usize>>,
+}
+
+impl Planes {
+    /// Index of the plane `g . z = c` (unit `g`), and whether it was stored with `-g, -c`.
+    fn add(&mut self, g: &[f64], c: f64, scale: f64) -> (usize, bool) {
+        let flip = g.iter().find(|v| v.abs() > 1e-12).is_some_and(|v| *v < 0.0);
+        let s = if flip { -1.0 } else { 1.0 };
+        let g: Vec<f64> = g.iter().map(|v| v * s).collect();
+        let c = c * s;
+        #[allow(clippy::cast_possible_truncation)]
+        let key: Vec<i64> = g.iter().map(|v| (v * 1e6).round() as i64).collect();
+        let close = |(h, d): &(Vec<f64>, f64)| {
+            dist_inf(h, &g) <= 1e-12 && (d - c).abs() <= 1e-12 * (scale + c.abs())
+        };
+        if let Some(list) = self.index.get(&key) {
+            if let Some(&i) = list.iter().find(|&&i| close(&self.list[i])) {
+                return (i, flip);
+            }
+        }
+        let i = self.list.len();
+        self.list.push((g, c));
+        self.index.entry(key).or_default().push(i);
+        (i, flip)
+    }
+}
+
+/// A half-space `g . z <= c`.
+type Constraint = (Vec<f64>, f64);
+
+/// A region clipped to a cell: its constraints and vertices.
+struct Piece {
+    region: usize,
+    cons: Vec<Constraint>,
+    vertices: Vec<Vec<f64>>,
+}
+
+struct Tree<'a> {
+    n: usize,
+    scale: f64,
+    planes: &'a [(Vec<f64>, f64)],
+    regions: &'a [Region],
+    nodes: Vec<Node>,
+    depth: usize,
+    leaves: usize,
+    inexact: usize,
+    bx: Vec<Constraint>,
+}
+
+fn box_constraints(n: usize, limit: f64) -> Vec<Constraint> {
+    let mut out = Vec::with_capacity(2 * n);
+    for k in 0..n {
+        for s in [1.0, -1.0] {
+            let mut g = vec![0.0; n];
+            g[k] = s;
+            out.push((g, limit));
+        }
+    }
+    out
+}
+
+impl Tree<'_> {
+    fn region_constraints(&self, r: usize) -> Vec<Constraint> {
+        let mut cons: Vec<Constraint> = self.regions[r]
+            .bounds
+            .iter()
+            .map(|&(p, ge)| {
+                let (g, c) = &self.planes[p];
+                if ge {
+                    (g.iter().map(|v| -v).collect(), -c)
+                } else {
+                    (g.clone(), *c)
+                }
+            })
+            .collect();
+        cons.extend(self.bx.iter().cloned());
+        cons
+    }
+
+    fn tol(&self, v: &[f64]) -> f64 {
+        SIDE_TOL * (self.scale + v.iter().fold(0.0_f64, |a, x| a.max(x.abs())))
+    }
+
+    /// The piece with these constraints, or `None` when it is empty or thinner than the
+    /// tolerance. Constraints tight at no vertex are dropped.
+    fn piece(&self, region: usize, cons: Vec<Constraint>) -> Option<Piece> {
+        let n = self.n;
+        let k = cons.len();
+        if k < n {
+            return None;
+        }
+        let mut vertices: Vec<Vec<f64>> = Vec::new();
+        let mut tight = vec![false; k];
+        let mut idx: Vec<usize> = (0..n).collect();
+        loop {
+            let rows: Vec<(&[f64], f64)> = idx
+                .iter()
+                .map(|&i| (cons[i].0.as_slice(), cons[i].1))
+                .collect();
+            if let Some(x) = solve(&rows, n) {
+                let t = self.tol(&x);
+                if cons.iter().all(|(g, c)| dot(g, &x) - c <= t) {
+                    for (j, (g, c)) in cons.iter().enumerate() {
+                        if c - dot(g, &x) <= t {
+                            tight[j] = true;
+                        }
+                    }
+                    if !vertices.iter().any(|v| dist_inf(v, &x) <= t) {
+                        vertices.push(x);
+                    }
+                }
+            }
+            if !next_combination(&mut idx, k) {
+                break;
+            }
+        }
+        if vertices.len() <= n || self.flat(&vertices) {
+            return None;
+        }
+        let cons = cons
+            .into_iter()
+            .zip(tight)
+            .filter_map(|(c, t)| t.then_some(c))
+            .collect();
+        Some(Piece {
+            region,
+            cons,
+            vertices,
+        })
+    }
+
+    /// Whether the points span less than `n` dimensions (to the tolerance), measured from
+    /// the point nearest the origin outwards.
+    fn flat(&self, v: &[Vec<f64>]) -> bool {
+        let norm = |p: &Vec<f64>| p.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let mut order: Vec<&Vec<f64>> = v.iter().collect();
+        order.sort_by(|a, b| norm(a).total_cmp(&norm(b)));
+        let o = order[0];
+        let mut u: Vec<Vec<f64>> = Vec::new();
+        for p in &order[1..] {
+            let mut d: Vec<f64> = p.iter().zip(o).map(|(a, b)| a - b).collect();
+            for _ in 0..2 {
+                for w in &u {
+                    let c = dot(&d, w);
+                    axpy(&mut d, -c, w);
+                }
+            }
+            let len = dot(&d, &d).sqrt();
+            if len > self.tol(p) {
+                u.push(d.iter().map(|x| x / len).collect());
+                if u.len() == self.n {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// Which sides of `g . z = c` a piece reaches: (left, right).
+    fn sides(&self, p: &Piece, g: &[f64], c: f64) -> (bool, bool) {
+        let (mut left, mut right) = (false, false);
+        for v in &p.vertices {
+            let s = dot(g, v) - c;
+            let t = self.tol(v);
+            left |= s < -t;
+            right |= s > t;
+        }
+        (left, right)
+    }
+
+    fn leaf(&mut self, region: usize, depth: usize) -> Child {
+        self.leaves += 1;
+        self.depth = self.depth.max(depth);
+        Child::Region(region)
+    }
+
+    fn grow(&mut self, pieces: Vec<Piece>, depth: usize) -> Child {
+        if pieces.len() == 1 {
+            return self.leaf(pieces[0].region, depth);
+        }
+        if pieces.is_empty() {
+            // Unreachable: a split never leaves a side without pieces.
+            self.inexact += 1;
+            return self.leaf(0, depth);
+        }
+        // Candidate hyperplanes: every bound of every candidate region.
+        let mut cand: BTreeSet<usize> = BTreeSet::new();
+        for p in &pieces {
+            for &(i, _) in &self.regions[p.region].bounds {
+                cand.insert(i);
+            }
+        }
+        let total = pieces.len();
+        let mut best: Option<(usize, usize, usize)> = None;
+        for &h in &cand {
+            let (g, c) = &self.planes[h];
+            let (mut l, mut r) = (0, 0);
+            for p in &pieces {
+                let (a, b) = self.sides(p, g, *c);
+                l += usize::from(a);
+                r += usize::from(b);
+            }
+            if l == 0 || r == 0 || l.max(r) >= total {
+                continue;
+            }
+            let key = (l.max(r), l + r, h);
+            if best.is_none_or(|b| key < b) {
+                best = Some(key);
+            }
+        }
+        let Some((_, _, h)) = best else {
+            self.inexact += 1;
+            // The piece with the most vertices stands for the cell.
+            let r = pieces
+                .iter()
+                .max_by_key(|p| p.vertices.len())
+                .map_or(0, |p| p.region);
+            return self.leaf(r, depth);
+        };
+        if depth >= MAX_DEPTH {
+            self.inexact += 1;
+            return self.leaf(pieces[0].region, depth);
+        }
+        let (g, c) = self.planes[h].clone();
+        let mut left = Vec::new();
+        let mut right = Vec::new();
+        for p in pieces {
+            match self.sides(&p, &g, c) {
+                (true, false) => left.push(p),
+                (false, true) => right.push(p),
+                (true, true) => {
+                    let mut lc = p.cons.clone();
+                    lc.push((g.clone(), c));
+                    let mut rc = p.cons;
+                    rc.push((g.iter().map(|v| -v).collect(), -c));
+                    if let Some(q) = self.piece(p.region, lc) {
+                        left.push(q);
+                    }
+                    if let Some(q) = self.piece(p.region, rc) {
+                        right.push(q);
+                    }
+                }
+                (false, false) => {}
+            }
+        }
+        let id = self.nodes.len();
+        self.nodes.push(Node {
+            normal: g,
+            offset: c,
+            children: [Child::Region(0), Child::Region(0)],
+        });
+        let fallback = |v: &Vec<Piece>| v.first().map(|p| p.region);
+        let lf = fallback(&left);
+        let rf = fallback(&right);
+        let a = if left.is_empty() {
+            self.inexact += 1;
+            self.leaf(rf.unwrap_or(0), depth + 1)
+        } else {
+            self.grow(left, depth + 1)
+        };
+        let b = if right.is_empty() {
+            self.inexact += 1;
+            self.leaf(lf.unwrap_or(0), depth + 1)
+        } else {
+            self.grow(right, depth + 1)
+        };
+        self.nodes[id].children = [a, b];
+        Child::Node(id)
+    }
+}
+
+/// Solves the `n x n` system `rows` (Gaussian elimination, partial pivoting); `None` when a
+/// pivot is below [`PIVOT_TOL`] times the largest entry.
+fn solve(rows: &[(&[f64], f64)], n: usize) -> Option<Vec<f64>> {
+    let mut m: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|(a, b)| {
+            let mut r = a.to_vec();
+            r.push(*b);
+            r
+        })
+        .collect();
+    let largest = rows
+        .iter()
+        .flat_map(|(a, _)| a.iter())
+        .fold(0.0_f64, |acc, v| acc.max(v.abs()));
+    if largest <= 0.0 {
+        return None;
+    }
+    for col in 0..n {
+        let piv = (col..n).max_by(|&p, &q| m[p][col].abs().total_cmp(&m[q][col].abs()))?;
+        if m[piv][col].abs() < PIVOT_TOL * largest {
+            return None;
+        }
+        m.swap(col, piv);
+        let pivot_row = m[col].clone();
+        for (r, row) in m.iter_mut().enumerate() {
+            if r != col {
+                let f = row[col] / pivot_row[col];
+                if f != 0.0 {
+                    for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                        *x -= f * p;
+                    }
+                }
+            }
+        }
+    }
+    let x: Vec<f64> = (0..n).map(|i| m[i][n] / m[i][i]).collect();
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+fn next_combination(idx: &mut [usize], m: usize) -> bool {
+    let k = idx.len();
+    let mut i = k;
+    while i > 0 {
+        i -= 1;
+        if idx[i] < m - k + i {
+            idx[i] += 1;
+            for j in i + 1..k {
+                idx[j] = idx[j - 1] + 1;
+            }
+            return true;
+        }
+    }
+    false
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+fn dist_inf(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The projection by the explicit solution: locate, then map.
+    fn project(e: &Explicit, z: &[f64]) -> Vec<f64> {
+        let mut child = Child::Node(0);
+        let mut tests = 0;
+        while let Child::Node(i) = child {
+            let node = &e.nodes[i];
+            tests += 1;
+            child = node.children[usize::from(dot(&node.normal, z) > node.offset)];
+        }
+        assert!(tests <= e.depth);
+        let Child::Region(r) = child else {
+            unreachable!()
+        };
+        let r = &e.regions[r];
+        (0..e.n).map(|i| dot(&r.map[i], z) + r.offset[i]).collect()
+    }
+
+    fn cube(n: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let mut a = Vec::new();
+        for k in 0..n {
+            for s in [1.0, -1.0] {
+                let mut g = vec![0.0; n];
+                g[k] = s;
+                a.push(g);
+            }
+        }
+        (a, vec![1.0; 2 * n])
+    }
+
+    #[test]
+    fn cube_has_one_region_per_face_and_clamps() {
+        let (a, b) = cube(3);
+        let e = build(&a, &b, 1e6, 2000).unwrap();
+        // 27 faces: 1 interior, 6 facets, 12 edges, 8 vertices.
+        assert_eq!(e.regions_by_dim(), vec![8, 12, 6, 1]);
+        assert_eq!(e.inexact_leaves, 0);
+        for z in [
+            [0.5, -0.2, 0.1],
+            [3.0, 0.5, -0.5],
+            [3.0, -4.0, 0.5],
+            [3.0, -4.0, 7.0],
+            [1.0, 1.0, 1.0],
+            [-1e5, 2.0, 0.999],
+        ] {
+            let x = project(&e, &z);
+            let want: Vec<f64> = z.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+            assert!(dist_inf(&x, &want) < 1e-12, "{z:?}: {x:?} vs {want:?}");
+        }
+    }
+
+    #[test]
+    fn degenerate_apex_uses_all_its_rows() {
+        // Square pyramid: 4 facets meet at the apex (0, 0, 1); base z >= -1.
+        let s = 1.0 / 2f64.sqrt();
+        let a = vec![
+            vec![s, 0.0, s],
+            vec![-s, 0.0, s],
+            vec![0.0, s, s],
+            vec![0.0, -s, s],
+            vec![0.0, 0.0, -1.0],
+        ];
+        let b = vec![s, s, s, s, 1.0];
+        let e = build(&a, &b, 1e6, 2000).unwrap();
+        assert_eq!(e.vertices, (5, 1));
+        // Straight above the apex and inside its normal cone: the apex.
+        for z in [[0.0, 0.0, 5.0], [0.3, -0.2, 3.0]] {
+            let x = project(&e, &z);
+            assert!(dist_inf(&x, &[0.0, 0.0, 1.0]) < 1e-12, "{z:?}: {x:?}");
+        }
+    }
+
+    #[test]
+    fn too_many_regions_is_a_clear_error() {
+        let (a, b) = cube(3);
+        let err = build(&a, &b, 1e6, 10).unwrap_err();
+        assert!(err.contains("more than 10 regions"), "{err}");
+    }
+}
+
+#[cfg(test)]
+mod hull28 {
+    use super::tests_support::*;
+    use super::*;
+
+    #[test]
+    fn hull28_matches_enumeration() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../polytopes/hull28.json");
+        let file = crate::read(&path).unwrap();
+        let poly = crate::validate(&file, &path).unwrap();
+        let data = crate::math::solver_data::solver_data(&poly, crate::Scalar::F64, None).unwrap();
+        let (a, b) = solver_rows(&poly, &data);
+        let t0 = std::time::Instant::now();
+        let e = build(&a, &b, data.input_limit, 2000).unwrap();
+        eprintln!("{} in {:?}", e.summary(), t0.elapsed());
+        assert_eq!(e.inexact_leaves, 0);
+        let mut rng = 12345u64;
+        let mut next = move || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((rng >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for i in 0..400 {
+            let r = data.scale * [0.5, 1.0, 2.0, 10.0, 1e4][i % 5];
+            let z = vec![r * next(), r * next(), r * next()];
+            let x = project_tree(&e, &z);
+            let want = brute(&a, &b, &z);
+            let err = dist_inf(&x, &want);
+            assert!(err <= 1e-10 * (data.scale + r), "{z:?}: {x:?} vs {want:?}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests_support {
+    use super::*;
+
+    pub fn project_tree(e: &Explicit, z: &[f64]) -> Vec<f64> {
+        let mut child = Child::Node(0);
+        while let Child::Node(i) = child {
+            let node = &e.nodes[i];
+            child = node.children[usize::from(dot(&node.normal, z) > node.offset)];
+        }
+        let Child::Region(r) = child else {
+            unreachable!()
+        };
+        let r = &e.regions[r];
+        (0..e.n).map(|i| dot(&r.map[i], z) + r.offset[i]).collect()
+    }
+
+    /// Projection by trying every set of at most `n` rows (KKT check).
+    pub fn brute(a: &[Vec<f64>], b: &[f64], z: &[f64]) -> Vec<f64> {
+        let n = z.len();
+        let m = a.len();
+        let tol = 1e-9 * (1.0 + z.iter().fold(0.0_f64, |s, v| s.max(v.abs())));
+        if a.iter().zip(b).all(|(r, c)| dot(r, z) <= *c) {
+            return z.to_vec();
+        }
+        for k in 1..=n {
+            let mut idx: Vec<usize> = (0..k).collect();
+            loop {
+                let rows: Vec<usize> = idx.clone();
+                let (basis, _) = independent(a, &rows);
+                if basis.len() == k {
+                    // Solve G lambda = A_S z - b_S.
+                    let g: Vec<Vec<f64>> = rows
+                        .iter()
+                        .map(|&i| rows.iter().map(|&j| dot(&a[i], &a[j])).collect())
+                        .collect();
+                    let sys: Vec<(&[f64], f64)> = g
+                        .iter()
+                        .zip(&rows)
+                        .map(|(gr, &i)| (gr.as_slice(), dot(&a[i], z) - b[i]))
+                        .collect();
+                    if let Some(l) = solve(&sys, k) {
+                        if l.iter().all(|v| *v >= -tol) {
+                            let mut x = z.to_vec();
+                            for (li, &i) in l.iter().zip(&rows) {
+                                axpy(&mut x, -li, &a[i]);
+                            }
+                            if a.iter().zip(b).all(|(r, c)| dot(r, &x) - c <= tol) {
+                                return x;
+                            }
+                        }
+                    }
+                }
+                if !next_combination(&mut idx, m) {
+                    break;
+                }
+            }
+        }
+        vec![f64::NAN; n]
+    }
+}
