@@ -13,6 +13,9 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+/// Explicit solvers are generated (and tested) for polytopes with at most this many variables.
+const EXPLICIT_MAX_DIM: usize = 3;
+
 /// Seed used when `QPGEN_TEST_SEED` is not set.
 const DEFAULT_SEED: u64 = 0x5EED_2024_0001;
 
@@ -715,12 +718,15 @@ fn slice(v: &[f64]) -> String {
 
 fn generate(
     poly: &qpgen::Polytope,
-    scalar: qpgen::Scalar,
+    (method, scalar): (qpgen::Method, qpgen::Scalar),
     module: &str,
     source: &str,
     seed: u64,
 ) -> Result<String, String> {
-    let options = qpgen::Options::default().scalar(scalar).module_name(module);
+    let options = qpgen::Options::default()
+        .method(method)
+        .scalar(scalar)
+        .module_name(module);
     let tokens = qpgen::generate(poly, &options).map_err(|e| e.to_string())?;
     let command = format!(
         "tests/build.rs with QPGEN_TEST_SEED={seed:#x} ({} solver {module})",
@@ -860,55 +866,70 @@ fn main() {
         let parsed = qpgen::parse_str(json, &path);
         let file = parsed.as_ref().ok();
         let spec = Described::new(file, name);
-        let mut errors = Vec::new();
-        let mut removed = 0;
-        let mut variants = [None, None];
-        match parsed.and_then(|f| qpgen::validate(&f, &path)) {
-            Err(e) => errors.push(format!("{e}")),
-            Ok(poly) => {
-                removed = poly.removed.len();
-                for (slot, scalar) in [qpgen::Scalar::F64, qpgen::Scalar::F32]
-                    .into_iter()
-                    .enumerate()
-                {
-                    if scalar == qpgen::Scalar::F32 && !want_f32 {
-                        continue;
-                    }
-                    let module = format!("{name}_{}", scalar.name());
-                    match generate(&poly, scalar, &module, source, seed) {
-                        Ok(text) => {
-                            modules.push_str(&text);
-                            modules.push('\n');
-                            variants[slot] = Some(module);
-                            count += 1;
+        let validated = parsed.and_then(|f| qpgen::validate(&f, &path));
+        // The explicit method for n <= 3 (its region count grows fast with n).
+        let methods: &[qpgen::Method] = match &validated {
+            Ok(poly) if poly.dim <= EXPLICIT_MAX_DIM => {
+                &[qpgen::Method::ActiveSet, qpgen::Method::Explicit]
+            }
+            _ => &[qpgen::Method::ActiveSet],
+        };
+        for &method in methods {
+            let mut errors = Vec::new();
+            let mut removed = 0;
+            let mut variants = [None, None];
+            let (case, suffix) = match method {
+                qpgen::Method::Explicit => (format!("{name}x"), "_explicit"),
+                _ => (name.clone(), ""),
+            };
+            match &validated {
+                Err(e) => errors.push(format!("{e}")),
+                Ok(poly) => {
+                    removed = poly.removed.len();
+                    for (slot, scalar) in [qpgen::Scalar::F64, qpgen::Scalar::F32]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        if scalar == qpgen::Scalar::F32 && !want_f32 {
+                            continue;
                         }
-                        Err(e) => errors.push(format!("{module}: {e}")),
+                        let module = format!("{name}{suffix}_{}", scalar.name());
+                        match generate(poly, (method, scalar), &module, source, seed) {
+                            Ok(text) => {
+                                modules.push_str(&text);
+                                modules.push('\n');
+                                variants[slot] = Some(module);
+                                count += 1;
+                            }
+                            Err(e) => errors.push(format!("{module}: {e}")),
+                        }
                     }
                 }
             }
-        }
-        let variant = |v: &Option<String>| {
-            v.as_ref().map_or_else(
-                || "None".to_string(),
-                |m| format!("Some(qpgen_variant!({m}))"),
+            let variant = |v: &Option<String>| {
+                v.as_ref().map_or_else(
+                    || "None".to_string(),
+                    |m| format!("Some(qpgen_variant!({m}))"),
+                )
+            };
+            let rows: Vec<String> = spec.a.iter().map(|r| slice(r)).collect();
+            let json = json.replace('\n', " ");
+            writeln!(
+                registry,
+                "    ::qpgen_tests::reference::Case {{\n        name: {case:?},\n        method: {:?},\n        family: {:?},\n        notes: {:?},\n        n: {},\n        a: &[{}],\n        b: {},\n        weights: {},\n        interior_point: {},\n        removed: {removed},\n        json: {json:?},\n        f64: {},\n        f32: {},\n        errors: &{errors:?},\n    }},",
+                method.name(),
+                spec.family,
+                spec.notes,
+                spec.n,
+                rows.join(", "),
+                slice(&spec.b),
+                spec.weights.as_ref().map_or_else(|| "None".into(), |w| format!("Some({})", slice(w))),
+                spec.interior.as_ref().map_or_else(|| "None".into(), |p| format!("Some({})", slice(p))),
+                variant(&variants[0]),
+                variant(&variants[1]),
             )
-        };
-        let rows: Vec<String> = spec.a.iter().map(|r| slice(r)).collect();
-        let json = json.replace('\n', " ");
-        writeln!(
-            registry,
-            "    ::qpgen_tests::reference::Case {{\n        name: {name:?},\n        family: {:?},\n        notes: {:?},\n        n: {},\n        a: &[{}],\n        b: {},\n        weights: {},\n        interior_point: {},\n        removed: {removed},\n        json: {json:?},\n        f64: {},\n        f32: {},\n        errors: &{errors:?},\n    }},",
-            spec.family,
-            spec.notes,
-            spec.n,
-            rows.join(", "),
-            slice(&spec.b),
-            spec.weights.as_ref().map_or_else(|| "None".into(), |w| format!("Some({})", slice(w))),
-            spec.interior.as_ref().map_or_else(|| "None".into(), |p| format!("Some({})", slice(p))),
-            variant(&variants[0]),
-            variant(&variants[1]),
-        )
-        .unwrap();
+            .unwrap();
+        }
     }
     registry.push_str("];\n");
     writeln!(

@@ -67,6 +67,8 @@ use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Instant;
 
+mod methods;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
 
@@ -1365,6 +1367,9 @@ fn main() {
         },
     ];
 
+    eprintln!("qpgen-bench: every method on hull28 ...");
+    let methods_table = methods::run(&cfg);
+
     let mut out = String::new();
     let _ = writeln!(out, "## qpgen-bench: generated solvers vs Clarabel\n");
     let _ = writeln!(out, "- Command: `{command}`");
@@ -1471,6 +1476,7 @@ fn main() {
          (see `TOL_REL` and `FEAS_TOL` in generated/src/hull28_f32.rs); where two facets are nearly parallel, \
          a row tolerance allows a much larger error in x along their common edge, hence also the warm/cold difference."
     );
+    out.push_str(&methods_table);
     let _ = writeln!(
         out,
         "\nTotal runtime: {:.1} s",

@@ -229,3 +229,40 @@ fn check_reports_removed_rows_and_geometry() {
     assert!(text.contains("m = 28 kept of 28 rows"), "{text}");
     assert!(text.contains("vertices        16 "), "{text}");
 }
+
+#[test]
+fn explicit_region_limit_is_a_clear_error_and_writes_nothing() {
+    let dir = temp_dir("regions");
+    let out_file = dir.join("solver.rs");
+    let out = qpgen(&[
+        "../polytopes/hull28.json",
+        "--method",
+        "explicit",
+        "--max-regions",
+        "50",
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!out_file.exists(), "nothing may be written");
+    golden(
+        &manifest_dir().join("tests/fixtures/explicit/too_many_regions.stderr.txt"),
+        &String::from_utf8(out.stderr).unwrap(),
+    );
+    // Under the limit (hull28 has 87 regions) the same command succeeds.
+    let out = qpgen(&[
+        "../polytopes/hull28.json",
+        "--method",
+        "explicit",
+        "--max-regions",
+        "87",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("Worst case (exact, computed at generation): 87 regions"),
+        "{}",
+        &text[..2000]
+    );
+    assert!(text.contains("--method explicit --scalar f64 --max-regions 87"));
+}

@@ -135,8 +135,10 @@ pub struct Variant {
 /// One generated polytope and its solvers.
 #[derive(Clone, Copy, Debug)]
 pub struct Case {
-    /// Short name, e.g. `p003`.
+    /// Short name, e.g. `p003` (`p003x` for the explicit solvers of `p003`).
     pub name: &'static str,
+    /// The solvers' method, as on the command line (`active-set`, `explicit`).
+    pub method: &'static str,
     /// Family, e.g. `degenerate`.
     pub family: &'static str,
     /// How it was built.

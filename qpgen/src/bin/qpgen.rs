@@ -331,10 +331,31 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
         None => println!("  vertices        not enumerated (too many row subsets)"),
     }
+    if poly.dim <= 3 {
+        println!("  explicit        {}", explicit_worst_case(&poly));
+    }
     if let Some(grid_path) = &args.forbidden {
         return verify_against(grid_path, &poly, &normals, &offsets);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The worst case of `--method explicit` (f64, default region limit), or why there is none.
+fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
+    let data = match qpgen::math::solver_data::solver_data(poly, Scalar::F64, None) {
+        Ok(d) => d,
+        Err(e) => return format!("not available: {e}"),
+    };
+    let (normals, offsets) = qpgen::math::explicit::solver_rows(poly, &data);
+    match qpgen::math::explicit::build(
+        &normals,
+        &offsets,
+        data.input_limit,
+        qpgen::math::explicit::DEFAULT_MAX_REGIONS,
+    ) {
+        Ok(e) => e.summary(),
+        Err(e) => format!("not available: {e}"),
+    }
 }
 
 /// `qpgen check --forbidden GRID`: prints the verification; status 1 when it fails.

@@ -34,7 +34,7 @@
 //! at a point `z` within `d` of `R_G` gives `z*(z)` to within `2 d`. A query that rounding (or
 //! a dropped sliver) sends across a boundary is within rounding of the region it lands in.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 
 use crate::math::solver_data::SolverData;
 use crate::validate::Polytope;
@@ -147,8 +147,16 @@ impl Explicit {
                 }
             })
             .collect();
+        let inexact = if self.inexact_leaves > 0 {
+            format!(
+                " ({} leaves hold regions not separated to the tolerance)",
+                self.inexact_leaves
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{} regions (the interior, {}; {} degenerate vertices), tree of {} nodes and {} leaves, depth {}: at most {} hyperplane tests per query",
+            "{} regions (the interior, {}; {} degenerate vertices), tree of {} nodes and {} leaves{inexact}, depth {}: at most {} hyperplane tests per query",
             self.regions.len(),
             parts.join(", "),
             self.vertices.1,
@@ -389,8 +397,9 @@ pub fn build(
 
 fn too_many(n: usize, found: usize, limit: usize) -> String {
     format!(
-        "the explicit solution has more than {limit} regions (at least {found} faces of the polytope in {n} variables), \
-         above the limit --max-regions {limit}; raise the limit or use --method active-set"
+        "--method explicit: the polytope (n = {n}) has more than {limit} faces, each a region of the \
+         piecewise-affine solution ({found} found before stopping); the limit is --max-regions {limit}: \
+         raise it or use --method active-set"
     )
 }
 
@@ -535,33 +544,35 @@ fn cone_facets(normals: &[Vec<f64>], rows: &[usize], u: &[Vec<f64>]) -> Vec<Vec<
 }
 
 /// The distinct hyperplanes, with a canonical sign (first non-zero entry positive).
+///
+/// The boundary between two neighbouring regions is computed from both sides (a facet of one
+/// face, a facet of the other's normal cone), with different rounding: where rows meet at tiny
+/// angles the two copies differ by far more than `eps`. Planes whose normals and offsets
+/// agree to [`SAME_PLANE`] are therefore one plane.
 #[derive(Default)]
 struct Planes {
     list: Vec<(Vec<f64>, f64)>,
-    index: BTreeMap<Vec<i64>, Vec<usize>>,
 }
+
+/// Two planes are the same when their unit normals and their offsets (relative to
+/// `SCALE + |offset|`) agree to this.
+const SAME_PLANE: f64 = 1e-9;
 
 impl Planes {
     /// Index of the plane `g . z = c` (unit `g`), and whether it was stored with `-g, -c`.
     fn add(&mut self, g: &[f64], c: f64, scale: f64) -> (usize, bool) {
-        let flip = g.iter().find(|v| v.abs() > 1e-12).is_some_and(|v| *v < 0.0);
+        let flip = g.iter().find(|v| v.abs() > 1e-6).is_some_and(|v| *v < 0.0);
         let s = if flip { -1.0 } else { 1.0 };
         let g: Vec<f64> = g.iter().map(|v| v * s).collect();
         let c = c * s;
-        #[allow(clippy::cast_possible_truncation)]
-        let key: Vec<i64> = g.iter().map(|v| (v * 1e6).round() as i64).collect();
         let close = |(h, d): &(Vec<f64>, f64)| {
-            dist_inf(h, &g) <= 1e-12 && (d - c).abs() <= 1e-12 * (scale + c.abs())
+            dist_inf(h, &g) <= SAME_PLANE && (d - c).abs() <= SAME_PLANE * (scale + c.abs())
         };
-        if let Some(list) = self.index.get(&key) {
-            if let Some(&i) = list.iter().find(|&&i| close(&self.list[i])) {
-                return (i, flip);
-            }
+        if let Some(i) = self.list.iter().position(close) {
+            return (i, flip);
         }
-        let i = self.list.len();
         self.list.push((g, c));
-        self.index.entry(key).or_default().push(i);
-        (i, flip)
+        (self.list.len() - 1, flip)
     }
 }
 
@@ -573,6 +584,8 @@ struct Piece {
     region: usize,
     cons: Vec<Constraint>,
     vertices: Vec<Vec<f64>>,
+    /// The side tolerance at each vertex.
+    tols: Vec<f64>,
 }
 
 struct Tree<'a> {
@@ -662,10 +675,70 @@ impl Tree<'_> {
             .zip(tight)
             .filter_map(|(c, t)| t.then_some(c))
             .collect();
+        let tols = vertices.iter().map(|v| self.tol(v)).collect();
         Some(Piece {
             region,
             cons,
             vertices,
+            tols,
+        })
+    }
+
+    /// The part of `p` with `g . z <= c`: the parent's vertices on that side and the new
+    /// ones on the plane (the plane with `n - 1` of the parent's constraints); `None` when it
+    /// is empty or thinner than the tolerance.
+    fn clip(&self, p: &Piece, g: &[f64], c: f64) -> Option<Piece> {
+        let n = self.n;
+        let mut vertices: Vec<Vec<f64>> = p
+            .vertices
+            .iter()
+            .filter(|v| dot(g, v) - c <= self.tol(v))
+            .cloned()
+            .collect();
+        let k = p.cons.len();
+        if n >= 2 && k >= n - 1 {
+            let mut idx: Vec<usize> = (0..n - 1).collect();
+            loop {
+                let mut rows: Vec<(&[f64], f64)> = idx
+                    .iter()
+                    .map(|&i| (p.cons[i].0.as_slice(), p.cons[i].1))
+                    .collect();
+                rows.push((g, c));
+                if let Some(x) = solve(&rows, n) {
+                    let t = self.tol(&x);
+                    if p.cons.iter().all(|(h, d)| dot(h, &x) - d <= t)
+                        && !vertices.iter().any(|v| dist_inf(v, &x) <= t)
+                    {
+                        vertices.push(x);
+                    }
+                }
+                if !next_combination(&mut idx, k) {
+                    break;
+                }
+            }
+        } else if n == 1 {
+            let x = vec![c / g[0]];
+            let t = self.tol(&x);
+            if p.cons.iter().all(|(h, d)| dot(h, &x) - d <= t) {
+                vertices.push(x);
+            }
+        }
+        if vertices.len() <= n || self.flat(&vertices) {
+            return None;
+        }
+        let mut cons: Vec<Constraint> = p
+            .cons
+            .iter()
+            .filter(|(h, d)| vertices.iter().any(|v| d - dot(h, v) <= self.tol(v)))
+            .cloned()
+            .collect();
+        cons.push((g.to_vec(), c));
+        let tols = vertices.iter().map(|v| self.tol(v)).collect();
+        Some(Piece {
+            region: p.region,
+            cons,
+            vertices,
+            tols,
         })
     }
 
@@ -699,11 +772,13 @@ impl Tree<'_> {
     /// Which sides of `g . z = c` a piece reaches: (left, right).
     fn sides(&self, p: &Piece, g: &[f64], c: f64) -> (bool, bool) {
         let (mut left, mut right) = (false, false);
-        for v in &p.vertices {
+        for (v, &t) in p.vertices.iter().zip(&p.tols) {
             let s = dot(g, v) - c;
-            let t = self.tol(v);
             left |= s < -t;
             right |= s > t;
+            if left && right {
+                break;
+            }
         }
         (left, right)
     }
@@ -769,14 +844,11 @@ impl Tree<'_> {
                 (true, false) => left.push(p),
                 (false, true) => right.push(p),
                 (true, true) => {
-                    let mut lc = p.cons.clone();
-                    lc.push((g.clone(), c));
-                    let mut rc = p.cons;
-                    rc.push((g.iter().map(|v| -v).collect(), -c));
-                    if let Some(q) = self.piece(p.region, lc) {
+                    let minus: Vec<f64> = g.iter().map(|v| -v).collect();
+                    if let Some(q) = self.clip(&p, &g, c) {
                         left.push(q);
                     }
-                    if let Some(q) = self.piece(p.region, rc) {
+                    if let Some(q) = self.clip(&p, &minus, -c) {
                         right.push(q);
                     }
                 }
@@ -961,7 +1033,7 @@ mod tests {
     fn too_many_regions_is_a_clear_error() {
         let (a, b) = cube(3);
         let err = build(&a, &b, 1e6, 10).unwrap_err();
-        assert!(err.contains("more than 10 regions"), "{err}");
+        assert!(err.contains("more than 10 faces"), "{err}");
     }
 }
 
@@ -1059,5 +1131,29 @@ mod tests_support {
             }
         }
         vec![f64::NAN; n]
+    }
+}
+
+#[cfg(test)]
+mod ridge {
+    use super::tests_support::*;
+    use super::*;
+
+    #[test]
+    fn ridge_at_1e_6_projects_onto_the_vertex() {
+        let t: f64 = 1e-6;
+        let a = vec![
+            vec![0.0, 1.0],
+            vec![t.sin(), t.cos()],
+            vec![1.0, 0.0],
+            vec![-1.0, 0.0],
+            vec![0.0, -1.0],
+        ];
+        let b = vec![1.0, t.cos(), 1.0, 1.0, 1.0];
+        let e = build(&a, &b, 1e15, 2000).unwrap();
+        assert_eq!(e.inexact_leaves, 0);
+        let z = [5.098253275108957e-7, 1.99999999999987];
+        let x = project_tree(&e, &z);
+        assert!(dist_inf(&x, &[0.0, 1.0]) < 1e-12, "{x:?}");
     }
 }
