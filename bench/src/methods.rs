@@ -2,7 +2,7 @@
 //! OSQP (feature `osqp`), Clarabel and the box-saturation floor.
 //!
 //! The generated methods are a list ([`METHODS`]); a new solver of the `generated` crate is one
-//! more entry. OSQP (the `osqp` crate, OSQP 1.0 C code) is set up once with `P = I`, the rows
+//! more entry. OSQP (the `osqp` crate 0.6, OSQP 0.6 C code) is set up once with `P = I`, the rows
 //! `A`, `l = -inf`, `u = b`, warm starting and polishing on, `eps_abs = eps_rel = 1e-9`; per
 //! query `update_lin_cost(-y)` and `solve()` are timed, one call per timer pair, like Clarabel.
 //! The box floor clamps each coordinate into the polytope's bounding box (from its vertices):
@@ -267,7 +267,7 @@ fn osqp_line(
         .eps_abs(1e-9)
         .eps_rel(1e-9)
         .polish(true)
-        .warm_starting(true)
+        .warm_start(true)
         .max_iter(1_000_000);
     let mut prob = match Problem::new(p, &q0, a, &lower, &poly.b, &settings) {
         Ok(p) => p,
@@ -313,7 +313,7 @@ fn osqp_line(
     let mut sorted = errs.clone();
     let med_err = summarize(&mut sorted).median;
     Some(Line {
-        label: format!("OSQP 1.0 (`osqp` crate, warm-started, {} queries)", queries.len()),
+        label: format!("OSQP 0.6 (`osqp` crate, warm-started, {} queries)", queries.len()),
         time: summarize(&mut times),
         best_max: None,
         iters: Some(super::iteration_stats(iters.iter())),

@@ -5200,19 +5200,20 @@ pub mod hull28_explicit {
         }
         acc
     }
-    /// The largest row violation `normal . z - offset` (negative infinity for NaN).
-    fn max_violation(z: &[Real; N_VARS]) -> Real {
+    /// Whether some row is violated by more than `tol` at `z` (or a NaN appeared). Both
+    /// loops run over all rows without branches, so they vectorise.
+    fn violates(z: &[Real; N_VARS], tol: Real) -> bool {
         let mut violations = NEG_OFFSETS;
         for (column, zk) in NORMALS_T.iter().zip(z) {
             for (v, a) in violations.iter_mut().zip(column) {
                 *v += a * zk;
             }
         }
-        let mut largest = Real::NEG_INFINITY;
+        let mut within = true;
         for v in &violations {
-            largest = if *v > largest { *v } else { largest };
+            within &= *v <= tol;
         }
-        largest
+        !within
     }
     /// The projection and the region it came from (`N_REGIONS` when none).
     fn locate_and_map(y: &[Real; N_VARS]) -> (Solution, usize) {
@@ -5240,7 +5241,7 @@ pub mod hull28_explicit {
                 *v *= shrink;
             }
         }
-        if max_violation(&z0) <= 0.0 {
+        if !violates(&z0, 0.0) {
             return (
                 Solution {
                     x: *y,
@@ -5277,7 +5278,7 @@ pub mod hull28_explicit {
         for (zi, row) in z.iter_mut().zip(&r.map) {
             *zi += dot(row, &z0);
         }
-        let status = if max_violation(&z) <= FEAS_TOL || pull_back(&mut z) {
+        let status = if !violates(&z, FEAS_TOL) || pull_back(&mut z) {
             Status::Solved
         } else {
             Status::NumericalError
@@ -5317,7 +5318,7 @@ pub mod hull28_explicit {
         for v in z.iter_mut() {
             *v *= t;
         }
-        if max_violation(z) <= FEAS_TOL {
+        if !violates(z, FEAS_TOL) {
             true
         } else {
             *z = [0.0; N_VARS];

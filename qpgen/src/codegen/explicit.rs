@@ -265,19 +265,20 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
             acc
         }
 
-        /// The largest row violation `normal . z - offset` (negative infinity for NaN).
-        fn max_violation(z: &[Real; N_VARS]) -> Real {
+        /// Whether some row is violated by more than `tol` at `z` (or a NaN appeared). Both
+        /// loops run over all rows without branches, so they vectorise.
+        fn violates(z: &[Real; N_VARS], tol: Real) -> bool {
             let mut violations = NEG_OFFSETS;
             for (column, zk) in NORMALS_T.iter().zip(z) {
                 for (v, a) in violations.iter_mut().zip(column) {
                     *v += a * zk;
                 }
             }
-            let mut largest = Real::NEG_INFINITY;
+            let mut within = true;
             for v in &violations {
-                largest = if *v > largest { *v } else { largest };
+                within &= *v <= tol;
             }
-            largest
+            !within
         }
 
         /// The projection and the region it came from (`N_REGIONS` when none).
@@ -297,7 +298,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
                     *v *= shrink;
                 }
             }
-            if max_violation(&z0) <= 0.0 {
+            if !violates(&z0, 0.0) {
                 return (Solution { x: *y, status: Status::Inside, iterations: 0 }, N_REGIONS);
             }
             // Point location: at most MAX_ITERATIONS tests.
@@ -319,7 +320,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
                 *zi += dot(row, &z0);
             }
             // Rounding can leave the mapped point just outside: pull it back.
-            let status = if max_violation(&z) <= FEAS_TOL || pull_back(&mut z) {
+            let status = if !violates(&z, FEAS_TOL) || pull_back(&mut z) {
                 Status::Solved
             } else {
                 Status::NumericalError
@@ -350,7 +351,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
             for v in z.iter_mut() {
                 *v *= t;
             }
-            if max_violation(z) <= FEAS_TOL {
+            if !violates(z, FEAS_TOL) {
                 true
             } else {
                 *z = [0.0; N_VARS];
