@@ -357,7 +357,7 @@ pub mod hull28_explicit {
         rank: usize,
     }
     /// The point-location tree; node 0 is the root.
-    const TREE: [Node; N_NODES] = [
+    static TREE: [Node; N_NODES] = [
         Node {
             normal: [
                 0.020270178011396345f64,
@@ -3862,7 +3862,7 @@ pub mod hull28_explicit {
         },
     ];
     /// The regions, one per face: 16, 42, 28, 1 (by face dimension 0 to n), region 0 the interior.
-    const REGIONS: [Region; N_REGIONS] = [
+    static REGIONS: [Region; N_REGIONS] = [
         Region {
             map: [
                 [1.0f64, 0.0f64, 0.0f64],

@@ -198,9 +198,9 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         }
 
         /// The point-location tree; node 0 is the root.
-        const TREE: [Node; N_NODES] = [#(#nodes),*];
+        static TREE: [Node; N_NODES] = [#(#nodes),*];
         #[doc = #regions_doc]
-        const REGIONS: [Region; N_REGIONS] = [#(#regions),*];
+        static REGIONS: [Region; N_REGIONS] = [#(#regions),*];
 
         /// Explicit projection solver. It keeps no warm-start state (the worst case does not
         /// depend on history), only the region of its last call for [`Solver::active_set`].

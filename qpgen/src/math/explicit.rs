@@ -34,6 +34,9 @@
 //! at a point `z` within `d` of `R_G` gives `z*(z)` to within `2 d`. A query that rounding (or
 //! a dropped sliver) sends across a boundary is within rounding of the region it lands in.
 
+// Maths notation: z, g, c, u, d for points, normals, offsets, bases and dimensions.
+#![allow(clippy::many_single_char_names)]
+
 use std::collections::BTreeSet;
 
 use crate::math::solver_data::SolverData;
@@ -203,7 +206,7 @@ pub fn build(
     let n = normals.first().map_or(0, Vec::len);
     let m = normals.len();
     let scale = offsets.iter().fold(0.0_f64, |a, v| a.max(*v));
-    if n == 0 || m <= n || !(scale > 0.0) {
+    if n == 0 || m <= n || scale.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err("the explicit method needs a bounded polytope with an interior".into());
     }
     let vertices = enumerate_vertices(normals, offsets, scale)?;
@@ -244,13 +247,6 @@ pub fn build(
     faces.sort_by(|a, b| a.len().cmp(&b.len()).then_with(|| a.cmp(b)));
 
     // Per face: basis, dimension, a point (centroid of its vertices), the map.
-    struct FaceData {
-        rows: Vec<usize>,
-        basis: Vec<usize>,
-        u: Vec<Vec<f64>>,
-        point: Vec<f64>,
-        dim: usize,
-    }
     let mut data: Vec<FaceData> = Vec::with_capacity(faces.len());
     for rows in &faces {
         let (basis, u) = independent(normals, rows);
@@ -395,6 +391,23 @@ pub fn build(
     })
 }
 
+/// What the region computation needs of a face.
+struct FaceData {
+    /// All rows tight on the face.
+    rows: Vec<usize>,
+    /// An independent subset spanning their span.
+    basis: Vec<usize>,
+    /// Orthonormal basis of the normal space.
+    u: Vec<Vec<f64>>,
+    /// A point of the face (the centroid of its vertices).
+    point: Vec<f64>,
+    /// Dimension of the face.
+    dim: usize,
+}
+
+/// A vertex and the rows tight on it.
+type Vertex = (Vec<f64>, Vec<usize>);
+
 fn too_many(n: usize, found: usize, limit: usize) -> String {
     format!(
         "--method explicit: the polytope (n = {n}) has more than {limit} faces, each a region of the \
@@ -408,7 +421,7 @@ fn enumerate_vertices(
     normals: &[Vec<f64>],
     offsets: &[f64],
     scale: f64,
-) -> Result<Vec<(Vec<f64>, Vec<usize>)>, String> {
+) -> Result<Vec<Vertex>, String> {
     let n = normals[0].len();
     let m = normals.len();
     let mut subsets: u128 = 1;
@@ -422,7 +435,7 @@ fn enumerate_vertices(
         ));
     }
     let tol = VERTEX_TOL * scale;
-    let mut found: Vec<(Vec<f64>, Vec<usize>)> = Vec::new();
+    let mut found: Vec<Vertex> = Vec::new();
     let mut idx: Vec<usize> = (0..n).collect();
     loop {
         let rows: Vec<(&[f64], f64)> = idx
@@ -515,7 +528,7 @@ fn cone_facets(normals: &[Vec<f64>], rows: &[usize], u: &[Vec<f64>]) -> Vec<Vec<
                         }
                     }
                     let len = dot(&r, &r).sqrt();
-                    (len > 1e-6).then(|| (len, r))
+                    (len > 1e-6).then_some((len, r))
                 })
                 .max_by(|a, b| a.0.total_cmp(&b.0));
             if let Some((len, r)) = best {
@@ -770,7 +783,7 @@ impl Tree<'_> {
     }
 
     /// Which sides of `g . z = c` a piece reaches: (left, right).
-    fn sides(&self, p: &Piece, g: &[f64], c: f64) -> (bool, bool) {
+    fn sides(p: &Piece, g: &[f64], c: f64) -> (bool, bool) {
         let (mut left, mut right) = (false, false);
         for (v, &t) in p.vertices.iter().zip(&p.tols) {
             let s = dot(g, v) - c;
@@ -811,7 +824,7 @@ impl Tree<'_> {
             let (g, c) = &self.planes[h];
             let (mut l, mut r) = (0, 0);
             for p in &pieces {
-                let (a, b) = self.sides(p, g, *c);
+                let (a, b) = Self::sides(p, g, *c);
                 l += usize::from(a);
                 r += usize::from(b);
             }
@@ -840,7 +853,7 @@ impl Tree<'_> {
         let mut left = Vec::new();
         let mut right = Vec::new();
         for p in pieces {
-            match self.sides(&p, &g, c) {
+            match Self::sides(&p, &g, c) {
                 (true, false) => left.push(p),
                 (false, true) => right.push(p),
                 (true, true) => {
