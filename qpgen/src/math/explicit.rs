@@ -314,7 +314,33 @@ pub fn build(
             dot(&g, &g)
         };
         let mut facet_rows: BTreeSet<usize> = BTreeSet::new();
+        // An edge is bounded by its two vertices: the planes through each, normal to the
+        // edge, from the vertices themselves. (From the rows, `map a_k` cancels badly when
+        // the edge's rows and a_k meet at tiny angles: the error is eps / angle^2, while the
+        // vertex region computes the same plane to eps / angle.)
+        let ends: Vec<&Vec<f64>> = data
+            .iter()
+            .filter(|g| g.dim == 0 && f.dim == 1 && f.rows.iter().all(|i| g.rows.contains(i)))
+            .map(|g| &g.point)
+            .collect();
+        let mut by_ends = false;
+        if let [v, w] = ends[..] {
+            let d: Vec<f64> = v.iter().zip(w).map(|(a, b)| a - b).collect();
+            let len = dot(&d, &d).sqrt();
+            if len > RANK_TOL * scale {
+                let d: Vec<f64> = d.iter().map(|x| x / len).collect();
+                for (p, sign) in [(v, 1.0), (w, -1.0)] {
+                    let g: Vec<f64> = d.iter().map(|x| x * sign).collect();
+                    let (idx, flip) = planes.add(&g, dot(&g, p), scale);
+                    bounds.push((idx, flip));
+                }
+                by_ends = true;
+            }
+        }
         for g in &data {
+            if by_ends {
+                break;
+            }
             if g.dim + 1 == f.dim && f.rows.iter().all(|i| g.rows.contains(i)) {
                 let k = g
                     .rows
@@ -379,6 +405,13 @@ pub fn build(
         tree.depth = 1;
     }
     let (nodes, depth, leaves, inexact) = (tree.nodes, tree.depth, tree.leaves, tree.inexact);
+    if inexact > 0 {
+        return Err(format!(
+            "--method explicit: {inexact} leaves of the point-location tree hold regions that could not be \
+             separated to the tolerance (rows meeting at very small angles make the regions' boundaries \
+             ill-conditioned), so the solver would not be exact; use --method active-set"
+        ));
+    }
     Ok(Explicit {
         n,
         regions,
