@@ -53,6 +53,10 @@ struct GenerateArgs {
     /// Iteration limit [default: 4 (m + n), at least 20].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
+    /// Explicit method: most regions (faces of the polytope) allowed; generation fails with an
+    /// error beyond it [default: 2000].
+    #[arg(long, value_name = "N")]
+    max_regions: Option<usize>,
     /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
     #[arg(long, requires = "output")]
     check: bool,
@@ -144,6 +148,9 @@ enum ScalarArg {
 enum MethodArg {
     /// Dual active-set method (Goldfarb-Idnani), exact, warm-started.
     ActiveSet,
+    /// Explicit piecewise-affine solution: a point-location tree with an exact worst case, for
+    /// small n.
+    Explicit,
 }
 
 fn main() -> ExitCode {
@@ -185,12 +192,16 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
         })
         .method(match args.method {
             MethodArg::ActiveSet => Method::ActiveSet,
+            MethodArg::Explicit => Method::Explicit,
         });
     if let Some(name) = &args.module {
         options = options.module_name(name.clone());
     }
     if let Some(limit) = args.max_iterations {
         options = options.max_iterations(limit);
+    }
+    if let Some(limit) = args.max_regions {
+        options = options.max_regions(limit);
     }
     let source = display_path(&args.polytope);
     let output = args.output.as_deref().map(display_path);
@@ -324,10 +335,31 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
         None => println!("  vertices        not enumerated (too many row subsets)"),
     }
+    if poly.dim <= 3 {
+        println!("  explicit        {}", explicit_worst_case(&poly));
+    }
     if let Some(grid_path) = &args.forbidden {
         return verify_against(grid_path, args.plot.as_deref(), &poly, &normals, &offsets);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The worst case of `--method explicit` (f64, default region limit), or why there is none.
+fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
+    let data = match qpgen::math::solver_data::solver_data(poly, Scalar::F64, None) {
+        Ok(d) => d,
+        Err(e) => return format!("not available: {e}"),
+    };
+    let (normals, offsets) = qpgen::math::explicit::solver_rows(poly, &data);
+    match qpgen::math::explicit::build(
+        &normals,
+        &offsets,
+        data.input_limit,
+        qpgen::math::explicit::DEFAULT_MAX_REGIONS,
+    ) {
+        Ok(e) => e.summary(),
+        Err(e) => format!("not available: {e}"),
+    }
 }
 
 /// `qpgen check --forbidden GRID`: prints the verification; status 1 when it fails.
