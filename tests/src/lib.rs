@@ -56,12 +56,14 @@ pub const COMMITTED: &[Committed] = &[
         polytope: "polytopes/agile_wrist.json",
         module: "agile_wrist",
         scalar: Scalar::F64,
+        method: Method::ActiveSet,
         output: "generated/src/agile_wrist.rs",
     },
     Committed {
         polytope: "polytopes/agile_wrist.json",
         module: "agile_wrist_f32",
         scalar: Scalar::F32,
+        method: Method::ActiveSet,
         output: "generated/src/agile_wrist_f32.rs",
     },
     Committed {
