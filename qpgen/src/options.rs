@@ -37,6 +37,8 @@ pub enum Method {
     /// Dual active-set method (Goldfarb-Idnani, specialised to the identity Hessian).
     #[default]
     ActiveSet,
+    /// Primal-dual interior-point method (Mehrotra predictor-corrector), fixed iteration limit.
+    InteriorPoint,
 }
 
 impl Method {
@@ -45,6 +47,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Method::ActiveSet => "active-set",
+            Method::InteriorPoint => "interior-point",
         }
     }
 
@@ -53,10 +56,14 @@ impl Method {
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
             "active-set" => Some(Method::ActiveSet),
+            "interior-point" => Some(Method::InteriorPoint),
             _ => None,
         }
     }
 }
+
+/// Default number of points of the worst-case search.
+pub const DEFAULT_WORST_CASE_POINTS: u64 = 1_000_000;
 
 /// What to generate. Start from [`Options::default`] and chain the setters.
 ///
@@ -71,6 +78,7 @@ pub struct Options {
     method: Method,
     module_name: Option<String>,
     max_iterations: Option<u32>,
+    worst_case_points: Option<u64>,
 }
 
 impl Options {
@@ -95,7 +103,28 @@ impl Options {
         self
     }
 
-    /// Sets the iteration limit (default `4 (m + n)`).
+    /// Sets the number of points of the worst-case search (default
+    /// [`DEFAULT_WORST_CASE_POINTS`]; `0` runs no search).
+    #[must_use]
+    pub fn worst_case_points(mut self, points: u64) -> Self {
+        self.worst_case_points = Some(points);
+        self
+    }
+
+    /// The number of points of the worst-case search.
+    #[must_use]
+    pub fn worst_case_points_count(&self) -> u64 {
+        self.worst_case_points.unwrap_or(DEFAULT_WORST_CASE_POINTS)
+    }
+
+    /// The number of points of the worst-case search, if set.
+    #[must_use]
+    pub fn worst_case_points_override(&self) -> Option<u64> {
+        self.worst_case_points
+    }
+
+    /// Sets the iteration limit (default `4 (m + n)`, at least 20, for the active-set method;
+    /// 30 for the interior-point method).
     #[must_use]
     pub fn max_iterations(mut self, limit: u32) -> Self {
         self.max_iterations = Some(limit);

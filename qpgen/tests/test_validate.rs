@@ -113,7 +113,7 @@ proptest! {
             prop_assert!(p.chebyshev_radius > 0.0);
             let generated = qpgen::generate(&p, &qpgen::Options::default());
             if let Ok(tokens) = generated {
-                let header = qpgen::Header { source: "test.json", command: "qpgen test.json" };
+                let header = qpgen::Header { source: "test.json", command: "qpgen test.json", report: &[] };
                 prop_assert!(qpgen::render(&tokens, &header).is_ok());
             }
         }

@@ -50,9 +50,12 @@ struct GenerateArgs {
     /// Solution method.
     #[arg(long, value_enum, default_value_t = MethodArg::ActiveSet)]
     method: MethodArg,
-    /// Iteration limit [default: 4 (m + n), at least 20].
+    /// Iteration limit [default: 4 (m + n), at least 20, for active-set; 50 for interior-point].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
+    /// Points of the worst-case search written into the header (0: no search) [default: 1000000].
+    #[arg(long, value_name = "N")]
+    worst_case_points: Option<u64>,
     /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
     #[arg(long, requires = "output")]
     check: bool,
@@ -66,6 +69,21 @@ struct CheckArgs {
     /// the grid box, the grid's home point is inside; exit with status 1 otherwise.
     #[arg(long, value_name = "GRID")]
     forbidden: Option<PathBuf>,
+    /// Report the worst case of this method only [default: every method].
+    #[arg(long, value_enum)]
+    method: Option<MethodArg>,
+    /// Floating-point type of the solvers whose worst case is reported.
+    #[arg(long, value_enum, default_value_t = ScalarArg::F64)]
+    scalar: ScalarArg,
+    /// Points of the worst-case search (0: no search) [default: 1000000].
+    #[arg(long, value_name = "N")]
+    worst_case_points: Option<u64>,
+}
+
+impl CheckArgs {
+    fn scalar_name(&self) -> &'static str {
+        scalar(self.scalar).name()
+    }
 }
 
 /// Default of `--reduce-trials`.
@@ -140,6 +158,8 @@ enum ScalarArg {
 enum MethodArg {
     /// Dual active-set method (Goldfarb-Idnani), exact, warm-started.
     ActiveSet,
+    /// Primal-dual interior-point method (Mehrotra predictor-corrector), fixed iteration limit.
+    InteriorPoint,
 }
 
 fn main() -> ExitCode {
@@ -173,20 +193,32 @@ fn display_path(path: &Path) -> String {
     rel.to_string_lossy().replace('\\', "/")
 }
 
+fn method(arg: MethodArg) -> Method {
+    match arg {
+        MethodArg::ActiveSet => Method::ActiveSet,
+        MethodArg::InteriorPoint => Method::InteriorPoint,
+    }
+}
+
+fn scalar(arg: ScalarArg) -> Scalar {
+    match arg {
+        ScalarArg::F32 => Scalar::F32,
+        ScalarArg::F64 => Scalar::F64,
+    }
+}
+
 fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let mut options = Options::default()
-        .scalar(match args.scalar {
-            ScalarArg::F32 => Scalar::F32,
-            ScalarArg::F64 => Scalar::F64,
-        })
-        .method(match args.method {
-            MethodArg::ActiveSet => Method::ActiveSet,
-        });
+        .scalar(scalar(args.scalar))
+        .method(method(args.method));
     if let Some(name) = &args.module {
         options = options.module_name(name.clone());
     }
     if let Some(limit) = args.max_iterations {
         options = options.max_iterations(limit);
+    }
+    if let Some(points) = args.worst_case_points {
+        options = options.worst_case_points(points);
     }
     let source = display_path(&args.polytope);
     let output = args.output.as_deref().map(display_path);
@@ -319,6 +351,20 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             }
         }
         None => println!("  vertices        not enumerated (too many row subsets)"),
+    }
+    let methods = match args.method {
+        Some(m) => vec![method(m)],
+        None => vec![Method::ActiveSet, Method::InteriorPoint],
+    };
+    for m in methods {
+        let mut options = Options::default().scalar(scalar(args.scalar)).method(m);
+        if let Some(points) = args.worst_case_points {
+            options = options.worst_case_points(points);
+        }
+        let report = qpgen::worst_case(&poly, &options)?;
+        for line in report.lines() {
+            println!("  worst case      {} {}: {line}", m.name(), args.scalar_name());
+        }
     }
     if let Some(grid_path) = &args.forbidden {
         return verify_against(grid_path, &poly, &normals, &offsets);

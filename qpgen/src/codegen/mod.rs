@@ -1,12 +1,14 @@
 //! Code generation: [`SolverData`] to a [`TokenStream`] with `quote!`. No IO here.
 
 mod active_set;
+mod interior_point;
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::error::Error;
 use crate::math::solver_data::{solver_data, SolverData};
+use crate::math::worst_case::WorstCase;
 use crate::options::{Method, Options, Scalar};
 use crate::validate::{CenterSource, Polytope};
 
@@ -17,14 +19,10 @@ use crate::validate::{CenterSource, Polytope};
 /// represented in the chosen scalar type.
 pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
     let module = module_name(poly, options)?;
-    let data = solver_data(
-        poly,
-        options.scalar_type(),
-        options.max_iterations_override(),
-    )
-    .map_err(Error::Options)?;
+    let data = method_data(poly, options)?;
     let body = match options.method_kind() {
         Method::ActiveSet => active_set::solver(&data),
+        Method::InteriorPoint => interior_point::solver(&data),
     };
     let common = common_items(poly, &data);
     let doc = module_doc(poly, &data, options, &module);
@@ -37,6 +35,37 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
             #body
         }
     })
+}
+
+/// The constants of the solver `options` asks for (with the method's default iteration limit).
+///
+/// # Errors
+/// [`Error::Options`] when the polytope cannot be represented in the chosen scalar type.
+pub fn method_data(poly: &Polytope, options: &Options) -> Result<SolverData, Error> {
+    let limit = match options.method_kind() {
+        Method::ActiveSet => options.max_iterations_override(),
+        Method::InteriorPoint => Some(
+            options
+                .max_iterations_override()
+                .unwrap_or(crate::math::simulate::IPM_DEFAULT_ITERATIONS),
+        ),
+    };
+    solver_data(poly, options.scalar_type(), limit).map_err(Error::Options)
+}
+
+/// The worst-case report of the solver `options` asks for: its bound, and the most found by a
+/// search of `options.worst_case_points_count()` points (see [`crate::math::worst_case`]).
+///
+/// # Errors
+/// As [`generate`].
+pub fn worst_case(poly: &Polytope, options: &Options) -> Result<WorstCase, Error> {
+    let data = method_data(poly, options)?;
+    Ok(crate::math::worst_case::search(
+        &data,
+        options.method_kind(),
+        options.worst_case_points_count(),
+        crate::math::worst_case::default_threads(),
+    ))
 }
 
 /// The module name: the option, else the polytope name made into a snake-case identifier.
@@ -149,7 +178,10 @@ fn module_doc(poly: &Polytope, data: &SolverData, options: &Options, module: &st
             }
         ),
     ];
-    doc.extend(active_set::contract_doc(data, module));
+    doc.extend(match options.method_kind() {
+        Method::ActiveSet => active_set::contract_doc(data, module),
+        Method::InteriorPoint => interior_point::contract_doc(data, module),
+    });
     doc
 }
 

@@ -8,3 +8,5 @@ pub mod hull;
 pub mod inner_approx;
 pub mod lp;
 pub mod solver_data;
+pub mod simulate;
+pub mod worst_case;

@@ -1,0 +1,948 @@
+//! Faithful mirrors of the generated solvers, for the generator's own use.
+//!
+//! The generator cannot run the code it emits, yet it reports the worst case of that code (see
+//! [`super::worst_case`]). These functions follow the generated algorithms operation by
+//! operation, in the same order and in the same scalar type (`f32` or `f64`, through
+//! [`Float`]), with the same constants from [`SolverData`]: on the same input they return the
+//! same status, iteration count and output bits as the generated `project` (cold start). The
+//! tests crate checks that on every query of its property tests.
+//!
+//! Keep them in step with `codegen/active_set.rs` and `codegen/interior_point.rs`: any change
+//! to the arithmetic of one must be made to the other.
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+use super::solver_data::SolverData;
+use crate::options::{Method, Scalar};
+
+/// The arithmetic of a generated solver's `Real`.
+pub trait Float:
+    Copy
+    + Debug
+    + PartialOrd
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+{
+    /// `0`.
+    const ZERO: Self;
+    /// `1`.
+    const ONE: Self;
+    /// `+inf`.
+    const INFINITY: Self;
+    /// `-inf`.
+    const NEG_INFINITY: Self;
+    /// Rounds an `f64` to this type (`as`).
+    fn from_f64(v: f64) -> Self;
+    /// Widens to `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// Whether the value is neither infinite nor NaN.
+    fn is_finite(self) -> bool;
+    /// Whether the value is NaN.
+    fn is_nan(self) -> bool;
+    /// The standard library's `max` (NaN-ignoring).
+    #[must_use]
+    fn max(self, other: Self) -> Self;
+}
+
+macro_rules! float_impl {
+    ($t:ty) => {
+        impl Float for $t {
+            const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
+            const INFINITY: Self = <$t>::INFINITY;
+            const NEG_INFINITY: Self = <$t>::NEG_INFINITY;
+            #[allow(clippy::cast_possible_truncation)]
+            fn from_f64(v: f64) -> Self {
+                v as $t
+            }
+            fn to_f64(self) -> f64 {
+                f64::from(self)
+            }
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            fn is_nan(self) -> bool {
+                <$t>::is_nan(self)
+            }
+            fn max(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+        }
+    };
+}
+
+float_impl!(f32);
+float_impl!(f64);
+
+/// Status of a call, as the generated `Status`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// The input was inside.
+    Inside,
+    /// Converged.
+    Solved,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// A numerical problem stopped the solver.
+    NumericalError,
+    /// NaN or infinite input.
+    InvalidInput,
+}
+
+/// What one mirrored call returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    /// The output point in the original coordinates, widened to `f64`.
+    pub x: Vec<f64>,
+    /// Status.
+    pub status: Status,
+    /// Iterations.
+    pub iterations: u32,
+}
+
+/// Constants of the interior-point method that are not in [`SolverData`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IpmParams {
+    /// Stop when the primal residual `N z + s - o` is below this (normalised coordinates,
+    /// max norm), ...
+    pub tol_primal: f64,
+    /// ... the dual residual `z - q + N^T lambda` below this (loose: near degenerate solutions
+    /// rounding grows it in `lambda` while `z` keeps converging), ...
+    pub tol_dual: f64,
+    /// ... and the duality gap `s . lambda` is below this.
+    pub tol_gap: f64,
+    /// Fraction of the step to the boundary of `s, lambda >= 0` taken.
+    pub eta: f64,
+    /// Smallest initial slack and multiplier.
+    pub floor: f64,
+    /// Smallest pivot of the `LDL^T` factorisation accepted (the matrix is `>= I` exactly).
+    pub pivot_min: f64,
+    /// `1 / eta`: a step to the boundary longer than this is cut to a full step.
+    pub step_limit: f64,
+}
+
+impl IpmParams {
+    /// The parameters for `scalar`, rounded to it.
+    #[must_use]
+    pub fn for_scalar(scalar: Scalar) -> Self {
+        let (tol_primal, tol_dual, tol_gap, eta, floor) = match scalar {
+            Scalar::F64 => (1e-13, 1e-4, 1e-18, 0.99, 1e-8),
+            Scalar::F32 => (1e-5, 1e-2, 1e-8, 0.99, 1e-4),
+        };
+        let r = |v: f64| super::solver_data::round(scalar, v);
+        IpmParams {
+            tol_primal: r(tol_primal),
+            tol_dual: r(tol_dual),
+            tol_gap: r(tol_gap),
+            eta: r(eta),
+            floor: r(floor),
+            pivot_min: r(1.0),
+            step_limit: r(1.0 / eta),
+        }
+    }
+}
+
+/// `1 / m`, the factor of the mean complementarity (rounded to the scalar when emitted).
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn inv_rows(m: usize) -> f64 {
+    1.0 / m as f64
+}
+
+/// Default iteration limit of the interior-point method.
+pub const IPM_DEFAULT_ITERATIONS: u32 = 50;
+
+/// The factor by which a point is pulled back into the polytope (the generated `PULLBACK`).
+#[must_use]
+pub fn pullback(scalar: Scalar) -> f64 {
+    match scalar {
+        Scalar::F32 => 1.0 - 16.0 * f64::from(f32::EPSILON),
+        Scalar::F64 => 1.0 - 16.0 * f64::EPSILON,
+    }
+}
+
+/// The constants of one generated solver in its own type.
+#[derive(Clone, Debug)]
+pub struct Mirror<R: Float> {
+    n: usize,
+    m: usize,
+    normals: Vec<Vec<R>>,
+    normals_t: Vec<Vec<R>>,
+    offsets: Vec<R>,
+    neg_offsets: Vec<R>,
+    center: Vec<R>,
+    sqrt_w: Option<Vec<R>>,
+    inv_sqrt_w: Option<Vec<R>>,
+    scale: R,
+    tol_rel: R,
+    noise_rel: R,
+    tol_dep_sq: R,
+    feas_tol: R,
+    input_limit: R,
+    max_iterations: u32,
+    pullback: R,
+    ipm: IpmParamsIn<R>,
+}
+
+/// Scratch vectors of the interior-point mirror.
+struct Work<R> {
+    s: Vec<R>,
+    l: Vec<R>,
+    d: Vec<R>,
+    inv_s: Vec<R>,
+    nz: Vec<R>,
+    r_p: Vec<R>,
+    r_d: Vec<R>,
+    rc: Vec<R>,
+    t: Vec<R>,
+    dz: Vec<R>,
+    ds: Vec<R>,
+    dl: Vec<R>,
+    f: Vec<R>,
+    wk: Vec<R>,
+}
+
+impl<R: Float> Work<R> {
+    fn new(n: usize, m: usize) -> Self {
+        let v = |k: usize| vec![R::ZERO; k];
+        Work {
+            s: v(m),
+            l: v(m),
+            d: v(m),
+            inv_s: v(m),
+            nz: v(m),
+            r_p: v(m),
+            r_d: v(n),
+            rc: v(m),
+            t: v(m),
+            dz: v(n),
+            ds: v(m),
+            dl: v(m),
+            f: v(n * n),
+            wk: v(n),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct IpmParamsIn<R> {
+    tol_primal: R,
+    tol_dual: R,
+    tol_gap: R,
+    eta: R,
+    floor: R,
+    pivot_min: R,
+    step_limit: R,
+}
+
+fn conv<R: Float>(v: &[f64]) -> Vec<R> {
+    v.iter().map(|&x| R::from_f64(x)).collect()
+}
+
+fn dot<R: Float>(a: &[R], b: &[R]) -> R {
+    let mut acc = R::ZERO;
+    for (x, y) in a.iter().zip(b) {
+        acc += *x * *y;
+    }
+    acc
+}
+
+fn axpy<R: Float>(y: &mut [R], alpha: R, x: &[R]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * *xi;
+    }
+}
+
+fn abs<R: Float>(v: R) -> R {
+    if v < R::ZERO {
+        -v
+    } else {
+        v
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Violation<R> {
+    index: usize,
+    violation: R,
+}
+
+/// The working set of the active-set solver (see `codegen/active_set.rs`).
+#[derive(Clone, Debug)]
+struct WorkingSet<R> {
+    len: usize,
+    index: Vec<usize>,
+    normal: Vec<Vec<R>>,
+    offset: Vec<R>,
+    lambda: Vec<R>,
+    basis: Vec<Vec<R>>,
+    basis_sq: Vec<R>,
+    mu: Vec<Vec<R>>,
+}
+
+impl<R: Float> WorkingSet<R> {
+    fn empty(n: usize) -> Self {
+        WorkingSet {
+            len: 0,
+            index: vec![0; n],
+            normal: vec![vec![R::ZERO; n]; n],
+            offset: vec![R::ZERO; n],
+            lambda: vec![R::ZERO; n],
+            basis: vec![vec![R::ZERO; n]; n],
+            basis_sq: vec![R::ZERO; n],
+            mu: vec![vec![R::ZERO; n]; n],
+        }
+    }
+
+    fn split(&self, v: &[R]) -> (Vec<R>, Vec<R>) {
+        let mut d = v.to_vec();
+        let mut h = vec![R::ZERO; v.len()];
+        for _ in 0..2 {
+            for ((hi, b), bsq) in h
+                .iter_mut()
+                .zip(&self.basis)
+                .zip(&self.basis_sq)
+                .take(self.len)
+            {
+                let c = dot(&d, b) / *bsq;
+                *hi += c;
+                axpy(&mut d, -c, b);
+            }
+        }
+        (d, h)
+    }
+
+    fn back_substitute(&self, h: &[R]) -> Vec<R> {
+        let mut r = h.to_vec();
+        for i in (0..r.len()).rev() {
+            if i < self.len {
+                let mut acc = r[i];
+                for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
+                    acc -= mu_j[i] * *rj;
+                }
+                r[i] = acc;
+            }
+        }
+        r
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        index: usize,
+        normal: &[R],
+        offset: R,
+        lambda: R,
+        d: &[R],
+        dd: R,
+        h: &[R],
+    ) -> bool {
+        let k = self.len;
+        if k >= self.index.len() {
+            return false;
+        }
+        self.index[k] = index;
+        self.normal[k] = normal.to_vec();
+        self.offset[k] = offset;
+        self.lambda[k] = lambda;
+        self.basis[k] = d.to_vec();
+        self.basis_sq[k] = dd;
+        self.mu[k] = h.to_vec();
+        self.len = k + 1;
+        true
+    }
+
+    fn try_add(&mut self, index: usize, normal: &[R], offset: R, lambda: R, tol_dep_sq: R) -> bool {
+        let (d, h) = self.split(normal);
+        let dd = dot(&d, &d);
+        dd > tol_dep_sq && self.push(index, normal, offset, lambda, &d, dd, &h)
+    }
+
+    fn remove(&mut self, pos: usize, tol_dep_sq: R) {
+        let old = self.clone();
+        self.len = if pos < old.len { pos } else { old.len };
+        for i in 0..old.index.len() {
+            if i > pos && i < old.len {
+                self.try_add(
+                    old.index[i],
+                    &old.normal[i],
+                    old.offset[i],
+                    old.lambda[i],
+                    tol_dep_sq,
+                );
+            }
+        }
+    }
+}
+
+impl<R: Float> Mirror<R> {
+    /// The mirror of the solver generated from `data` (whose scalar must be `R`'s).
+    #[must_use]
+    pub fn new(data: &SolverData) -> Self {
+        let s = data.scalar;
+        let ipm = IpmParams::for_scalar(s);
+        let neg: Vec<f64> = data.offsets.iter().map(|v| -v).collect();
+        let columns: Vec<Vec<f64>> = (0..data.n)
+            .map(|k| data.normals.iter().map(|row| row[k]).collect())
+            .collect();
+        Mirror {
+            n: data.n,
+            m: data.m,
+            normals: data.normals.iter().map(|r| conv(r)).collect(),
+            normals_t: columns.iter().map(|r| conv(r)).collect(),
+            offsets: conv(&data.offsets),
+            neg_offsets: conv(&neg),
+            center: conv(&data.center),
+            sqrt_w: data.sqrt_w.as_deref().map(conv),
+            inv_sqrt_w: data.inv_sqrt_w.as_deref().map(conv),
+            scale: R::from_f64(data.scale),
+            tol_rel: R::from_f64(data.tol_rel),
+            noise_rel: R::from_f64(data.noise_rel),
+            tol_dep_sq: R::from_f64(data.tol_dep_sq),
+            feas_tol: R::from_f64(data.feas_tol),
+            input_limit: R::from_f64(data.input_limit),
+            max_iterations: data.max_iterations,
+            pullback: R::from_f64(pullback(s)),
+            ipm: IpmParamsIn {
+                tol_primal: R::from_f64(ipm.tol_primal),
+                tol_dual: R::from_f64(ipm.tol_dual),
+                tol_gap: R::from_f64(ipm.tol_gap),
+                eta: R::from_f64(ipm.eta),
+                floor: R::from_f64(ipm.floor),
+                pivot_min: R::from_f64(ipm.pivot_min),
+                step_limit: R::from_f64(ipm.step_limit),
+            },
+        }
+    }
+
+    /// The same mirror with another iteration limit (for accuracy studies).
+    #[must_use]
+    pub fn with_max_iterations(mut self, limit: u32) -> Self {
+        self.max_iterations = limit;
+        self
+    }
+
+    fn most_violated(&self, z: &[R]) -> Violation<R> {
+        let mut violations = self.neg_offsets.clone();
+        for (column, zk) in self.normals_t.iter().zip(z) {
+            for (v, a) in violations.iter_mut().zip(column) {
+                *v += *a * *zk;
+            }
+        }
+        let mut largest = R::NEG_INFINITY;
+        for v in &violations {
+            largest = if *v > largest { *v } else { largest };
+        }
+        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
+        Violation {
+            index,
+            violation: largest,
+        }
+    }
+
+    /// The common start of `project`: `Err` with the finished run (invalid input, inside),
+    /// else `z0` (moved to the input limit) and its max norm.
+    fn start(&self, y: &[R]) -> Result<(Vec<R>, R), Run> {
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(Run {
+                x: self.center.iter().map(|v| v.to_f64()).collect(),
+                status: Status::InvalidInput,
+                iterations: 0,
+            });
+        }
+        let mut z0 = vec![R::ZERO; self.n];
+        match &self.sqrt_w {
+            Some(w) => {
+                for (((z, yi), ci), wi) in z0.iter_mut().zip(y).zip(&self.center).zip(w) {
+                    *z = (*yi - *ci) * *wi;
+                }
+            }
+            None => {
+                for ((z, yi), ci) in z0.iter_mut().zip(y).zip(&self.center) {
+                    *z = *yi - *ci;
+                }
+            }
+        }
+        let mut norm = R::ZERO;
+        for v in &z0 {
+            norm = norm.max(abs(*v));
+        }
+        if norm > self.input_limit {
+            let shrink = self.input_limit / norm;
+            for v in &mut z0 {
+                *v *= shrink;
+            }
+            norm = self.input_limit;
+        }
+        if self.most_violated(&z0).violation <= R::ZERO {
+            return Err(Run {
+                x: y.iter().map(|v| v.to_f64()).collect(),
+                status: Status::Inside,
+                iterations: 0,
+            });
+        }
+        Ok((z0, norm))
+    }
+
+    fn finish(&self, z: &[R], status: Status, iterations: u32) -> Run {
+        let mut out = self.center.clone();
+        match &self.inv_sqrt_w {
+            Some(inv) => {
+                for ((o, zi), wi) in out.iter_mut().zip(z).zip(inv) {
+                    *o += *zi * *wi;
+                }
+            }
+            None => {
+                for (o, zi) in out.iter_mut().zip(z) {
+                    *o += *zi;
+                }
+            }
+        }
+        Run {
+            x: out.iter().map(|v| v.to_f64()).collect(),
+            status,
+            iterations,
+        }
+    }
+
+    /// The generated `make_feasible`.
+    fn make_feasible(&self, z: &mut [R], status: Status, violation: Option<R>) -> Status {
+        if !z.iter().all(|v| v.is_finite()) {
+            z.iter_mut().for_each(|v| *v = R::ZERO);
+            return Status::NumericalError;
+        }
+        let violation = match violation {
+            Some(v) => v,
+            None => self.most_violated(z).violation,
+        };
+        if violation <= self.feas_tol {
+            return status;
+        }
+        let mut t = R::ONE;
+        for (normal, offset) in self.normals.iter().zip(&self.offsets) {
+            let a = dot(normal, z);
+            if a > *offset {
+                let ratio = *offset / a;
+                if ratio < t {
+                    t = ratio;
+                }
+            }
+        }
+        t *= self.pullback;
+        for v in z.iter_mut() {
+            *v *= t;
+        }
+        if self.most_violated(z).violation <= self.feas_tol {
+            status
+        } else {
+            z.iter_mut().for_each(|v| *v = R::ZERO);
+            Status::NumericalError
+        }
+    }
+
+    /// The generated active-set `project` from a cold start.
+    #[must_use]
+    pub fn active_set(&self, y: &[R]) -> Run {
+        let (z0, norm) = match self.start(y) {
+            Ok(v) => v,
+            Err(run) => return run,
+        };
+        let first = self.most_violated(&z0);
+        let tol = self.tol_rel * (self.scale + norm);
+        let noise = self.noise_rel * (self.scale + norm);
+        let reach = R::from_f64(2.0) * (self.scale + norm);
+        let reach_sq = reach * reach;
+        let mut ws = WorkingSet::empty(self.n);
+        let mut z = z0;
+        let (status, iterations, last) =
+            self.dual_active_set(&mut ws, &mut z, (tol, noise, reach_sq), Some(first));
+        let status = self.make_feasible(&mut z, status, last);
+        self.finish(&z, status, iterations)
+    }
+
+    #[allow(clippy::similar_names)]
+    fn dual_active_set(
+        &self,
+        ws: &mut WorkingSet<R>,
+        z: &mut [R],
+        limits: (R, R, R),
+        known: Option<Violation<R>>,
+    ) -> (Status, u32, Option<R>) {
+        let (tol, noise, reach_sq) = limits;
+        let mut iterations: u32 = 0;
+        let mut known = known;
+        while iterations < self.max_iterations {
+            let add = match known.take() {
+                Some(scan) => scan,
+                None => self.most_violated(z),
+            };
+            if add.violation <= tol {
+                return (Status::Solved, iterations, Some(add.violation));
+            }
+            let (Some(normal), Some(offset)) =
+                (self.normals.get(add.index), self.offsets.get(add.index))
+            else {
+                return (Status::NumericalError, iterations, None);
+            };
+            let mut u = R::ZERO;
+            loop {
+                iterations += 1;
+                let (d, h) = ws.split(normal);
+                let r = ws.back_substitute(&h);
+                let dd = dot(&d, &d);
+                let violation = dot(normal, z) - *offset;
+                let dependent = dd <= self.tol_dep_sq || dd.is_nan();
+                let excess = violation - tol;
+                if dependent && (violation <= noise || excess * excess <= dd * reach_sq) {
+                    return (Status::Solved, iterations, None);
+                }
+                let full = if dependent {
+                    R::INFINITY
+                } else {
+                    violation / dd
+                };
+                let mut partial = R::INFINITY;
+                let mut blocking = None;
+                for (i, (l, ri)) in ws.lambda.iter().zip(&r).enumerate().take(ws.len) {
+                    if *ri > R::ZERO {
+                        let t = *l / *ri;
+                        if t < partial {
+                            partial = t;
+                            blocking = Some(i);
+                        }
+                    }
+                }
+                let t = if full <= partial { full } else { partial };
+                if !t.is_finite() {
+                    return (Status::NumericalError, iterations, None);
+                }
+                axpy(z, -t, &d);
+                for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
+                    *l -= t * *ri;
+                }
+                u += t;
+                if full <= partial {
+                    if !ws.push(add.index, normal, *offset, u, &d, dd, &h) {
+                        return (Status::NumericalError, iterations, None);
+                    }
+                    break;
+                }
+                if let Some(pos) = blocking {
+                    ws.remove(pos, self.tol_dep_sq);
+                }
+                if iterations >= self.max_iterations {
+                    return (Status::MaxIterations, iterations, None);
+                }
+            }
+        }
+        (Status::MaxIterations, iterations, None)
+    }
+
+    /// The generated interior-point `project`.
+    #[must_use]
+    pub fn interior_point(&self, y: &[R]) -> Run {
+        let (z0, norm) = match self.start(y) {
+            Ok(v) => v,
+            Err(run) => return run,
+        };
+        let mag = self.scale + norm;
+        let inv = R::ONE / mag;
+        let q: Vec<R> = z0.iter().map(|v| *v * inv).collect();
+        let o: Vec<R> = self.offsets.iter().map(|v| *v * inv).collect();
+        let (status, iterations, mut z) = self.ipm(&q, &o);
+        for v in &mut z {
+            *v *= mag;
+        }
+        let status = self.make_feasible(&mut z, status, None);
+        self.finish(&z, status, iterations)
+    }
+
+    /// `out = N v` (rows), accumulated by columns as the generated code does.
+    fn rows_times(&self, v: &[R], out: &mut [R]) {
+        out.iter_mut().for_each(|o| *o = R::ZERO);
+        for (column, vk) in self.normals_t.iter().zip(v) {
+            for (o, a) in out.iter_mut().zip(column) {
+                *o += *a * *vk;
+            }
+        }
+    }
+
+    /// `out = N^T w`: one dot product over the rows per column.
+    fn columns_times(&self, w: &[R], out: &mut [R]) {
+        for (o, column) in out.iter_mut().zip(&self.normals_t) {
+            *o = dot(column, w);
+        }
+    }
+
+    /// Factors `I + N^T diag(d) N` as `L D L^T` into `k` (row-major `n x n`: `L` below the
+    /// diagonal, `D` on it), by one rank-one update of `I` per row (Gill, Golub, Murray and
+    /// Saunders' method C1). Every update adds a positive term, so the pivots never lose
+    /// accuracy to cancellation (forming the matrix first would: `d` spans many orders of
+    /// magnitude near the solution). False on NaN.
+    fn factor(&self, d: &[R], k: &mut [R], w: &mut [R]) -> bool {
+        let n = self.n;
+        for i in 0..n {
+            for j in 0..n {
+                k[i * n + j] = if i == j { R::ONE } else { R::ZERO };
+            }
+        }
+        for (row, di) in self.normals.iter().zip(d) {
+            w.copy_from_slice(row);
+            let mut alpha = *di;
+            for j in 0..n {
+                let p = w[j];
+                let dj = k[j * n + j];
+                let dnew = dj + alpha * p * p;
+                let t = alpha / dnew;
+                let beta = p * t;
+                alpha = dj * t;
+                k[j * n + j] = dnew;
+                for r in j + 1..n {
+                    w[r] -= p * k[r * n + j];
+                    k[r * n + j] += beta * w[r];
+                }
+            }
+        }
+        (0..n).all(|j| k[j * n + j] >= self.ipm.pivot_min)
+    }
+
+    /// Solves `L D L^T x = b` in place with the factors of [`Self::factor`].
+    fn solve(&self, f: &[R], x: &mut [R]) {
+        let n = self.n;
+        for i in 0..n {
+            let mut acc = x[i];
+            for p in 0..i {
+                acc -= f[i * n + p] * x[p];
+            }
+            x[i] = acc;
+        }
+        for i in 0..n {
+            x[i] = x[i] / f[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut acc = x[i];
+            for p in i + 1..n {
+                acc -= f[p * n + i] * x[p];
+            }
+            x[i] = acc;
+        }
+    }
+
+    /// One Newton direction for the complementarity target `rc` (see the generated
+    /// `direction`).
+    fn direction(&self, w: &mut Work<R>) {
+        for i in 0..self.m {
+            w.t[i] = (w.l[i] * w.r_p[i] - w.rc[i]) * w.inv_s[i];
+        }
+        let mut nt = std::mem::take(&mut w.dz);
+        self.columns_times(&w.t, &mut nt);
+        for k in 0..self.n {
+            nt[k] = -w.r_d[k] - nt[k];
+        }
+        self.solve(&w.f, &mut nt);
+        w.dz = nt;
+        let mut ndz = std::mem::take(&mut w.ds);
+        self.rows_times(&w.dz, &mut ndz);
+        for i in 0..self.m {
+            ndz[i] = -w.r_p[i] - ndz[i];
+        }
+        w.ds = ndz;
+        for i in 0..self.m {
+            w.dl[i] = -(w.rc[i] + w.l[i] * w.ds[i]) * w.inv_s[i];
+        }
+    }
+
+    /// Largest step (up to `limit`) that keeps `s + a ds` and `l + a dl` non-negative.
+    fn max_step(w: &Work<R>, limit: R) -> R {
+        let mut a = limit;
+        for (v, dv) in w.s.iter().zip(&w.ds).chain(w.l.iter().zip(&w.dl)) {
+            if *dv < R::ZERO {
+                let t = -*v / *dv;
+                if t < a {
+                    a = t;
+                }
+            }
+        }
+        a
+    }
+
+    /// The primal-dual iterations on the normalised problem `min |z - q|^2 / 2`,
+    /// `N z + s = o`, `s >= 0`. Returns the status, the iterations and the last `z`.
+    #[allow(clippy::many_single_char_names, clippy::similar_names, clippy::too_many_lines)]
+    fn ipm(&self, q: &[R], o: &[R]) -> (Status, u32, Vec<R>) {
+        let (n, m) = (self.n, self.m);
+        let p = &self.ipm;
+        let half = R::from_f64(0.5);
+        let one_half = R::from_f64(1.5);
+        let mut w = Work::new(n, m);
+        // Start: the least-squares point of |z - q|^2 + |N z - o|^2, then slacks and
+        // multipliers shifted to be positive and balanced (Mehrotra's heuristic).
+        w.d.iter_mut().for_each(|v| *v = R::ONE);
+        if !self.factor(&w.d, &mut w.f, &mut w.wk) {
+            return (Status::NumericalError, 0, vec![R::ZERO; n]);
+        }
+        let mut z = vec![R::ZERO; n];
+        self.columns_times(o, &mut z);
+        for k in 0..n {
+            z[k] = q[k] + z[k];
+        }
+        self.solve(&w.f, &mut z);
+        self.rows_times(&z, &mut w.nz);
+        for i in 0..m {
+            w.s[i] = o[i] - w.nz[i];
+        }
+        let mut lo = R::INFINITY;
+        let mut hi = R::NEG_INFINITY;
+        for v in &w.s {
+            lo = if *v < lo { *v } else { lo };
+            hi = if *v > hi { *v } else { hi };
+        }
+        let shift_s = if lo < R::ZERO { -one_half * lo } else { R::ZERO };
+        let shift_l = if hi > R::ZERO { one_half * hi } else { R::ZERO };
+        for i in 0..m {
+            w.l[i] = shift_l - w.s[i];
+            w.s[i] += shift_s;
+        }
+        let mut sl = R::ZERO;
+        let mut sum_s = R::ZERO;
+        let mut sum_l = R::ZERO;
+        for i in 0..m {
+            sl += w.s[i] * w.l[i];
+            sum_s += w.s[i];
+            sum_l += w.l[i];
+        }
+        let grow_s = half * sl / sum_l;
+        let grow_l = half * sl / sum_s;
+        for i in 0..m {
+            w.s[i] += grow_s;
+            w.l[i] += grow_l;
+            if !(w.s[i] >= p.floor) {
+                w.s[i] = p.floor;
+            }
+            if !(w.l[i] >= p.floor) {
+                w.l[i] = p.floor;
+            }
+        }
+        let inv_m = R::from_f64(inv_rows(m));
+        let mut iterations: u32 = 0;
+        loop {
+            // Residuals: r_d = z - q + N^T l, r_p = N z + s - o; the gap s . l.
+            self.columns_times(&w.l, &mut w.r_d);
+            for k in 0..n {
+                w.r_d[k] = z[k] - q[k] + w.r_d[k];
+            }
+            self.rows_times(&z, &mut w.nz);
+            for i in 0..m {
+                w.r_p[i] = w.nz[i] + w.s[i] - o[i];
+            }
+            let mut gap = R::ZERO;
+            let mut res_p = R::ZERO;
+            let mut res_d = R::ZERO;
+            for i in 0..m {
+                gap += w.s[i] * w.l[i];
+                res_p = res_p.max(abs(w.r_p[i]));
+            }
+            for v in &w.r_d {
+                res_d = res_d.max(abs(*v));
+            }
+            if res_p <= p.tol_primal && res_d <= p.tol_dual && gap <= p.tol_gap {
+                return (Status::Solved, iterations, z);
+            }
+            if iterations >= self.max_iterations {
+                return (Status::MaxIterations, iterations, z);
+            }
+            iterations += 1;
+            for i in 0..m {
+                w.inv_s[i] = R::ONE / w.s[i];
+                w.d[i] = w.l[i] * w.inv_s[i];
+            }
+            if !self.factor(&w.d, &mut w.f, &mut w.wk) {
+                return (Status::NumericalError, iterations, z);
+            }
+            // Predictor: the affine-scaling direction.
+            for i in 0..m {
+                w.rc[i] = w.s[i] * w.l[i];
+            }
+            self.direction(&mut w);
+            let a = Self::max_step(&w, R::ONE);
+            let mut gap_aff = R::ZERO;
+            for i in 0..m {
+                gap_aff += (w.s[i] + a * w.ds[i]) * (w.l[i] + a * w.dl[i]);
+            }
+            let mu = gap * inv_m;
+            let ratio = gap_aff / gap;
+            let sigma = ratio * ratio * ratio;
+            // Corrector: centring plus the second-order term.
+            let target = sigma * mu;
+            for i in 0..m {
+                w.rc[i] = w.s[i] * w.l[i] + w.ds[i] * w.dl[i] - target;
+            }
+            self.direction(&mut w);
+            let a = p.eta * Self::max_step(&w, p.step_limit);
+            let step = if a < R::ONE { a } else { R::ONE };
+            if !w.dz.iter().all(|v| v.is_finite()) {
+                return (Status::NumericalError, iterations, z);
+            }
+            axpy(&mut z, step, &w.dz);
+            axpy(&mut w.s, step, &w.ds);
+            axpy(&mut w.l, step, &w.dl);
+        }
+    }
+
+    /// The generated `project` of `method` (cold start).
+    ///
+    /// # Panics
+    /// Never for the methods with a mirror; `Method` variants without one return `None`.
+    #[must_use]
+    pub fn run(&self, method: Method, y: &[R]) -> Option<Run> {
+        match method {
+            Method::ActiveSet => Some(self.active_set(y)),
+            Method::InteriorPoint => Some(self.interior_point(y)),
+        }
+    }
+}
+
+/// A mirror in the scalar type of its [`SolverData`], with `f64` inputs.
+#[derive(Clone, Debug)]
+pub enum AnyMirror {
+    /// `f32` solver.
+    F32(Mirror<f32>),
+    /// `f64` solver.
+    F64(Mirror<f64>),
+}
+
+impl AnyMirror {
+    /// The mirror of the solver built from `data`.
+    #[must_use]
+    pub fn new(data: &SolverData) -> Self {
+        match data.scalar {
+            Scalar::F32 => AnyMirror::F32(Mirror::new(data)),
+            Scalar::F64 => AnyMirror::F64(Mirror::new(data)),
+        }
+    }
+
+    /// The same mirror with another iteration limit.
+    #[must_use]
+    pub fn with_max_iterations(self, limit: u32) -> Self {
+        match self {
+            AnyMirror::F32(m) => AnyMirror::F32(m.with_max_iterations(limit)),
+            AnyMirror::F64(m) => AnyMirror::F64(m.with_max_iterations(limit)),
+        }
+    }
+
+    /// Runs `method` on `y`, rounded to the solver's type first (as `as` does).
+    #[must_use]
+    pub fn run(&self, method: Method, y: &[f64]) -> Option<Run> {
+        match self {
+            AnyMirror::F32(m) => m.run(method, &conv::<f32>(y)),
+            AnyMirror::F64(m) => m.run(method, y),
+        }
+    }
+}

@@ -1,0 +1,313 @@
+//! The worst-case report: the bound a generated solver guarantees on its work per call, and the
+//! most work found by an adversarial search.
+//!
+//! The search runs the faithful mirrors of [`super::simulate`] (the generator cannot run the
+//! code it emits) on seeded points concentrated where iterative solvers work hardest: in the
+//! normal cones of vertices with some multipliers zero or tiny (the boundaries between regions
+//! of the piecewise-affine solution map), near vertices, just inside and outside facets, and far
+//! away (up to and beyond the input limit). The same seed and count give the same report on
+//! every machine and with any number of threads.
+
+use super::geometry;
+use super::simulate::{AnyMirror, Status};
+use super::solver_data::SolverData;
+use crate::options::Method;
+
+/// Seed of the search (fixed, so that generated headers are reproducible).
+pub const SEED: u64 = 0x5155_4750_4745_4E31;
+
+/// Points per chunk: the unit of work of one thread and of the random streams.
+const CHUNK: u64 = 4096;
+
+/// The worst-case report of one generated solver.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct WorstCase {
+    /// The method of the solver.
+    pub method: Method,
+    /// What is counted, e.g. `"iterations"`.
+    pub unit: &'static str,
+    /// A bound that holds for every input.
+    pub bound: u32,
+    /// Where the bound comes from, e.g. `"MAX_ITERATIONS"`.
+    pub bound_source: &'static str,
+    /// Whether `bound` is the exact worst case (attained), not only an upper bound.
+    pub exact: bool,
+    /// The most found by the search (`None` when no search ran).
+    pub found: Option<u32>,
+    /// Number of points searched.
+    pub points_searched: u64,
+    /// Points of the search that ended with `MaxIterations` or `NumericalError`.
+    pub not_optimal: u64,
+}
+
+impl WorstCase {
+    /// The report as text lines (no comment markers), for the generated header and for
+    /// `qpgen check`.
+    #[must_use]
+    pub fn lines(&self) -> Vec<String> {
+        let bound = if self.exact {
+            format!(
+                "Worst case: exactly {} {} ({})",
+                self.bound, self.unit, self.bound_source
+            )
+        } else {
+            format!(
+                "Worst case: at most {} {} ({})",
+                self.bound, self.unit, self.bound_source
+            )
+        };
+        let mut lines = vec![match self.found {
+            Some(found) => format!(
+                "{bound}; the most found in a search of {} points: {found}.",
+                self.points_searched
+            ),
+            None => format!("{bound}; no search run."),
+        }];
+        if self.not_optimal > 0 {
+            lines.push(format!(
+                "The search ended {} of its points with MaxIterations or NumericalError.",
+                self.not_optimal
+            ));
+        }
+        lines
+    }
+}
+
+/// splitmix64.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    #[allow(clippy::cast_precision_loss)]
+    fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+
+    fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        10f64.powf(self.uniform(lo, hi))
+    }
+
+    #[allow(clippy::cast_possible_truncation)]
+    fn below(&mut self, k: usize) -> usize {
+        (self.next_u64() % k as u64) as usize
+    }
+
+    /// A random direction (uniform on the sphere).
+    fn direction(&mut self, n: usize) -> Vec<f64> {
+        loop {
+            let v: Vec<f64> = (0..n)
+                .map(|_| {
+                    let u = self.unit().max(1e-300);
+                    (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * self.unit()).cos()
+                })
+                .collect();
+            let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if len > 1e-6 {
+                return v.iter().map(|x| x / len).collect();
+            }
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// A vertex of the polytope in solver coordinates with its active rows.
+struct Vertex {
+    z: Vec<f64>,
+    active: Vec<usize>,
+}
+
+/// The geometry the points are drawn from (solver coordinates).
+struct Sampler<'a> {
+    data: &'a SolverData,
+    vertices: Vec<Vertex>,
+}
+
+impl<'a> Sampler<'a> {
+    fn new(data: &'a SolverData) -> Self {
+        let origin = vec![0.0; data.n];
+        let vertices = geometry::vertices(&data.normals, &data.offsets, &origin)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|z| {
+                let active = (0..data.m)
+                    .filter(|&i| {
+                        (dot(&data.normals[i], &z) - data.offsets[i]).abs() <= 1e-9 * data.scale
+                    })
+                    .collect();
+                Vertex { z, active }
+            })
+            .collect();
+        Sampler { data, vertices }
+    }
+
+    /// Where the ray from the safe point along `d` leaves the polytope, and the row.
+    fn boundary(&self, d: &[f64]) -> (Vec<f64>, usize) {
+        let mut best = (f64::INFINITY, 0);
+        for (i, (a, o)) in self.data.normals.iter().zip(&self.data.offsets).enumerate() {
+            let ad = dot(a, d);
+            if ad > 0.0 && o / ad < best.0 {
+                best = (o / ad, i);
+            }
+        }
+        (d.iter().map(|v| v * best.0).collect(), best.1)
+    }
+
+    /// One point in solver coordinates.
+    fn point(&self, rng: &mut Rng) -> Vec<f64> {
+        let (n, scale) = (self.data.n, self.data.scale);
+        let kind = rng.below(100);
+        let have_vertices = !self.vertices.is_empty();
+        if kind < 35 && have_vertices {
+            // The normal cone of a vertex, some multipliers zero or tiny: region boundaries.
+            let v = &self.vertices[rng.below(self.vertices.len())];
+            let mut dir = vec![0.0; n];
+            for &i in &v.active {
+                let l = match rng.below(3) {
+                    0 => 0.0,
+                    1 => rng.log_uniform(-12.0, -3.0),
+                    _ => rng.unit(),
+                };
+                for (d, a) in dir.iter_mut().zip(&self.data.normals[i]) {
+                    *d += l * a;
+                }
+            }
+            let r = scale * rng.log_uniform(-9.0, 6.0);
+            let jitter = scale * rng.log_uniform(-14.0, -6.0);
+            let e = rng.direction(n);
+            return (0..n)
+                .map(|k| v.z[k] + r * dir[k] + jitter * e[k])
+                .collect();
+        }
+        if kind < 50 && have_vertices {
+            // Near a vertex, any direction.
+            let v = &self.vertices[rng.below(self.vertices.len())];
+            let r = scale * rng.log_uniform(-12.0, -1.0);
+            let e = rng.direction(n);
+            return v.z.iter().zip(&e).map(|(a, b)| a + r * b).collect();
+        }
+        let d = rng.direction(n);
+        let (b, row) = self.boundary(&d);
+        if kind < 80 {
+            // Just inside or outside a facet, moved along it a little.
+            let eps = scale * rng.log_uniform(-13.0, -1.0);
+            let sign = if rng.below(2) == 0 { -1.0 } else { 1.0 };
+            let t = rng.direction(n);
+            let normal = &self.data.normals[row];
+            return (0..n)
+                .map(|k| b[k] + sign * eps * normal[k] + 0.3 * eps * t[k])
+                .collect();
+        }
+        if kind < 92 {
+            // Outside, up to ten times as far as the boundary.
+            let f = 1.0 + rng.log_uniform(-3.0, 1.0);
+            return b.iter().map(|v| v * f).collect();
+        }
+        // Far away, up to beyond the input limit.
+        let r = scale * rng.log_uniform(1.0, 16.0);
+        d.iter().map(|v| v * r).collect()
+    }
+
+    /// The input `y` (original coordinates) of a point `z` in solver coordinates.
+    fn to_y(&self, z: &[f64]) -> Vec<f64> {
+        match &self.data.inv_sqrt_w {
+            Some(inv) => (0..self.data.n)
+                .map(|k| self.data.center[k] + z[k] * inv[k])
+                .collect(),
+            None => (0..self.data.n)
+                .map(|k| self.data.center[k] + z[k])
+                .collect(),
+        }
+    }
+}
+
+/// The bound of `method` for the solver built from `data`.
+#[must_use]
+pub fn bound(data: &SolverData, method: Method) -> WorstCase {
+    let _ = method;
+    WorstCase {
+        method,
+        unit: "iterations",
+        bound: data.max_iterations,
+        bound_source: "MAX_ITERATIONS",
+        exact: false,
+        found: None,
+        points_searched: 0,
+        not_optimal: 0,
+    }
+}
+
+/// Runs the search of `points` points for the solver of `method` built from `data`, with up
+/// to `threads` threads.
+#[must_use]
+pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) -> WorstCase {
+    let mut report = bound(data, method);
+    if points == 0 {
+        return report;
+    }
+    let sampler = Sampler::new(data);
+    let mirror = AnyMirror::new(data);
+    let chunks = points.div_ceil(CHUNK);
+    let threads = u64::try_from(threads.max(1)).unwrap_or(1).min(chunks);
+    let run_chunk = |c: u64| -> (u32, u64) {
+        let mut rng = Rng(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mut most = 0;
+        let mut bad = 0;
+        let count = CHUNK.min(points - c * CHUNK);
+        for _ in 0..count {
+            let z = sampler.point(&mut rng);
+            let y = sampler.to_y(&z);
+            if let Some(run) = mirror.run(method, &y) {
+                most = most.max(run.iterations);
+                if matches!(run.status, Status::MaxIterations | Status::NumericalError) {
+                    bad += 1;
+                }
+            }
+        }
+        (most, bad)
+    };
+    let results: Vec<(u32, u64)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let run_chunk = &run_chunk;
+                scope.spawn(move || {
+                    let mut acc = (0, 0);
+                    let mut c = t;
+                    while c < chunks {
+                        let (most, bad) = run_chunk(c);
+                        acc = (acc.0.max(most), acc.1 + bad);
+                        c += threads;
+                    }
+                    acc
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or((u32::MAX, u64::MAX)))
+            .collect()
+    });
+    report.found = Some(results.iter().map(|r| r.0).max().unwrap_or(0));
+    report.not_optimal = results.iter().map(|r| r.1).sum();
+    report.points_searched = points;
+    report
+}
+
+/// The number of threads the search uses by default: the machine's parallelism.
+#[must_use]
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+}
