@@ -5,7 +5,7 @@
 //! link fails. Build with `cargo build --release -p generated --example no_panic`; CI does.
 //! In debug builds the attribute is off (no optimisation, so no proof is possible).
 
-use generated::{arm6_velocity, box_cut, hull28, hull28_f32};
+use generated::{arm6_velocity, box_cut, hull28, hull28_f32, hull28_ipm};
 
 macro_rules! wrappers {
     ($($module:ident => $cold:ident, $warm:ident;)*) => {$(
@@ -26,6 +26,7 @@ wrappers! {
     hull28_f32 => hull28_f32_cold, hull28_f32_warm;
     box_cut => box_cut_cold, box_cut_warm;
     arm6_velocity => arm6_cold, arm6_warm;
+    hull28_ipm => hull28_ipm_cold, hull28_ipm_warm;
 }
 
 fn main() {
@@ -38,6 +39,7 @@ fn main() {
     let mut s32 = hull28_f32::Solver::new();
     let mut sb = box_cut::Solver::new();
     let mut sa = arm6_velocity::Solver::new();
+    let mut si = hull28_ipm::Solver::new();
     #[allow(clippy::cast_possible_truncation)]
     let v32 = v as f32;
     let results = [
@@ -49,6 +51,8 @@ fn main() {
         box_cut_warm(&mut sb, &[v, 135.0, 135.0]).x[0],
         arm6_cold(&[v, v, v, v, v, v]).x[0],
         arm6_warm(&mut sa, &[v, -v, v, -v, v, -v]).x[0],
+        hull28_ipm_cold(&[v, 135.0, 135.0]).x[0],
+        hull28_ipm_warm(&mut si, &[v, 135.0, 135.0]).x[0],
     ];
     println!("{results:?}");
 }

@@ -21,3 +21,4 @@ include!("hull28.rs");
 include!("hull28_f32.rs");
 include!("box_cut.rs");
 include!("arm6_velocity.rs");
+include!("hull28_ipm.rs");

@@ -33,8 +33,8 @@ use std::path::Path;
 
 pub use codegen::{generate, worst_case};
 pub use error::{Error, ValidationError};
-pub use model::PolytopeFile;
 pub use math::worst_case::WorstCase;
+pub use model::PolytopeFile;
 pub use options::{Method, Options, Scalar};
 pub use render::{render, Header};
 pub use validate::{validate, Polytope};

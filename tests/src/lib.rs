@@ -4,7 +4,7 @@ pub mod reference;
 
 use std::path::{Path, PathBuf};
 
-use qpgen::{Options, Scalar};
+use qpgen::{Method, Options, Scalar};
 
 /// One committed solver in `generated/src/`.
 #[derive(Clone, Copy, Debug)]
@@ -17,6 +17,8 @@ pub struct Committed {
     pub scalar: Scalar,
     /// Output file, relative to the workspace root.
     pub output: &'static str,
+    /// Solution method.
+    pub method: Method,
 }
 
 impl Committed {
@@ -24,6 +26,7 @@ impl Committed {
     #[must_use]
     pub fn options(&self) -> Options {
         Options::default()
+            .method(self.method)
             .scalar(self.scalar)
             .module_name(self.module)
     }
@@ -31,15 +34,19 @@ impl Committed {
     /// The command-line arguments that regenerate it (after `qpgen`).
     #[must_use]
     pub fn args(&self) -> Vec<String> {
-        vec![
-            self.polytope.to_string(),
+        let mut args = vec![self.polytope.to_string()];
+        if self.method != Method::default() {
+            args.extend(["--method".into(), self.method.name().into()]);
+        }
+        args.extend([
             "--scalar".into(),
             self.scalar.name().into(),
             "--module".into(),
             self.module.into(),
             "-o".into(),
             self.output.into(),
-        ]
+        ]);
+        args
     }
 }
 
@@ -50,24 +57,35 @@ pub const COMMITTED: &[Committed] = &[
         module: "hull28",
         scalar: Scalar::F64,
         output: "generated/src/hull28.rs",
+        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/hull28.json",
         module: "hull28_f32",
         scalar: Scalar::F32,
         output: "generated/src/hull28_f32.rs",
+        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/box_cut.json",
         module: "box_cut",
         scalar: Scalar::F64,
         output: "generated/src/box_cut.rs",
+        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/arm6_velocity.json",
         module: "arm6_velocity",
         scalar: Scalar::F64,
         output: "generated/src/arm6_velocity.rs",
+        method: Method::ActiveSet,
+    },
+    Committed {
+        polytope: "polytopes/hull28.json",
+        module: "hull28_ipm",
+        scalar: Scalar::F64,
+        output: "generated/src/hull28_ipm.rs",
+        method: Method::InteriorPoint,
     },
 ];
 

@@ -101,6 +101,8 @@ pub struct Outcome {
 pub struct Constants {
     /// `"f32"` or `"f64"`.
     pub scalar: &'static str,
+    /// `"active-set"` or `"interior-point"`.
+    pub method: &'static str,
     /// The validated rows `A` (unit normals).
     pub a: Vec<Vec<f64>>,
     /// The validated right-hand sides `B`.
@@ -109,7 +111,7 @@ pub struct Constants {
     pub safe_point: Vec<f64>,
     /// `FEAS_TOL` (solver coordinates).
     pub feas_tol: f64,
-    /// `TOL_REL`.
+    /// `TOL_REL` (active set; 0 for the interior-point method, which has none).
     pub tol_rel: f64,
     /// `SCALE` (solver coordinates).
     pub scale: f64,
@@ -159,6 +161,10 @@ pub struct Case {
     pub f64: Option<Variant>,
     /// The `f32` solver, if generated.
     pub f32: Option<Variant>,
+    /// The `f64` interior-point solver.
+    pub ipm_f64: Option<Variant>,
+    /// The `f32` interior-point solver, if generated.
+    pub ipm_f32: Option<Variant>,
     /// Errors of validation or generation (expected empty).
     pub errors: &'static [&'static str],
 }

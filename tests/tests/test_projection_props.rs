@@ -37,6 +37,7 @@ use std::fmt::Write as _;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+use qpgen::math::simulate::{AnyMirror, Status as MirrorStatus};
 use qpgen_tests::reference::{
     dist_inf, dot, enumerate_projection, kkt_residual, norm2, norm_inf, round_to, solve_dd,
     violation_dd, Case, ClarabelProjector, Constants, EnumTolerances, Outcome, Problem, Status,
@@ -104,6 +105,23 @@ const BAND_F32: f64 = 2e-6;
 /// Skips are counted and printed.
 const CLARABEL_RANGE: f64 = 1e8;
 
+/// Interior-point solvers, f64, vs enumeration, Clarabel's tolerance aside, and the KKT
+/// stationarity check. The method stops on residuals and the duality gap in coordinates scaled
+/// by `1 / (SCALE + |z0|)`; away from degenerate solutions it converges quadratically (errors
+/// around 1e-13 relative), but where the input lies on or near the boundary of two regions of
+/// the solution map (a multiplier at or near zero) it converges only linearly, as the square
+/// root of the gap: the gap tolerance 1e-18 bounds that by about 1.4e-9. Set from the measured
+/// worst (printed) with a margin.
+const IPM_TOL_F64: f64 = 1e-7;
+/// Interior-point solvers, f32: the gap tolerance 1e-8 bounds the degenerate case by 1.4e-4;
+/// the rounding of the rows as for [`TOL_F32`].
+const IPM_TOL_F32: f64 = 3e-3;
+
+/// The four solver variants of a case, in the order of [`Prepared::constants`].
+const VARIANTS: usize = 4;
+/// Their names in reports.
+const VARIANT_NAMES: [&str; VARIANTS] = ["f64", "f32", "ipm f64", "ipm f32"];
+
 /// Cases where `MaxIterations` or `NumericalError` are accepted (module, reason). Empty: every
 /// solver must return `Solved` for every finite input outside its polytope.
 const XFAIL: &[(&str, &str)] = &[];
@@ -124,21 +142,33 @@ struct Tols {
     eps: f64,
 }
 
-fn tols(scalar: &str) -> Tols {
-    if scalar == "f32" {
+/// The tolerances of variant `k` (scalar and method).
+fn tols(k: &Constants) -> Tols {
+    let ipm = k.method == "interior-point";
+    if k.scalar == "f32" {
+        let (clarabel, enumeration, kkt) = if ipm {
+            (IPM_TOL_F32, IPM_TOL_F32, IPM_TOL_F32)
+        } else {
+            (TOL_F32, TOL_F32, KKT_TOL_F32)
+        };
         Tols {
-            clarabel: TOL_F32,
-            enumeration: TOL_F32,
-            kkt: KKT_TOL_F32,
+            clarabel,
+            enumeration,
+            kkt,
             act: ACT_TOL_F32,
             band: BAND_F32,
             eps: f64::from(f32::EPSILON),
         }
     } else {
+        let (enumeration, kkt) = if ipm {
+            (IPM_TOL_F64, IPM_TOL_F64)
+        } else {
+            (ENUM_TOL_F64, KKT_TOL_F64)
+        };
         Tols {
             clarabel: TOL_F64,
-            enumeration: ENUM_TOL_F64,
-            kkt: KKT_TOL_F64,
+            enumeration,
+            kkt,
             act: ACT_TOL_F64,
             band: BAND_F64,
             eps: f64::EPSILON,
@@ -177,17 +207,25 @@ struct Prepared {
     /// The file's rows in solver coordinates around the f64 safe point.
     problem: Problem,
     c64: Constants,
-    c32: Option<Constants>,
+    /// Constants of the other variants (f32, interior point f64 and f32), if generated.
+    others: [Option<Constants>; 3],
+    /// The generator's mirrors of the variants (same order as [`Prepared::constants`]).
+    mirrors: [Option<AnyMirror>; VARIANTS],
     vertices: Vec<Vertex>,
     /// Length scale in `x` for placing queries.
     extent: f64,
     clarabel: RefCell<Option<Result<ClarabelProjector, String>>>,
+    /// The last Clarabel query and its answer.
+    last_clarabel: RefCell<Option<(Vec<u64>, Result<Vec<f64>, String>)>>,
+    /// The last enumeration query (`z0` bits) and its answer.
+    last_enumeration: RefCell<Option<(Vec<u64>, Option<qpgen_tests::reference::Enumerated>)>>,
 }
 
 impl Prepared {
     fn new(case: &'static Case) -> Option<Self> {
         let c64 = (case.f64?.constants)();
-        let c32 = case.f32.map(|v| (v.constants)());
+        let others = [case.f32, case.ipm_f64, case.ipm_f32].map(|v| v.map(|v| (v.constants)()));
+        let mirrors = mirrors(case);
         let problem = Problem::new(case.a, case.b, case.weights, &c64.safe_point);
         let min_sw = problem.sqrt_w.iter().fold(1.0_f64, |m, v| m.min(*v));
         let extent = c64.scale / min_sw;
@@ -196,22 +234,42 @@ impl Prepared {
             case,
             problem,
             c64,
-            c32,
+            others,
+            mirrors,
             vertices,
             extent,
             clarabel: RefCell::new(None),
+            last_clarabel: RefCell::new(None),
+            last_enumeration: RefCell::new(None),
         })
     }
 
-    fn constants(&self, scalar: usize) -> Option<(&Variant, &Constants)> {
-        match scalar {
+    /// Variant `si`: 0 active set f64, 1 active set f32, 2 interior point f64, 3 interior
+    /// point f32.
+    fn constants(&self, si: usize) -> Option<(&Variant, &Constants)> {
+        match si {
             0 => self.case.f64.as_ref().map(|v| (v, &self.c64)),
-            _ => self.case.f32.as_ref().zip(self.c32.as_ref()),
+            1 => self.case.f32.as_ref().zip(self.others[0].as_ref()),
+            2 => self.case.ipm_f64.as_ref().zip(self.others[1].as_ref()),
+            _ => self.case.ipm_f32.as_ref().zip(self.others[2].as_ref()),
         }
     }
 
     /// Clarabel's projection of `y`, `Err` with the reason when it is not usable.
     fn clarabel(&self, y: &[f64]) -> Result<Vec<f64>, String> {
+        // The active-set and interior-point variants of one scalar ask for the same input.
+        let key: Vec<u64> = y.iter().map(|v| v.to_bits()).collect();
+        if let Some((k, r)) = &*self.last_clarabel.borrow() {
+            if *k == key {
+                return r.clone();
+            }
+        }
+        let r = self.clarabel_uncached(y);
+        *self.last_clarabel.borrow_mut() = Some((key, r.clone()));
+        r
+    }
+
+    fn clarabel_uncached(&self, y: &[f64]) -> Result<Vec<f64>, String> {
         let mut slot = self.clarabel.borrow_mut();
         let projector = slot.get_or_insert_with(|| {
             ClarabelProjector::new(
@@ -249,6 +307,33 @@ impl Prepared {
             solvers::SEED
         )
     }
+}
+
+/// The generator's mirrors of the four variants of `case` (see [`Prepared::constants`]),
+/// built from the same polytope file through the library.
+fn mirrors(case: &Case) -> [Option<AnyMirror>; VARIANTS] {
+    let path = std::path::Path::new("case.json");
+    let Ok(poly) = qpgen::parse_str(case.json, path).and_then(|f| qpgen::validate(&f, path)) else {
+        return [None, None, None, None];
+    };
+    let variants = [case.f64, case.f32, case.ipm_f64, case.ipm_f32];
+    let kinds = [
+        (qpgen::Scalar::F64, qpgen::Method::ActiveSet),
+        (qpgen::Scalar::F32, qpgen::Method::ActiveSet),
+        (qpgen::Scalar::F64, qpgen::Method::InteriorPoint),
+        (qpgen::Scalar::F32, qpgen::Method::InteriorPoint),
+    ];
+    let mut out = [None, None, None, None];
+    for ((slot, variant), (scalar, method)) in out.iter_mut().zip(variants).zip(kinds) {
+        if variant.is_none() {
+            continue;
+        }
+        let options = qpgen::Options::default().scalar(scalar).method(method);
+        *slot = qpgen::codegen::method_data(&poly, &options)
+            .ok()
+            .map(|d| AnyMirror::new(&d));
+    }
+    out
 }
 
 /// The cases to test: all of them, minus those named in `QPGEN_SKIP_CASES` (comma-separated,
@@ -593,24 +678,28 @@ impl Worst {
 struct Stats {
     queries: usize,
     /// Per scalar (0 = f64, 1 = f32): status counts in [`Status`] order.
-    statuses: [[usize; 5]; 2],
-    clarabel: [Worst; 2],
-    enumeration: [Worst; 2],
-    kkt: [Worst; 2],
+    statuses: [[usize; 5]; VARIANTS],
+    clarabel: [Worst; VARIANTS],
+    enumeration: [Worst; VARIANTS],
+    kkt: [Worst; VARIANTS],
     /// Largest violation of a file row, as a fraction of the allowance.
-    feasibility: [Worst; 2],
+    feasibility: [Worst; VARIANTS],
     /// Clarabel vs enumeration (Clarabel's own error), n <= 3.
     clarabel_own: Worst,
-    clarabel_compared: [usize; 2],
-    clarabel_out_of_range: [usize; 2],
-    clarabel_failed: [usize; 2],
+    clarabel_compared: [usize; VARIANTS],
+    clarabel_out_of_range: [usize; VARIANTS],
+    clarabel_failed: [usize; VARIANTS],
     clarabel_failures: Vec<String>,
-    enumerated: [usize; 2],
-    kkt_checked: [usize; 2],
+    enumerated: [usize; VARIANTS],
+    kkt_checked: [usize; VARIANTS],
+    /// Queries whose status, iteration count and output bits were compared with the mirror.
+    mirrored: [usize; VARIANTS],
+    /// Most iterations seen.
+    most_iterations: [u32; VARIANTS],
     xfail: usize,
-    band: [usize; 2],
+    band: [usize; VARIANTS],
     /// Per family: worst relative error vs enumeration (f64, f32), then vs Clarabel (f64, f32).
-    families: Vec<(&'static str, [f64; 4])>,
+    families: Vec<(&'static str, [f64; 2 * VARIANTS])>,
 }
 
 fn status_index(s: Status) -> usize {
@@ -628,7 +717,7 @@ impl Stats {
         let i = match self.families.iter().position(|(f, _)| *f == family) {
             Some(i) => i,
             None => {
-                self.families.push((family, [0.0; 4]));
+                self.families.push((family, [0.0; 2 * VARIANTS]));
                 self.families.len() - 1
             }
         };
@@ -642,12 +731,12 @@ impl Stats {
             self.queries,
             solvers::SEED
         );
-        for (i, name) in ["f64", "f32"].iter().enumerate() {
+        for (i, name) in VARIANT_NAMES.iter().enumerate() {
             let st = &self.statuses[i];
             let _ = writeln!(
                 s,
-                "{name}: Inside {} Solved {} MaxIterations {} NumericalError {} InvalidInput {} (in the boundary band: {})",
-                st[0], st[1], st[2], st[3], st[4], self.band[i]
+                "{name}: Inside {} Solved {} MaxIterations {} NumericalError {} InvalidInput {} (in the boundary band: {}); most iterations {}; {} compared with the generator's mirror",
+                st[0], st[1], st[2], st[3], st[4], self.band[i], self.most_iterations[i], self.mirrored[i]
             );
             let _ = writeln!(
                 s,
@@ -683,8 +772,8 @@ impl Stats {
         for (family, worst) in &self.families {
             let _ = writeln!(
                 s,
-                "  family {family:16}: worst relative error vs enumeration f64 {:.2e} f32 {:.2e}, vs Clarabel f64 {:.2e} f32 {:.2e}",
-                worst[0], worst[1], worst[2], worst[3]
+                "  family {family:16}: worst relative error vs enumeration f64 {:.2e} f32 {:.2e} ipm f64 {:.2e} ipm f32 {:.2e}, vs Clarabel f64 {:.2e} f32 {:.2e} ipm f64 {:.2e} ipm f32 {:.2e}",
+                worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7]
             );
         }
         let _ = writeln!(s, "XFAIL hits: {}", self.xfail);
@@ -692,6 +781,16 @@ impl Stats {
             let _ = writeln!(s, "  Clarabel not solved: {f}");
         }
         s
+    }
+}
+
+fn mirror_status(s: MirrorStatus) -> Status {
+    match s {
+        MirrorStatus::Inside => Status::Inside,
+        MirrorStatus::Solved => Status::Solved,
+        MirrorStatus::MaxIterations => Status::MaxIterations,
+        MirrorStatus::NumericalError => Status::NumericalError,
+        MirrorStatus::InvalidInput => Status::InvalidInput,
     }
 }
 
@@ -707,7 +806,7 @@ fn check_feasible(
     st: &mut Stats,
     si: usize,
 ) -> Result<(), String> {
-    let t = tols(k.scalar);
+    let t = tols(k);
     #[allow(clippy::cast_precision_loss)]
     let sqrt_n = (p.case.n as f64).sqrt();
     let xn = norm_inf(x);
@@ -744,7 +843,7 @@ fn check_query(
     let Some((variant, k)) = p.constants(si) else {
         return Ok(None);
     };
-    let t = tols(k.scalar);
+    let t = tols(k);
     let y = round_to(k.scalar, y_in);
     let out = (variant.project)(&y);
     let fail = |msg: String| -> String {
@@ -755,6 +854,28 @@ fn check_query(
         )
     };
     st.statuses[si][status_index(out.status)] += 1;
+    st.most_iterations[si] = st.most_iterations[si].max(out.iterations);
+    // The generator's mirror (behind its worst-case report) must reproduce the call exactly:
+    // status, iteration count and output bits.
+    if let Some(mirror) = &p.mirrors[si] {
+        let method = if k.method == "interior-point" {
+            qpgen::Method::InteriorPoint
+        } else {
+            qpgen::Method::ActiveSet
+        };
+        if let Some(run) = mirror.run(method, &y) {
+            st.mirrored[si] += 1;
+            if run.iterations != out.iterations
+                || mirror_status(run.status) != out.status
+                || !bits_equal(&run.x, &out.x)
+            {
+                return Err(fail(format!(
+                    "the generator's mirror differs: {:?} after {} iterations at {:?}",
+                    run.status, run.iterations, run.x
+                )));
+            }
+        }
+    }
     if out.x.len() != p.case.n {
         return Err(fail("wrong output length".into()));
     }
@@ -853,7 +974,17 @@ fn check_query(
             feas: ENUM_FEAS * mag,
             dual: ENUM_FEAS * mag,
         };
-        let Some(e) = enumerate_projection(&p.problem, &z0, tol) else {
+        let key: Vec<u64> = z0.iter().map(|v| v.to_bits()).collect();
+        let cached = match &*p.last_enumeration.borrow() {
+            Some((k, e)) if *k == key => Some(e.clone()),
+            _ => None,
+        };
+        let e = cached.unwrap_or_else(|| {
+            let e = enumerate_projection(&p.problem, &z0, tol);
+            *p.last_enumeration.borrow_mut() = Some((key, e.clone()));
+            e
+        });
+        let Some(e) = e else {
             return Err(fail("enumeration found no KKT point".into()));
         };
         let err = dist_inf(&z, &e.z);
@@ -894,7 +1025,7 @@ fn check_query(
                     st.clarabel[si].update(err, mag, t.clarabel * mag + allow, || {
                         format!("{} y = {y:?}", variant.module)
                     });
-                    st.family(p.case.family, si + 2, err / mag);
+                    st.family(p.case.family, si + VARIANTS, err / mag);
                     if let Some(ez) = &exact {
                         st.clarabel_own
                             .update(dist_inf(ez, &zr), mag, TOL_F64 * mag, || {
@@ -1005,7 +1136,7 @@ fn projections_match_references() {
         let y = materialise(p, &r);
         let mut st = stats.borrow_mut();
         st.queries += 1;
-        for si in 0..2 {
+        for si in 0..VARIANTS {
             check_query(p, si, &y, &mut st, true)
                 .map_err(|e| TestCaseError::fail(format!("{e}\nrecipe: {r:?}")))?;
         }
@@ -1050,7 +1181,7 @@ fn special_inputs_every_case() {
             inputs.push(y);
         }
         for y in &inputs {
-            for si in 0..2 {
+            for si in 0..VARIANTS {
                 st.queries += 1;
                 if let Err(e) = check_query(p, si, y, &mut st, false) {
                     panic!("{e}");
@@ -1072,7 +1203,7 @@ fn vertex_cones_project_onto_vertices() {
     let prepared = prepare();
     let mut st = Stats::default();
     let mut rng = SplitMix(solvers::SEED ^ 7);
-    let mut worst = [Worst::default(), Worst::default()];
+    let mut worst: [Worst; VARIANTS] = Default::default();
     let mut failures: Vec<(String, String)> = Vec::new();
     for p in &prepared {
         let n = p.case.n;
@@ -1104,7 +1235,7 @@ fn vertex_cones_project_onto_vertices() {
                             continue;
                         }
                     };
-                    let t = tols(k.scalar);
+                    let t = tols(k);
                     let z0 = p.problem.to_z(&round_to(k.scalar, &y));
                     let mag = k.scale + norm_inf(&z0);
                     let allow = ROUNDING_ULPS * t.eps * norm_inf(&out.x);
@@ -1132,11 +1263,9 @@ fn vertex_cones_project_onto_vertices() {
         }
     }
     println!("{}", st.report("vertex normal cones"));
-    println!(
-        "distance to the vertex: f64 {}\nf32 {}",
-        worst[0].show(),
-        worst[1].show()
-    );
+    for (name, w) in VARIANT_NAMES.iter().zip(&worst) {
+        println!("distance to the vertex: {name} {}", w.show());
+    }
     if !failures.is_empty() {
         let mut per_module: Vec<(String, usize)> = Vec::new();
         for (m, _) in &failures {
@@ -1212,9 +1341,9 @@ fn warm_start_matches_cold_start() {
             };
             ys.push(y);
         }
-        for si in 0..2 {
+        for si in 0..VARIANTS {
             let Some((variant, k)) = p.constants(si) else { continue };
-            let t = tols(k.scalar);
+            let t = tols(k);
             let ys: Vec<Vec<f64>> = ys.iter().map(|y| round_to(k.scalar, y)).collect();
             let warm = (variant.walk)(&ys);
             for (i, (y, w)) in ys.iter().zip(&warm).enumerate() {

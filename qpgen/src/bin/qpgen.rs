@@ -363,7 +363,11 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
         let report = qpgen::worst_case(&poly, &options)?;
         for line in report.lines() {
-            println!("  worst case      {} {}: {line}", m.name(), args.scalar_name());
+            println!(
+                "  worst case      {} {}: {line}",
+                m.name(),
+                args.scalar_name()
+            );
         }
     }
     if let Some(grid_path) = &args.forbidden {

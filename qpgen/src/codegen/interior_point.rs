@@ -78,25 +78,23 @@ fn factor_body(n: usize) -> TokenStream {
                 k[#r][#j] += beta * w[#r];
             }
         });
-        let last = j + 1 == n;
-        let alpha_update = if last {
-            TokenStream::new()
-        } else {
-            quote! { alpha = dj * t; }
-        };
-        let beta = if last {
-            TokenStream::new()
-        } else {
-            quote! { let beta = p * t; }
-        };
+        if j + 1 == n {
+            // The last column: only its pivot changes.
+            return quote! {
+                {
+                    let p = w[#j];
+                    k[#j][#j] += alpha * p * p;
+                }
+            };
+        }
         quote! {
             {
                 let p = w[#j];
                 let dj = k[#j][#j];
                 let dnew = dj + alpha * p * p;
                 let t = alpha / dnew;
-                #beta
-                #alpha_update
+                let beta = p * t;
+                alpha = dj * t;
                 k[#j][#j] = dnew;
                 #(#rows)*
             }

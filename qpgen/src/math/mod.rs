@@ -7,6 +7,6 @@ pub mod geometry;
 pub mod hull;
 pub mod inner_approx;
 pub mod lp;
-pub mod solver_data;
 pub mod simulate;
+pub mod solver_data;
 pub mod worst_case;

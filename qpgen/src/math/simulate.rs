@@ -700,10 +700,13 @@ impl<R: Float> Mirror<R> {
                 let p = w[j];
                 let dj = k[j * n + j];
                 let dnew = dj + alpha * p * p;
+                k[j * n + j] = dnew;
+                if j + 1 == n {
+                    break;
+                }
                 let t = alpha / dnew;
                 let beta = p * t;
                 alpha = dj * t;
-                k[j * n + j] = dnew;
                 for r in j + 1..n {
                     w[r] -= p * k[r * n + j];
                     k[r * n + j] += beta * w[r];
@@ -738,8 +741,14 @@ impl<R: Float> Mirror<R> {
     /// One Newton direction for the complementarity target `rc` (see the generated
     /// `direction`).
     fn direction(&self, w: &mut Work<R>) {
-        for i in 0..self.m {
-            w.t[i] = (w.l[i] * w.r_p[i] - w.rc[i]) * w.inv_s[i];
+        for ((((ti, li), rpi), rci), isi) in
+            w.t.iter_mut()
+                .zip(&w.l)
+                .zip(&w.r_p)
+                .zip(&w.rc)
+                .zip(&w.inv_s)
+        {
+            *ti = (*li * *rpi - *rci) * *isi;
         }
         let mut nt = std::mem::take(&mut w.dz);
         self.columns_times(&w.t, &mut nt);
@@ -750,12 +759,18 @@ impl<R: Float> Mirror<R> {
         w.dz = nt;
         let mut ndz = std::mem::take(&mut w.ds);
         self.rows_times(&w.dz, &mut ndz);
-        for i in 0..self.m {
-            ndz[i] = -w.r_p[i] - ndz[i];
+        for (v, rpi) in ndz.iter_mut().zip(&w.r_p) {
+            *v = -*rpi - *v;
         }
         w.ds = ndz;
-        for i in 0..self.m {
-            w.dl[i] = -(w.rc[i] + w.l[i] * w.ds[i]) * w.inv_s[i];
+        for ((((dli, rci), li), dsi), isi) in
+            w.dl.iter_mut()
+                .zip(&w.rc)
+                .zip(&w.l)
+                .zip(&w.ds)
+                .zip(&w.inv_s)
+        {
+            *dli = -(*rci + *li * *dsi) * *isi;
         }
     }
 
@@ -775,7 +790,11 @@ impl<R: Float> Mirror<R> {
 
     /// The primal-dual iterations on the normalised problem `min |z - q|^2 / 2`,
     /// `N z + s = o`, `s >= 0`. Returns the status, the iterations and the last `z`.
-    #[allow(clippy::many_single_char_names, clippy::similar_names, clippy::too_many_lines)]
+    #[allow(
+        clippy::many_single_char_names,
+        clippy::similar_names,
+        clippy::too_many_lines
+    )]
     fn ipm(&self, q: &[R], o: &[R]) -> (Status, u32, Vec<R>) {
         let (n, m) = (self.n, self.m);
         let p = &self.ipm;
@@ -804,7 +823,11 @@ impl<R: Float> Mirror<R> {
             lo = if *v < lo { *v } else { lo };
             hi = if *v > hi { *v } else { hi };
         }
-        let shift_s = if lo < R::ZERO { -one_half * lo } else { R::ZERO };
+        let shift_s = if lo < R::ZERO {
+            -one_half * lo
+        } else {
+            R::ZERO
+        };
         let shift_l = if hi > R::ZERO { one_half * hi } else { R::ZERO };
         for i in 0..m {
             w.l[i] = shift_l - w.s[i];
@@ -839,15 +862,15 @@ impl<R: Float> Mirror<R> {
                 w.r_d[k] = z[k] - q[k] + w.r_d[k];
             }
             self.rows_times(&z, &mut w.nz);
-            for i in 0..m {
-                w.r_p[i] = w.nz[i] + w.s[i] - o[i];
+            for (((rp, ni), si), oi) in w.r_p.iter_mut().zip(&w.nz).zip(&w.s).zip(o) {
+                *rp = *ni + *si - *oi;
             }
             let mut gap = R::ZERO;
             let mut res_p = R::ZERO;
             let mut res_d = R::ZERO;
-            for i in 0..m {
-                gap += w.s[i] * w.l[i];
-                res_p = res_p.max(abs(w.r_p[i]));
+            for ((si, li), rp) in w.s.iter().zip(&w.l).zip(&w.r_p) {
+                gap += *si * *li;
+                res_p = res_p.max(abs(*rp));
             }
             for v in &w.r_d {
                 res_d = res_d.max(abs(*v));
@@ -859,30 +882,32 @@ impl<R: Float> Mirror<R> {
                 return (Status::MaxIterations, iterations, z);
             }
             iterations += 1;
-            for i in 0..m {
-                w.inv_s[i] = R::ONE / w.s[i];
-                w.d[i] = w.l[i] * w.inv_s[i];
+            for (((isi, di), si), li) in w.inv_s.iter_mut().zip(&mut w.d).zip(&w.s).zip(&w.l) {
+                *isi = R::ONE / *si;
+                *di = *li * *isi;
             }
             if !self.factor(&w.d, &mut w.f, &mut w.wk) {
                 return (Status::NumericalError, iterations, z);
             }
             // Predictor: the affine-scaling direction.
-            for i in 0..m {
-                w.rc[i] = w.s[i] * w.l[i];
+            for ((rc, si), li) in w.rc.iter_mut().zip(&w.s).zip(&w.l) {
+                *rc = *si * *li;
             }
             self.direction(&mut w);
             let a = Self::max_step(&w, R::ONE);
             let mut gap_aff = R::ZERO;
-            for i in 0..m {
-                gap_aff += (w.s[i] + a * w.ds[i]) * (w.l[i] + a * w.dl[i]);
+            for (((si, dsi), li), dli) in w.s.iter().zip(&w.ds).zip(&w.l).zip(&w.dl) {
+                gap_aff += (*si + a * *dsi) * (*li + a * *dli);
             }
             let mu = gap * inv_m;
             let ratio = gap_aff / gap;
             let sigma = ratio * ratio * ratio;
             // Corrector: centring plus the second-order term.
             let target = sigma * mu;
-            for i in 0..m {
-                w.rc[i] = w.s[i] * w.l[i] + w.ds[i] * w.dl[i] - target;
+            for ((((rc, si), li), dsi), dli) in
+                w.rc.iter_mut().zip(&w.s).zip(&w.l).zip(&w.ds).zip(&w.dl)
+            {
+                *rc = *si * *li + *dsi * *dli - target;
             }
             self.direction(&mut w);
             let a = p.eta * Self::max_step(&w, p.step_limit);
