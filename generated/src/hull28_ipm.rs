@@ -492,32 +492,32 @@ pub mod hull28_ipm {
             let mut w = *row;
             let mut alpha = *di;
             {
-                let p = w[0usize];
-                let dj = k[0usize][0usize];
+                let p = w[0];
+                let dj = k[0][0];
                 let dnew = dj + alpha * p * p;
                 let t = alpha / dnew;
                 let beta = p * t;
                 alpha = dj * t;
-                k[0usize][0usize] = dnew;
-                w[1usize] -= p * k[1usize][0usize];
-                k[1usize][0usize] += beta * w[1usize];
-                w[2usize] -= p * k[2usize][0usize];
-                k[2usize][0usize] += beta * w[2usize];
+                k[0][0] = dnew;
+                w[1] -= p * k[1][0];
+                k[1][0] += beta * w[1];
+                w[2] -= p * k[2][0];
+                k[2][0] += beta * w[2];
             }
             {
-                let p = w[1usize];
-                let dj = k[1usize][1usize];
+                let p = w[1];
+                let dj = k[1][1];
                 let dnew = dj + alpha * p * p;
                 let t = alpha / dnew;
                 let beta = p * t;
                 alpha = dj * t;
-                k[1usize][1usize] = dnew;
-                w[2usize] -= p * k[2usize][1usize];
-                k[2usize][1usize] += beta * w[2usize];
+                k[1][1] = dnew;
+                w[2] -= p * k[2][1];
+                k[2][1] += beta * w[2];
             }
             {
-                let p = w[2usize];
-                k[2usize][2usize] += alpha * p * p;
+                let p = w[2];
+                k[2][2] += alpha * p * p;
             }
         }
         let mut ok = true;
@@ -529,29 +529,29 @@ pub mod hull28_ipm {
     /// Solves `L D L^T x = b` in place with the factors of [`factor`].
     fn solve(k: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
         {
-            let mut acc = x[1usize];
-            acc -= k[1usize][0usize] * x[0usize];
-            x[1usize] = acc;
+            let mut acc = x[1];
+            acc -= k[1][0] * x[0];
+            x[1] = acc;
         }
         {
-            let mut acc = x[2usize];
-            acc -= k[2usize][0usize] * x[0usize];
-            acc -= k[2usize][1usize] * x[1usize];
-            x[2usize] = acc;
+            let mut acc = x[2];
+            acc -= k[2][0] * x[0];
+            acc -= k[2][1] * x[1];
+            x[2] = acc;
         }
-        x[0usize] = x[0usize] / k[0usize][0usize];
-        x[1usize] = x[1usize] / k[1usize][1usize];
-        x[2usize] = x[2usize] / k[2usize][2usize];
+        x[0] /= k[0][0];
+        x[1] /= k[1][1];
+        x[2] /= k[2][2];
         {
-            let mut acc = x[1usize];
-            acc -= k[2usize][1usize] * x[2usize];
-            x[1usize] = acc;
+            let mut acc = x[1];
+            acc -= k[2][1] * x[2];
+            x[1] = acc;
         }
         {
-            let mut acc = x[0usize];
-            acc -= k[1usize][0usize] * x[1usize];
-            acc -= k[2usize][0usize] * x[2usize];
-            x[0usize] = acc;
+            let mut acc = x[0];
+            acc -= k[1][0] * x[1];
+            acc -= k[2][0] * x[2];
+            x[0] = acc;
         }
     }
     /// The iterate and the scratch of the Newton steps (all in scaled coordinates).
@@ -650,7 +650,7 @@ pub mod hull28_ipm {
         }
         let mut z = columns_times(o);
         for (zk, qk) in z.iter_mut().zip(q) {
-            *zk = qk + *zk;
+            *zk += qk;
         }
         solve(&w.k, &mut z);
         let nz = rows_times(&z);
@@ -682,10 +682,10 @@ pub mod hull28_ipm {
         for (si, li) in w.s.iter_mut().zip(&mut w.l) {
             *si += grow_s;
             *li += grow_l;
-            if !(*si >= FLOOR) {
+            if si.is_nan() || *si < FLOOR {
                 *si = FLOOR;
             }
-            if !(*li >= FLOOR) {
+            if li.is_nan() || *li < FLOOR {
                 *li = FLOOR;
             }
         }
@@ -693,7 +693,7 @@ pub mod hull28_ipm {
         loop {
             w.r_d = columns_times(&w.l);
             for ((rd, zk), qk) in w.r_d.iter_mut().zip(&z).zip(q) {
-                *rd = zk - qk + *rd;
+                *rd += zk - qk;
             }
             let nz = rows_times(&z);
             for (((rp, ni), si), oi) in w.r_p.iter_mut().zip(&nz).zip(&w.s).zip(o) {

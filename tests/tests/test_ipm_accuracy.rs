@@ -19,7 +19,7 @@ const QUERIES: usize = if cfg!(debug_assertions) { 1500 } else { 20_000 };
 
 /// The accuracy the committed solver must reach at its own limit (relative to
 /// `SCALE + |y - c|`), as `IPM_TOL_F64` of the property tests.
-const IPM_TOL_F64: f64 = 1e-7;
+const IPM_TOL_F64: f64 = 1e-8;
 
 struct SplitMix(u64);
 

@@ -110,12 +110,12 @@ const CLARABEL_RANGE: f64 = 1e8;
 /// by `1 / (SCALE + |z0|)`; away from degenerate solutions it converges quadratically (errors
 /// around 1e-13 relative), but where the input lies on or near the boundary of two regions of
 /// the solution map (a multiplier at or near zero) it converges only linearly, as the square
-/// root of the gap: the gap tolerance 1e-18 bounds that by about 1.4e-9. Set from the measured
-/// worst (printed) with a margin.
-const IPM_TOL_F64: f64 = 1e-7;
-/// Interior-point solvers, f32: the gap tolerance 1e-8 bounds the degenerate case by 1.4e-4;
-/// the rounding of the rows as for [`TOL_F32`].
-const IPM_TOL_F32: f64 = 3e-3;
+/// root of the gap: the gap tolerance 1e-18 bounds that by about 1.4e-9 (measured worst, printed:
+/// 9e-10). 1e-8 keeps a margin of ten.
+const IPM_TOL_F64: f64 = 1e-8;
+/// Interior-point solvers, f32: the gap tolerance 1e-8 bounds the degenerate case by 1.4e-4, plus
+/// the rounding of the rows as for [`TOL_F32`] (measured worst, printed: 9e-5).
+const IPM_TOL_F32: f64 = 1e-3;
 
 /// The four solver variants of a case, in the order of [`Prepared::constants`].
 const VARIANTS: usize = 4;
@@ -202,6 +202,9 @@ struct Vertex {
     active: Vec<usize>,
 }
 
+/// Clarabel's projection, or why there is none.
+type ClarabelAnswer = Result<Vec<f64>, String>;
+
 struct Prepared {
     case: &'static Case,
     /// The file's rows in solver coordinates around the f64 safe point.
@@ -216,7 +219,7 @@ struct Prepared {
     extent: f64,
     clarabel: RefCell<Option<Result<ClarabelProjector, String>>>,
     /// The last Clarabel query and its answer.
-    last_clarabel: RefCell<Option<(Vec<u64>, Result<Vec<f64>, String>)>>,
+    last_clarabel: RefCell<Option<(Vec<u64>, ClarabelAnswer)>>,
     /// The last enumeration query (`z0` bits) and its answer.
     last_enumeration: RefCell<Option<(Vec<u64>, Option<qpgen_tests::reference::Enumerated>)>>,
 }

@@ -352,6 +352,15 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         }
         None => println!("  vertices        not enumerated (too many row subsets)"),
     }
+    print_worst_cases(args, &poly)?;
+    if let Some(grid_path) = &args.forbidden {
+        return verify_against(grid_path, &poly, &normals, &offsets);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The worst-case report of each method (or of `--method`) for `qpgen check`.
+fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result<()> {
     let methods = match args.method {
         Some(m) => vec![method(m)],
         None => vec![Method::ActiveSet, Method::InteriorPoint],
@@ -361,7 +370,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         if let Some(points) = args.worst_case_points {
             options = options.worst_case_points(points);
         }
-        let report = qpgen::worst_case(&poly, &options)?;
+        let report = qpgen::worst_case(poly, &options)?;
         for line in report.lines() {
             println!(
                 "  worst case      {} {}: {line}",
@@ -370,10 +379,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    if let Some(grid_path) = &args.forbidden {
-        return verify_against(grid_path, &poly, &normals, &offsets);
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
 /// `qpgen check --forbidden GRID`: prints the verification; status 1 when it fails.

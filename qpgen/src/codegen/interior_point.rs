@@ -20,6 +20,11 @@ use crate::math::simulate::{inv_rows, pullback, IpmParams};
 use crate::math::solver_data::SolverData;
 use crate::options::Scalar;
 
+/// An index literal without a suffix (`k[2][0]`, not `k[2usize][0usize]`).
+fn idx(i: usize) -> proc_macro2::Literal {
+    proc_macro2::Literal::usize_unsuffixed(i)
+}
+
 /// Largest `n` for which the factorisation is emitted as straight-line code.
 const UNROLL_MAX: usize = 8;
 
@@ -71,14 +76,16 @@ fn factor_body(n: usize) -> TokenStream {
             }
         };
     }
-    let columns = (0..n).map(|j| {
-        let rows = (j + 1..n).map(|r| {
+    let columns = (0..n).map(|jj| {
+        let j = idx(jj);
+        let rows = (jj + 1..n).map(|r| {
+            let r = idx(r);
             quote! {
                 w[#r] -= p * k[#r][#j];
                 k[#r][#j] += beta * w[#r];
             }
         });
-        if j + 1 == n {
+        if jj + 1 == n {
             // The last column: only its pivot changes.
             return quote! {
                 {
@@ -131,7 +138,7 @@ fn solve_body(n: usize) -> TokenStream {
                 x[i] = acc;
             }
             for i in 0..N_VARS {
-                x[i] = x[i] / k[i][i];
+                x[i] /= k[i][i];
             }
             for i in (0..N_VARS).rev() {
                 let mut acc = x[i];
@@ -142,13 +149,24 @@ fn solve_body(n: usize) -> TokenStream {
             }
         };
     }
-    let forward = (1..n).map(|i| {
-        let terms = (0..i).map(|p| quote! { acc -= k[#i][#p] * x[#p]; });
+    let forward = (1..n).map(|ii| {
+        let i = idx(ii);
+        let terms = (0..ii).map(|p| {
+            let p = idx(p);
+            quote! { acc -= k[#i][#p] * x[#p]; }
+        });
         quote! { { let mut acc = x[#i]; #(#terms)* x[#i] = acc; } }
     });
-    let diagonal = (0..n).map(|i| quote! { x[#i] = x[#i] / k[#i][#i]; });
-    let backward = (0..n.saturating_sub(1)).rev().map(|i| {
-        let terms = (i + 1..n).map(|p| quote! { acc -= k[#p][#i] * x[#p]; });
+    let diagonal = (0..n).map(|i| {
+        let i = idx(i);
+        quote! { x[#i] /= k[#i][#i]; }
+    });
+    let backward = (0..n.saturating_sub(1)).rev().map(|ii| {
+        let i = idx(ii);
+        let terms = (ii + 1..n).map(|p| {
+            let p = idx(p);
+            quote! { acc -= k[#p][#i] * x[#p]; }
+        });
         quote! { { let mut acc = x[#i]; #(#terms)* x[#i] = acc; } }
     });
     quote! {
@@ -505,7 +523,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
             let mut z = columns_times(o);
             for (zk, qk) in z.iter_mut().zip(q) {
-                *zk = qk + *zk;
+                *zk += qk;
             }
             solve(&w.k, &mut z);
             let nz = rows_times(&z);
@@ -537,10 +555,10 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             for (si, li) in w.s.iter_mut().zip(&mut w.l) {
                 *si += grow_s;
                 *li += grow_l;
-                if !(*si >= FLOOR) {
+                if si.is_nan() || *si < FLOOR {
                     *si = FLOOR;
                 }
-                if !(*li >= FLOOR) {
+                if li.is_nan() || *li < FLOOR {
                     *li = FLOOR;
                 }
             }
@@ -549,7 +567,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 // Residuals r_d = z - q + N^T l and r_p = N z + s - o, and the gap s . l.
                 w.r_d = columns_times(&w.l);
                 for ((rd, zk), qk) in w.r_d.iter_mut().zip(&z).zip(q) {
-                    *rd = zk - qk + *rd;
+                    *rd += zk - qk;
                 }
                 let nz = rows_times(&z);
                 for (((rp, ni), si), oi) in w.r_p.iter_mut().zip(&nz).zip(&w.s).zip(o) {

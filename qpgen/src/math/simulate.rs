@@ -10,6 +10,10 @@
 //! Keep them in step with `codegen/active_set.rs` and `codegen/interior_point.rs`: any change
 //! to the arithmetic of one must be made to the other.
 
+// The mirrors keep the generated code's names (`z`, `s`, `l`, `d`, ...) and its loops over
+// indices, so that the two read side by side.
+#![allow(clippy::many_single_char_names, clippy::needless_range_loop)]
+
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -515,7 +519,7 @@ impl<R: Float> Mirror<R> {
     /// The generated `make_feasible`.
     fn make_feasible(&self, z: &mut [R], status: Status, violation: Option<R>) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
-            z.iter_mut().for_each(|v| *v = R::ZERO);
+            z.fill(R::ZERO);
             return Status::NumericalError;
         }
         let violation = match violation {
@@ -542,7 +546,7 @@ impl<R: Float> Mirror<R> {
         if self.most_violated(z).violation <= self.feas_tol {
             status
         } else {
-            z.iter_mut().for_each(|v| *v = R::ZERO);
+            z.fill(R::ZERO);
             Status::NumericalError
         }
     }
@@ -666,7 +670,7 @@ impl<R: Float> Mirror<R> {
 
     /// `out = N v` (rows), accumulated by columns as the generated code does.
     fn rows_times(&self, v: &[R], out: &mut [R]) {
-        out.iter_mut().for_each(|o| *o = R::ZERO);
+        out.fill(R::ZERO);
         for (column, vk) in self.normals_t.iter().zip(v) {
             for (o, a) in out.iter_mut().zip(column) {
                 *o += *a * *vk;
@@ -810,7 +814,7 @@ impl<R: Float> Mirror<R> {
         let mut z = vec![R::ZERO; n];
         self.columns_times(o, &mut z);
         for k in 0..n {
-            z[k] = q[k] + z[k];
+            z[k] += q[k];
         }
         self.solve(&w.f, &mut z);
         self.rows_times(&z, &mut w.nz);
@@ -846,10 +850,10 @@ impl<R: Float> Mirror<R> {
         for i in 0..m {
             w.s[i] += grow_s;
             w.l[i] += grow_l;
-            if !(w.s[i] >= p.floor) {
+            if w.s[i].is_nan() || w.s[i] < p.floor {
                 w.s[i] = p.floor;
             }
-            if !(w.l[i] >= p.floor) {
+            if w.l[i].is_nan() || w.l[i] < p.floor {
                 w.l[i] = p.floor;
             }
         }
@@ -859,7 +863,7 @@ impl<R: Float> Mirror<R> {
             // Residuals: r_d = z - q + N^T l, r_p = N z + s - o; the gap s . l.
             self.columns_times(&w.l, &mut w.r_d);
             for k in 0..n {
-                w.r_d[k] = z[k] - q[k] + w.r_d[k];
+                w.r_d[k] += z[k] - q[k];
             }
             self.rows_times(&z, &mut w.nz);
             for (((rp, ni), si), oi) in w.r_p.iter_mut().zip(&w.nz).zip(&w.s).zip(o) {
