@@ -311,3 +311,62 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
 pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::options::Options;
+
+    fn square() -> crate::Polytope {
+        let text = r#"{"A": [[1, 0], [0, 1], [-1, 0], [0, -1], [1, 1]], "b": [1, 1, 1, 1, 1.5]}"#;
+        let file = crate::parse_str(text, Path::new("square.json")).unwrap();
+        crate::validate(&file, Path::new("square.json")).unwrap()
+    }
+
+    #[test]
+    fn report_lines() {
+        let mut w = WorstCase {
+            method: Method::ActiveSet,
+            unit: "iterations",
+            bound: 24,
+            bound_source: "MAX_ITERATIONS",
+            exact: false,
+            found: Some(3),
+            points_searched: 1000,
+            not_optimal: 0,
+        };
+        assert_eq!(
+            w.lines(),
+            ["Worst case: at most 24 iterations (MAX_ITERATIONS); the most found in a search of 1000 points: 3."]
+        );
+        w.not_optimal = 2;
+        w.found = None;
+        w.exact = true;
+        assert_eq!(
+            w.lines(),
+            [
+                "Worst case: exactly 24 iterations (MAX_ITERATIONS); no search run.",
+                "The search ended 2 of its points with MaxIterations or NumericalError."
+            ]
+        );
+    }
+
+    #[test]
+    fn search_is_deterministic_and_thread_independent() {
+        let poly = square();
+        for method in [Method::ActiveSet, Method::InteriorPoint] {
+            let options = Options::default().method(method);
+            let data = crate::codegen::method_data(&poly, &options).unwrap();
+            let one = search(&data, method, 10_000, 1);
+            let two = search(&data, method, 10_000, 3);
+            assert_eq!(one, two);
+            assert_eq!(one.points_searched, 10_000);
+            let found = one.found.unwrap();
+            assert!(found >= 1 && found <= one.bound, "{one:?}");
+            assert_eq!(one.not_optimal, 0, "{one:?}");
+            assert_eq!(search(&data, method, 0, 2).found, None);
+        }
+    }
+}
