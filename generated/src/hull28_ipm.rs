@@ -341,6 +341,13 @@ pub mod hull28_ipm {
     const FLOOR: Real = 1e-8f64;
     /// Smallest pivot of the factorisation (the exact pivots are at least 1).
     const PIVOT_MIN: Real = 1.0f64;
+    /// `1 / TOL_PRIMAL`, `1 / TOL_DUAL`, `1 / TOL_GAP`: an iterate's stopping-rule ratio
+    /// (at most 1 when it stops) is the largest of its three measures times these.
+    const INV_TOL: [Real; 3] = [
+        10000000000000.0f64,
+        10000.0f64,
+        9.999999999999999e17f64,
+    ];
     /// `1 / N_CONSTRAINTS`.
     const INV_M: Real = 0.03571428571428571f64;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -628,7 +635,7 @@ pub mod hull28_ipm {
         }
     }
     /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
-    /// `N z + s = o`, `s >= 0`. Returns the status, the Newton steps taken and the last `z`.
+    /// `N z + s = o`, `s >= 0`. Returns the status, the Newton steps taken and `z`: the last iterate when it stops, else the one closest to the stopping rule.
     fn interior_point(
         q: &[Real; N_VARS],
         o: &[Real; N_CONSTRAINTS],
@@ -690,6 +697,8 @@ pub mod hull28_ipm {
             }
         }
         let mut iterations: u32 = 0;
+        let mut best = Real::INFINITY;
+        let mut best_z = z;
         loop {
             w.r_d = columns_times(&w.l);
             for ((rd, zk), qk) in w.r_d.iter_mut().zip(&z).zip(q) {
@@ -712,8 +721,15 @@ pub mod hull28_ipm {
             if res_p <= TOL_PRIMAL && res_d <= TOL_DUAL && gap <= TOL_GAP {
                 return (Status::Solved, iterations, z);
             }
+            let ratio = (res_p * INV_TOL[0])
+                .max(res_d * INV_TOL[1])
+                .max(gap * INV_TOL[2]);
+            if ratio < best {
+                best = ratio;
+                best_z = z;
+            }
             if iterations >= MAX_ITERATIONS {
-                return (Status::MaxIterations, iterations, z);
+                return (Status::MaxIterations, iterations, best_z);
             }
             iterations += 1;
             let mut d = [0.0; N_CONSTRAINTS];
@@ -728,7 +744,7 @@ pub mod hull28_ipm {
                 *di = li * *isi;
             }
             if !factor(&d, &mut w.k) {
-                return (Status::NumericalError, iterations, z);
+                return (Status::NumericalError, iterations, best_z);
             }
             for ((rc, si), li) in w.rc.iter_mut().zip(&w.s).zip(&w.l) {
                 *rc = si * li;
@@ -757,7 +773,7 @@ pub mod hull28_ipm {
             let a = ETA * w.max_step(STEP_LIMIT);
             let step = if a < 1.0 { a } else { 1.0 };
             if !w.dz.iter().all(|v| v.is_finite()) {
-                return (Status::NumericalError, iterations, z);
+                return (Status::NumericalError, iterations, best_z);
             }
             axpy(&mut z, step, &w.dz);
             axpy(&mut w.s, step, &w.ds);

@@ -199,6 +199,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let step_limit = lit(s, p.step_limit);
     let floor = lit(s, p.floor);
     let pivot_min = lit(s, p.pivot_min);
+    let inv_tol = vector(s, &p.inv_tol);
     let inv_m = lit(s, crate::math::solver_data::round(s, inv_rows(data.m)));
     let pullback = lit(s, pullback(s));
     let factor = factor_body(data.n);
@@ -282,6 +283,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         const FLOOR: Real = #floor;
         /// Smallest pivot of the factorisation (the exact pivots are at least 1).
         const PIVOT_MIN: Real = #pivot_min;
+        /// `1 / TOL_PRIMAL`, `1 / TOL_DUAL`, `1 / TOL_GAP`: an iterate's stopping-rule ratio
+        /// (at most 1 when it stops) is the largest of its three measures times these.
+        const INV_TOL: [Real; 3] = #inv_tol;
         /// `1 / N_CONSTRAINTS`.
         const INV_M: Real = #inv_m;
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -502,7 +506,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         }
 
         /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
-        /// `N z + s = o`, `s >= 0`. Returns the status, the Newton steps taken and the last `z`.
+        /// `N z + s = o`, `s >= 0`. Returns the status, the Newton steps taken and `z`: the last iterate when it stops, else the one closest to the stopping rule.
         fn interior_point(q: &[Real; N_VARS], o: &[Real; N_CONSTRAINTS]) -> (Status, u32, [Real; N_VARS]) {
             let mut w = Work {
                 s: [0.0; N_CONSTRAINTS],
@@ -563,6 +567,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 }
             }
             let mut iterations: u32 = 0;
+            // The iterate closest to the stopping rule, returned when the iterations fail.
+            let mut best = Real::INFINITY;
+            let mut best_z = z;
             loop {
                 // Residuals r_d = z - q + N^T l and r_p = N z + s - o, and the gap s . l.
                 w.r_d = columns_times(&w.l);
@@ -586,8 +593,13 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 if res_p <= TOL_PRIMAL && res_d <= TOL_DUAL && gap <= TOL_GAP {
                     return (Status::Solved, iterations, z);
                 }
+                let ratio = (res_p * INV_TOL[0]).max(res_d * INV_TOL[1]).max(gap * INV_TOL[2]);
+                if ratio < best {
+                    best = ratio;
+                    best_z = z;
+                }
                 if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations, z);
+                    return (Status::MaxIterations, iterations, best_z);
                 }
                 iterations += 1;
                 let mut d = [0.0; N_CONSTRAINTS];
@@ -596,7 +608,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     *di = li * *isi;
                 }
                 if !factor(&d, &mut w.k) {
-                    return (Status::NumericalError, iterations, z);
+                    return (Status::NumericalError, iterations, best_z);
                 }
                 // Predictor: the affine-scaling direction.
                 for ((rc, si), li) in w.rc.iter_mut().zip(&w.s).zip(&w.l) {
@@ -620,7 +632,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 let a = ETA * w.max_step(STEP_LIMIT);
                 let step = if a < 1.0 { a } else { 1.0 };
                 if !w.dz.iter().all(|v| v.is_finite()) {
-                    return (Status::NumericalError, iterations, z);
+                    return (Status::NumericalError, iterations, best_z);
                 }
                 axpy(&mut z, step, &w.dz);
                 axpy(&mut w.s, step, &w.ds);

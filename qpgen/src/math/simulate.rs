@@ -130,6 +130,9 @@ pub struct IpmParams {
     pub pivot_min: f64,
     /// `1 / eta`: a step to the boundary longer than this is cut to a full step.
     pub step_limit: f64,
+    /// `1 / tol_primal`, `1 / tol_dual`, `1 / tol_gap`: the stopping-rule ratio of an iterate
+    /// (at most 1 when it stops) is the largest of the three measures times these.
+    pub inv_tol: [f64; 3],
 }
 
 impl IpmParams {
@@ -149,6 +152,7 @@ impl IpmParams {
             floor: r(floor),
             pivot_min: r(1.0),
             step_limit: r(1.0 / eta),
+            inv_tol: [r(1.0 / tol_primal), r(1.0 / tol_dual), r(1.0 / tol_gap)],
         }
     }
 }
@@ -244,6 +248,7 @@ struct IpmParamsIn<R> {
     floor: R,
     pivot_min: R,
     step_limit: R,
+    inv_tol: [R; 3],
 }
 
 fn conv<R: Float>(v: &[f64]) -> Vec<R> {
@@ -422,6 +427,7 @@ impl<R: Float> Mirror<R> {
                 floor: R::from_f64(ipm.floor),
                 pivot_min: R::from_f64(ipm.pivot_min),
                 step_limit: R::from_f64(ipm.step_limit),
+                inv_tol: ipm.inv_tol.map(R::from_f64),
             },
         }
     }
@@ -793,7 +799,7 @@ impl<R: Float> Mirror<R> {
     }
 
     /// The primal-dual iterations on the normalised problem `min |z - q|^2 / 2`,
-    /// `N z + s = o`, `s >= 0`. Returns the status, the iterations and the last `z`.
+    /// `N z + s = o`, `s >= 0`. Returns the status, the iterations and `z` (on failure the iterate closest to the stopping rule).
     #[allow(
         clippy::many_single_char_names,
         clippy::similar_names,
@@ -859,6 +865,9 @@ impl<R: Float> Mirror<R> {
         }
         let inv_m = R::from_f64(inv_rows(m));
         let mut iterations: u32 = 0;
+        // The iterate closest to the stopping rule, returned when the iterations fail.
+        let mut best = R::INFINITY;
+        let mut best_z = z.clone();
         loop {
             // Residuals: r_d = z - q + N^T l, r_p = N z + s - o; the gap s . l.
             self.columns_times(&w.l, &mut w.r_d);
@@ -882,8 +891,15 @@ impl<R: Float> Mirror<R> {
             if res_p <= p.tol_primal && res_d <= p.tol_dual && gap <= p.tol_gap {
                 return (Status::Solved, iterations, z);
             }
+            let ratio = (res_p * p.inv_tol[0])
+                .max(res_d * p.inv_tol[1])
+                .max(gap * p.inv_tol[2]);
+            if ratio < best {
+                best = ratio;
+                best_z.copy_from_slice(&z);
+            }
             if iterations >= self.max_iterations {
-                return (Status::MaxIterations, iterations, z);
+                return (Status::MaxIterations, iterations, best_z);
             }
             iterations += 1;
             for (((isi, di), si), li) in w.inv_s.iter_mut().zip(&mut w.d).zip(&w.s).zip(&w.l) {
@@ -891,7 +907,7 @@ impl<R: Float> Mirror<R> {
                 *di = *li * *isi;
             }
             if !self.factor(&w.d, &mut w.f, &mut w.wk) {
-                return (Status::NumericalError, iterations, z);
+                return (Status::NumericalError, iterations, best_z);
             }
             // Predictor: the affine-scaling direction.
             for ((rc, si), li) in w.rc.iter_mut().zip(&w.s).zip(&w.l) {
@@ -917,7 +933,7 @@ impl<R: Float> Mirror<R> {
             let a = p.eta * Self::max_step(&w, p.step_limit);
             let step = if a < R::ONE { a } else { R::ONE };
             if !w.dz.iter().all(|v| v.is_finite()) {
-                return (Status::NumericalError, iterations, z);
+                return (Status::NumericalError, iterations, best_z);
             }
             axpy(&mut z, step, &w.dz);
             axpy(&mut w.s, step, &w.ds);
