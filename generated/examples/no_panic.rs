@@ -7,6 +7,7 @@
 
 use generated::{
     agile_wrist, agile_wrist_f32, arm6_velocity, box_cut, hull28, hull28_explicit, hull28_f32,
+    hull28_ipm,
 };
 
 macro_rules! wrappers {
@@ -31,6 +32,7 @@ wrappers! {
     box_cut => box_cut_cold, box_cut_warm;
     arm6_velocity => arm6_cold, arm6_warm;
     hull28_explicit => hull28_explicit_cold, hull28_explicit_warm;
+    hull28_ipm => hull28_ipm_cold, hull28_ipm_warm;
 }
 
 fn main() {
@@ -46,6 +48,7 @@ fn main() {
     let mut sb = box_cut::Solver::new();
     let mut sa = arm6_velocity::Solver::new();
     let mut se = hull28_explicit::Solver::new();
+    let mut si = hull28_ipm::Solver::new();
     #[allow(clippy::cast_possible_truncation)]
     let v32 = v as f32;
     let results = [
@@ -63,6 +66,8 @@ fn main() {
         arm6_warm(&mut sa, &[v, -v, v, -v, v, -v]).x[0],
         hull28_explicit_cold(&[v, 135.0, 135.0]).x[0],
         hull28_explicit_warm(&mut se, &[v, 135.0, 135.0]).x[0],
+        hull28_ipm_cold(&[v, 135.0, 135.0]).x[0],
+        hull28_ipm_warm(&mut si, &[v, 135.0, 135.0]).x[0],
     ];
     println!("{results:?}");
 }

@@ -836,6 +836,8 @@ fn committed_agile_wrist_polytope_is_verified() {
         root.join("grids/agile_wrist_grid.json").to_str().unwrap(),
         "--plot",
         svg.to_str().unwrap(),
+        "--worst-case-points",
+        "1000",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(

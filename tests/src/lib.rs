@@ -19,6 +19,8 @@ pub struct Committed {
     pub method: Method,
     /// Output file, relative to the workspace root.
     pub output: &'static str,
+    /// Solution method.
+    pub method: Method,
 }
 
 impl Committed {
@@ -72,6 +74,7 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F64,
         method: Method::ActiveSet,
         output: "generated/src/hull28.rs",
+        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/hull28.json",
@@ -79,6 +82,7 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F32,
         method: Method::ActiveSet,
         output: "generated/src/hull28_f32.rs",
+        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/box_cut.json",
@@ -86,6 +90,7 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F64,
         method: Method::ActiveSet,
         output: "generated/src/box_cut.rs",
+        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/arm6_velocity.json",
@@ -93,6 +98,14 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F64,
         method: Method::ActiveSet,
         output: "generated/src/arm6_velocity.rs",
+        method: Method::ActiveSet,
+    },
+    Committed {
+        polytope: "polytopes/hull28.json",
+        module: "hull28_ipm",
+        scalar: Scalar::F64,
+        output: "generated/src/hull28_ipm.rs",
+        method: Method::InteriorPoint,
     },
     Committed {
         polytope: "polytopes/hull28.json",

@@ -50,13 +50,16 @@ struct GenerateArgs {
     /// Solution method.
     #[arg(long, value_enum, default_value_t = MethodArg::ActiveSet)]
     method: MethodArg,
-    /// Iteration limit [default: 4 (m + n), at least 20].
+    /// Iteration limit [default: 4 (m + n), at least 20, for active-set; 50 for interior-point].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
     /// Explicit method: most regions (faces of the polytope) allowed; generation fails with an
     /// error beyond it [default: 2000].
     #[arg(long, value_name = "N")]
     max_regions: Option<usize>,
+    /// Points of the worst-case search written into the header (0: no search) [default: 1000000].
+    #[arg(long, value_name = "N")]
+    worst_case_points: Option<u64>,
     /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
     #[arg(long, requires = "output")]
     check: bool,
@@ -74,6 +77,21 @@ struct CheckArgs {
     /// feasible and forbidden sets and the polytope, as an SVG file.
     #[arg(long, value_name = "SVG", requires = "forbidden")]
     plot: Option<PathBuf>,
+    /// Report the worst case of this method only [default: every method].
+    #[arg(long, value_enum)]
+    method: Option<MethodArg>,
+    /// Floating-point type of the solvers whose worst case is reported.
+    #[arg(long, value_enum, default_value_t = ScalarArg::F64)]
+    scalar: ScalarArg,
+    /// Points of the worst-case search (0: no search) [default: 1000000].
+    #[arg(long, value_name = "N")]
+    worst_case_points: Option<u64>,
+}
+
+impl CheckArgs {
+    fn scalar_name(&self) -> &'static str {
+        scalar(self.scalar).name()
+    }
 }
 
 /// Default of `--reduce-trials`.
@@ -151,6 +169,8 @@ enum MethodArg {
     /// Explicit piecewise-affine solution: a point-location tree with an exact worst case, for
     /// small n.
     Explicit,
+    /// Primal-dual interior-point method (Mehrotra predictor-corrector), fixed iteration limit.
+    InteriorPoint,
 }
 
 fn main() -> ExitCode {
@@ -184,16 +204,25 @@ fn display_path(path: &Path) -> String {
     rel.to_string_lossy().replace('\\', "/")
 }
 
+fn method(arg: MethodArg) -> Method {
+    match arg {
+        MethodArg::ActiveSet => Method::ActiveSet,
+        MethodArg::Explicit => Method::Explicit,
+        MethodArg::InteriorPoint => Method::InteriorPoint,
+    }
+}
+
+fn scalar(arg: ScalarArg) -> Scalar {
+    match arg {
+        ScalarArg::F32 => Scalar::F32,
+        ScalarArg::F64 => Scalar::F64,
+    }
+}
+
 fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let mut options = Options::default()
-        .scalar(match args.scalar {
-            ScalarArg::F32 => Scalar::F32,
-            ScalarArg::F64 => Scalar::F64,
-        })
-        .method(match args.method {
-            MethodArg::ActiveSet => Method::ActiveSet,
-            MethodArg::Explicit => Method::Explicit,
-        });
+        .scalar(scalar(args.scalar))
+        .method(method(args.method));
     if let Some(name) = &args.module {
         options = options.module_name(name.clone());
     }
@@ -202,6 +231,9 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(limit) = args.max_regions {
         options = options.max_regions(limit);
+    }
+    if let Some(points) = args.worst_case_points {
+        options = options.worst_case_points(points);
     }
     let source = display_path(&args.polytope);
     let output = args.output.as_deref().map(display_path);
@@ -338,6 +370,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     if poly.dim <= 3 {
         println!("  explicit        {}", explicit_worst_case(&poly));
     }
+    print_worst_cases(args, &poly)?;
     if let Some(grid_path) = &args.forbidden {
         return verify_against(grid_path, args.plot.as_deref(), &poly, &normals, &offsets);
     }
@@ -360,6 +393,29 @@ fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
         Ok(e) => e.summary(),
         Err(e) => format!("not available: {e}"),
     }
+}
+
+/// The worst-case report of each method (or of `--method`) for `qpgen check`.
+fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result<()> {
+    let methods = match args.method {
+        Some(m) => vec![method(m)],
+        None => vec![Method::ActiveSet, Method::InteriorPoint],
+    };
+    for m in methods {
+        let mut options = Options::default().scalar(scalar(args.scalar)).method(m);
+        if let Some(points) = args.worst_case_points {
+            options = options.worst_case_points(points);
+        }
+        let report = qpgen::worst_case(poly, &options)?;
+        for line in report.lines() {
+            println!(
+                "  worst case      {} {}: {line}",
+                m.name(),
+                args.scalar_name()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `qpgen check --forbidden GRID`: prints the verification; status 1 when it fails.

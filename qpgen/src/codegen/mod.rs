@@ -2,12 +2,14 @@
 
 mod active_set;
 mod explicit;
+mod interior_point;
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::error::Error;
 use crate::math::solver_data::{solver_data, SolverData};
+use crate::math::worst_case::WorstCase;
 use crate::options::{Method, Options, Scalar};
 use crate::validate::{CenterSource, Polytope};
 
@@ -18,31 +20,23 @@ use crate::validate::{CenterSource, Polytope};
 /// represented in the chosen scalar type.
 pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
     let module = module_name(poly, options)?;
-    let data = solver_data(
-        poly,
-        options.scalar_type(),
-        options.max_iterations_override(),
-    )
-    .map_err(Error::Options)?;
+    let data = method_data(poly, options)?;
     let (method_doc, body) = match options.method_kind() {
         Method::ActiveSet => (
             active_set::method_doc(&data, &module),
             active_set::solver(&data),
         ),
         Method::Explicit => {
-            let (normals, offsets) = crate::math::explicit::solver_rows(poly, &data);
-            let e = crate::math::explicit::build(
-                &normals,
-                &offsets,
-                data.input_limit,
-                options.max_regions_limit(),
-            )
-            .map_err(Error::Options)?;
+            let e = explicit_regions(poly, &data, options)?;
             (
                 explicit::doc(&data, &e, &module),
                 explicit::solver(&data, &e),
             )
         }
+        Method::InteriorPoint => (
+            interior_point::method_doc(&data, &module),
+            interior_point::solver(&data),
+        ),
     };
     let doc = module_doc(poly, &data, method_doc);
     let common = common_items(poly, &data);
@@ -55,6 +49,67 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
             #body
         }
     })
+}
+
+/// The constants of the solver `options` asks for (with the method's default iteration limit).
+///
+/// # Errors
+/// [`Error::Options`] when the polytope cannot be represented in the chosen scalar type.
+pub fn method_data(poly: &Polytope, options: &Options) -> Result<SolverData, Error> {
+    let limit = match options.method_kind() {
+        Method::ActiveSet | Method::Explicit => options.max_iterations_override(),
+        Method::InteriorPoint => Some(
+            options
+                .max_iterations_override()
+                .unwrap_or(crate::math::simulate::IPM_DEFAULT_ITERATIONS),
+        ),
+    };
+    solver_data(poly, options.scalar_type(), limit).map_err(Error::Options)
+}
+
+/// The worst-case report of the solver `options` asks for: its bound, and the most found by a
+/// search of `options.worst_case_points_count()` points (see [`crate::math::worst_case`]).
+///
+/// # Errors
+/// As [`generate`].
+pub fn worst_case(poly: &Polytope, options: &Options) -> Result<WorstCase, Error> {
+    let data = method_data(poly, options)?;
+    if options.method_kind() == Method::Explicit {
+        // Exact: the depth of the point-location tree, no search needed.
+        let e = explicit_regions(poly, &data, options)?;
+        return Ok(WorstCase {
+            method: Method::Explicit,
+            unit: "hyperplane tests",
+            bound: u32::try_from(e.depth).unwrap_or(u32::MAX),
+            bound_source: "MAX_ITERATIONS, the depth of the point-location tree",
+            exact: true,
+            found: None,
+            points_searched: 0,
+            not_optimal: 0,
+        });
+    }
+    Ok(crate::math::worst_case::search(
+        &data,
+        options.method_kind(),
+        options.worst_case_points_count(),
+        crate::math::worst_case::default_threads(),
+    ))
+}
+
+/// The regions and point-location tree of the explicit method.
+fn explicit_regions(
+    poly: &Polytope,
+    data: &SolverData,
+    options: &Options,
+) -> Result<crate::math::explicit::Explicit, Error> {
+    let (normals, offsets) = crate::math::explicit::solver_rows(poly, data);
+    crate::math::explicit::build(
+        &normals,
+        &offsets,
+        data.input_limit,
+        options.max_regions_limit(),
+    )
+    .map_err(Error::Options)
 }
 
 /// The module name: the option, else the polytope name made into a snake-case identifier.
