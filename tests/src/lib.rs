@@ -19,8 +19,6 @@ pub struct Committed {
     pub method: Method,
     /// Output file, relative to the workspace root.
     pub output: &'static str,
-    /// Solution method.
-    pub method: Method,
 }
 
 impl Committed {
@@ -74,7 +72,6 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F64,
         method: Method::ActiveSet,
         output: "generated/src/hull28.rs",
-        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/hull28.json",
@@ -82,7 +79,6 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F32,
         method: Method::ActiveSet,
         output: "generated/src/hull28_f32.rs",
-        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/box_cut.json",
@@ -90,7 +86,6 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F64,
         method: Method::ActiveSet,
         output: "generated/src/box_cut.rs",
-        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/arm6_velocity.json",
@@ -98,7 +93,6 @@ pub const COMMITTED: &[Committed] = &[
         scalar: Scalar::F64,
         method: Method::ActiveSet,
         output: "generated/src/arm6_velocity.rs",
-        method: Method::ActiveSet,
     },
     Committed {
         polytope: "polytopes/hull28.json",

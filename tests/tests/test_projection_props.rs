@@ -70,13 +70,16 @@ const TOL_F32: f64 = 1e-3;
 /// `TOL_REL (SCALE + |z0|)`, and a point that violates a row by `v` can be `v / sin(angle)`
 /// from the projection: so the comparison allows `max(ENUM_TOL_F64, STOP_F64 / sine)`, where
 /// `sine` is the smallest angle between rows active at the exact projection ([`smallest_sine`]). Found at a 1e-6
-/// rad ridge: 1.07e-9 (a violation of 9.6e-16, under `TOL_REL`, times 1e6).
+/// rad ridge: 1.07e-9 (a violation of 9.6e-16, under `TOL_REL`, times 1e6). The KKT check is
+/// conditioned the same way, on the rows active at the solver's output.
 const ENUM_TOL_F64: f64 = 1e-9;
-/// Backward error of the f64 stopping test: `TOL_REL` = 1e-15 of the generated f64 solvers
-/// plus the rounding of the rows (2.2e-16), with a factor of two.
-const STOP_F64: f64 = 2.5e-15;
-/// The same for f32 (`TOL_REL` = 2.5e-7, rows rounded to f32: 6e-8).
-const STOP_F32: f64 = 6.5e-7;
+/// Backward error of the f64 solvers' stopping test, relative: a row independent of the working
+/// rows stops the iteration once violated by at most `TOL_REL` = 1e-15, a row dependent on them
+/// (to `TOL_DEP`) once violated by at most `NOISE_REL` = 1.5e-14 (see the README's "Method");
+/// twice the larger.
+const STOP_F64: f64 = 3e-14;
+/// The same for f32 (`NOISE_REL` = 8e-6).
+const STOP_F32: f64 = 1.6e-5;
 /// Feasibility and dual-feasibility tolerance of the exact enumeration (relative): the data
 /// are rounded to f64 (a weakly redundant row through a vertex misses it by ~1e-16), and the
 /// double-double arithmetic adds far less than that.
@@ -336,6 +339,10 @@ impl Prepared {
 /// built from the same polytope file through the library.
 fn mirrors(case: &Case) -> [Option<AnyMirror>; VARIANTS] {
     let path = std::path::Path::new("case.json");
+    // The explicit method has no mirror: its worst case is exact, not searched.
+    if case.method == qpgen::Method::Explicit.name() {
+        return [None, None, None, None];
+    }
     let Ok(poly) = qpgen::parse_str(case.json, path).and_then(|f| qpgen::validate(&f, path)) else {
         return [None, None, None, None];
     };
@@ -973,15 +980,22 @@ fn check_query(
 
     // KKT, independent of every solver.
     let kkt = kkt_residual(&p.problem, &z0, &z, t.act * mag + allow);
+    // Conditioned on the angles between the rows active at `z`, as the comparison with the
+    // enumeration below (see [`ENUM_TOL_F64`]).
+    let active_at_z: Vec<&[f64]> = (0..p.problem.rows())
+        .filter(|&i| (dot(&p.problem.normals[i], &z) - p.problem.offsets[i]).abs() <= t.stop * mag)
+        .map(|i| &p.problem.normals[i][..])
+        .collect();
+    let kkt_tol = t.kkt.max(t.stop * smallest_sine(&active_at_z).recip());
     st.kkt_checked[si] += 1;
-    st.kkt[si].update(kkt.stationarity, mag, t.kkt * mag + allow, || {
+    st.kkt[si].update(kkt.stationarity, mag, kkt_tol * mag + allow, || {
         format!("{} y = {y:?}", variant.module)
     });
-    if kkt.stationarity > t.kkt * mag + allow {
+    if kkt.stationarity > kkt_tol * mag + allow {
         return Err(fail(format!(
             "KKT: stationarity residual {:e} > {:e} (active candidates {:?}, lambda {:?})",
             kkt.stationarity,
-            t.kkt * mag + allow,
+            kkt_tol * mag + allow,
             kkt.active,
             kkt.lambda
         )));
