@@ -46,6 +46,13 @@ const METHODS: &[Method] = &[
             (s.x, s.iterations)
         },
     },
+    Method {
+        label: "interior point (`generated::hull28_ipm`)",
+        project: |y| {
+            let s = generated::hull28_ipm::project(y);
+            (s.x, s.iterations)
+        },
+    },
 ];
 
 /// One row of the methods table.
