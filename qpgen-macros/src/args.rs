@@ -195,9 +195,11 @@ fn parse_method(value: &Expr) -> syn::Result<Method> {
         syn::Error::new(
             lit.span(),
             format!(
-                "unknown method {:?}: expected {:?}",
+                "unknown method {:?}: expected {:?}, {:?} or {:?}",
                 lit.value(),
-                Method::ActiveSet.name()
+                Method::ActiveSet.name(),
+                Method::Explicit.name(),
+                Method::InteriorPoint.name()
             ),
         )
     })

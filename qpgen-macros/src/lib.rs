@@ -19,7 +19,7 @@
 //! | --- | --- | --- | --- |
 //! | `path` | string literal: the polytope file, relative to the crate's `Cargo.toml` (`CARGO_MANIFEST_DIR`), or absolute | required | the file argument |
 //! | `scalar` | `f32` or `f64` (a type name) | `f64` | `--scalar` |
-//! | `method` | string literal: `"active-set"` | `"active-set"` | `--method` |
+//! | `method` | string literal: `"active-set"`, `"explicit"`, `"interior-point"` | `"active-set"` | `--method` |
 //! | `module` | identifier: the module name | the polytope's name | `--module` |
 //! | `max_iterations` | integer literal | `4 (m + n)`, at least 20 | `--max-iterations` |
 //!

@@ -91,7 +91,14 @@ fn expansion_builder_and_committed_file_agree() {
             manifest_dir().join(&written),
             "include_bytes! names the polytope file"
         );
-        let header = qpgen::Header { source, command };
+        // The worst-case lines of the header come from the generator's search, not from the
+        // tokens: take them from the committed file (the builder's output below checks them).
+        let report = report_lines(&committed);
+        let header = qpgen::Header {
+            source,
+            command,
+            report: &report,
+        };
         let rendered = qpgen::render(&solver, &header).unwrap();
         assert!(
             rendered == committed,
@@ -125,11 +132,22 @@ fn defaults_match_the_cli() {
         &qpgen::Options::default(),
     )
     .unwrap();
+    let report = report_lines(&cli);
     let header = qpgen::Header {
         source: "polytopes/box_cut.json",
         command: "qpgen polytopes/box_cut.json --scalar f64",
+        report: &report,
     };
     assert_eq!(qpgen::render(&solver, &header).unwrap(), cli);
+}
+
+/// The header's comment lines after the first two (the worst-case report), without `// `.
+fn report_lines(file: &str) -> Vec<String> {
+    file.lines()
+        .skip(2)
+        .map_while(|l| l.strip_prefix("// "))
+        .map(str::to_string)
+        .collect()
 }
 
 /// The messages of every error, one call each.
@@ -170,8 +188,8 @@ fn argument_errors() {
             "unknown scalar type this: expected `f32` or `f64`",
         ),
         (
-            quote!(path = "p.json", method = "interior-point"),
-            "unknown method \"interior-point\": expected \"active-set\"",
+            quote!(path = "p.json", method = "simplex"),
+            "unknown method \"simplex\": expected \"active-set\", \"explicit\" or \"interior-point\"",
         ),
         (
             quote!(path = "p.json", method = active_set),

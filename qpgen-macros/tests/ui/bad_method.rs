@@ -1,3 +1,3 @@
-qpgen_macros::projector!(path = "polytope.json", method = "interior-point");
+qpgen_macros::projector!(path = "polytope.json", method = "simplex");
 
 fn main() {}
