@@ -379,17 +379,10 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 
 /// The worst case of `--method explicit` (f64, default region limit), or why there is none.
 fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
-    let data = match qpgen::math::solver_data::solver_data(poly, Scalar::F64, None) {
-        Ok(d) => d,
-        Err(e) => return format!("not available: {e}"),
-    };
-    let (normals, offsets) = qpgen::math::explicit::solver_rows(poly, &data);
-    match qpgen::math::explicit::build(
-        &normals,
-        &offsets,
-        data.input_limit,
-        qpgen::math::explicit::DEFAULT_MAX_REGIONS,
-    ) {
+    let options = Options::default().method(Method::Explicit);
+    match qpgen::codegen::method_data(poly, &options)
+        .and_then(|data| qpgen::codegen::explicit_regions(poly, &data, &options))
+    {
         Ok(e) => e.summary(),
         Err(e) => format!("not available: {e}"),
     }

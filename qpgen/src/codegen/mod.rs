@@ -96,8 +96,12 @@ pub fn worst_case(poly: &Polytope, options: &Options) -> Result<WorstCase, Error
     ))
 }
 
-/// The regions and point-location tree of the explicit method.
-fn explicit_regions(
+/// The regions and point-location tree of the explicit method for the solver constants `data`.
+///
+/// # Errors
+/// [`Error::Options`] beyond `options`' region limit, or where the tree cannot separate the
+/// regions.
+pub fn explicit_regions(
     poly: &Polytope,
     data: &SolverData,
     options: &Options,
