@@ -16,7 +16,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::simulate::{inv_rows, pullback, IpmParams};
+use crate::math::simulate::{inv_rows, products, pullback, IpmParams};
 use crate::math::solver_data::SolverData;
 use crate::options::Scalar;
 
@@ -57,78 +57,89 @@ pub(super) fn method_doc(data: &SolverData, module: &str) -> Vec<String> {
     ]
 }
 
-/// `L D L^T` of `I + N^T diag(d) N` by rank-one updates, into `k` (`L` below the diagonal, `D`
-/// on it), as straight-line code over the columns for each row.
+/// `L D L^T` of `K = I + N^T diag(d) N` into `k` (`L` below the diagonal, `D` on it), from the
+/// entries `g` of `N^T diag(d) N` (upper triangle by rows, see `PRODUCTS`). Every exact pivot
+/// of `K` is at least 1 (`K >= I`), so a computed pivot below [`PIVOT_MIN`] is rounding and is
+/// raised to it. Straight-line code for small `n`.
 fn factor_body(n: usize) -> TokenStream {
     if n > UNROLL_MAX {
         return quote! {
-            for (row, di) in NORMALS.iter().zip(d) {
-                let mut w = *row;
-                let mut alpha = *di;
-                for j in 0..N_VARS {
-                    let p = w[j];
-                    let dj = k[j][j];
-                    let dnew = dj + alpha * p * p;
-                    let t = alpha / dnew;
-                    let beta = p * t;
-                    alpha = dj * t;
-                    k[j][j] = dnew;
-                    for r in j + 1..N_VARS {
-                        w[r] -= p * k[r][j];
-                        k[r][j] += beta * w[r];
+            let mut pair = 0usize;
+            for j in 0..N_VARS {
+                for i in j..N_VARS {
+                    if let Some(v) = g.get(pair) {
+                        k[i][j] = if i == j { 1.0 + v } else { *v };
                     }
+                    pair += 1;
+                }
+            }
+            for j in 0..N_VARS {
+                let mut dj = k[j][j];
+                for p in 0..j {
+                    dj -= k[j][p] * (k[j][p] * k[p][p]);
+                }
+                if dj < PIVOT_MIN {
+                    dj = PIVOT_MIN;
+                }
+                k[j][j] = dj;
+                let inv = 1.0 / dj;
+                for i in j + 1..N_VARS {
+                    let mut c = k[i][j];
+                    for p in 0..j {
+                        c -= k[i][p] * (k[j][p] * k[p][p]);
+                    }
+                    k[i][j] = c * inv;
                 }
             }
         };
     }
+    // Index of entry (j, i), j <= i, in the upper triangle by rows.
+    let pair_index =
+        |j: usize, i: usize| -> usize { (0..j).map(|r| n - r).sum::<usize>() + (i - j) };
     let columns = (0..n).map(|jj| {
         let j = idx(jj);
-        let rows = (jj + 1..n).map(|r| {
-            let r = idx(r);
-            quote! {
-                w[#r] -= p * k[#r][#j];
-                k[#r][#j] += beta * w[#r];
+        let gjj = idx(pair_index(jj, jj));
+        let pivot_terms = (0..jj).map(|pp| {
+            let p = idx(pp);
+            quote! { dj -= k[#j][#p] * (k[#j][#p] * k[#p][#p]); }
+        });
+        let below = (jj + 1..n).map(|ii| {
+            let i = idx(ii);
+            let gij = idx(pair_index(jj, ii));
+            let terms = (0..jj).map(|pp| {
+                let p = idx(pp);
+                quote! { c -= k[#i][#p] * (k[#j][#p] * k[#p][#p]); }
+            });
+            if jj == 0 {
+                quote! { k[#i][#j] = g[#gij] * inv; }
+            } else {
+                quote! {
+                    {
+                        let mut c = g[#gij];
+                        #(#terms)*
+                        k[#i][#j] = c * inv;
+                    }
+                }
             }
         });
-        if jj + 1 == n {
-            // The last column: only its pivot changes.
-            return quote! {
-                {
-                    let p = w[#j];
-                    k[#j][#j] += alpha * p * p;
-                }
-            };
-        }
+        let inv = if jj + 1 < n {
+            quote! { let inv = 1.0 / dj; #(#below)* }
+        } else {
+            TokenStream::new()
+        };
         quote! {
             {
-                let p = w[#j];
-                let dj = k[#j][#j];
-                let dnew = dj + alpha * p * p;
-                let t = alpha / dnew;
-                let beta = p * t;
-                alpha = dj * t;
-                k[#j][#j] = dnew;
-                #(#rows)*
+                let mut dj = 1.0 + g[#gjj];
+                #(#pivot_terms)*
+                if dj < PIVOT_MIN {
+                    dj = PIVOT_MIN;
+                }
+                k[#j][#j] = dj;
+                #inv
             }
         }
     });
-    let mutable_w = if n > 1 {
-        quote! { let mut w = *row; }
-    } else {
-        quote! { let w = *row; }
-    };
-    let mutable_alpha = if n > 1 {
-        quote! { let mut alpha = *di; }
-    } else {
-        quote! { let alpha = *di; }
-    };
-    quote! {
-        for (row, di) in NORMALS.iter().zip(d) {
-            #mutable_w
-            #mutable_alpha
-            #(#columns)*
-        }
-    }
+    quote! { #(#columns)* }
 }
 
 /// Solves `L D L^T x = b` in place: straight-line code for small `n`.
@@ -208,6 +219,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let inv_m = lit(s, crate::math::solver_data::round(s, inv_rows(data.m)));
     let pullback = lit(s, pullback(s));
     let factor = factor_body(data.n);
+    let n_pairs = data.n * (data.n + 1) / 2;
+    let products = matrix(s, &products(data));
+    let polish_tol = lit(s, data.noise_rel);
+    let polish_dual_tol = lit(s, p.polish_dual);
+    let tol_dep_sq = lit(s, data.tol_dep_sq);
     let solve = solve_body(data.n);
     let real_doc = match s {
         Scalar::F32 => "f32",
@@ -262,6 +278,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = #normals;
         /// [`NORMALS`] by columns (the products with `N` run over the rows and vectorise).
         const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = #normals_t;
+        /// Number of entries `(j, k)`, `j <= k`, of a symmetric `N_VARS x N_VARS` matrix.
+        const N_PAIRS: usize = #n_pairs;
+        /// `NORMALS[i][j] * NORMALS[i][k]` of each row `i`, for the pairs `j <= k` in the order
+        /// (0, 0), (0, 1), ..., (1, 1), ...: row `i`'s term of `N^T diag(d) N` is `d[i]` times them.
+        const PRODUCTS: [[Real; N_PAIRS]; N_CONSTRAINTS] = #products;
         /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
         const OFFSETS: [Real; N_CONSTRAINTS] = #offsets;
         /// `-OFFSETS`, the start of the row scan.
@@ -295,6 +316,16 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         const INV_M: Real = #inv_m;
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
         const PULLBACK: Real = #pullback;
+        /// Primal tolerance of the polish (scaled coordinates): every row holds and the rows of
+        /// the active set are tight to this (a few units of rounding).
+        const POLISH_TOL: Real = #polish_tol;
+        /// Dual tolerance of the polish: the multipliers are at least `-POLISH_DUAL_TOL` and
+        /// `z - q + N^T lambda` is at most this. A polished `z` is then the exact projection of
+        /// a point within about this of `q` (scaled), so it is that close to the projection.
+        const POLISH_DUAL_TOL: Real = #polish_dual_tol;
+        /// Rows whose part orthogonal to the rows already taken has a squared norm below this
+        /// are dependent on them (an angle of about `sqrt(TOL_DEP_SQ)` radians).
+        const TOL_DEP_SQ: Real = #tol_dep_sq;
 
         /// Projection solver. An interior-point method keeps nothing between calls, so this is
         /// the same as [`project`]; it exists for the same API as the other methods.
@@ -425,22 +456,23 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             largest
         }
 
-        /// Factors `I + N^T diag(d) N = L D L^T` into `k` (`L` below the diagonal, `D` on it)
-        /// by one rank-one update of the identity per row (no square roots; every update adds a
-        /// positive term, so no pivot loses accuracy to cancellation). False on NaN.
-        fn factor(d: &[Real; N_CONSTRAINTS], k: &mut [[Real; N_VARS]; N_VARS]) -> bool {
-            *k = [[0.0; N_VARS]; N_VARS];
-            for (i, row) in k.iter_mut().enumerate() {
-                if let Some(v) = row.get_mut(i) {
-                    *v = 1.0;
+        /// Factors `I + N^T diag(d) N = L D L^T` into `k` (see [`factor_pairs`]).
+        fn factor(d: &[Real; N_CONSTRAINTS], k: &mut [[Real; N_VARS]; N_VARS]) {
+            let mut g = [0.0; N_PAIRS];
+            for (products, di) in PRODUCTS.iter().zip(d) {
+                for (gp, pp) in g.iter_mut().zip(products) {
+                    *gp += pp * di;
                 }
             }
+            factor_pairs(&g, k);
+        }
+
+        /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g`
+        /// holds `G = N^T diag(d) N` by pairs (see [`PRODUCTS`]), without square roots. The
+        /// exact pivots are at least 1, so a smaller computed pivot (cancellation when `d`
+        /// spans many orders of magnitude) is raised to [`PIVOT_MIN`]. NaN gives NaN factors.
+        fn factor_pairs(g: &[Real; N_PAIRS], k: &mut [[Real; N_VARS]; N_VARS]) {
             #factor
-            let mut ok = true;
-            for (i, row) in k.iter().enumerate() {
-                ok &= row.get(i).is_some_and(|v| *v >= PIVOT_MIN);
-            }
-            ok
         }
 
         /// Solves `L D L^T x = b` in place with the factors of [`factor`].
@@ -448,120 +480,292 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             #solve
         }
 
-        /// The iterate and the scratch of the Newton steps (all in scaled coordinates).
-        struct Work {
-            /// Slacks `s = o - N z` (kept positive).
-            s: [Real; N_CONSTRAINTS],
-            /// Multipliers (kept positive).
-            l: [Real; N_CONSTRAINTS],
-            /// `1 / s`.
-            inv_s: [Real; N_CONSTRAINTS],
-            /// Primal residual `N z + s - o`.
-            r_p: [Real; N_CONSTRAINTS],
-            /// Dual residual `z - q + N^T l`.
-            r_d: [Real; N_VARS],
-            /// Complementarity target of the step.
-            rc: [Real; N_CONSTRAINTS],
-            /// Factors of the reduced Newton matrix.
-            k: [[Real; N_VARS]; N_VARS],
-            /// Step in `z`.
-            dz: [Real; N_VARS],
-            /// Step in `s`.
-            ds: [Real; N_CONSTRAINTS],
-            /// Step in `l`.
-            dl: [Real; N_CONSTRAINTS],
-        }
-
-        impl Work {
-            /// The Newton step for the complementarity target `rc`, from the reduced system
-            /// `(I + N^T diag(l / s) N) dz = -r_d - N^T ((l r_p - rc) / s)`.
-            fn direction(&mut self) {
-                let mut t = [0.0; N_CONSTRAINTS];
-                for ((((ti, li), rpi), rci), isi) in t.iter_mut().zip(&self.l).zip(&self.r_p).zip(&self.rc).zip(&self.inv_s) {
-                    *ti = (li * rpi - rci) * isi;
-                }
-                let mut dz = columns_times(&t);
-                for (v, rd) in dz.iter_mut().zip(&self.r_d) {
-                    *v = -rd - *v;
-                }
-                solve(&self.k, &mut dz);
-                self.dz = dz;
-                let ndz = rows_times(&self.dz);
-                for ((dsi, rpi), ni) in self.ds.iter_mut().zip(&self.r_p).zip(&ndz) {
-                    *dsi = -rpi - ni;
-                }
-                for ((((dli, rci), li), dsi), isi) in self.dl.iter_mut().zip(&self.rc).zip(&self.l).zip(&self.ds).zip(&self.inv_s) {
-                    *dli = -(rci + li * dsi) * isi;
-                }
+        /// Tries to finish exactly from an iterate (a crossover to the active set it points at).
+        ///
+        /// The rows with `l > s` are the guessed active set `W`. An independent subset `B` of
+        /// them (largest `l` first) defines `z`, the projection of `q` onto the intersection of
+        /// their planes, with multipliers `mu`. `z` is returned when it is a KKT point to
+        /// [`POLISH_TOL`] and [`POLISH_DUAL_TOL`]: every row holds, the rows of `B` are tight,
+        /// the multipliers are non-negative and `z - q + N^T lambda` vanishes. When `mu` has a
+        /// negative entry and other rows of `W` are tight at `z` too (a degenerate vertex, where
+        /// the multipliers are not unique), the multipliers tried are the iterate's `l` on those
+        /// rows and the rest on `B`. Failing that, the row of the most negative multiplier is
+        /// dropped and the rest tried again, at most `N_VARS` times. `None` when nothing passes.
+        #[allow(clippy::needless_range_loop, clippy::too_many_lines)]
+        fn polish(
+            q: &[Real; N_VARS],
+            o: &[Real; N_CONSTRAINTS],
+            s: &[Real; N_CONSTRAINTS],
+            l: &[Real; N_CONSTRAINTS],
+        ) -> Option<[Real; N_VARS]> {
+            let mut in_w = [false; N_CONSTRAINTS];
+            for ((u, si), li) in in_w.iter_mut().zip(s).zip(l) {
+                *u = li > si;
             }
-
-            /// Largest step (at most `limit`) that keeps `s` and `l` non-negative.
-            fn max_step(&self, limit: Real) -> Real {
-                let mut a = limit;
-                for (v, dv) in self.s.iter().zip(&self.ds).chain(self.l.iter().zip(&self.dl)) {
-                    if *dv < 0.0 {
-                        let t = -v / dv;
-                        if t < a {
-                            a = t;
+            let mut dropped = [false; N_CONSTRAINTS];
+            for _ in 0..N_VARS {
+                // `key` is `l` on the rows of `W` not yet taken, else 0; `others` is `W` less
+                // `B` and the dropped rows.
+                let mut key = [0.0; N_CONSTRAINTS];
+                let mut others = [false; N_CONSTRAINTS];
+                for ((((ki, oi), wi), di), li) in key.iter_mut().zip(&mut others).zip(&in_w).zip(&dropped).zip(l) {
+                    *oi = *wi && !*di;
+                    *ki = if *oi { *li } else { 0.0 };
+                }
+                // The rows of `B` (indices `taken`) and their offsets, an orthogonal basis `v` of
+                // their span (squared norms `dd`) and the unit lower triangular `u` with
+                // `rows[r] = sum_c u[r][c] v[c]` (Gram-Schmidt without square roots). Unused
+                // entries stay those of the identity, so the solves below run over every index.
+                let mut taken = [0usize; N_VARS];
+                let mut rows = [[0.0; N_VARS]; N_VARS];
+                let mut offsets = [0.0; N_VARS];
+                let mut v = [[0.0; N_VARS]; N_VARS];
+                let mut dd = [1.0; N_VARS];
+                let mut u = [[0.0; N_VARS]; N_VARS];
+                for (r, row) in u.iter_mut().enumerate() {
+                    if let Some(x) = row.get_mut(r) {
+                        *x = 1.0;
+                    }
+                }
+                let mut rank = 0usize;
+                while rank < N_VARS {
+                    let mut pick = None;
+                    let mut top: Real = 0.0;
+                    for (i, ki) in key.iter().enumerate() {
+                        if *ki > top {
+                            top = *ki;
+                            pick = Some(i);
+                        }
+                    }
+                    let Some(i) = pick else { break };
+                    if let Some(ki) = key.get_mut(i) {
+                        *ki = 0.0;
+                    }
+                    let (Some(row), Some(oi)) = (NORMALS.get(i), o.get(i)) else { break };
+                    let mut w = *row;
+                    let mut coef = [0.0; N_VARS];
+                    for ((cc, vc), dc) in coef.iter_mut().zip(&v).zip(&dd).take(rank) {
+                        *cc = dot(&w, vc) / dc;
+                        for (wk, vk) in w.iter_mut().zip(vc) {
+                            *wk -= *cc * vk;
+                        }
+                    }
+                    let norm = dot(&w, &w);
+                    if norm <= TOL_DEP_SQ {
+                        // Dependent on `B`: stays in `others` (it may carry a multiplier).
+                        continue;
+                    }
+                    coef[rank] = 1.0;
+                    u[rank] = coef;
+                    v[rank] = w;
+                    dd[rank] = norm;
+                    rows[rank] = *row;
+                    offsets[rank] = *oi;
+                    taken[rank] = i;
+                    if let Some(flag) = others.get_mut(i) {
+                        *flag = false;
+                    }
+                    rank += 1;
+                }
+                if rank == 0 {
+                    return None;
+                }
+                // `h = D^-1 U^-1 (rows q - offsets)`, `z = q - sum_r h_r v_r`, `mu = U^-T h`.
+                let mut h = [0.0; N_VARS];
+                for r in 0..N_VARS {
+                    let mut acc = dot(&rows[r], q) - offsets[r];
+                    for c in 0..r {
+                        acc -= u[r][c] * h[c];
+                    }
+                    h[r] = acc;
+                }
+                for r in 0..N_VARS {
+                    h[r] /= dd[r];
+                }
+                let mut z = *q;
+                for r in 0..N_VARS {
+                    for k in 0..N_VARS {
+                        z[k] -= h[r] * v[r][k];
+                    }
+                }
+                if !z.iter().all(|x| x.is_finite()) {
+                    return None;
+                }
+                let mut mu = h;
+                back_substitute(&u, &mut mu);
+                // Every row holds; `extra` = sum of `l_j a_j` over the rows of `others` tight at `z`.
+                let mut extra = [0.0; N_VARS];
+                let mut degenerate = false;
+                for (((row, oi), wi), li) in NORMALS.iter().zip(o).zip(&others).zip(l) {
+                    let violation = dot(row, &z) - oi;
+                    if violation > POLISH_TOL {
+                        return None;
+                    }
+                    if *wi && abs(violation) <= POLISH_TOL {
+                        degenerate = true;
+                        for k in 0..N_VARS {
+                            extra[k] += li * row[k];
                         }
                     }
                 }
-                a
+                if mu.iter().any(|m| *m < -POLISH_DUAL_TOL) {
+                    let mut carried = mu;
+                    if degenerate {
+                        // `mu - U^-T D^-1 V extra`: the multipliers of `B` once `extra` is carried.
+                        let mut e = [0.0; N_VARS];
+                        for ((er, vr), dr) in e.iter_mut().zip(&v).zip(&dd).take(rank) {
+                            *er = dot(vr, &extra) / dr;
+                        }
+                        back_substitute(&u, &mut e);
+                        for r in 0..N_VARS {
+                            carried[r] -= e[r];
+                        }
+                    }
+                    if !degenerate || carried.iter().any(|m| *m < -POLISH_DUAL_TOL) {
+                        // Drop the row of the most negative multiplier and try again.
+                        let mut worst = 0;
+                        let mut lowest = mu[0];
+                        for (r, m) in mu.iter().enumerate().take(rank).skip(1) {
+                            if *m < lowest {
+                                lowest = *m;
+                                worst = r;
+                            }
+                        }
+                        if let Some(flag) = taken.get(worst).and_then(|t| dropped.get_mut(*t)) {
+                            *flag = true;
+                        }
+                        continue;
+                    }
+                    mu = carried;
+                } else {
+                    extra = [0.0; N_VARS];
+                }
+                // Tight rows of `B` and stationarity.
+                let mut station = extra;
+                for r in 0..N_VARS {
+                    if abs(dot(&rows[r], &z) - offsets[r]) > POLISH_TOL {
+                        return None;
+                    }
+                    for k in 0..N_VARS {
+                        station[k] += mu[r] * rows[r][k];
+                    }
+                }
+                for k in 0..N_VARS {
+                    if abs(z[k] - q[k] + station[k]) > POLISH_DUAL_TOL {
+                        return None;
+                    }
+                }
+                return Some(z);
+            }
+            None
+        }
+
+        /// `x = U^-T x` for the unit lower triangular `u` of [`polish`].
+        #[allow(clippy::needless_range_loop)]
+        fn back_substitute(u: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
+            for r in (0..N_VARS).rev() {
+                let mut acc = x[r];
+                for c in r + 1..N_VARS {
+                    acc -= u[c][r] * x[c];
+                }
+                x[r] = acc;
+            }
+        }
+
+        /// Largest step `a <= limit` with `v + a dv >= 0` for both pairs (`v > 0`): `v + a dv < 0`
+        /// means `dv < 0` and a shorter step `-v / dv`, so only the rows that limit the step
+        /// divide.
+        fn max_step(
+            limit: Real,
+            s: &[Real; N_CONSTRAINTS],
+            ds: &[Real; N_CONSTRAINTS],
+            l: &[Real; N_CONSTRAINTS],
+            dl: &[Real; N_CONSTRAINTS],
+        ) -> Real {
+            let mut a = limit;
+            for (v, dv) in s.iter().zip(ds) {
+                if v + a * dv < 0.0 {
+                    a = -v / dv;
+                }
+            }
+            for (v, dv) in l.iter().zip(dl) {
+                if v + a * dv < 0.0 {
+                    a = -v / dv;
+                }
+            }
+            a
+        }
+
+        /// The steps `ds = -r_p - N dz` and `dl = -(rc + l ds) / s` of one Newton direction,
+        /// with `rc` given as `l + (rc - s l) / s`'s parts: `dl = -l - d ds - c`, where `c` is
+        /// `(rc - s l) / s` (zero for the predictor).
+        fn steps(
+            dz: &[Real; N_VARS],
+            r_p: &[Real; N_CONSTRAINTS],
+            l: &[Real; N_CONSTRAINTS],
+            d: &[Real; N_CONSTRAINTS],
+            c: &[Real; N_CONSTRAINTS],
+            ds: &mut [Real; N_CONSTRAINTS],
+            dl: &mut [Real; N_CONSTRAINTS],
+        ) {
+            for ((((((row, rpi), li), di), ci), dsi), dli) in NORMALS
+                .iter()
+                .zip(r_p)
+                .zip(l)
+                .zip(d)
+                .zip(c)
+                .zip(ds.iter_mut())
+                .zip(dl.iter_mut())
+            {
+                *dsi = -rpi - dot(row, dz);
+                *dli = -li - di * *dsi - ci;
             }
         }
 
         /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
-        /// `N z + s = o`, `s >= 0`. Returns the status, the Newton steps taken and `z`: the last iterate when it stops, else the one closest to the stopping rule.
+        /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step. Returns
+        /// the status, the Newton steps taken and `z`: the polished point or the last iterate
+        /// when it stops, else the iterate closest to the stopping rule.
+        #[allow(clippy::too_many_lines)]
         fn interior_point(q: &[Real; N_VARS], o: &[Real; N_CONSTRAINTS]) -> (Status, u32, [Real; N_VARS]) {
-            let mut w = Work {
-                s: [0.0; N_CONSTRAINTS],
-                l: [0.0; N_CONSTRAINTS],
-                inv_s: [0.0; N_CONSTRAINTS],
-                r_p: [0.0; N_CONSTRAINTS],
-                r_d: [0.0; N_VARS],
-                rc: [0.0; N_CONSTRAINTS],
-                k: [[0.0; N_VARS]; N_VARS],
-                dz: [0.0; N_VARS],
-                ds: [0.0; N_CONSTRAINTS],
-                dl: [0.0; N_CONSTRAINTS],
-            };
+            let mut k = [[0.0; N_VARS]; N_VARS];
+            let mut s = [0.0; N_CONSTRAINTS];
+            let mut l = [0.0; N_CONSTRAINTS];
             // Start: the least-squares point of |z - q|^2 + |N z - o|^2, then slacks and
             // multipliers shifted to be positive and balanced (Mehrotra's heuristic).
-            if !factor(&[1.0; N_CONSTRAINTS], &mut w.k) {
-                return (Status::NumericalError, 0, [0.0; N_VARS]);
-            }
+            factor(&[1.0; N_CONSTRAINTS], &mut k);
             let mut z = columns_times(o);
             for (zk, qk) in z.iter_mut().zip(q) {
                 *zk += qk;
             }
-            solve(&w.k, &mut z);
+            solve(&k, &mut z);
             let nz = rows_times(&z);
-            for ((si, oi), ni) in w.s.iter_mut().zip(o).zip(&nz) {
+            for ((si, oi), ni) in s.iter_mut().zip(o).zip(&nz) {
                 *si = oi - ni;
             }
             let mut lo = Real::INFINITY;
             let mut hi = Real::NEG_INFINITY;
-            for v in &w.s {
+            for v in &s {
                 lo = if *v < lo { *v } else { lo };
                 hi = if *v > hi { *v } else { hi };
             }
             let shift_s = if lo < 0.0 { -1.5 * lo } else { 0.0 };
             let shift_l = if hi > 0.0 { 1.5 * hi } else { 0.0 };
-            for (si, li) in w.s.iter_mut().zip(&mut w.l) {
+            for (si, li) in s.iter_mut().zip(&mut l) {
                 *li = shift_l - *si;
                 *si += shift_s;
             }
             let mut sl: Real = 0.0;
             let mut sum_s: Real = 0.0;
             let mut sum_l: Real = 0.0;
-            for (si, li) in w.s.iter().zip(&w.l) {
+            for (si, li) in s.iter().zip(&l) {
                 sl += si * li;
                 sum_s += si;
                 sum_l += li;
             }
             let grow_s = 0.5 * sl / sum_l;
             let grow_l = 0.5 * sl / sum_s;
-            for (si, li) in w.s.iter_mut().zip(&mut w.l) {
+            for (si, li) in s.iter_mut().zip(&mut l) {
                 *si += grow_s;
                 *li += grow_l;
                 if si.is_nan() || *si < FLOOR {
@@ -571,29 +775,57 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     *li = FLOOR;
                 }
             }
+            let mut r_p = [0.0; N_CONSTRAINTS];
+            let mut d = [0.0; N_CONSTRAINTS];
+            let mut inv_s = [0.0; N_CONSTRAINTS];
+            let mut c;
+            let mut ds = [0.0; N_CONSTRAINTS];
+            let mut dl = [0.0; N_CONSTRAINTS];
             let mut iterations: u32 = 0;
             // The iterate closest to the stopping rule, returned when the iterations fail.
             let mut best = Real::INFINITY;
             let mut best_z = z;
             loop {
-                // Residuals r_d = z - q + N^T l and r_p = N z + s - o, and the gap s . l.
-                w.r_d = columns_times(&w.l);
-                for ((rd, zk), qk) in w.r_d.iter_mut().zip(&z).zip(q) {
-                    *rd += zk - qk;
+                if let Some(exact) = polish(q, o, &s, &l) {
+                    return (Status::Solved, iterations, exact);
                 }
-                let nz = rows_times(&z);
-                for (((rp, ni), si), oi) in w.r_p.iter_mut().zip(&nz).zip(&w.s).zip(o) {
-                    *rp = ni + si - oi;
-                }
+                // One pass over the rows: r_p = N z + s - o, the gap s . l, N^T l, d = l / s,
+                // the entries of N^T diag(d) N and N^T t for the predictor's t = d r_p - l.
                 let mut gap: Real = 0.0;
                 let mut res_p: Real = 0.0;
-                let mut res_d: Real = 0.0;
-                for ((si, li), rp) in w.s.iter().zip(&w.l).zip(&w.r_p) {
+                let mut nl = [0.0; N_VARS];
+                let mut nt = [0.0; N_VARS];
+                let mut g = [0.0; N_PAIRS];
+                for (((((((row, products), si), li), oi), rpi), di), isi) in NORMALS
+                    .iter()
+                    .zip(&PRODUCTS)
+                    .zip(&s)
+                    .zip(&l)
+                    .zip(o)
+                    .zip(&mut r_p)
+                    .zip(&mut d)
+                    .zip(&mut inv_s)
+                {
+                    *rpi = dot(row, &z) + si - oi;
                     gap += si * li;
-                    res_p = res_p.max(abs(*rp));
+                    res_p = res_p.max(abs(*rpi));
+                    *isi = 1.0 / si;
+                    *di = li * *isi;
+                    let t = *di * *rpi - li;
+                    for ((nlk, ntk), a) in nl.iter_mut().zip(&mut nt).zip(row) {
+                        *nlk += a * li;
+                        *ntk += a * t;
+                    }
+                    for (gp, pp) in g.iter_mut().zip(products) {
+                        *gp += pp * *di;
+                    }
                 }
-                for v in &w.r_d {
-                    res_d = res_d.max(abs(*v));
+                // r_d = z - q + N^T l.
+                let mut r_d = [0.0; N_VARS];
+                let mut res_d: Real = 0.0;
+                for (((rd, zk), qk), nlk) in r_d.iter_mut().zip(&z).zip(q).zip(&nl) {
+                    *rd = zk - qk + nlk;
+                    res_d = res_d.max(abs(*rd));
                 }
                 if res_p <= TOL_PRIMAL && res_d <= TOL_DUAL && gap <= TOL_GAP {
                     return (Status::Solved, iterations, z);
@@ -607,41 +839,45 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     return (Status::MaxIterations, iterations, best_z);
                 }
                 iterations += 1;
-                let mut d = [0.0; N_CONSTRAINTS];
-                for (((isi, di), si), li) in w.inv_s.iter_mut().zip(&mut d).zip(&w.s).zip(&w.l) {
-                    *isi = 1.0 / si;
-                    *di = li * *isi;
-                }
-                if !factor(&d, &mut w.k) {
-                    return (Status::NumericalError, iterations, best_z);
-                }
+                factor_pairs(&g, &mut k);
                 // Predictor: the affine-scaling direction.
-                for ((rc, si), li) in w.rc.iter_mut().zip(&w.s).zip(&w.l) {
-                    *rc = si * li;
+                let mut dz = [0.0; N_VARS];
+                for ((v, rd), ntk) in dz.iter_mut().zip(&r_d).zip(&nt) {
+                    *v = -rd - ntk;
                 }
-                w.direction();
-                let a = w.max_step(1.0);
+                solve(&k, &mut dz);
+                c = [0.0; N_CONSTRAINTS];
+                steps(&dz, &r_p, &l, &d, &c, &mut ds, &mut dl);
+                let a = max_step(1.0, &s, &ds, &l, &dl);
                 let mut gap_aff: Real = 0.0;
-                for (((si, dsi), li), dli) in w.s.iter().zip(&w.ds).zip(&w.l).zip(&w.dl) {
+                for (((si, dsi), li), dli) in s.iter().zip(&ds).zip(&l).zip(&dl) {
                     gap_aff += (si + a * dsi) * (li + a * dli);
                 }
                 let mu = gap * INV_M;
                 let ratio = gap_aff / gap;
                 let sigma = ratio * ratio * ratio;
-                // Corrector: centring plus the second-order term.
+                // Corrector: centring plus the second-order term, c = (ds dl - sigma mu) / s.
                 let target = sigma * mu;
-                for ((((rc, si), li), dsi), dli) in w.rc.iter_mut().zip(&w.s).zip(&w.l).zip(&w.ds).zip(&w.dl) {
-                    *rc = si * li + dsi * dli - target;
+                let mut nc = [0.0; N_VARS];
+                for ((((row, ci), dsi), dli), isi) in NORMALS.iter().zip(&mut c).zip(&ds).zip(&dl).zip(&inv_s) {
+                    *ci = (dsi * dli - target) * isi;
+                    for (nck, a) in nc.iter_mut().zip(row) {
+                        *nck += a * *ci;
+                    }
                 }
-                w.direction();
-                let a = ETA * w.max_step(STEP_LIMIT);
+                for ((v, rd), (ntk, nck)) in dz.iter_mut().zip(&r_d).zip(nt.iter().zip(&nc)) {
+                    *v = -rd - (ntk - nck);
+                }
+                solve(&k, &mut dz);
+                steps(&dz, &r_p, &l, &d, &c, &mut ds, &mut dl);
+                let a = ETA * max_step(STEP_LIMIT, &s, &ds, &l, &dl);
                 let step = if a < 1.0 { a } else { 1.0 };
-                if !w.dz.iter().all(|v| v.is_finite()) {
+                if !dz.iter().all(|v| v.is_finite()) {
                     return (Status::NumericalError, iterations, best_z);
                 }
-                axpy(&mut z, step, &w.dz);
-                axpy(&mut w.s, step, &w.ds);
-                axpy(&mut w.l, step, &w.dl);
+                axpy(&mut z, step, &dz);
+                axpy(&mut s, step, &ds);
+                axpy(&mut l, step, &dl);
             }
         }
 

@@ -133,15 +133,19 @@ pub struct IpmParams {
     /// `1 / tol_primal`, `1 / tol_dual`, `1 / tol_gap`: the stopping-rule ratio of an iterate
     /// (at most 1 when it stops) is the largest of the three measures times these.
     pub inv_tol: [f64; 3],
+    /// Dual tolerance of the polish: multipliers at least `-polish_dual`, stationarity
+    /// residual at most `polish_dual` (a polished point is the exact projection of a point
+    /// that close to the input, in scaled coordinates).
+    pub polish_dual: f64,
 }
 
 impl IpmParams {
     /// The parameters for `scalar`, rounded to it.
     #[must_use]
     pub fn for_scalar(scalar: Scalar) -> Self {
-        let (tol_primal, tol_dual, tol_gap, eta, floor) = match scalar {
-            Scalar::F64 => (1e-13, 1e-4, 1e-18, 0.99, 1e-8),
-            Scalar::F32 => (1e-5, 1e-2, 1e-8, 0.99, 1e-4),
+        let (tol_primal, tol_dual, tol_gap, eta, floor, polish_dual) = match scalar {
+            Scalar::F64 => (1e-13, 1e-4, 1e-18, 0.99, 1e-8, 1e-10),
+            Scalar::F32 => (1e-5, 1e-2, 1e-8, 0.99, 1e-4, 1e-5),
         };
         let r = |v: f64| super::solver_data::round(scalar, v);
         IpmParams {
@@ -153,6 +157,7 @@ impl IpmParams {
             pivot_min: r(1.0),
             step_limit: r(1.0 / eta),
             inv_tol: [r(1.0 / tol_primal), r(1.0 / tol_dual), r(1.0 / tol_gap)],
+            polish_dual: r(polish_dual),
         }
     }
 }
@@ -162,6 +167,24 @@ impl IpmParams {
 #[allow(clippy::cast_precision_loss)]
 pub fn inv_rows(m: usize) -> f64 {
     1.0 / m as f64
+}
+
+/// `normals[i][j] * normals[i][k]` of each row `i`, for the pairs `j <= k` in the order (0, 0),
+/// (0, 1), ..., (1, 1), ... (the generated `PRODUCTS`, rounded to the scalar when emitted).
+#[must_use]
+pub fn products(data: &SolverData) -> Vec<Vec<f64>> {
+    data.normals
+        .iter()
+        .map(|row| {
+            let mut out = Vec::with_capacity(data.n * (data.n + 1) / 2);
+            for j in 0..data.n {
+                for k in j..data.n {
+                    out.push(row[j] * row[k]);
+                }
+            }
+            out
+        })
+        .collect()
 }
 
 /// Default iteration limit of the interior-point method.
@@ -183,6 +206,7 @@ pub struct Mirror<R: Float> {
     m: usize,
     normals: Vec<Vec<R>>,
     normals_t: Vec<Vec<R>>,
+    products: Vec<Vec<R>>,
     offsets: Vec<R>,
     neg_offsets: Vec<R>,
     center: Vec<R>,
@@ -199,46 +223,6 @@ pub struct Mirror<R: Float> {
     ipm: IpmParamsIn<R>,
 }
 
-/// Scratch vectors of the interior-point mirror.
-struct Work<R> {
-    s: Vec<R>,
-    l: Vec<R>,
-    d: Vec<R>,
-    inv_s: Vec<R>,
-    nz: Vec<R>,
-    r_p: Vec<R>,
-    r_d: Vec<R>,
-    rc: Vec<R>,
-    t: Vec<R>,
-    dz: Vec<R>,
-    ds: Vec<R>,
-    dl: Vec<R>,
-    f: Vec<R>,
-    wk: Vec<R>,
-}
-
-impl<R: Float> Work<R> {
-    fn new(n: usize, m: usize) -> Self {
-        let v = |k: usize| vec![R::ZERO; k];
-        Work {
-            s: v(m),
-            l: v(m),
-            d: v(m),
-            inv_s: v(m),
-            nz: v(m),
-            r_p: v(m),
-            r_d: v(n),
-            rc: v(m),
-            t: v(m),
-            dz: v(n),
-            ds: v(m),
-            dl: v(m),
-            f: v(n * n),
-            wk: v(n),
-        }
-    }
-}
-
 #[derive(Clone, Copy, Debug)]
 struct IpmParamsIn<R> {
     tol_primal: R,
@@ -249,6 +233,7 @@ struct IpmParamsIn<R> {
     pivot_min: R,
     step_limit: R,
     inv_tol: [R; 3],
+    polish_dual: R,
 }
 
 fn conv<R: Float>(v: &[f64]) -> Vec<R> {
@@ -406,6 +391,7 @@ impl<R: Float> Mirror<R> {
             m: data.m,
             normals: data.normals.iter().map(|r| conv(r)).collect(),
             normals_t: columns.iter().map(|r| conv(r)).collect(),
+            products: products(data).iter().map(|r| conv(r)).collect(),
             offsets: conv(&data.offsets),
             neg_offsets: conv(&neg),
             center: conv(&data.center),
@@ -428,6 +414,7 @@ impl<R: Float> Mirror<R> {
                 pivot_min: R::from_f64(ipm.pivot_min),
                 step_limit: R::from_f64(ipm.step_limit),
                 inv_tol: ipm.inv_tol.map(R::from_f64),
+                polish_dual: R::from_f64(ipm.polish_dual),
             },
         }
     }
@@ -691,42 +678,45 @@ impl<R: Float> Mirror<R> {
         }
     }
 
-    /// Factors `I + N^T diag(d) N` as `L D L^T` into `k` (row-major `n x n`: `L` below the
-    /// diagonal, `D` on it), by one rank-one update of `I` per row (Gill, Golub, Murray and
-    /// Saunders' method C1). Every update adds a positive term, so the pivots never lose
-    /// accuracy to cancellation (forming the matrix first would: `d` spans many orders of
-    /// magnitude near the solution). False on NaN.
-    fn factor(&self, d: &[R], k: &mut [R], w: &mut [R]) -> bool {
-        let n = self.n;
-        for i in 0..n {
-            for j in 0..n {
-                k[i * n + j] = if i == j { R::ONE } else { R::ZERO };
+    /// The generated `factor`: `G = N^T diag(d) N` by pairs, then [`Self::factor_pairs`].
+    fn factor(&self, d: &[R], k: &mut [R]) {
+        let mut g = vec![R::ZERO; self.n * (self.n + 1) / 2];
+        for (products, di) in self.products.iter().zip(d) {
+            for (gp, pp) in g.iter_mut().zip(products) {
+                *gp += *pp * *di;
             }
         }
-        for (row, di) in self.normals.iter().zip(d) {
-            w.copy_from_slice(row);
-            let mut alpha = *di;
-            for j in 0..n {
-                let p = w[j];
-                let dj = k[j * n + j];
-                let dnew = dj + alpha * p * p;
-                k[j * n + j] = dnew;
-                if j + 1 == n {
-                    break;
-                }
-                let t = alpha / dnew;
-                let beta = p * t;
-                alpha = dj * t;
-                for r in j + 1..n {
-                    w[r] -= p * k[r * n + j];
-                    k[r * n + j] += beta * w[r];
-                }
-            }
-        }
-        (0..n).all(|j| k[j * n + j] >= self.ipm.pivot_min)
+        self.factor_pairs(&g, k);
     }
 
-    /// Solves `L D L^T x = b` in place with the factors of [`Self::factor`].
+    /// The generated `factor_pairs`: `I + G = L D L^T` into `k` (row-major `n x n`: `L` below
+    /// the diagonal, `D` on it), pivots raised to `pivot_min` (the exact ones are at least 1).
+    fn factor_pairs(&self, g: &[R], k: &mut [R]) {
+        let n = self.n;
+        let pair = |j: usize, i: usize| (0..j).map(|r| n - r).sum::<usize>() + (i - j);
+        for j in 0..n {
+            let mut dj = R::ONE + g[pair(j, j)];
+            for p in 0..j {
+                dj -= k[j * n + p] * (k[j * n + p] * k[p * n + p]);
+            }
+            if dj < self.ipm.pivot_min {
+                dj = self.ipm.pivot_min;
+            }
+            k[j * n + j] = dj;
+            if j + 1 < n {
+                let inv = R::ONE / dj;
+                for i in j + 1..n {
+                    let mut c = g[pair(j, i)];
+                    for p in 0..j {
+                        c -= k[i * n + p] * (k[j * n + p] * k[p * n + p]);
+                    }
+                    k[i * n + j] = c * inv;
+                }
+            }
+        }
+    }
+
+    /// Solves `L D L^T x = b` in place with the factors of [`Self::factor_pairs`].
     fn solve(&self, f: &[R], x: &mut [R]) {
         let n = self.n;
         for i in 0..n {
@@ -748,58 +738,189 @@ impl<R: Float> Mirror<R> {
         }
     }
 
-    /// One Newton direction for the complementarity target `rc` (see the generated
-    /// `direction`).
-    fn direction(&self, w: &mut Work<R>) {
-        for ((((ti, li), rpi), rci), isi) in
-            w.t.iter_mut()
-                .zip(&w.l)
-                .zip(&w.r_p)
-                .zip(&w.rc)
-                .zip(&w.inv_s)
-        {
-            *ti = (*li * *rpi - *rci) * *isi;
+    /// The generated `polish`: the KKT point of the active set the iterate points at, when it
+    /// passes the checks (see `codegen/interior_point.rs`).
+    #[allow(clippy::many_single_char_names, clippy::too_many_lines)]
+    fn polish(&self, q: &[R], o: &[R], s: &[R], l: &[R]) -> Option<Vec<R>> {
+        let (n, m) = (self.n, self.m);
+        let tol = self.noise_rel;
+        let dual_tol = self.ipm.polish_dual;
+        let in_w: Vec<bool> = (0..m).map(|i| l[i] > s[i]).collect();
+        let mut dropped = vec![false; m];
+        for _ in 0..n {
+            let others_init: Vec<bool> = (0..m).map(|i| in_w[i] && !dropped[i]).collect();
+            let mut others = others_init.clone();
+            let mut key: Vec<R> = (0..m)
+                .map(|i| if others_init[i] { l[i] } else { R::ZERO })
+                .collect();
+            let mut taken = vec![0usize; n];
+            let mut rows = vec![vec![R::ZERO; n]; n];
+            let mut offsets = vec![R::ZERO; n];
+            let mut v = vec![vec![R::ZERO; n]; n];
+            let mut dd = vec![R::ONE; n];
+            let mut u = vec![vec![R::ZERO; n]; n];
+            for (r, row) in u.iter_mut().enumerate() {
+                row[r] = R::ONE;
+            }
+            let mut rank = 0usize;
+            while rank < n {
+                let mut pick = None;
+                let mut top = R::ZERO;
+                for (i, ki) in key.iter().enumerate() {
+                    if *ki > top {
+                        top = *ki;
+                        pick = Some(i);
+                    }
+                }
+                let Some(i) = pick else { break };
+                key[i] = R::ZERO;
+                let row = &self.normals[i];
+                let mut w = row.clone();
+                let mut coef = vec![R::ZERO; n];
+                for c in 0..rank {
+                    coef[c] = dot(&w, &v[c]) / dd[c];
+                    for k in 0..n {
+                        w[k] -= coef[c] * v[c][k];
+                    }
+                }
+                let norm = dot(&w, &w);
+                if norm <= self.tol_dep_sq {
+                    continue;
+                }
+                coef[rank] = R::ONE;
+                u[rank] = coef;
+                v[rank] = w;
+                dd[rank] = norm;
+                rows[rank].clone_from(row);
+                offsets[rank] = o[i];
+                taken[rank] = i;
+                others[i] = false;
+                rank += 1;
+            }
+            if rank == 0 {
+                return None;
+            }
+            let mut h = vec![R::ZERO; n];
+            for r in 0..n {
+                let mut acc = dot(&rows[r], q) - offsets[r];
+                for c in 0..r {
+                    acc -= u[r][c] * h[c];
+                }
+                h[r] = acc;
+            }
+            for r in 0..n {
+                h[r] = h[r] / dd[r];
+            }
+            let mut z = q.to_vec();
+            for r in 0..n {
+                for k in 0..n {
+                    z[k] -= h[r] * v[r][k];
+                }
+            }
+            if !z.iter().all(|x| x.is_finite()) {
+                return None;
+            }
+            let back_substitute = |x: &mut [R]| {
+                for r in (0..n).rev() {
+                    let mut acc = x[r];
+                    for c in r + 1..n {
+                        acc -= u[c][r] * x[c];
+                    }
+                    x[r] = acc;
+                }
+            };
+            let mut mu = h;
+            back_substitute(&mut mu);
+            let mut extra = vec![R::ZERO; n];
+            let mut degenerate = false;
+            for i in 0..m {
+                let row = &self.normals[i];
+                let violation = dot(row, &z) - o[i];
+                if violation > tol {
+                    return None;
+                }
+                if others[i] && abs(violation) <= tol {
+                    degenerate = true;
+                    for k in 0..n {
+                        extra[k] += l[i] * row[k];
+                    }
+                }
+            }
+            if mu.iter().any(|x| *x < -dual_tol) {
+                let mut carried = mu.clone();
+                if degenerate {
+                    let mut e = vec![R::ZERO; n];
+                    for r in 0..rank {
+                        e[r] = dot(&v[r], &extra) / dd[r];
+                    }
+                    back_substitute(&mut e);
+                    for r in 0..n {
+                        carried[r] -= e[r];
+                    }
+                }
+                if !degenerate || carried.iter().any(|x| *x < -dual_tol) {
+                    let mut worst = 0;
+                    let mut lowest = mu[0];
+                    for (r, x) in mu.iter().enumerate().take(rank).skip(1) {
+                        if *x < lowest {
+                            lowest = *x;
+                            worst = r;
+                        }
+                    }
+                    dropped[taken[worst]] = true;
+                    continue;
+                }
+                mu = carried;
+            } else {
+                extra.fill(R::ZERO);
+            }
+            let mut station = extra;
+            for r in 0..n {
+                if abs(dot(&rows[r], &z) - offsets[r]) > tol {
+                    return None;
+                }
+                for k in 0..n {
+                    station[k] += mu[r] * rows[r][k];
+                }
+            }
+            for k in 0..n {
+                if abs(z[k] - q[k] + station[k]) > dual_tol {
+                    return None;
+                }
+            }
+            return Some(z);
         }
-        let mut nt = std::mem::take(&mut w.dz);
-        self.columns_times(&w.t, &mut nt);
-        for k in 0..self.n {
-            nt[k] = -w.r_d[k] - nt[k];
-        }
-        self.solve(&w.f, &mut nt);
-        w.dz = nt;
-        let mut ndz = std::mem::take(&mut w.ds);
-        self.rows_times(&w.dz, &mut ndz);
-        for (v, rpi) in ndz.iter_mut().zip(&w.r_p) {
-            *v = -*rpi - *v;
-        }
-        w.ds = ndz;
-        for ((((dli, rci), li), dsi), isi) in
-            w.dl.iter_mut()
-                .zip(&w.rc)
-                .zip(&w.l)
-                .zip(&w.ds)
-                .zip(&w.inv_s)
-        {
-            *dli = -(*rci + *li * *dsi) * *isi;
-        }
+        None
     }
 
-    /// Largest step (up to `limit`) that keeps `s + a ds` and `l + a dl` non-negative.
-    fn max_step(w: &Work<R>, limit: R) -> R {
+    /// The generated `max_step`: the largest `a <= limit` with `s + a ds, l + a dl >= 0`.
+    fn max_step(limit: R, s: &[R], ds: &[R], l: &[R], dl: &[R]) -> R {
         let mut a = limit;
-        for (v, dv) in w.s.iter().zip(&w.ds).chain(w.l.iter().zip(&w.dl)) {
-            if *dv < R::ZERO {
-                let t = -*v / *dv;
-                if t < a {
-                    a = t;
-                }
+        for (v, dv) in s.iter().zip(ds) {
+            if *v + a * *dv < R::ZERO {
+                a = -*v / *dv;
+            }
+        }
+        for (v, dv) in l.iter().zip(dl) {
+            if *v + a * *dv < R::ZERO {
+                a = -*v / *dv;
             }
         }
         a
     }
 
+    /// The generated `steps`: `ds = -r_p - N dz`, `dl = -l - d ds - c`.
+    #[allow(clippy::too_many_arguments)]
+    fn steps(&self, dz: &[R], r_p: &[R], l: &[R], d: &[R], c: &[R], ds: &mut [R], dl: &mut [R]) {
+        for i in 0..self.m {
+            ds[i] = -r_p[i] - dot(&self.normals[i], dz);
+            dl[i] = -l[i] - d[i] * ds[i] - c[i];
+        }
+    }
+
     /// The primal-dual iterations on the normalised problem `min |z - q|^2 / 2`,
-    /// `N z + s = o`, `s >= 0`. Returns the status, the iterations and `z` (on failure the iterate closest to the stopping rule).
+    /// `N z + s = o`, `s >= 0`, with the polish before every step. Returns the status, the
+    /// iterations and `z` (on failure the iterate closest to the stopping rule).
     #[allow(
         clippy::many_single_char_names,
         clippy::similar_names,
@@ -810,26 +931,26 @@ impl<R: Float> Mirror<R> {
         let p = &self.ipm;
         let half = R::from_f64(0.5);
         let one_half = R::from_f64(1.5);
-        let mut w = Work::new(n, m);
+        let mut k = vec![R::ZERO; n * n];
+        let mut s = vec![R::ZERO; m];
+        let mut l = vec![R::ZERO; m];
+        let mut nz = vec![R::ZERO; m];
         // Start: the least-squares point of |z - q|^2 + |N z - o|^2, then slacks and
         // multipliers shifted to be positive and balanced (Mehrotra's heuristic).
-        w.d.iter_mut().for_each(|v| *v = R::ONE);
-        if !self.factor(&w.d, &mut w.f, &mut w.wk) {
-            return (Status::NumericalError, 0, vec![R::ZERO; n]);
-        }
+        self.factor(&vec![R::ONE; m], &mut k);
         let mut z = vec![R::ZERO; n];
         self.columns_times(o, &mut z);
-        for k in 0..n {
-            z[k] += q[k];
+        for i in 0..n {
+            z[i] += q[i];
         }
-        self.solve(&w.f, &mut z);
-        self.rows_times(&z, &mut w.nz);
+        self.solve(&k, &mut z);
+        self.rows_times(&z, &mut nz);
         for i in 0..m {
-            w.s[i] = o[i] - w.nz[i];
+            s[i] = o[i] - nz[i];
         }
         let mut lo = R::INFINITY;
         let mut hi = R::NEG_INFINITY;
-        for v in &w.s {
+        for v in &s {
             lo = if *v < lo { *v } else { lo };
             hi = if *v > hi { *v } else { hi };
         }
@@ -840,53 +961,71 @@ impl<R: Float> Mirror<R> {
         };
         let shift_l = if hi > R::ZERO { one_half * hi } else { R::ZERO };
         for i in 0..m {
-            w.l[i] = shift_l - w.s[i];
-            w.s[i] += shift_s;
+            l[i] = shift_l - s[i];
+            s[i] += shift_s;
         }
         let mut sl = R::ZERO;
         let mut sum_s = R::ZERO;
         let mut sum_l = R::ZERO;
         for i in 0..m {
-            sl += w.s[i] * w.l[i];
-            sum_s += w.s[i];
-            sum_l += w.l[i];
+            sl += s[i] * l[i];
+            sum_s += s[i];
+            sum_l += l[i];
         }
         let grow_s = half * sl / sum_l;
         let grow_l = half * sl / sum_s;
         for i in 0..m {
-            w.s[i] += grow_s;
-            w.l[i] += grow_l;
-            if w.s[i].is_nan() || w.s[i] < p.floor {
-                w.s[i] = p.floor;
+            s[i] += grow_s;
+            l[i] += grow_l;
+            if s[i].is_nan() || s[i] < p.floor {
+                s[i] = p.floor;
             }
-            if w.l[i].is_nan() || w.l[i] < p.floor {
-                w.l[i] = p.floor;
+            if l[i].is_nan() || l[i] < p.floor {
+                l[i] = p.floor;
             }
         }
+        let pairs = n * (n + 1) / 2;
+        let mut r_p = vec![R::ZERO; m];
+        let mut d = vec![R::ZERO; m];
+        let mut inv_s = vec![R::ZERO; m];
+        let mut c = vec![R::ZERO; m];
+        let mut ds = vec![R::ZERO; m];
+        let mut dl = vec![R::ZERO; m];
         let inv_m = R::from_f64(inv_rows(m));
         let mut iterations: u32 = 0;
         // The iterate closest to the stopping rule, returned when the iterations fail.
         let mut best = R::INFINITY;
         let mut best_z = z.clone();
         loop {
-            // Residuals: r_d = z - q + N^T l, r_p = N z + s - o; the gap s . l.
-            self.columns_times(&w.l, &mut w.r_d);
-            for k in 0..n {
-                w.r_d[k] += z[k] - q[k];
-            }
-            self.rows_times(&z, &mut w.nz);
-            for (((rp, ni), si), oi) in w.r_p.iter_mut().zip(&w.nz).zip(&w.s).zip(o) {
-                *rp = *ni + *si - *oi;
+            if let Some(exact) = self.polish(q, o, &s, &l) {
+                return (Status::Solved, iterations, exact);
             }
             let mut gap = R::ZERO;
             let mut res_p = R::ZERO;
-            let mut res_d = R::ZERO;
-            for ((si, li), rp) in w.s.iter().zip(&w.l).zip(&w.r_p) {
-                gap += *si * *li;
-                res_p = res_p.max(abs(*rp));
+            let mut nl = vec![R::ZERO; n];
+            let mut nt = vec![R::ZERO; n];
+            let mut g = vec![R::ZERO; pairs];
+            for i in 0..m {
+                let row = &self.normals[i];
+                r_p[i] = dot(row, &z) + s[i] - o[i];
+                gap += s[i] * l[i];
+                res_p = res_p.max(abs(r_p[i]));
+                inv_s[i] = R::ONE / s[i];
+                d[i] = l[i] * inv_s[i];
+                let t = d[i] * r_p[i] - l[i];
+                for kk in 0..n {
+                    nl[kk] += row[kk] * l[i];
+                    nt[kk] += row[kk] * t;
+                }
+                for (gp, pp) in g.iter_mut().zip(&self.products[i]) {
+                    *gp += *pp * d[i];
+                }
             }
-            for v in &w.r_d {
-                res_d = res_d.max(abs(*v));
+            let mut r_d = vec![R::ZERO; n];
+            let mut res_d = R::ZERO;
+            for kk in 0..n {
+                r_d[kk] = z[kk] - q[kk] + nl[kk];
+                res_d = res_d.max(abs(r_d[kk]));
             }
             if res_p <= p.tol_primal && res_d <= p.tol_dual && gap <= p.tol_gap {
                 return (Status::Solved, iterations, z);
@@ -902,42 +1041,42 @@ impl<R: Float> Mirror<R> {
                 return (Status::MaxIterations, iterations, best_z);
             }
             iterations += 1;
-            for (((isi, di), si), li) in w.inv_s.iter_mut().zip(&mut w.d).zip(&w.s).zip(&w.l) {
-                *isi = R::ONE / *si;
-                *di = *li * *isi;
-            }
-            if !self.factor(&w.d, &mut w.f, &mut w.wk) {
-                return (Status::NumericalError, iterations, best_z);
-            }
+            self.factor_pairs(&g, &mut k);
             // Predictor: the affine-scaling direction.
-            for ((rc, si), li) in w.rc.iter_mut().zip(&w.s).zip(&w.l) {
-                *rc = *si * *li;
-            }
-            self.direction(&mut w);
-            let a = Self::max_step(&w, R::ONE);
+            let mut dz: Vec<R> = (0..n).map(|kk| -r_d[kk] - nt[kk]).collect();
+            self.solve(&k, &mut dz);
+            c.fill(R::ZERO);
+            self.steps(&dz, &r_p, &l, &d, &c, &mut ds, &mut dl);
+            let a = Self::max_step(R::ONE, &s, &ds, &l, &dl);
             let mut gap_aff = R::ZERO;
-            for (((si, dsi), li), dli) in w.s.iter().zip(&w.ds).zip(&w.l).zip(&w.dl) {
-                gap_aff += (*si + a * *dsi) * (*li + a * *dli);
+            for i in 0..m {
+                gap_aff += (s[i] + a * ds[i]) * (l[i] + a * dl[i]);
             }
             let mu = gap * inv_m;
             let ratio = gap_aff / gap;
             let sigma = ratio * ratio * ratio;
-            // Corrector: centring plus the second-order term.
+            // Corrector: centring plus the second-order term, c = (ds dl - sigma mu) / s.
             let target = sigma * mu;
-            for ((((rc, si), li), dsi), dli) in
-                w.rc.iter_mut().zip(&w.s).zip(&w.l).zip(&w.ds).zip(&w.dl)
-            {
-                *rc = *si * *li + *dsi * *dli - target;
+            let mut nc = vec![R::ZERO; n];
+            for i in 0..m {
+                c[i] = (ds[i] * dl[i] - target) * inv_s[i];
+                for kk in 0..n {
+                    nc[kk] += self.normals[i][kk] * c[i];
+                }
             }
-            self.direction(&mut w);
-            let a = p.eta * Self::max_step(&w, p.step_limit);
+            for kk in 0..n {
+                dz[kk] = -r_d[kk] - (nt[kk] - nc[kk]);
+            }
+            self.solve(&k, &mut dz);
+            self.steps(&dz, &r_p, &l, &d, &c, &mut ds, &mut dl);
+            let a = p.eta * Self::max_step(p.step_limit, &s, &ds, &l, &dl);
             let step = if a < R::ONE { a } else { R::ONE };
-            if !w.dz.iter().all(|v| v.is_finite()) {
+            if !dz.iter().all(|v| v.is_finite()) {
                 return (Status::NumericalError, iterations, best_z);
             }
-            axpy(&mut z, step, &w.dz);
-            axpy(&mut w.s, step, &w.ds);
-            axpy(&mut w.l, step, &w.dl);
+            axpy(&mut z, step, &dz);
+            axpy(&mut s, step, &ds);
+            axpy(&mut l, step, &dl);
         }
     }
 
