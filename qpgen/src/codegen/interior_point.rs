@@ -4,10 +4,12 @@
 //! is `min |z - z0|^2 / 2` subject to `N z + s = o`, `s >= 0`. Each call first scales the
 //! problem by `1 / (SCALE + |z0|)`, so that every quantity is at most about 1 and the stopping
 //! tolerances are absolute. The Newton system reduces to `(I + N^T diag(lambda / s) N) dz = r`,
-//! an `n x n` positive definite system, factored as `L D L^T` (no square roots) by one rank-one
-//! update of the identity per row: every update adds a positive term, so the pivots stay exact
-//! to rounding however large `lambda / s` grows. For `n <= 8` the factorisation and the
-//! triangular solves are emitted as straight-line code.
+//! an `n x n` positive definite system, formed in one pass over the rows (with the residuals and
+//! the right-hand side) and factored as `L D L^T` without square roots; its exact pivots are at
+//! least 1, so smaller computed ones (cancellation) are raised to 1. For `n <= 8` the
+//! factorisation is straight-line code. Before every step a polish (crossover) tries the active
+//! set the iterate points at and returns its KKT point when it passes the checks to a
+//! tolerance, so most calls end exact after a few steps.
 //!
 //! [`crate::math::simulate::Mirror::interior_point`] is the same algorithm in the generator:
 //! keep the two in step.
