@@ -18,7 +18,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::simulate::{inv_rows, products, pullback, IpmParams};
+use crate::math::simulate::{inv_rows, polish_max_rows, products, pullback, IpmParams};
 use crate::math::solver_data::SolverData;
 use crate::options::Scalar;
 
@@ -223,7 +223,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let factor = factor_body(data.n);
     let n_pairs = data.n * (data.n + 1) / 2;
     let products = matrix(s, &products(data));
-    let polish_tol = lit(s, data.noise_rel);
+    let polish_tol = lit(s, p.polish_primal);
+    let polish_max_rows = polish_max_rows(data.n);
     let polish_dual_tol = lit(s, p.polish_dual);
     let tol_dep_sq = lit(s, data.tol_dep_sq);
     let solve = solve_body(data.n);
@@ -319,12 +320,16 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
         const PULLBACK: Real = #pullback;
         /// Primal tolerance of the polish (scaled coordinates): every row holds and the rows of
-        /// the active set are tight to this (a few units of rounding).
+        /// the active set are tight to this (the active-set solver's noise level: a violation
+        /// `v` of a row at an angle `a` to the others moves `z` by about `v / a`).
         const POLISH_TOL: Real = #polish_tol;
         /// Dual tolerance of the polish: the multipliers are at least `-POLISH_DUAL_TOL` and
         /// `z - q + N^T lambda` is at most this. A polished `z` is then the exact projection of
         /// a point within about this of `q` (scaled), so it is that close to the projection.
         const POLISH_DUAL_TOL: Real = #polish_dual_tol;
+        /// The polish is tried only when at most this many rows have `l > s` (`3 N_VARS`:
+        /// more are an iterate far from converged, whose guess would fail).
+        const POLISH_MAX_ROWS: usize = #polish_max_rows;
         /// Rows whose part orthogonal to the rows already taken has a squared norm below this
         /// are dependent on them (an angle of about `sqrt(TOL_DEP_SQ)` radians).
         const TOL_DEP_SQ: Real = #tol_dep_sq;
@@ -484,7 +489,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
 
         /// Tries to finish exactly from an iterate (a crossover to the active set it points at).
         ///
-        /// The rows with `l > s` are the guessed active set `W`. An independent subset `B` of
+        /// `in_w` marks the guessed active set `W` (the rows with `l > s`). An independent subset `B` of
         /// them (largest `l` first) defines `z`, the projection of `q` onto the intersection of
         /// their planes, with multipliers `mu`. `z` is returned when it is a KKT point to
         /// [`POLISH_TOL`] and [`POLISH_DUAL_TOL`]: every row holds, the rows of `B` are tight,
@@ -497,26 +502,28 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         fn polish(
             q: &[Real; N_VARS],
             o: &[Real; N_CONSTRAINTS],
-            s: &[Real; N_CONSTRAINTS],
+            in_w: &[bool; N_CONSTRAINTS],
             l: &[Real; N_CONSTRAINTS],
         ) -> Option<[Real; N_VARS]> {
-            let mut in_w = [false; N_CONSTRAINTS];
-            for ((u, si), li) in in_w.iter_mut().zip(s).zip(l) {
-                *u = li > si;
-            }
-            let mut dropped = [false; N_CONSTRAINTS];
-            for _ in 0..N_VARS {
-                // `key` is `l` on the rows of `W` not yet taken, else 0; `others` is `W` less
-                // `B` and the dropped rows.
-                let mut key = [0.0; N_CONSTRAINTS];
-                let mut others = [false; N_CONSTRAINTS];
-                for ((((ki, oi), wi), di), li) in key.iter_mut().zip(&mut others).zip(&in_w).zip(&dropped).zip(l) {
-                    *oi = *wi && !*di;
-                    *ki = if *oi { *li } else { 0.0 };
+            // The rows of `W` in increasing order with their `l` (`l > s > 0` there), the
+            // first `len` entries; a dropped row's `l` is set to 0.
+            let mut base = [(0usize, 0.0); N_CONSTRAINTS];
+            let mut len = 0usize;
+            for (i, (wi, li)) in in_w.iter().zip(l).enumerate() {
+                if *wi {
+                    if let Some(entry) = base.get_mut(len) {
+                        *entry = (i, *li);
+                        len += 1;
+                    }
                 }
-                // The rows of `B` (indices `taken`) and their offsets, an orthogonal basis `v` of
-                // their span (squared norms `dd`) and the unit lower triangular `u` with
-                // `rows[r] = sum_c u[r][c] v[c]` (Gram-Schmidt without square roots). Unused
+            }
+            for _ in 0..N_VARS {
+                // `key` is `base` less the rows taken; `in_b` marks the entries of `B`.
+                let mut key = base;
+                let mut in_b = [false; N_CONSTRAINTS];
+                // The rows of `B` (entries `taken` of `base`) and their offsets, an orthogonal
+                // basis `v` of their span (squared norms `dd`) and the unit lower triangular `u`
+                // with `rows[r] = sum_c u[r][c] v[c]` (Gram-Schmidt without square roots). Unused
                 // entries stay those of the identity, so the solves below run over every index.
                 let mut taken = [0usize; N_VARS];
                 let mut rows = [[0.0; N_VARS]; N_VARS];
@@ -533,15 +540,15 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 while rank < N_VARS {
                     let mut pick = None;
                     let mut top: Real = 0.0;
-                    for (i, ki) in key.iter().enumerate() {
-                        if *ki > top {
-                            top = *ki;
-                            pick = Some(i);
+                    for (j, (i, kj)) in key.iter().take(len).enumerate() {
+                        if *kj > top {
+                            top = *kj;
+                            pick = Some((j, *i));
                         }
                     }
-                    let Some(i) = pick else { break };
-                    if let Some(ki) = key.get_mut(i) {
-                        *ki = 0.0;
+                    let Some((j, i)) = pick else { break };
+                    if let Some(entry) = key.get_mut(j) {
+                        entry.1 = 0.0;
                     }
                     let (Some(row), Some(oi)) = (NORMALS.get(i), o.get(i)) else { break };
                     let mut w = *row;
@@ -563,9 +570,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     dd[rank] = norm;
                     rows[rank] = *row;
                     offsets[rank] = *oi;
-                    taken[rank] = i;
-                    if let Some(flag) = others.get_mut(i) {
-                        *flag = false;
+                    taken[rank] = j;
+                    if let Some(flag) = in_b.get_mut(j) {
+                        *flag = true;
                     }
                     rank += 1;
                 }
@@ -593,24 +600,44 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 if !z.iter().all(|x| x.is_finite()) {
                     return None;
                 }
-                let mut mu = h;
-                back_substitute(&u, &mut mu);
-                // Every row holds; `extra` = sum of `l_j a_j` over the rows of `others` tight at `z`.
-                let mut extra = [0.0; N_VARS];
-                let mut degenerate = false;
-                for (((row, oi), wi), li) in NORMALS.iter().zip(o).zip(&others).zip(l) {
-                    let violation = dot(row, &z) - oi;
-                    if violation > POLISH_TOL {
-                        return None;
+                // One step of iterative refinement: the rows of `B` miss their offsets at `z` by
+                // rounding, amplified where they are nearly parallel.
+                let mut dh = [0.0; N_VARS];
+                for r in 0..N_VARS {
+                    let mut acc = dot(&rows[r], &z) - offsets[r];
+                    for c in 0..r {
+                        acc -= u[r][c] * dh[c];
                     }
-                    if *wi && abs(violation) <= POLISH_TOL {
-                        degenerate = true;
-                        for k in 0..N_VARS {
-                            extra[k] += li * row[k];
-                        }
+                    dh[r] = acc;
+                }
+                for r in 0..N_VARS {
+                    dh[r] /= dd[r];
+                    h[r] += dh[r];
+                }
+                for r in 0..N_VARS {
+                    for k in 0..N_VARS {
+                        z[k] -= dh[r] * v[r][k];
                     }
                 }
+                let mut mu = h;
+                back_substitute(&u, &mut mu);
+                let mut extra = [0.0; N_VARS];
                 if mu.iter().any(|m| *m < -POLISH_DUAL_TOL) {
+                    // `extra` = sum of `l_j a_j` over the rows of `W` neither in `B` nor dropped
+                    // that are tight at `z`.
+                    let mut degenerate = false;
+                    for ((i, li), inb) in base.iter().zip(&in_b).take(len) {
+                        if *li > 0.0 && !*inb {
+                            let (Some(row), Some(oi)) = (NORMALS.get(*i), o.get(*i)) else { continue };
+                            let violation = dot(row, &z) - oi;
+                            if abs(violation) <= POLISH_TOL {
+                                degenerate = true;
+                                for k in 0..N_VARS {
+                                    extra[k] += li * row[k];
+                                }
+                            }
+                        }
+                    }
                     let mut carried = mu;
                     if degenerate {
                         // `mu - U^-T D^-1 V extra`: the multipliers of `B` once `extra` is carried.
@@ -633,16 +660,19 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                                 worst = r;
                             }
                         }
-                        if let Some(flag) = taken.get(worst).and_then(|t| dropped.get_mut(*t)) {
-                            *flag = true;
+                        if let Some(entry) = taken.get(worst).and_then(|j| base.get_mut(*j)) {
+                            entry.1 = 0.0;
                         }
                         continue;
                     }
                     mu = carried;
-                } else {
-                    extra = [0.0; N_VARS];
                 }
-                // Tight rows of `B` and stationarity.
+                // Every row holds, the rows of `B` are tight, stationarity.
+                for (row, oi) in NORMALS.iter().zip(o) {
+                    if dot(row, &z) - oi > POLISH_TOL {
+                        return None;
+                    }
+                }
                 let mut station = extra;
                 for r in 0..N_VARS {
                     if abs(dot(&rows[r], &z) - offsets[r]) > POLISH_TOL {
@@ -674,9 +704,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
-        /// Largest step `a <= limit` with `v + a dv >= 0` for both pairs (`v > 0`): `v + a dv < 0`
-        /// means `dv < 0` and a shorter step `-v / dv`, so only the rows that limit the step
-        /// divide.
+        /// Largest step `a <= limit` with `s + a ds >= 0` and `l + a dl >= 0` (`s, l > 0`): the
+        /// smallest `-v / dv` over the entries with `v + limit dv < 0` (so `dv < 0`), else
+        /// `limit`. The two running minima are independent, so the divisions overlap.
         fn max_step(
             limit: Real,
             s: &[Real; N_CONSTRAINTS],
@@ -684,18 +714,19 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             l: &[Real; N_CONSTRAINTS],
             dl: &[Real; N_CONSTRAINTS],
         ) -> Real {
-            let mut a = limit;
-            for (v, dv) in s.iter().zip(ds) {
-                if v + a * dv < 0.0 {
-                    a = -v / dv;
+            let mut a_s = limit;
+            let mut a_l = limit;
+            for (((si, dsi), li), dli) in s.iter().zip(ds).zip(l).zip(dl) {
+                if si + limit * dsi < 0.0 {
+                    let t = -si / dsi;
+                    a_s = if t < a_s { t } else { a_s };
+                }
+                if li + limit * dli < 0.0 {
+                    let t = -li / dli;
+                    a_l = if t < a_l { t } else { a_l };
                 }
             }
-            for (v, dv) in l.iter().zip(dl) {
-                if v + a * dv < 0.0 {
-                    a = -v / dv;
-                }
-            }
-            a
+            if a_l < a_s { a_l } else { a_s }
         }
 
         /// The steps `ds = -r_p - N dz` and `dl = -(rc + l ds) / s` of one Newton direction,
@@ -787,9 +818,24 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             // The iterate closest to the stopping rule, returned when the iterations fail.
             let mut best = Real::INFINITY;
             let mut best_z = z;
+            // The guessed active set of the last polish that failed, when it had at most
+            // `N_VARS` rows: the same guess again gives the same point (up to rounding), so it
+            // is not tried again.
+            let mut failed = [false; N_CONSTRAINTS];
+            let mut skip_same = false;
             loop {
-                if let Some(exact) = polish(q, o, &s, &l) {
-                    return (Status::Solved, iterations, exact);
+                let mut in_w = [false; N_CONSTRAINTS];
+                let mut count = 0usize;
+                for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
+                    *wi = li > si;
+                    count += usize::from(*wi);
+                }
+                if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
+                    if let Some(exact) = polish(q, o, &in_w, &l) {
+                        return (Status::Solved, iterations, exact);
+                    }
+                    failed = in_w;
+                    skip_same = count <= N_VARS;
                 }
                 // One pass over the rows: r_p = N z + s - o, the gap s . l, N^T l, d = l / s,
                 // the entries of N^T diag(d) N and N^T t for the predictor's t = d r_p - l.

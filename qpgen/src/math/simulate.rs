@@ -137,15 +137,18 @@ pub struct IpmParams {
     /// residual at most `polish_dual` (a polished point is the exact projection of a point
     /// that close to the input, in scaled coordinates).
     pub polish_dual: f64,
+    /// Primal tolerance of the polish: every row holds and the kept rows are tight to this
+    /// (scaled coordinates; the active-set solver's noise level).
+    pub polish_primal: f64,
 }
 
 impl IpmParams {
     /// The parameters for `scalar`, rounded to it.
     #[must_use]
     pub fn for_scalar(scalar: Scalar) -> Self {
-        let (tol_primal, tol_dual, tol_gap, eta, floor, polish_dual) = match scalar {
-            Scalar::F64 => (1e-13, 1e-4, 1e-18, 0.99, 1e-8, 1e-10),
-            Scalar::F32 => (1e-5, 1e-2, 1e-8, 0.99, 1e-4, 1e-5),
+        let (tol_primal, tol_dual, tol_gap, eta, floor, polish_dual, polish_primal) = match scalar {
+            Scalar::F64 => (1e-13, 1e-4, 1e-18, 0.99, 1e-8, 1e-10, 1.5e-14),
+            Scalar::F32 => (1e-5, 1e-2, 1e-8, 0.99, 1e-4, 1e-5, 8e-6),
         };
         let r = |v: f64| super::solver_data::round(scalar, v);
         IpmParams {
@@ -158,6 +161,7 @@ impl IpmParams {
             step_limit: r(1.0 / eta),
             inv_tol: [r(1.0 / tol_primal), r(1.0 / tol_dual), r(1.0 / tol_gap)],
             polish_dual: r(polish_dual),
+            polish_primal: r(polish_primal),
         }
     }
 }
@@ -185,6 +189,13 @@ pub fn products(data: &SolverData) -> Vec<Vec<f64>> {
             out
         })
         .collect()
+}
+
+/// The interior-point polish is tried only when at most this many rows have `lambda > s`
+/// (the generated `POLISH_MAX_ROWS`): `3 n`.
+#[must_use]
+pub fn polish_max_rows(n: usize) -> usize {
+    3 * n
 }
 
 /// Default iteration limit of the interior-point method.
@@ -234,6 +245,7 @@ struct IpmParamsIn<R> {
     step_limit: R,
     inv_tol: [R; 3],
     polish_dual: R,
+    polish_primal: R,
 }
 
 fn conv<R: Float>(v: &[f64]) -> Vec<R> {
@@ -415,6 +427,7 @@ impl<R: Float> Mirror<R> {
                 step_limit: R::from_f64(ipm.step_limit),
                 inv_tol: ipm.inv_tol.map(R::from_f64),
                 polish_dual: R::from_f64(ipm.polish_dual),
+                polish_primal: R::from_f64(ipm.polish_primal),
             },
         }
     }
@@ -741,18 +754,16 @@ impl<R: Float> Mirror<R> {
     /// The generated `polish`: the KKT point of the active set the iterate points at, when it
     /// passes the checks (see `codegen/interior_point.rs`).
     #[allow(clippy::many_single_char_names, clippy::too_many_lines)]
-    fn polish(&self, q: &[R], o: &[R], s: &[R], l: &[R]) -> Option<Vec<R>> {
+    fn polish(&self, q: &[R], o: &[R], in_w: &[bool], l: &[R]) -> Option<Vec<R>> {
         let (n, m) = (self.n, self.m);
-        let tol = self.noise_rel;
+        let tol = self.ipm.polish_primal;
         let dual_tol = self.ipm.polish_dual;
-        let in_w: Vec<bool> = (0..m).map(|i| l[i] > s[i]).collect();
-        let mut dropped = vec![false; m];
+        let mut base: Vec<R> = (0..m)
+            .map(|i| if in_w[i] { l[i] } else { R::ZERO })
+            .collect();
         for _ in 0..n {
-            let others_init: Vec<bool> = (0..m).map(|i| in_w[i] && !dropped[i]).collect();
-            let mut others = others_init.clone();
-            let mut key: Vec<R> = (0..m)
-                .map(|i| if others_init[i] { l[i] } else { R::ZERO })
-                .collect();
+            let mut key = base.clone();
+            let mut others: Vec<bool> = base.iter().map(|b| *b > R::ZERO).collect();
             let mut taken = vec![0usize; n];
             let mut rows = vec![vec![R::ZERO; n]; n];
             let mut offsets = vec![R::ZERO; n];
@@ -820,6 +831,23 @@ impl<R: Float> Mirror<R> {
             if !z.iter().all(|x| x.is_finite()) {
                 return None;
             }
+            let mut dh = vec![R::ZERO; n];
+            for r in 0..n {
+                let mut acc = dot(&rows[r], &z) - offsets[r];
+                for c in 0..r {
+                    acc -= u[r][c] * dh[c];
+                }
+                dh[r] = acc;
+            }
+            for r in 0..n {
+                dh[r] = dh[r] / dd[r];
+                h[r] += dh[r];
+            }
+            for r in 0..n {
+                for k in 0..n {
+                    z[k] -= dh[r] * v[r][k];
+                }
+            }
             let back_substitute = |x: &mut [R]| {
                 for r in (0..n).rev() {
                     let mut acc = x[r];
@@ -832,21 +860,20 @@ impl<R: Float> Mirror<R> {
             let mut mu = h;
             back_substitute(&mut mu);
             let mut extra = vec![R::ZERO; n];
-            let mut degenerate = false;
-            for i in 0..m {
-                let row = &self.normals[i];
-                let violation = dot(row, &z) - o[i];
-                if violation > tol {
-                    return None;
-                }
-                if others[i] && abs(violation) <= tol {
-                    degenerate = true;
-                    for k in 0..n {
-                        extra[k] += l[i] * row[k];
+            if mu.iter().any(|x| *x < -dual_tol) {
+                let mut degenerate = false;
+                for i in 0..m {
+                    if others[i] {
+                        let row = &self.normals[i];
+                        let violation = dot(row, &z) - o[i];
+                        if abs(violation) <= tol {
+                            degenerate = true;
+                            for k in 0..n {
+                                extra[k] += l[i] * row[k];
+                            }
+                        }
                     }
                 }
-            }
-            if mu.iter().any(|x| *x < -dual_tol) {
                 let mut carried = mu.clone();
                 if degenerate {
                     let mut e = vec![R::ZERO; n];
@@ -867,12 +894,15 @@ impl<R: Float> Mirror<R> {
                             worst = r;
                         }
                     }
-                    dropped[taken[worst]] = true;
+                    base[taken[worst]] = R::ZERO;
                     continue;
                 }
                 mu = carried;
-            } else {
-                extra.fill(R::ZERO);
+            }
+            for i in 0..m {
+                if dot(&self.normals[i], &z) - o[i] > tol {
+                    return None;
+                }
             }
             let mut station = extra;
             for r in 0..n {
@@ -895,18 +925,23 @@ impl<R: Float> Mirror<R> {
 
     /// The generated `max_step`: the largest `a <= limit` with `s + a ds, l + a dl >= 0`.
     fn max_step(limit: R, s: &[R], ds: &[R], l: &[R], dl: &[R]) -> R {
-        let mut a = limit;
-        for (v, dv) in s.iter().zip(ds) {
-            if *v + a * *dv < R::ZERO {
-                a = -*v / *dv;
+        let mut a_s = limit;
+        let mut a_l = limit;
+        for i in 0..s.len() {
+            if s[i] + limit * ds[i] < R::ZERO {
+                let t = -s[i] / ds[i];
+                a_s = if t < a_s { t } else { a_s };
+            }
+            if l[i] + limit * dl[i] < R::ZERO {
+                let t = -l[i] / dl[i];
+                a_l = if t < a_l { t } else { a_l };
             }
         }
-        for (v, dv) in l.iter().zip(dl) {
-            if *v + a * *dv < R::ZERO {
-                a = -*v / *dv;
-            }
+        if a_l < a_s {
+            a_l
+        } else {
+            a_s
         }
-        a
     }
 
     /// The generated `steps`: `ds = -r_p - N dz`, `dl = -l - d ds - c`.
@@ -996,9 +1031,18 @@ impl<R: Float> Mirror<R> {
         // The iterate closest to the stopping rule, returned when the iterations fail.
         let mut best = R::INFINITY;
         let mut best_z = z.clone();
+        // The guess of the last failed polish, skipped when it comes again with at most n rows.
+        let mut failed = vec![false; m];
+        let mut skip_same = false;
         loop {
-            if let Some(exact) = self.polish(q, o, &s, &l) {
-                return (Status::Solved, iterations, exact);
+            let in_w: Vec<bool> = (0..m).map(|i| l[i] > s[i]).collect();
+            let count = in_w.iter().filter(|w| **w).count();
+            if count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
+                if let Some(exact) = self.polish(q, o, &in_w, &l) {
+                    return (Status::Solved, iterations, exact);
+                }
+                failed = in_w;
+                skip_same = count <= n;
             }
             let mut gap = R::ZERO;
             let mut res_p = R::ZERO;
