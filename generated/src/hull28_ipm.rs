@@ -590,6 +590,9 @@ pub mod hull28_ipm {
     /// `z - q + N^T lambda` is at most this. A polished `z` is then the exact projection of
     /// a point within about this of `q` (scaled), so it is that close to the projection.
     const POLISH_DUAL_TOL: Real = 1e-10f64;
+    /// When no row has `l > s`, the polish guesses the rows with `l / s` at least this
+    /// times the largest.
+    const GUESS_RATIO: Real = 0.1f64;
     /// The polish is tried only when at most this many rows have `l > s` (`3 N_VARS`:
     /// more are an iterate far from converged, whose guess would fail).
     const POLISH_MAX_ROWS: usize = 9usize;
@@ -1128,6 +1131,18 @@ pub mod hull28_ipm {
             for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
                 *wi = li > si;
                 count += usize::from(*wi);
+            }
+            if count == 0 {
+                let mut d_max: Real = 0.0;
+                for (si, li) in s.iter().zip(&l) {
+                    let d = li / si;
+                    d_max = if d > d_max { d } else { d_max };
+                }
+                let bar = GUESS_RATIO * d_max;
+                for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
+                    *wi = *li >= bar * si;
+                    count += usize::from(*wi);
+                }
             }
             if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
                 if let Some(exact) = polish(q, o, &in_w, &l) {

@@ -225,6 +225,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let products = matrix(s, &products(data));
     let polish_tol = lit(s, p.polish_primal);
     let polish_max_rows = polish_max_rows(data.n);
+    let guess_ratio = lit(s, p.guess_ratio);
     let polish_dual_tol = lit(s, p.polish_dual);
     let tol_dep_sq = lit(s, data.tol_dep_sq);
     let solve = solve_body(data.n);
@@ -327,6 +328,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         /// `z - q + N^T lambda` is at most this. A polished `z` is then the exact projection of
         /// a point within about this of `q` (scaled), so it is that close to the projection.
         const POLISH_DUAL_TOL: Real = #polish_dual_tol;
+        /// When no row has `l > s`, the polish guesses the rows with `l / s` at least this
+        /// times the largest.
+        const GUESS_RATIO: Real = #guess_ratio;
         /// The polish is tried only when at most this many rows have `l > s` (`3 N_VARS`:
         /// more are an iterate far from converged, whose guess would fail).
         const POLISH_MAX_ROWS: usize = #polish_max_rows;
@@ -829,6 +833,21 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
                     *wi = li > si;
                     count += usize::from(*wi);
+                }
+                if count == 0 {
+                    // Every multiplier is below its slack: the input is barely outside `P`, near
+                    // a face whose multipliers are all about zero. Guess the rows whose `l / s`
+                    // is within [`GUESS_RATIO`] of the largest.
+                    let mut d_max: Real = 0.0;
+                    for (si, li) in s.iter().zip(&l) {
+                        let d = li / si;
+                        d_max = if d > d_max { d } else { d_max };
+                    }
+                    let bar = GUESS_RATIO * d_max;
+                    for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
+                        *wi = *li >= bar * si;
+                        count += usize::from(*wi);
+                    }
                 }
                 if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
                     if let Some(exact) = polish(q, o, &in_w, &l) {

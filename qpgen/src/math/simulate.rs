@@ -140,6 +140,9 @@ pub struct IpmParams {
     /// Primal tolerance of the polish: every row holds and the kept rows are tight to this
     /// (scaled coordinates; the active-set solver's noise level).
     pub polish_primal: f64,
+    /// When no row has `lambda > s`, the polish guesses the rows whose `lambda / s` is at
+    /// least this times the largest.
+    pub guess_ratio: f64,
 }
 
 impl IpmParams {
@@ -162,6 +165,7 @@ impl IpmParams {
             inv_tol: [r(1.0 / tol_primal), r(1.0 / tol_dual), r(1.0 / tol_gap)],
             polish_dual: r(polish_dual),
             polish_primal: r(polish_primal),
+            guess_ratio: r(0.1),
         }
     }
 }
@@ -246,6 +250,7 @@ struct IpmParamsIn<R> {
     inv_tol: [R; 3],
     polish_dual: R,
     polish_primal: R,
+    guess_ratio: R,
 }
 
 fn conv<R: Float>(v: &[f64]) -> Vec<R> {
@@ -428,6 +433,7 @@ impl<R: Float> Mirror<R> {
                 inv_tol: ipm.inv_tol.map(R::from_f64),
                 polish_dual: R::from_f64(ipm.polish_dual),
                 polish_primal: R::from_f64(ipm.polish_primal),
+                guess_ratio: R::from_f64(ipm.guess_ratio),
             },
         }
     }
@@ -1035,8 +1041,20 @@ impl<R: Float> Mirror<R> {
         let mut failed = vec![false; m];
         let mut skip_same = false;
         loop {
-            let in_w: Vec<bool> = (0..m).map(|i| l[i] > s[i]).collect();
-            let count = in_w.iter().filter(|w| **w).count();
+            let mut in_w: Vec<bool> = (0..m).map(|i| l[i] > s[i]).collect();
+            let mut count = in_w.iter().filter(|w| **w).count();
+            if count == 0 {
+                let mut d_max = R::ZERO;
+                for i in 0..m {
+                    let d = l[i] / s[i];
+                    d_max = if d > d_max { d } else { d_max };
+                }
+                let bar = p.guess_ratio * d_max;
+                for i in 0..m {
+                    in_w[i] = l[i] >= bar * s[i];
+                }
+                count = in_w.iter().filter(|w| **w).count();
+            }
             if count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
                 if let Some(exact) = self.polish(q, o, &in_w, &l) {
                     return (Status::Solved, iterations, exact);
