@@ -488,6 +488,13 @@ pub mod hull28_ipm {
             0.0270056930121887f64,
         ],
     ];
+    /// [`factor_pairs`] of `I + N^T N`, the matrix of the starting point (computed at
+    /// generation in `Real`).
+    const START_FACTORS: [[Real; N_VARS]; N_VARS] = [
+        [9.754584025093704f64, 0.0f64, 0.0f64],
+        [0.032866958622746606f64, 9.789863779092888f64, 0.0f64],
+        [0.13432784772214906f64, 0.034567375450956485f64, 11.257305563487355f64],
+    ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833924197259023f64,
@@ -731,16 +738,6 @@ pub mod hull28_ipm {
             largest = if *v > largest { *v } else { largest };
         }
         largest
-    }
-    /// Factors `I + N^T diag(d) N = L D L^T` into `k` (see [`factor_pairs`]).
-    fn factor(d: &[Real; N_CONSTRAINTS], k: &mut [[Real; N_VARS]; N_VARS]) {
-        let mut g = [0.0; N_PAIRS];
-        for (products, di) in PRODUCTS.iter().zip(d) {
-            for (gp, pp) in g.iter_mut().zip(products) {
-                *gp += pp * di;
-            }
-        }
-        factor_pairs(&g, k);
     }
     /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g`
     /// holds `G = N^T diag(d) N` by pairs (see [`PRODUCTS`]), without square roots. The
@@ -1069,10 +1066,9 @@ pub mod hull28_ipm {
         q: &[Real; N_VARS],
         o: &[Real; N_CONSTRAINTS],
     ) -> (Status, u32, [Real; N_VARS]) {
-        let mut k = [[0.0; N_VARS]; N_VARS];
+        let mut k = START_FACTORS;
         let mut s = [0.0; N_CONSTRAINTS];
         let mut l = [0.0; N_CONSTRAINTS];
-        factor(&[1.0; N_CONSTRAINTS], &mut k);
         let mut z = columns_times(o);
         for (zk, qk) in z.iter_mut().zip(q) {
             *zk += qk;

@@ -18,7 +18,9 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::simulate::{inv_rows, polish_max_rows, products, pullback, IpmParams};
+use crate::math::simulate::{
+    inv_rows, polish_max_rows, products, pullback, start_factors, IpmParams,
+};
 use crate::math::solver_data::SolverData;
 use crate::options::Scalar;
 
@@ -223,6 +225,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let factor = factor_body(data.n);
     let n_pairs = data.n * (data.n + 1) / 2;
     let products = matrix(s, &products(data));
+    let start_factors = matrix(s, &start_factors(data));
     let polish_tol = lit(s, p.polish_primal);
     let polish_max_rows = polish_max_rows(data.n);
     let guess_ratio = lit(s, p.guess_ratio);
@@ -287,6 +290,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         /// `NORMALS[i][j] * NORMALS[i][k]` of each row `i`, for the pairs `j <= k` in the order
         /// (0, 0), (0, 1), ..., (1, 1), ...: row `i`'s term of `N^T diag(d) N` is `d[i]` times them.
         const PRODUCTS: [[Real; N_PAIRS]; N_CONSTRAINTS] = #products;
+        /// [`factor_pairs`] of `I + N^T N`, the matrix of the starting point (computed at
+        /// generation in `Real`).
+        const START_FACTORS: [[Real; N_VARS]; N_VARS] = #start_factors;
         /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
         const OFFSETS: [Real; N_CONSTRAINTS] = #offsets;
         /// `-OFFSETS`, the start of the row scan.
@@ -465,17 +471,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 largest = if *v > largest { *v } else { largest };
             }
             largest
-        }
-
-        /// Factors `I + N^T diag(d) N = L D L^T` into `k` (see [`factor_pairs`]).
-        fn factor(d: &[Real; N_CONSTRAINTS], k: &mut [[Real; N_VARS]; N_VARS]) {
-            let mut g = [0.0; N_PAIRS];
-            for (products, di) in PRODUCTS.iter().zip(d) {
-                for (gp, pp) in g.iter_mut().zip(products) {
-                    *gp += pp * di;
-                }
-            }
-            factor_pairs(&g, k);
         }
 
         /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g`
@@ -765,12 +760,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         /// when it stops, else the iterate closest to the stopping rule.
         #[allow(clippy::too_many_lines)]
         fn interior_point(q: &[Real; N_VARS], o: &[Real; N_CONSTRAINTS]) -> (Status, u32, [Real; N_VARS]) {
-            let mut k = [[0.0; N_VARS]; N_VARS];
+            let mut k = START_FACTORS;
             let mut s = [0.0; N_CONSTRAINTS];
             let mut l = [0.0; N_CONSTRAINTS];
             // Start: the least-squares point of |z - q|^2 + |N z - o|^2, then slacks and
             // multipliers shifted to be positive and balanced (Mehrotra's heuristic).
-            factor(&[1.0; N_CONSTRAINTS], &mut k);
             let mut z = columns_times(o);
             for (zk, qk) in z.iter_mut().zip(q) {
                 *zk += qk;

@@ -202,6 +202,26 @@ pub fn polish_max_rows(n: usize) -> usize {
     3 * n
 }
 
+/// The factors of `I + N^T N` (row-major `n x n`, `L` below the diagonal, `D` on it), computed
+/// in the solver's scalar exactly as the mirror (and so the generated `factor_pairs`) computes
+/// them: the generated `START_FACTORS`.
+#[must_use]
+pub fn start_factors(data: &SolverData) -> Vec<Vec<f64>> {
+    fn rows<R: Float>(data: &SolverData) -> Vec<Vec<f64>> {
+        let mirror = Mirror::<R>::new(data);
+        let n = data.n;
+        let mut k = vec![R::ZERO; n * n];
+        mirror.factor(&vec![R::ONE; data.m], &mut k);
+        k.chunks(n)
+            .map(|row| row.iter().map(|v| v.to_f64()).collect())
+            .collect()
+    }
+    match data.scalar {
+        Scalar::F32 => rows::<f32>(data),
+        Scalar::F64 => rows::<f64>(data),
+    }
+}
+
 /// Default iteration limit of the interior-point method.
 pub const IPM_DEFAULT_ITERATIONS: u32 = 50;
 
@@ -697,7 +717,8 @@ impl<R: Float> Mirror<R> {
         }
     }
 
-    /// The generated `factor`: `G = N^T diag(d) N` by pairs, then [`Self::factor_pairs`].
+    /// `I + N^T diag(d) N` by pairs, then [`Self::factor_pairs`] (the generated code has it as
+    /// the constant `START_FACTORS`, for `d = 1`).
     fn factor(&self, d: &[R], k: &mut [R]) {
         let mut g = vec![R::ZERO; self.n * (self.n + 1) / 2];
         for (products, di) in self.products.iter().zip(d) {
