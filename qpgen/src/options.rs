@@ -39,7 +39,7 @@ pub enum Method {
     ActiveSet,
     /// Explicit (piecewise-affine) solution with a point-location tree, for small `n`.
     Explicit,
-    /// Primal-dual interior-point method (Mehrotra predictor-corrector), fixed iteration limit.
+    /// Primal-dual interior-point method (Mehrotra predictor-corrector): a fixed number of Newton steps, then an active-set crossover.
     InteriorPoint,
 }
 

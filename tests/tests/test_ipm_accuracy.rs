@@ -1,10 +1,10 @@
 //! Accuracy of the interior-point method against its iteration count, on hull28 (f64).
 //!
-//! The generated solver's iteration limit is fixed at generation, so the table is computed with
+//! The generated solver's step limit is fixed at generation, so the tables are computed with
 //! the generator's mirror of the algorithm (`qpgen::math::simulate`), limited to `k` Newton
-//! steps, for `k` = 1 to the default limit; the property tests check that the mirror reproduces
-//! the generated solvers bit for bit, and this test checks it again for the committed
-//! `generated::hull28_ipm` at its own limit. The reference is the committed active-set solver
+//! steps: without the crossover (the accuracy of the steps alone) and with it (the iterations it
+//! adds). The property tests check that the mirror reproduces the generated solvers bit for
+//! bit, and this test checks it again for the committed `generated::hull28_ipm`. The reference is the committed active-set solver
 //! `generated::hull28` (exact to rounding; checked against enumeration and Clarabel by the
 //! property tests). Run with `--nocapture` to see the table.
 
@@ -17,9 +17,15 @@ use qpgen::{Method, Options};
 /// Queries of the table.
 const QUERIES: usize = if cfg!(debug_assertions) { 1500 } else { 20_000 };
 
-/// The accuracy the committed solver must reach at its own limit (relative to
+/// The accuracy the Newton steps alone must reach after [`ALONE_LIMIT`] steps (relative to
 /// `SCALE + |y - c|`), as `IPM_TOL_F64` of the property tests.
 const IPM_TOL_F64: f64 = 1e-8;
+
+/// Newton steps of the table without the crossover (the limit before the crossover existed).
+const ALONE_LIMIT: u32 = 50;
+
+/// The accuracy of every call with the crossover: the active-set solver's level.
+const EXACT_TOL_F64: f64 = 1e-12;
 
 struct SplitMix(u64);
 
@@ -105,8 +111,10 @@ fn accuracy_against_iterations_on_hull28() {
     let exact: Vec<[f64; 3]> = queries.iter().map(|y| hull28::project(y).x).collect();
     let full = mirror();
     let limit = hull28_ipm::MAX_ITERATIONS;
-    // The mirror at the committed limit is the committed solver, bit for bit.
-    for y in &queries {
+    // The mirror at the committed limit is the committed solver, bit for bit; with its
+    // crossover, every query ends exact.
+    let mut worst = 0.0f64;
+    for (y, x) in queries.iter().zip(&exact) {
         let run = full.run(Method::InteriorPoint, y).unwrap();
         let sol = hull28_ipm::project(y);
         assert_eq!(run.iterations, sol.iterations, "y = {y:?}");
@@ -120,16 +128,25 @@ fn accuracy_against_iterations_on_hull28() {
             run.x,
             sol.x
         );
+        assert_eq!(sol.status, hull28_ipm::Status::Solved, "y = {y:?}");
+        worst = worst.max(relative_error(&sol.x, x, y));
     }
+    assert!(
+        worst <= EXACT_TOL_F64,
+        "committed solver: max error {worst:e} relative to SCALE + |y - c|"
+    );
     println!(
-        "interior point on hull28 (f64), {} queries outside: max and median error relative to SCALE + |y - c| vs iteration limit",
+        "interior point on hull28 (f64), {} queries outside; errors relative to SCALE + |y - c|",
         queries.len()
     );
-    println!("| limit | Solved | max error | median error |");
+    // The Newton steps alone: the last iterate, made feasible, after k steps.
+    println!("without the crossover (last iterate after k Newton steps):");
+    println!("| k | Solved | max error | median error |");
     println!("|---:|---:|---:|---:|");
     let mut last_max = f64::INFINITY;
-    for k in 1..=limit {
-        let m = full.clone().with_max_iterations(k);
+    let mut all_solved = false;
+    for k in 1..=ALONE_LIMIT {
+        let m = full.clone().without_crossover().with_max_iterations(k);
         let mut errors = Vec::with_capacity(queries.len());
         let mut solved = 0;
         for (y, x) in queries.iter().zip(&exact) {
@@ -142,16 +159,40 @@ fn accuracy_against_iterations_on_hull28() {
         errors.sort_by(f64::total_cmp);
         let max = errors.last().copied().unwrap_or(0.0);
         let median = errors[errors.len() / 2];
-        if k <= 20 || k % 5 == 0 || k == limit {
+        if k <= 20 || k % 5 == 0 {
             println!("| {k} | {solved} | {max:.2e} | {median:.2e} |");
         }
         last_max = max;
-        if k == limit {
-            assert_eq!(solved, queries.len(), "not every query solved at the limit");
-        }
+        all_solved = solved == queries.len();
     }
+    assert!(all_solved, "the Newton steps alone did not solve every query in {ALONE_LIMIT}");
     assert!(
         last_max <= IPM_TOL_F64,
-        "max error {last_max:e} at the limit {limit}"
+        "Newton steps alone: max error {last_max:e} after {ALONE_LIMIT}"
     );
+    // With the crossover after k steps (the generated solvers' behaviour).
+    println!("with the crossover after k Newton steps (iterations = steps + crossover iterations):");
+    println!("| k | no crossover iteration | max iterations | mean iterations | max error |");
+    println!("|---:|---:|---:|---:|---:|");
+    for k in 0..=6 {
+        let m = full.clone().with_max_iterations(k);
+        let mut most = 0;
+        let mut sum = 0u64;
+        let mut by_steps = 0;
+        let mut max = 0.0f64;
+        for (y, x) in queries.iter().zip(&exact) {
+            let run = m.run(Method::InteriorPoint, y).unwrap();
+            assert_eq!(run.status, Status::Solved, "k = {k}, y = {y:?}");
+            most = most.max(run.iterations);
+            sum += u64::from(run.iterations);
+            if run.iterations <= k {
+                by_steps += 1;
+            }
+            max = max.max(relative_error(&run.x, x, y));
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let mean = sum as f64 / queries.len() as f64;
+        println!("| {k} | {by_steps} | {most} | {mean:.2} | {max:.2e} |");
+        assert!(max <= EXACT_TOL_F64, "k = {k}: max error {max:e}");
+    }
 }

@@ -50,7 +50,7 @@ struct GenerateArgs {
     /// Solution method.
     #[arg(long, value_enum, default_value_t = MethodArg::ActiveSet)]
     method: MethodArg,
-    /// Iteration limit [default: 4 (m + n), at least 20, for active-set; 50 for interior-point].
+    /// Iteration limit [default: 4 (m + n), at least 20, for active-set; for interior-point, the Newton steps before the crossover, default 2].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
     /// Explicit method: most regions (faces of the polytope) allowed; generation fails with an
@@ -169,7 +169,7 @@ enum MethodArg {
     /// Explicit piecewise-affine solution: a point-location tree with an exact worst case, for
     /// small n.
     Explicit,
-    /// Primal-dual interior-point method (Mehrotra predictor-corrector), fixed iteration limit.
+    /// Primal-dual interior-point method (Mehrotra predictor-corrector): a fixed number of Newton steps, then an active-set crossover.
     InteriorPoint,
 }
 

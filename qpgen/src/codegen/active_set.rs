@@ -109,6 +109,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         ),
     };
 
+    let shared = shared_items(&quote::format_ident!("MAX_ITERATIONS"));
     quote! {
         /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
         const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = #normals;
@@ -244,6 +245,16 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
+        #shared
+    }
+}
+
+
+/// The items the active-set solver shares with the interior-point solver's crossover: the row
+/// scan, the working set, the warm start, the dual active-set iterations (at most `limit`, the
+/// name of a `u32` constant) and `make_feasible`.
+pub(super) fn shared_items(limit: &proc_macro2::Ident) -> TokenStream {
+    quote! {
         /// The most violated row at a point (the first one on ties).
         #[derive(Clone, Copy)]
         struct Violation {
@@ -445,7 +456,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             let (tol, noise, reach_sq) = limits;
             let mut iterations: u32 = 0;
             let mut known = known;
-            while iterations < MAX_ITERATIONS {
+            while iterations < #limit {
                 let add = match known.take() {
                     Some(scan) => scan,
                     None => most_violated(z),
@@ -506,7 +517,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     if let Some(pos) = blocking {
                         ws.remove(pos);
                     }
-                    if iterations >= MAX_ITERATIONS {
+                    if iterations >= #limit {
                         return (Status::MaxIterations, iterations, None);
                     }
                 }

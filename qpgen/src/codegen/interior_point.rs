@@ -7,9 +7,12 @@
 //! an `n x n` positive definite system, formed in one pass over the rows (with the residuals and
 //! the right-hand side) and factored as `L D L^T` without square roots; its exact pivots are at
 //! least 1, so smaller computed ones (cancellation) are raised to 1. For `n <= 8` the
-//! factorisation is straight-line code. Before every step a polish (crossover) tries the active
-//! set the iterate points at and returns its KKT point when it passes the checks to a
-//! tolerance, so most calls end exact after a few steps.
+//! factorisation is straight-line code. Before every step a polish tries the active set the
+//! iterate points at and returns its KKT point when it passes the checks to a tolerance. After
+//! `MAX_ITERATIONS` steps (a few: the default is 2) the call finishes with a crossover: the
+//! active-set solver's dual iterations, warm-started from the rows with the largest
+//! multipliers. So every call ends exact, and the work per call is bounded by the steps plus
+//! the crossover's iterations.
 //!
 //! [`crate::math::simulate::Mirror::interior_point`] is the same algorithm in the generator:
 //! keep the two in step.
@@ -36,9 +39,10 @@ const UNROLL_MAX: usize = 8;
 pub(super) fn method_doc(data: &SolverData, module: &str) -> Vec<String> {
     let p = IpmParams::for_scalar(data.scalar);
     let s = data.scalar;
+    let crossover = crate::math::solver_data::active_set_iterations(data.n, data.m);
     vec![
         format!(
-            " Method: interior-point, scalar `{}`, at most {} iterations.",
+            " Method: interior-point, scalar `{}`: at most {} Newton steps, then an active-set crossover of at most {crossover} iterations.",
             data.scalar.name(),
             data.max_iterations
         ),
@@ -47,17 +51,28 @@ pub(super) fn method_doc(data: &SolverData, module: &str) -> Vec<String> {
         String::new(),
         format!(" For every input, NaN and infinities included, [`Solver::project`]({module}::Solver::project) returns a point `x`"),
         format!(" that satisfies every row within [`FEAS_TOL`]({module}::FEAS_TOL), and a [`Status`]({module}::Status). With status `Solved`"),
-        " the iterate met the stopping rule in coordinates scaled by `1 / (SCALE + |z0|)`, where `|z0|` is the max-norm distance of".into(),
+        " the result is a KKT point to a tolerance. Let `|z0|` be the max-norm distance of the input from".into(),
         format!(
-            " the input from [`SAFE_POINT`]({module}::SAFE_POINT) in solver coordinates and `SCALE` = {}: primal residual at most {},",
-            show(s, data.scale), show(s, p.tol_primal)
+            " [`SAFE_POINT`]({module}::SAFE_POINT) in solver coordinates and `SCALE` = {}. Either a polished iterate: every row holds",
+            show(s, data.scale)
         ),
         format!(
-            " dual residual at most {} and duality gap at most {}. Inputs farther than {} are first moved towards",
-            show(s, p.tol_dual), show(s, p.tol_gap), show(s, data.input_limit)
+            " and its active rows are tight to {} (SCALE + |z0|), its multipliers are at least -{} (SCALE + |z0|)",
+            show(s, p.polish_primal), show(s, p.polish_dual)
         ),
-        " the safe point to that distance. An interior-point method is accurate to a tolerance, not".into(),
-        " exact: see the worst-case and accuracy figures of the generator.".into(),
+        " and stationarity holds to the same; or an iterate that met the stopping rule in coordinates scaled by".into(),
+        format!(
+            " `1 / (SCALE + |z0|)` (primal residual at most {}, dual residual at most {}, gap at most {});",
+            show(s, p.tol_primal), show(s, p.tol_dual), show(s, p.tol_gap)
+        ),
+        format!(
+            " or the crossover's point, which violates no row by more than {} (SCALE + |z0|), as the active-set",
+            show(s, data.tol_rel)
+        ),
+        format!(
+            " solver's. Inputs farther than {} are first moved towards the safe point to that distance.",
+            show(s, data.input_limit)
+        ),
     ]
 }
 
@@ -219,7 +234,10 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let step_limit = lit(s, p.step_limit);
     let floor = lit(s, p.floor);
     let pivot_min = lit(s, p.pivot_min);
-    let inv_tol = vector(s, &p.inv_tol);
+    let tol_rel = lit(s, data.tol_rel);
+    let noise_rel = lit(s, data.noise_rel);
+    let crossover_iterations = crate::math::solver_data::active_set_iterations(data.n, data.m);
+    let shared = super::active_set::shared_items(&quote::format_ident!("CROSSOVER_ITERATIONS"));
     let inv_m = lit(s, crate::math::solver_data::round(s, inv_rows(data.m)));
     let pullback = lit(s, pullback(s));
     let factor = factor_body(data.n);
@@ -302,8 +320,17 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         pub const SCALE: Real = #scale;
         /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
         pub const INPUT_LIMIT: Real = #input_limit;
-        /// Iteration limit of one call (Newton steps).
+        /// Newton steps of one call at most; a call that has not stopped by then finishes
+        /// with the crossover.
         pub const MAX_ITERATIONS: u32 = #max_iterations;
+        /// Iteration limit of the crossover (the active-set solver's default limit).
+        pub const CROSSOVER_ITERATIONS: u32 = #crossover_iterations;
+        /// Stopping tolerance of the crossover: no row is violated by more than
+        /// `TOL_REL (SCALE + |z0|)` (the active-set solver's).
+        pub const TOL_REL: Real = #tol_rel;
+        /// Rows dependent on the crossover's working rows are treated as satisfied below this
+        /// relative violation (rounding).
+        const NOISE_REL: Real = #noise_rel;
         #[doc = #tol_doc]
         pub const TOL_PRIMAL: Real = #tol_primal;
         /// Stopping rule: dual residual `z - q + N^T lambda`, max norm (loose: near degenerate
@@ -319,9 +346,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         const FLOOR: Real = #floor;
         /// Smallest pivot of the factorisation (the exact pivots are at least 1).
         const PIVOT_MIN: Real = #pivot_min;
-        /// `1 / TOL_PRIMAL`, `1 / TOL_DUAL`, `1 / TOL_GAP`: an iterate's stopping-rule ratio
-        /// (at most 1 when it stops) is the largest of its three measures times these.
-        const INV_TOL: [Real; 3] = #inv_tol;
         /// `1 / N_CONSTRAINTS`.
         const INV_M: Real = #inv_m;
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -384,7 +408,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 }
                 norm = INPUT_LIMIT;
             }
-            if most_violated(&z0) <= 0.0 {
+            let first = most_violated(&z0);
+            if first.violation <= 0.0 {
                 return Solution { x: *y, status: Status::Inside, iterations: 0 };
             }
             // Scale the problem so that every quantity is at most about 1.
@@ -398,11 +423,26 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             for (oi, bi) in o.iter_mut().zip(&OFFSETS) {
                 *oi = bi * inv;
             }
-            let (status, iterations, mut z) = interior_point(&q, &o);
-            for v in &mut z {
-                *v *= mag;
-            }
-            let status = make_feasible(&mut z, status);
+            let (status, steps, mut z, (rows, len)) = interior_point(&q, &o);
+            let (status, iterations, last) = if status == Status::Solved {
+                for v in &mut z {
+                    *v *= mag;
+                }
+                (status, steps, None)
+            } else {
+                // Crossover: the dual active-set iterations from the rows the last iterate
+                // points at, on the unscaled problem (the active-set solver's warm start).
+                let tol = TOL_REL * mag;
+                let noise = NOISE_REL * mag;
+                let reach = 2.0 * mag;
+                let mut ws = WorkingSet::EMPTY;
+                z = z0;
+                warm_start(&mut ws, &mut z, &rows, len);
+                let known = if ws.len == 0 { Some(first) } else { None };
+                let (status, more, last) = dual_active_set(&mut ws, &mut z, (tol, noise, reach * reach), known);
+                (status, steps.saturating_add(more), last)
+            };
+            let status = make_feasible(&mut z, status, last);
             #from_solver
             Solution { x: out, status, iterations }
         }
@@ -455,22 +495,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 *o = dot_rows(column, w);
             }
             out
-        }
-
-        /// The largest row violation `normal . z - offset` (negative inside; negative
-        /// infinity when no row compares, e.g. NaN).
-        fn most_violated(z: &[Real; N_VARS]) -> Real {
-            let mut violations = NEG_OFFSETS;
-            for (column, zk) in NORMALS_T.iter().zip(z) {
-                for (v, a) in violations.iter_mut().zip(column) {
-                    *v += a * zk;
-                }
-            }
-            let mut largest = Real::NEG_INFINITY;
-            for v in &violations {
-                largest = if *v > largest { *v } else { largest };
-            }
-            largest
         }
 
         /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g`
@@ -756,10 +780,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
 
         /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
         /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step. Returns
-        /// the status, the Newton steps taken and `z`: the polished point or the last iterate
-        /// when it stops, else the iterate closest to the stopping rule.
+        /// the status, the Newton steps taken, `z` (the polished point or the iterate that met
+        /// the stopping rule, with status `Solved`) and, for the other statuses, the rows
+        /// the crossover starts from.
         #[allow(clippy::too_many_lines)]
-        fn interior_point(q: &[Real; N_VARS], o: &[Real; N_CONSTRAINTS]) -> (Status, u32, [Real; N_VARS]) {
+        fn interior_point(q: &[Real; N_VARS], o: &[Real; N_CONSTRAINTS]) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize)) {
             let mut k = START_FACTORS;
             let mut s = [0.0; N_CONSTRAINTS];
             let mut l = [0.0; N_CONSTRAINTS];
@@ -813,9 +838,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             let mut ds = [0.0; N_CONSTRAINTS];
             let mut dl = [0.0; N_CONSTRAINTS];
             let mut iterations: u32 = 0;
-            // The iterate closest to the stopping rule, returned when the iterations fail.
-            let mut best = Real::INFINITY;
-            let mut best_z = z;
             // The guessed active set of the last polish that failed, when it had at most
             // `N_VARS` rows: the same guess again gives the same point (up to rounding), so it
             // is not tried again.
@@ -843,9 +865,14 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                         count += usize::from(*wi);
                     }
                 }
+                // The last step's guess goes to the crossover, whose warm start does what the
+                // polish would.
+                if iterations >= MAX_ITERATIONS {
+                    return (Status::MaxIterations, iterations, z, crossover_rows(&in_w, &l));
+                }
                 if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
                     if let Some(exact) = polish(q, o, &in_w, &l) {
-                        return (Status::Solved, iterations, exact);
+                        return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
                     }
                     failed = in_w;
                     skip_same = count <= N_VARS;
@@ -889,15 +916,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                     res_d = res_d.max(abs(*rd));
                 }
                 if res_p <= TOL_PRIMAL && res_d <= TOL_DUAL && gap <= TOL_GAP {
-                    return (Status::Solved, iterations, z);
-                }
-                let ratio = (res_p * INV_TOL[0]).max(res_d * INV_TOL[1]).max(gap * INV_TOL[2]);
-                if ratio < best {
-                    best = ratio;
-                    best_z = z;
-                }
-                if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations, best_z);
+                    return (Status::Solved, iterations, z, ([0; N_VARS], 0));
                 }
                 iterations += 1;
                 factor_pairs(&g, &mut k);
@@ -934,7 +953,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 let a = ETA * max_step(STEP_LIMIT, &s, &ds, &l, &dl);
                 let step = if a < 1.0 { a } else { 1.0 };
                 if !dz.iter().all(|v| v.is_finite()) {
-                    return (Status::NumericalError, iterations, best_z);
+                    return (Status::NumericalError, iterations, z, crossover_rows(&in_w, &l));
                 }
                 axpy(&mut z, step, &dz);
                 axpy(&mut s, step, &ds);
@@ -942,37 +961,36 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
-        /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
-        /// back along the segment to the safe point, and replaced by the safe point when even
-        /// that fails.
-        fn make_feasible(z: &mut [Real; N_VARS], status: Status) -> Status {
-            if !z.iter().all(|v| v.is_finite()) {
-                *z = [0.0; N_VARS];
-                return Status::NumericalError;
-            }
-            if most_violated(z) <= FEAS_TOL {
-                return status;
-            }
-            let mut t: Real = 1.0;
-            for (normal, offset) in NORMALS.iter().zip(&OFFSETS) {
-                let a = dot(normal, z);
-                if a > *offset {
-                    let ratio = offset / a;
-                    if ratio < t {
-                        t = ratio;
-                    }
+        /// The rows the crossover starts from: the (at most `N_VARS`) rows of the guessed
+        /// active set `in_w` with the largest multipliers, largest first, and their number.
+        fn crossover_rows(in_w: &[bool; N_CONSTRAINTS], l: &[Real; N_CONSTRAINTS]) -> ([usize; N_VARS], usize) {
+            let mut key = [0.0; N_CONSTRAINTS];
+            for ((ki, wi), li) in key.iter_mut().zip(in_w).zip(l) {
+                if *wi {
+                    *ki = *li;
                 }
             }
-            t *= PULLBACK;
-            for v in z.iter_mut() {
-                *v *= t;
+            let mut rows = [0usize; N_VARS];
+            let mut len = 0usize;
+            for r in &mut rows {
+                let mut top: Real = 0.0;
+                let mut pick = None;
+                for (i, ki) in key.iter().enumerate() {
+                    if *ki > top {
+                        top = *ki;
+                        pick = Some(i);
+                    }
+                }
+                let Some(i) = pick else { break };
+                if let Some(ki) = key.get_mut(i) {
+                    *ki = 0.0;
+                }
+                *r = i;
+                len += 1;
             }
-            if most_violated(z) <= FEAS_TOL {
-                status
-            } else {
-                *z = [0.0; N_VARS];
-                Status::NumericalError
-            }
+            (rows, len)
         }
+
+        #shared
     }
 }

@@ -130,9 +130,6 @@ pub struct IpmParams {
     pub pivot_min: f64,
     /// `1 / eta`: a step to the boundary longer than this is cut to a full step.
     pub step_limit: f64,
-    /// `1 / tol_primal`, `1 / tol_dual`, `1 / tol_gap`: the stopping-rule ratio of an iterate
-    /// (at most 1 when it stops) is the largest of the three measures times these.
-    pub inv_tol: [f64; 3],
     /// Dual tolerance of the polish: multipliers at least `-polish_dual`, stationarity
     /// residual at most `polish_dual` (a polished point is the exact projection of a point
     /// that close to the input, in scaled coordinates).
@@ -162,7 +159,6 @@ impl IpmParams {
             floor: r(floor),
             pivot_min: r(1.0),
             step_limit: r(1.0 / eta),
-            inv_tol: [r(1.0 / tol_primal), r(1.0 / tol_dual), r(1.0 / tol_gap)],
             polish_dual: r(polish_dual),
             polish_primal: r(polish_primal),
             guess_ratio: r(0.1),
@@ -223,7 +219,7 @@ pub fn start_factors(data: &SolverData) -> Vec<Vec<f64>> {
 }
 
 /// Default iteration limit of the interior-point method.
-pub const IPM_DEFAULT_ITERATIONS: u32 = 50;
+pub const IPM_DEFAULT_ITERATIONS: u32 = 2;
 
 /// The factor by which a point is pulled back into the polytope (the generated `PULLBACK`).
 #[must_use]
@@ -254,6 +250,8 @@ pub struct Mirror<R: Float> {
     feas_tol: R,
     input_limit: R,
     max_iterations: u32,
+    /// Limit of the interior-point solver's crossover; `None` stops at the last iterate.
+    crossover_iterations: Option<u32>,
     pullback: R,
     ipm: IpmParamsIn<R>,
 }
@@ -267,7 +265,6 @@ struct IpmParamsIn<R> {
     floor: R,
     pivot_min: R,
     step_limit: R,
-    inv_tol: [R; 3],
     polish_dual: R,
     polish_primal: R,
     guess_ratio: R,
@@ -396,6 +393,29 @@ impl<R: Float> WorkingSet<R> {
         dd > tol_dep_sq && self.push(index, normal, offset, lambda, &d, dd, &h)
     }
 
+    /// The generated `solve_face`: the minimiser of `|z - z0|^2` on the rows' planes, with
+    /// the multipliers set.
+    fn solve_face(&mut self, z0: &[R]) -> Vec<R> {
+        let n = z0.len();
+        let mut q = vec![R::ZERO; n];
+        for i in 0..self.len.min(n) {
+            let mut acc = dot(&self.normal[i], z0) - self.offset[i];
+            for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
+                acc -= *mu_ij * *qj;
+            }
+            q[i] = acc;
+        }
+        for (qi, bsq) in q.iter_mut().zip(&self.basis_sq).take(self.len) {
+            *qi = *qi / *bsq;
+        }
+        self.lambda = self.back_substitute(&q);
+        let mut z = z0.to_vec();
+        for (l, normal) in self.lambda.iter().zip(&self.normal).take(self.len) {
+            axpy(&mut z, -*l, normal);
+        }
+        z
+    }
+
     fn remove(&mut self, pos: usize, tol_dep_sq: R) {
         let old = self.clone();
         self.len = if pos < old.len { pos } else { old.len };
@@ -411,6 +431,31 @@ impl<R: Float> WorkingSet<R> {
             }
         }
     }
+}
+
+/// The generated `crossover_rows`: the (at most `n`) rows of `in_w` with the largest `l`,
+/// largest first.
+fn crossover_rows<R: Float>(n: usize, in_w: &[bool], l: &[R]) -> Vec<usize> {
+    let mut key: Vec<R> = in_w
+        .iter()
+        .zip(l)
+        .map(|(w, li)| if *w { *li } else { R::ZERO })
+        .collect();
+    let mut rows = Vec::new();
+    for _ in 0..n {
+        let mut top = R::ZERO;
+        let mut pick = None;
+        for (i, ki) in key.iter().enumerate() {
+            if *ki > top {
+                top = *ki;
+                pick = Some(i);
+            }
+        }
+        let Some(i) = pick else { break };
+        key[i] = R::ZERO;
+        rows.push(i);
+    }
+    rows
 }
 
 impl<R: Float> Mirror<R> {
@@ -441,6 +486,7 @@ impl<R: Float> Mirror<R> {
             feas_tol: R::from_f64(data.feas_tol),
             input_limit: R::from_f64(data.input_limit),
             max_iterations: data.max_iterations,
+            crossover_iterations: Some(super::solver_data::active_set_iterations(data.n, data.m)),
             pullback: R::from_f64(pullback(s)),
             ipm: IpmParamsIn {
                 tol_primal: R::from_f64(ipm.tol_primal),
@@ -450,7 +496,6 @@ impl<R: Float> Mirror<R> {
                 floor: R::from_f64(ipm.floor),
                 pivot_min: R::from_f64(ipm.pivot_min),
                 step_limit: R::from_f64(ipm.step_limit),
-                inv_tol: ipm.inv_tol.map(R::from_f64),
                 polish_dual: R::from_f64(ipm.polish_dual),
                 polish_primal: R::from_f64(ipm.polish_primal),
                 guess_ratio: R::from_f64(ipm.guess_ratio),
@@ -462,6 +507,15 @@ impl<R: Float> Mirror<R> {
     #[must_use]
     pub fn with_max_iterations(mut self, limit: u32) -> Self {
         self.max_iterations = limit;
+        self
+    }
+
+    /// The same mirror with the interior-point crossover off: a call that reaches the
+    /// iteration limit returns its last iterate (made feasible), as for accuracy studies of
+    /// the iterations alone. The generated solvers always cross over.
+    #[must_use]
+    pub fn without_crossover(mut self) -> Self {
+        self.crossover_iterations = None;
         self
     }
 
@@ -597,10 +651,51 @@ impl<R: Float> Mirror<R> {
         let reach_sq = reach * reach;
         let mut ws = WorkingSet::empty(self.n);
         let mut z = z0;
-        let (status, iterations, last) =
-            self.dual_active_set(&mut ws, &mut z, (tol, noise, reach_sq), Some(first));
+        let (status, iterations, last) = self.dual_active_set(
+            &mut ws,
+            &mut z,
+            (tol, noise, reach_sq),
+            Some(first),
+            self.max_iterations,
+        );
         let status = self.make_feasible(&mut z, status, last);
         self.finish(&z, status, iterations)
+    }
+
+    /// The generated `warm_start`: `ws` is empty and `z` the unconstrained minimiser.
+    fn warm_start(&self, ws: &mut WorkingSet<R>, z: &mut Vec<R>, rows: &[usize]) {
+        let z0 = z.clone();
+        for &index in rows {
+            if let (Some(normal), Some(offset)) = (self.normals.get(index), self.offsets.get(index))
+            {
+                ws.try_add(index, normal, *offset, R::ZERO, self.tol_dep_sq);
+            }
+        }
+        for _ in 0..=self.n {
+            if ws.len == 0 {
+                return;
+            }
+            let face = ws.solve_face(&z0);
+            if !face.iter().all(|v| v.is_finite()) {
+                break;
+            }
+            let mut worst = None;
+            let mut most = R::ZERO;
+            for (i, l) in ws.lambda.iter().enumerate().take(ws.len) {
+                if *l < most {
+                    most = *l;
+                    worst = Some(i);
+                }
+            }
+            match worst {
+                Some(pos) => ws.remove(pos, self.tol_dep_sq),
+                None => {
+                    *z = face;
+                    return;
+                }
+            }
+        }
+        *ws = WorkingSet::empty(self.n);
     }
 
     #[allow(clippy::similar_names)]
@@ -610,11 +705,12 @@ impl<R: Float> Mirror<R> {
         z: &mut [R],
         limits: (R, R, R),
         known: Option<Violation<R>>,
+        limit: u32,
     ) -> (Status, u32, Option<R>) {
         let (tol, noise, reach_sq) = limits;
         let mut iterations: u32 = 0;
         let mut known = known;
-        while iterations < self.max_iterations {
+        while iterations < limit {
             let add = match known.take() {
                 Some(scan) => scan,
                 None => self.most_violated(z),
@@ -673,7 +769,7 @@ impl<R: Float> Mirror<R> {
                 if let Some(pos) = blocking {
                     ws.remove(pos, self.tol_dep_sq);
                 }
-                if iterations >= self.max_iterations {
+                if iterations >= limit {
                     return (Status::MaxIterations, iterations, None);
                 }
             }
@@ -692,11 +788,37 @@ impl<R: Float> Mirror<R> {
         let inv = R::ONE / mag;
         let q: Vec<R> = z0.iter().map(|v| *v * inv).collect();
         let o: Vec<R> = self.offsets.iter().map(|v| *v * inv).collect();
-        let (status, iterations, mut z) = self.ipm(&q, &o);
-        for v in &mut z {
-            *v *= mag;
-        }
-        let status = self.make_feasible(&mut z, status, None);
+        let (status, steps, mut z, rows) = self.ipm(&q, &o);
+        let (status, iterations, last) = match self.crossover_iterations {
+            Some(limit) if status != Status::Solved => {
+                let tol = self.tol_rel * mag;
+                let noise = self.noise_rel * mag;
+                let reach = R::from_f64(2.0) * mag;
+                let mut ws = WorkingSet::empty(self.n);
+                z.clone_from(&z0);
+                self.warm_start(&mut ws, &mut z, &rows);
+                let known = if ws.len == 0 {
+                    Some(self.most_violated(&z0))
+                } else {
+                    None
+                };
+                let (status, more, last) = self.dual_active_set(
+                    &mut ws,
+                    &mut z,
+                    (tol, noise, reach * reach),
+                    known,
+                    limit,
+                );
+                (status, steps.saturating_add(more), last)
+            }
+            _ => {
+                for v in &mut z {
+                    *v *= mag;
+                }
+                (status, steps, None)
+            }
+        };
+        let status = self.make_feasible(&mut z, status, last);
         self.finish(&z, status, iterations)
     }
 
@@ -988,7 +1110,7 @@ impl<R: Float> Mirror<R> {
         clippy::similar_names,
         clippy::too_many_lines
     )]
-    fn ipm(&self, q: &[R], o: &[R]) -> (Status, u32, Vec<R>) {
+    fn ipm(&self, q: &[R], o: &[R]) -> (Status, u32, Vec<R>, Vec<usize>) {
         let (n, m) = (self.n, self.m);
         let p = &self.ipm;
         let half = R::from_f64(0.5);
@@ -1055,9 +1177,6 @@ impl<R: Float> Mirror<R> {
         let mut dl = vec![R::ZERO; m];
         let inv_m = R::from_f64(inv_rows(m));
         let mut iterations: u32 = 0;
-        // The iterate closest to the stopping rule, returned when the iterations fail.
-        let mut best = R::INFINITY;
-        let mut best_z = z.clone();
         // The guess of the last failed polish, skipped when it comes again with at most n rows.
         let mut failed = vec![false; m];
         let mut skip_same = false;
@@ -1076,11 +1195,14 @@ impl<R: Float> Mirror<R> {
                 }
                 count = in_w.iter().filter(|w| **w).count();
             }
+            if iterations >= self.max_iterations {
+                return (Status::MaxIterations, iterations, z, crossover_rows(n, &in_w, &l));
+            }
             if count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
                 if let Some(exact) = self.polish(q, o, &in_w, &l) {
-                    return (Status::Solved, iterations, exact);
+                    return (Status::Solved, iterations, exact, Vec::new());
                 }
-                failed = in_w;
+                failed.clone_from(&in_w);
                 skip_same = count <= n;
             }
             let mut gap = R::ZERO;
@@ -1111,17 +1233,7 @@ impl<R: Float> Mirror<R> {
                 res_d = res_d.max(abs(r_d[kk]));
             }
             if res_p <= p.tol_primal && res_d <= p.tol_dual && gap <= p.tol_gap {
-                return (Status::Solved, iterations, z);
-            }
-            let ratio = (res_p * p.inv_tol[0])
-                .max(res_d * p.inv_tol[1])
-                .max(gap * p.inv_tol[2]);
-            if ratio < best {
-                best = ratio;
-                best_z.copy_from_slice(&z);
-            }
-            if iterations >= self.max_iterations {
-                return (Status::MaxIterations, iterations, best_z);
+                return (Status::Solved, iterations, z, Vec::new());
             }
             iterations += 1;
             self.factor_pairs(&g, &mut k);
@@ -1155,7 +1267,7 @@ impl<R: Float> Mirror<R> {
             let a = p.eta * Self::max_step(p.step_limit, &s, &ds, &l, &dl);
             let step = if a < R::ONE { a } else { R::ONE };
             if !dz.iter().all(|v| v.is_finite()) {
-                return (Status::NumericalError, iterations, best_z);
+                return (Status::NumericalError, iterations, z, crossover_rows(n, &in_w, &l));
             }
             axpy(&mut z, step, &dz);
             axpy(&mut s, step, &ds);
@@ -1202,6 +1314,15 @@ impl AnyMirror {
         match self {
             AnyMirror::F32(m) => AnyMirror::F32(m.with_max_iterations(limit)),
             AnyMirror::F64(m) => AnyMirror::F64(m.with_max_iterations(limit)),
+        }
+    }
+
+    /// The same mirror with the interior-point crossover off (see [`Mirror::without_crossover`]).
+    #[must_use]
+    pub fn without_crossover(self) -> Self {
+        match self {
+            AnyMirror::F32(m) => AnyMirror::F32(m.without_crossover()),
+            AnyMirror::F64(m) => AnyMirror::F64(m.without_crossover()),
         }
     }
 

@@ -137,7 +137,7 @@ pub fn solver_data(
             ));
         }
     }
-    let default_iterations = u32::try_from(4 * (m + n)).unwrap_or(u32::MAX).max(20);
+    let default_iterations = active_set_iterations(n, m);
     Ok(SolverData {
         scalar,
         n,
@@ -159,4 +159,11 @@ pub fn solver_data(
         input_limit: r(scale / noise_rel),
         max_iterations: max_iterations.unwrap_or(default_iterations),
     })
+}
+
+/// The active-set solver's default iteration limit for `n` variables and `m` rows (also the
+/// limit of the interior-point solver's crossover).
+#[must_use]
+pub fn active_set_iterations(n: usize, m: usize) -> u32 {
+    u32::try_from(4 * (m + n)).unwrap_or(u32::MAX).max(20)
 }

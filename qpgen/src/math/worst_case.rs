@@ -238,12 +238,20 @@ impl<'a> Sampler<'a> {
 /// The bound of `method` for the solver built from `data`.
 #[must_use]
 pub fn bound(data: &SolverData, method: Method) -> WorstCase {
-    let _ = method;
+    let (bound, bound_source) = match method {
+        // Newton steps, then the crossover's active-set iterations.
+        Method::InteriorPoint => (
+            data.max_iterations
+                .saturating_add(super::solver_data::active_set_iterations(data.n, data.m)),
+            "MAX_ITERATIONS Newton steps + CROSSOVER_ITERATIONS",
+        ),
+        Method::ActiveSet | Method::Explicit => (data.max_iterations, "MAX_ITERATIONS"),
+    };
     WorstCase {
         method,
         unit: "iterations",
-        bound: data.max_iterations,
-        bound_source: "MAX_ITERATIONS",
+        bound,
+        bound_source,
         exact: false,
         found: None,
         points_searched: 0,
