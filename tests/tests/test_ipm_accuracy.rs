@@ -110,7 +110,11 @@ fn accuracy_against_iterations_on_hull28() {
     let queries = queries();
     let exact: Vec<[f64; 3]> = queries.iter().map(|y| hull28::project(y).x).collect();
     let full = mirror();
-    let limit = hull28_ipm::MAX_ITERATIONS;
+    // The committed solver has the generator's default number of steps.
+    assert_eq!(
+        hull28_ipm::MAX_ITERATIONS,
+        qpgen::math::simulate::IPM_DEFAULT_ITERATIONS
+    );
     // The mirror at the committed limit is the committed solver, bit for bit; with its
     // crossover, every query ends exact.
     let mut worst = 0.0f64;
@@ -165,13 +169,18 @@ fn accuracy_against_iterations_on_hull28() {
         last_max = max;
         all_solved = solved == queries.len();
     }
-    assert!(all_solved, "the Newton steps alone did not solve every query in {ALONE_LIMIT}");
+    assert!(
+        all_solved,
+        "the Newton steps alone did not solve every query in {ALONE_LIMIT}"
+    );
     assert!(
         last_max <= IPM_TOL_F64,
         "Newton steps alone: max error {last_max:e} after {ALONE_LIMIT}"
     );
     // With the crossover after k steps (the generated solvers' behaviour).
-    println!("with the crossover after k Newton steps (iterations = steps + crossover iterations):");
+    println!(
+        "with the crossover after k Newton steps (iterations = steps + crossover iterations):"
+    );
     println!("| k | no crossover iteration | max iterations | mean iterations | max error |");
     println!("|---:|---:|---:|---:|---:|");
     for k in 0..=6 {

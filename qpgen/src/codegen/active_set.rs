@@ -249,10 +249,10 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     }
 }
 
-
 /// The items the active-set solver shares with the interior-point solver's crossover: the row
 /// scan, the working set, the warm start, the dual active-set iterations (at most `limit`, the
 /// name of a `u32` constant) and `make_feasible`.
+#[allow(clippy::too_many_lines)]
 pub(super) fn shared_items(limit: &proc_macro2::Ident) -> TokenStream {
     quote! {
         /// The most violated row at a point (the first one on ties).

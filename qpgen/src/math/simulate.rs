@@ -687,12 +687,11 @@ impl<R: Float> Mirror<R> {
                     worst = Some(i);
                 }
             }
-            match worst {
-                Some(pos) => ws.remove(pos, self.tol_dep_sq),
-                None => {
-                    *z = face;
-                    return;
-                }
+            if let Some(pos) = worst {
+                ws.remove(pos, self.tol_dep_sq);
+            } else {
+                *z = face;
+                return;
             }
         }
         *ws = WorkingSet::empty(self.n);
@@ -1196,7 +1195,12 @@ impl<R: Float> Mirror<R> {
                 count = in_w.iter().filter(|w| **w).count();
             }
             if iterations >= self.max_iterations {
-                return (Status::MaxIterations, iterations, z, crossover_rows(n, &in_w, &l));
+                return (
+                    Status::MaxIterations,
+                    iterations,
+                    z,
+                    crossover_rows(n, &in_w, &l),
+                );
             }
             if count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
                 if let Some(exact) = self.polish(q, o, &in_w, &l) {
@@ -1267,7 +1271,12 @@ impl<R: Float> Mirror<R> {
             let a = p.eta * Self::max_step(p.step_limit, &s, &ds, &l, &dl);
             let step = if a < R::ONE { a } else { R::ONE };
             if !dz.iter().all(|v| v.is_finite()) {
-                return (Status::NumericalError, iterations, z, crossover_rows(n, &in_w, &l));
+                return (
+                    Status::NumericalError,
+                    iterations,
+                    z,
+                    crossover_rows(n, &in_w, &l),
+                );
             }
             axpy(&mut z, step, &dz);
             axpy(&mut s, step, &ds);
