@@ -50,7 +50,7 @@ struct GenerateArgs {
     /// Solution method.
     #[arg(long, value_enum, default_value_t = MethodArg::ActiveSet)]
     method: MethodArg,
-    /// Iteration limit [default: 4 (m + n), at least 20, for active-set; for interior-point, the Newton steps before the crossover, default 2].
+    /// Iteration limit [default: 4 (m + n), at least 20, for active-set; for interior-point, the Newton steps before the crossover, default 1].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
     /// Explicit method: most regions (faces of the polytope) allowed; generation fails with an

@@ -9,7 +9,7 @@
 //! least 1, so smaller computed ones (cancellation) are raised to 1. For `n <= 8` the
 //! factorisation is straight-line code. Before every step a polish tries the active set the
 //! iterate points at and returns its KKT point when it passes the checks to a tolerance. After
-//! `MAX_ITERATIONS` steps (a few: the default is 2) the call finishes with a crossover: the
+//! `MAX_ITERATIONS` steps (a few: the default is 1) the call finishes with a crossover: the
 //! active-set solver's dual iterations, warm-started from the rows with the largest
 //! multipliers. So every call ends exact, and the work per call is bounded by the steps plus
 //! the crossover's iterations.
@@ -461,14 +461,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             acc
         }
 
-        /// Dot product of two vectors of length `N_CONSTRAINTS`.
-        fn dot_rows(a: &[Real; N_CONSTRAINTS], b: &[Real; N_CONSTRAINTS]) -> Real {
-            let mut acc = 0.0;
-            for (x, y) in a.iter().zip(b) {
-                acc += x * y;
-            }
-            acc
-        }
 
         /// `y += alpha x` (any length).
         fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
@@ -488,11 +480,13 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             out
         }
 
-        /// `N^T w`.
+        /// `N^T w`, by rows: the `N_VARS` sums run side by side, each in row order.
         fn columns_times(w: &[Real; N_CONSTRAINTS]) -> [Real; N_VARS] {
             let mut out = [0.0; N_VARS];
-            for (o, column) in out.iter_mut().zip(&NORMALS_T) {
-                *o = dot_rows(column, w);
+            for (row, wi) in NORMALS.iter().zip(w) {
+                for (o, a) in out.iter_mut().zip(row) {
+                    *o += a * wi;
+                }
             }
             out
         }
@@ -870,7 +864,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 if iterations >= MAX_ITERATIONS {
                     return (Status::MaxIterations, iterations, z, crossover_rows(&in_w, &l));
                 }
-                if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
+                // The polish runs after the first step: at the start the guess is rarely right.
+                if iterations > 0 && count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
                     if let Some(exact) = polish(q, o, &in_w, &l) {
                         return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
                     }

@@ -219,7 +219,7 @@ pub fn start_factors(data: &SolverData) -> Vec<Vec<f64>> {
 }
 
 /// Default iteration limit of the interior-point method.
-pub const IPM_DEFAULT_ITERATIONS: u32 = 2;
+pub const IPM_DEFAULT_ITERATIONS: u32 = 1;
 
 /// The factor by which a point is pulled back into the polytope (the generated `PULLBACK`).
 #[must_use]
@@ -1202,7 +1202,7 @@ impl<R: Float> Mirror<R> {
                     crossover_rows(n, &in_w, &l),
                 );
             }
-            if count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
+            if iterations > 0 && count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
                 if let Some(exact) = self.polish(q, o, &in_w, &l) {
                     return (Status::Solved, iterations, exact, Vec::new());
                 }
