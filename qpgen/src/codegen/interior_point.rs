@@ -10,8 +10,8 @@
 //! factorisation is straight-line code. Before every step a polish tries the active set the
 //! iterate points at and returns its KKT point when it passes the checks to a tolerance. After
 //! `MAX_ITERATIONS` steps (a few: the default is 1) the call finishes with a crossover: the
-//! active-set solver's dual iterations, warm-started from the rows with the largest
-//! multipliers. So every call ends exact, and the work per call is bounded by the steps plus
+//! active-set solver's dual iterations, warm-started from the guessed row with the largest
+//! multiplier. So every call ends exact, and the work per call is bounded by the steps plus
 //! the crossover's iterations.
 //!
 //! [`crate::math::simulate::Mirror::interior_point`] is the same algorithm in the generator:
@@ -956,34 +956,26 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
-        /// The rows the crossover starts from: the (at most `N_VARS`) rows of the guessed
-        /// active set `in_w` with the largest multipliers, largest first, and their number.
+        /// The working set the crossover starts from: the row of the guessed active set `in_w`
+        /// with the largest multiplier, if any (one row: the other rows guessed after a step
+        /// are often wrong, and the dual iterations would spend an iteration dropping each).
         fn crossover_rows(in_w: &[bool; N_CONSTRAINTS], l: &[Real; N_CONSTRAINTS]) -> ([usize; N_VARS], usize) {
-            let mut key = [0.0; N_CONSTRAINTS];
-            for ((ki, wi), li) in key.iter_mut().zip(in_w).zip(l) {
-                if *wi {
-                    *ki = *li;
+            let mut top: Real = 0.0;
+            let mut pick = None;
+            for (i, (wi, li)) in in_w.iter().zip(l).enumerate() {
+                if *wi && *li > top {
+                    top = *li;
+                    pick = Some(i);
                 }
             }
             let mut rows = [0usize; N_VARS];
-            let mut len = 0usize;
-            for r in &mut rows {
-                let mut top: Real = 0.0;
-                let mut pick = None;
-                for (i, ki) in key.iter().enumerate() {
-                    if *ki > top {
-                        top = *ki;
-                        pick = Some(i);
-                    }
+            match (pick, rows.first_mut()) {
+                (Some(i), Some(first)) => {
+                    *first = i;
+                    (rows, 1)
                 }
-                let Some(i) = pick else { break };
-                if let Some(ki) = key.get_mut(i) {
-                    *ki = 0.0;
-                }
-                *r = i;
-                len += 1;
+                _ => (rows, 0),
             }
-            (rows, len)
         }
 
         #shared

@@ -433,29 +433,17 @@ impl<R: Float> WorkingSet<R> {
     }
 }
 
-/// The generated `crossover_rows`: the (at most `n`) rows of `in_w` with the largest `l`,
-/// largest first.
-fn crossover_rows<R: Float>(n: usize, in_w: &[bool], l: &[R]) -> Vec<usize> {
-    let mut key: Vec<R> = in_w
-        .iter()
-        .zip(l)
-        .map(|(w, li)| if *w { *li } else { R::ZERO })
-        .collect();
-    let mut rows = Vec::new();
-    for _ in 0..n {
-        let mut top = R::ZERO;
-        let mut pick = None;
-        for (i, ki) in key.iter().enumerate() {
-            if *ki > top {
-                top = *ki;
-                pick = Some(i);
-            }
+/// The generated `crossover_rows`: the row of `in_w` with the largest `l`, if any.
+fn crossover_rows<R: Float>(in_w: &[bool], l: &[R]) -> Vec<usize> {
+    let mut top = R::ZERO;
+    let mut pick = None;
+    for (i, (w, li)) in in_w.iter().zip(l).enumerate() {
+        if *w && *li > top {
+            top = *li;
+            pick = Some(i);
         }
-        let Some(i) = pick else { break };
-        key[i] = R::ZERO;
-        rows.push(i);
     }
-    rows
+    pick.into_iter().collect()
 }
 
 impl<R: Float> Mirror<R> {
@@ -1199,7 +1187,7 @@ impl<R: Float> Mirror<R> {
                     Status::MaxIterations,
                     iterations,
                     z,
-                    crossover_rows(n, &in_w, &l),
+                    crossover_rows(&in_w, &l),
                 );
             }
             if iterations > 0 && count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
@@ -1275,7 +1263,7 @@ impl<R: Float> Mirror<R> {
                     Status::NumericalError,
                     iterations,
                     z,
-                    crossover_rows(n, &in_w, &l),
+                    crossover_rows(&in_w, &l),
                 );
             }
             axpy(&mut z, step, &dz);
