@@ -18,7 +18,8 @@ use qpgen::{Method, Options};
 const QUERIES: usize = if cfg!(debug_assertions) { 1500 } else { 20_000 };
 
 /// The accuracy the Newton steps alone must reach after [`ALONE_LIMIT`] steps (relative to
-/// `SCALE + |y - c|`), as `IPM_TOL_F64` of the property tests.
+/// `SCALE + |y - c|`): what the property tests asked of the interior-point solvers before the
+/// crossover.
 const IPM_TOL_F64: f64 = 1e-8;
 
 /// Newton steps of the table without the crossover (the limit before the crossover existed).

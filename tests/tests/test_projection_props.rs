@@ -123,18 +123,6 @@ const EXPECTED_ERRORS: &[(&str, &str)] = &[(
      because its tree cannot separate every region to its tolerance there",
 )];
 
-/// Interior-point solvers, f64, vs enumeration, Clarabel's tolerance aside, and the KKT
-/// stationarity check. The method stops on residuals and the duality gap in coordinates scaled
-/// by `1 / (SCALE + |z0|)`; away from degenerate solutions it converges quadratically (errors
-/// around 1e-13 relative), but where the input lies on or near the boundary of two regions of
-/// the solution map (a multiplier at or near zero) it converges only linearly, as the square
-/// root of the gap: the gap tolerance 1e-18 bounds that by about 1.4e-9 (measured worst, printed:
-/// 9e-10). 1e-8 keeps a margin of ten.
-const IPM_TOL_F64: f64 = 1e-8;
-/// Interior-point solvers, f32: the gap tolerance 1e-8 bounds the degenerate case by 1.4e-4, plus
-/// the rounding of the rows as for [`TOL_F32`] (measured worst, printed: 9e-5).
-const IPM_TOL_F32: f64 = 1e-3;
-
 /// The four solver variants of a case, in the order of [`Prepared::constants`].
 const VARIANTS: usize = 4;
 /// Their names in reports.
@@ -164,33 +152,27 @@ struct Tols {
 }
 
 /// The tolerances of variant `k` (scalar and method).
+///
+/// The interior-point solvers get the active-set tolerances: with the default single Newton
+/// step every call that is not `Inside` ends in the crossover, the active-set solver's own
+/// iterations (a polish, which needs at least two steps, would be accurate only to its dual
+/// tolerance, 1e-10 f64 relative).
 fn tols(k: &Constants) -> Tols {
-    let ipm = k.method == "interior-point";
     if k.scalar == "f32" {
-        let (clarabel, enumeration, kkt) = if ipm {
-            (IPM_TOL_F32, IPM_TOL_F32, IPM_TOL_F32)
-        } else {
-            (TOL_F32, TOL_F32, KKT_TOL_F32)
-        };
         Tols {
-            clarabel,
-            enumeration,
-            kkt,
+            clarabel: TOL_F32,
+            enumeration: TOL_F32,
+            kkt: KKT_TOL_F32,
             act: ACT_TOL_F32,
             band: BAND_F32,
             eps: f64::from(f32::EPSILON),
             stop: STOP_F32,
         }
     } else {
-        let (enumeration, kkt) = if ipm {
-            (IPM_TOL_F64, IPM_TOL_F64)
-        } else {
-            (ENUM_TOL_F64, KKT_TOL_F64)
-        };
         Tols {
             clarabel: TOL_F64,
-            enumeration,
-            kkt,
+            enumeration: ENUM_TOL_F64,
+            kkt: KKT_TOL_F64,
             act: ACT_TOL_F64,
             band: BAND_F64,
             eps: f64::EPSILON,
