@@ -184,6 +184,16 @@ fn accuracy_against_iterations_on_hull28() {
     );
     println!("| k | no crossover iteration | max iterations | mean iterations | max error |");
     println!("|---:|---:|---:|---:|---:|");
+    let cold: Vec<u32> = queries
+        .iter()
+        .map(|y| hull28::project(y).iterations)
+        .collect();
+    #[allow(clippy::cast_precision_loss)]
+    let cold_mean = cold.iter().map(|v| f64::from(*v)).sum::<f64>() / cold.len() as f64;
+    println!(
+        "| active-set solver alone (reference) | - | {} | {cold_mean:.2} | - |",
+        cold.iter().max().copied().unwrap_or(0)
+    );
     for k in 0..=6 {
         let m = full.clone().with_max_iterations(k);
         let mut most = 0;
