@@ -807,7 +807,8 @@ pub mod hull28_ipm {
             x[0] = acc;
         }
     }
-    /// Tries to finish exactly from an iterate (a crossover to the active set it points at).
+    /// Tries to finish exactly from an iterate (a one-shot guess of the active set it points
+    /// at; the crossover after the last step is the full active-set iterations).
     ///
     /// `in_w` marks the guessed active set `W` (the rows with `l > s`). An independent subset `B` of
     /// them (largest `l` first) defines `z`, the projection of `q` onto the intersection of
@@ -1059,7 +1060,8 @@ pub mod hull28_ipm {
         }
     }
     /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
-    /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step. Returns
+    /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step after the
+    /// first, at most [`MAX_ITERATIONS`] steps. Returns
     /// the status, the Newton steps taken, `z` (the polished point or the iterate that met
     /// the stopping rule, with status `Solved`) and, for the other statuses, the rows
     /// the crossover starts from.

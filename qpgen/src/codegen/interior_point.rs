@@ -7,8 +7,9 @@
 //! an `n x n` positive definite system, formed in one pass over the rows (with the residuals and
 //! the right-hand side) and factored as `L D L^T` without square roots; its exact pivots are at
 //! least 1, so smaller computed ones (cancellation) are raised to 1. For `n <= 8` the
-//! factorisation is straight-line code. Before every step a polish tries the active set the
-//! iterate points at and returns its KKT point when it passes the checks to a tolerance. After
+//! factorisation is straight-line code. Before every step after the first a polish tries the
+//! active set the iterate points at and returns its KKT point when it passes the checks to a
+//! tolerance. After
 //! `MAX_ITERATIONS` steps (a few: the default is 1) the call finishes with a crossover: the
 //! active-set solver's dual iterations, warm-started from the guessed row with the largest
 //! multiplier. So every call ends exact, and the work per call is bounded by the steps plus
@@ -504,7 +505,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             #solve
         }
 
-        /// Tries to finish exactly from an iterate (a crossover to the active set it points at).
+        /// Tries to finish exactly from an iterate (a one-shot guess of the active set it points
+        /// at; the crossover after the last step is the full active-set iterations).
         ///
         /// `in_w` marks the guessed active set `W` (the rows with `l > s`). An independent subset `B` of
         /// them (largest `l` first) defines `z`, the projection of `q` onto the intersection of
@@ -773,7 +775,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         }
 
         /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
-        /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step. Returns
+        /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step after the
+        /// first, at most [`MAX_ITERATIONS`] steps. Returns
         /// the status, the Newton steps taken, `z` (the polished point or the iterate that met
         /// the stopping rule, with status `Solved`) and, for the other statuses, the rows
         /// the crossover starts from.
