@@ -374,21 +374,15 @@ pub mod agile_wrist_f32 {
                     iterations: 0,
                 };
             }
-            let tol = TOL_REL * (SCALE + norm);
-            let noise = NOISE_REL * (SCALE + norm);
-            let reach = 2.0 * (SCALE + norm);
-            let reach_sq = reach * reach;
             let mut ws = WorkingSet::EMPTY;
             let mut z = z0;
-            if self.n_active > 0 {
-                warm_start(&mut ws, &mut z, &self.active, self.n_active);
-            }
-            let known = if ws.len == 0 { Some(first) } else { None };
-            let (status, iterations, last) = dual_active_set(
+            let (status, iterations, last) = solve_from(
                 &mut ws,
                 &mut z,
-                (tol, noise, reach_sq),
-                known,
+                SCALE + norm,
+                first,
+                &self.active,
+                self.n_active,
             );
             let status = make_feasible(&mut z, status, last);
             if status == Status::Solved {
@@ -641,6 +635,29 @@ pub mod agile_wrist_f32 {
             }
         }
         *ws = WorkingSet::EMPTY;
+    }
+    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z`
+    /// becomes the result): warm-started in the empty `ws` from the rows
+    /// `active[..n_active]` (none for a cold start), then [`dual_active_set`].
+    /// `first` is the most violated row at `z` and `mag = SCALE + |z|`, the scale of
+    /// the tolerances. Returns as [`dual_active_set`].
+    fn solve_from(
+        ws: &mut WorkingSet,
+        z: &mut [Real; N_VARS],
+        mag: Real,
+        first: Violation,
+        active: &[usize; N_VARS],
+        n_active: usize,
+    ) -> (Status, u32, Option<Real>) {
+        let tol = TOL_REL * mag;
+        let noise = NOISE_REL * mag;
+        let reach = 2.0 * mag;
+        let reach_sq = reach * reach;
+        if n_active > 0 {
+            warm_start(ws, z, active, n_active);
+        }
+        let known = if ws.len == 0 { Some(first) } else { None };
+        dual_active_set(ws, z, (tol, noise, reach_sq), known)
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///

@@ -676,18 +676,15 @@ pub mod hull28_ipm {
             }
             (status, steps, None)
         } else {
-            let tol = TOL_REL * mag;
-            let noise = NOISE_REL * mag;
-            let reach = 2.0 * mag;
             let mut ws = WorkingSet::EMPTY;
             z = z0;
-            warm_start(&mut ws, &mut z, &rows, len);
-            let known = if ws.len == 0 { Some(first) } else { None };
-            let (status, more, last) = dual_active_set(
+            let (status, more, last) = solve_from(
                 &mut ws,
                 &mut z,
-                (tol, noise, reach * reach),
-                known,
+                mag,
+                first,
+                &rows,
+                len,
             );
             (status, steps.saturating_add(more), last)
         };
@@ -1124,35 +1121,18 @@ pub mod hull28_ipm {
         let mut failed = [false; N_CONSTRAINTS];
         let mut skip_same = false;
         loop {
-            let mut in_w = [false; N_CONSTRAINTS];
-            let mut count = 0usize;
-            for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
-                *wi = li > si;
-                count += usize::from(*wi);
-            }
-            if count == 0 {
-                let mut d_max: Real = 0.0;
-                for (si, li) in s.iter().zip(&l) {
-                    let d = li / si;
-                    d_max = if d > d_max { d } else { d_max };
-                }
-                let bar = GUESS_RATIO * d_max;
-                for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
-                    *wi = *li >= bar * si;
-                    count += usize::from(*wi);
-                }
-            }
             if iterations >= MAX_ITERATIONS {
-                return (Status::MaxIterations, iterations, z, crossover_rows(&in_w, &l));
+                return (Status::MaxIterations, iterations, z, crossover_rows(&s, &l));
             }
-            if iterations > 0 && count <= POLISH_MAX_ROWS
-                && !(skip_same && in_w == failed)
-            {
-                if let Some(exact) = polish(q, o, &in_w, &l) {
-                    return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+            if iterations > 0 {
+                let (in_w, count) = guess(&s, &l);
+                if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
+                    if let Some(exact) = polish(q, o, &in_w, &l) {
+                        return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+                    }
+                    failed = in_w;
+                    skip_same = count <= N_VARS;
                 }
-                failed = in_w;
-                skip_same = count <= N_VARS;
             }
             let mut gap: Real = 0.0;
             let mut res_p: Real = 0.0;
@@ -1232,25 +1212,49 @@ pub mod hull28_ipm {
             let a = ETA * max_step(STEP_LIMIT, &s, &ds, &l, &dl);
             let step = if a < 1.0 { a } else { 1.0 };
             if !dz.iter().all(|v| v.is_finite()) {
-                return (
-                    Status::NumericalError,
-                    iterations,
-                    z,
-                    crossover_rows(&in_w, &l),
-                );
+                return (Status::NumericalError, iterations, z, crossover_rows(&s, &l));
             }
             axpy(&mut z, step, &dz);
             axpy(&mut s, step, &ds);
             axpy(&mut l, step, &dl);
         }
     }
-    /// The working set the crossover starts from: the row of the guessed active set `in_w`
-    /// with the largest multiplier, if any (one row: the other rows guessed after a step
-    /// are often wrong, and the dual iterations would spend an iteration dropping each).
+    /// The active set the iterate points at, and its size: the rows with `l > s` or, when
+    /// there are none (every multiplier below its slack: the input is barely outside `P`,
+    /// near a face whose multipliers are all about zero), the rows whose `l / s` is within
+    /// [`GUESS_RATIO`] of the largest.
+    fn guess(
+        s: &[Real; N_CONSTRAINTS],
+        l: &[Real; N_CONSTRAINTS],
+    ) -> ([bool; N_CONSTRAINTS], usize) {
+        let mut in_w = [false; N_CONSTRAINTS];
+        let mut count = 0usize;
+        for ((wi, si), li) in in_w.iter_mut().zip(s).zip(l) {
+            *wi = li > si;
+            count += usize::from(*wi);
+        }
+        if count == 0 {
+            let mut d_max: Real = 0.0;
+            for (si, li) in s.iter().zip(l) {
+                let d = li / si;
+                d_max = if d > d_max { d } else { d_max };
+            }
+            let bar = GUESS_RATIO * d_max;
+            for ((wi, si), li) in in_w.iter_mut().zip(s).zip(l) {
+                *wi = *li >= bar * si;
+                count += usize::from(*wi);
+            }
+        }
+        (in_w, count)
+    }
+    /// The working set the crossover starts from: the row of the [`guess`] with the largest
+    /// multiplier, if any (one row: the other rows guessed after a step are often wrong,
+    /// and the dual iterations would spend an iteration dropping each).
     fn crossover_rows(
-        in_w: &[bool; N_CONSTRAINTS],
+        s: &[Real; N_CONSTRAINTS],
         l: &[Real; N_CONSTRAINTS],
     ) -> ([usize; N_VARS], usize) {
+        let (in_w, _) = guess(s, l);
         let mut top: Real = 0.0;
         let mut pick = None;
         for (i, (wi, li)) in in_w.iter().zip(l).enumerate() {
@@ -1478,6 +1482,29 @@ pub mod hull28_ipm {
             }
         }
         *ws = WorkingSet::EMPTY;
+    }
+    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z`
+    /// becomes the result): warm-started in the empty `ws` from the rows
+    /// `active[..n_active]` (none for a cold start), then [`dual_active_set`].
+    /// `first` is the most violated row at `z` and `mag = SCALE + |z|`, the scale of
+    /// the tolerances. Returns as [`dual_active_set`].
+    fn solve_from(
+        ws: &mut WorkingSet,
+        z: &mut [Real; N_VARS],
+        mag: Real,
+        first: Violation,
+        active: &[usize; N_VARS],
+        n_active: usize,
+    ) -> (Status, u32, Option<Real>) {
+        let tol = TOL_REL * mag;
+        let noise = NOISE_REL * mag;
+        let reach = 2.0 * mag;
+        let reach_sq = reach * reach;
+        if n_active > 0 {
+            warm_start(ws, z, active, n_active);
+        }
+        let known = if ws.len == 0 { Some(first) } else { None };
+        dual_active_set(ws, z, (tol, noise, reach_sq), known)
     }
     /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///

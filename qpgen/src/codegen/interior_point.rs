@@ -431,16 +431,11 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 }
                 (status, steps, None)
             } else {
-                // Crossover: the dual active-set iterations from the rows the last iterate
-                // points at, on the unscaled problem (the active-set solver's warm start).
-                let tol = TOL_REL * mag;
-                let noise = NOISE_REL * mag;
-                let reach = 2.0 * mag;
+                // Crossover: the active-set solver, warm-started from the rows the last iterate
+                // points at, on the unscaled problem.
                 let mut ws = WorkingSet::EMPTY;
                 z = z0;
-                warm_start(&mut ws, &mut z, &rows, len);
-                let known = if ws.len == 0 { Some(first) } else { None };
-                let (status, more, last) = dual_active_set(&mut ws, &mut z, (tol, noise, reach * reach), known);
+                let (status, more, last) = solve_from(&mut ws, &mut z, mag, first, &rows, len);
                 (status, steps.saturating_add(more), last)
             };
             let status = make_feasible(&mut z, status, last);
@@ -841,39 +836,21 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             let mut failed = [false; N_CONSTRAINTS];
             let mut skip_same = false;
             loop {
-                let mut in_w = [false; N_CONSTRAINTS];
-                let mut count = 0usize;
-                for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
-                    *wi = li > si;
-                    count += usize::from(*wi);
-                }
-                if count == 0 {
-                    // Every multiplier is below its slack: the input is barely outside `P`, near
-                    // a face whose multipliers are all about zero. Guess the rows whose `l / s`
-                    // is within [`GUESS_RATIO`] of the largest.
-                    let mut d_max: Real = 0.0;
-                    for (si, li) in s.iter().zip(&l) {
-                        let d = li / si;
-                        d_max = if d > d_max { d } else { d_max };
-                    }
-                    let bar = GUESS_RATIO * d_max;
-                    for ((wi, si), li) in in_w.iter_mut().zip(&s).zip(&l) {
-                        *wi = *li >= bar * si;
-                        count += usize::from(*wi);
-                    }
-                }
                 // The last step's guess goes to the crossover, whose warm start does what the
                 // polish would.
                 if iterations >= MAX_ITERATIONS {
-                    return (Status::MaxIterations, iterations, z, crossover_rows(&in_w, &l));
+                    return (Status::MaxIterations, iterations, z, crossover_rows(&s, &l));
                 }
                 // The polish runs after the first step: at the start the guess is rarely right.
-                if iterations > 0 && count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
-                    if let Some(exact) = polish(q, o, &in_w, &l) {
-                        return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+                if iterations > 0 {
+                    let (in_w, count) = guess(&s, &l);
+                    if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
+                        if let Some(exact) = polish(q, o, &in_w, &l) {
+                            return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+                        }
+                        failed = in_w;
+                        skip_same = count <= N_VARS;
                     }
-                    failed = in_w;
-                    skip_same = count <= N_VARS;
                 }
                 // One pass over the rows: r_p = N z + s - o, the gap s . l, N^T l, d = l / s,
                 // the entries of N^T diag(d) N and N^T t for the predictor's t = d r_p - l.
@@ -951,7 +928,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 let a = ETA * max_step(STEP_LIMIT, &s, &ds, &l, &dl);
                 let step = if a < 1.0 { a } else { 1.0 };
                 if !dz.iter().all(|v| v.is_finite()) {
-                    return (Status::NumericalError, iterations, z, crossover_rows(&in_w, &l));
+                    return (Status::NumericalError, iterations, z, crossover_rows(&s, &l));
                 }
                 axpy(&mut z, step, &dz);
                 axpy(&mut s, step, &ds);
@@ -959,10 +936,37 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
-        /// The working set the crossover starts from: the row of the guessed active set `in_w`
-        /// with the largest multiplier, if any (one row: the other rows guessed after a step
-        /// are often wrong, and the dual iterations would spend an iteration dropping each).
-        fn crossover_rows(in_w: &[bool; N_CONSTRAINTS], l: &[Real; N_CONSTRAINTS]) -> ([usize; N_VARS], usize) {
+        /// The active set the iterate points at, and its size: the rows with `l > s` or, when
+        /// there are none (every multiplier below its slack: the input is barely outside `P`,
+        /// near a face whose multipliers are all about zero), the rows whose `l / s` is within
+        /// [`GUESS_RATIO`] of the largest.
+        fn guess(s: &[Real; N_CONSTRAINTS], l: &[Real; N_CONSTRAINTS]) -> ([bool; N_CONSTRAINTS], usize) {
+            let mut in_w = [false; N_CONSTRAINTS];
+            let mut count = 0usize;
+            for ((wi, si), li) in in_w.iter_mut().zip(s).zip(l) {
+                *wi = li > si;
+                count += usize::from(*wi);
+            }
+            if count == 0 {
+                let mut d_max: Real = 0.0;
+                for (si, li) in s.iter().zip(l) {
+                    let d = li / si;
+                    d_max = if d > d_max { d } else { d_max };
+                }
+                let bar = GUESS_RATIO * d_max;
+                for ((wi, si), li) in in_w.iter_mut().zip(s).zip(l) {
+                    *wi = *li >= bar * si;
+                    count += usize::from(*wi);
+                }
+            }
+            (in_w, count)
+        }
+
+        /// The working set the crossover starts from: the row of the [`guess`] with the largest
+        /// multiplier, if any (one row: the other rows guessed after a step are often wrong,
+        /// and the dual iterations would spend an iteration dropping each).
+        fn crossover_rows(s: &[Real; N_CONSTRAINTS], l: &[Real; N_CONSTRAINTS]) -> ([usize; N_VARS], usize) {
+            let (in_w, _) = guess(s, l);
             let mut top: Real = 0.0;
             let mut pick = None;
             for (i, (wi, li)) in in_w.iter().zip(l).enumerate() {

@@ -433,19 +433,6 @@ impl<R: Float> WorkingSet<R> {
     }
 }
 
-/// The generated `crossover_rows`: the row of `in_w` with the largest `l`, if any.
-fn crossover_rows<R: Float>(in_w: &[bool], l: &[R]) -> Vec<usize> {
-    let mut top = R::ZERO;
-    let mut pick = None;
-    for (i, (w, li)) in in_w.iter().zip(l).enumerate() {
-        if *w && *li > top {
-            top = *li;
-            pick = Some(i);
-        }
-    }
-    pick.into_iter().collect()
-}
-
 impl<R: Float> Mirror<R> {
     /// The mirror of the solver generated from `data` (whose scalar must be `R`'s).
     #[must_use]
@@ -633,21 +620,75 @@ impl<R: Float> Mirror<R> {
             Err(run) => return run,
         };
         let first = self.most_violated(&z0);
-        let tol = self.tol_rel * (self.scale + norm);
-        let noise = self.noise_rel * (self.scale + norm);
-        let reach = R::from_f64(2.0) * (self.scale + norm);
-        let reach_sq = reach * reach;
         let mut ws = WorkingSet::empty(self.n);
         let mut z = z0;
-        let (status, iterations, last) = self.dual_active_set(
+        let (status, iterations, last) = self.solve_from(
             &mut ws,
             &mut z,
-            (tol, noise, reach_sq),
-            Some(first),
+            self.scale + norm,
+            first,
+            &[],
             self.max_iterations,
         );
         let status = self.make_feasible(&mut z, status, last);
         self.finish(&z, status, iterations)
+    }
+
+    /// The generated `solve_from`: `ws` is empty, `z` the unconstrained minimiser whose most
+    /// violated row is `first`, `mag = SCALE + |z|`; at most `limit` iterations.
+    fn solve_from(
+        &self,
+        ws: &mut WorkingSet<R>,
+        z: &mut Vec<R>,
+        mag: R,
+        first: Violation<R>,
+        rows: &[usize],
+        limit: u32,
+    ) -> (Status, u32, Option<R>) {
+        let tol = self.tol_rel * mag;
+        let noise = self.noise_rel * mag;
+        let reach = R::from_f64(2.0) * mag;
+        let reach_sq = reach * reach;
+        if !rows.is_empty() {
+            self.warm_start(ws, z, rows);
+        }
+        let known = if ws.len == 0 { Some(first) } else { None };
+        self.dual_active_set(ws, z, (tol, noise, reach_sq), known, limit)
+    }
+
+    /// The generated `guess`: the rows with `l > s`, else those with `l / s` within
+    /// `guess_ratio` of the largest; and their number.
+    fn guess(&self, s: &[R], l: &[R]) -> (Vec<bool>, usize) {
+        let mut in_w: Vec<bool> = l.iter().zip(s).map(|(li, si)| *li > *si).collect();
+        let mut count = in_w.iter().filter(|w| **w).count();
+        if count == 0 {
+            let mut d_max = R::ZERO;
+            for (li, si) in l.iter().zip(s) {
+                let d = *li / *si;
+                d_max = if d > d_max { d } else { d_max };
+            }
+            let bar = self.ipm.guess_ratio * d_max;
+            for ((wi, li), si) in in_w.iter_mut().zip(l).zip(s) {
+                *wi = *li >= bar * *si;
+            }
+            count = in_w.iter().filter(|w| **w).count();
+        }
+        (in_w, count)
+    }
+
+    /// The generated `crossover_rows`: the row of the [`Self::guess`] with the largest `l`, if
+    /// any.
+    fn crossover_rows(&self, s: &[R], l: &[R]) -> Vec<usize> {
+        let (in_w, _) = self.guess(s, l);
+        let mut top = R::ZERO;
+        let mut pick = None;
+        for (i, (w, li)) in in_w.iter().zip(l).enumerate() {
+            if *w && *li > top {
+                top = *li;
+                pick = Some(i);
+            }
+        }
+        pick.into_iter().collect()
     }
 
     /// The generated `warm_start`: `ws` is empty and `z` the unconstrained minimiser.
@@ -778,24 +819,11 @@ impl<R: Float> Mirror<R> {
         let (status, steps, mut z, rows) = self.ipm(&q, &o);
         let (status, iterations, last) = match self.crossover_iterations {
             Some(limit) if status != Status::Solved => {
-                let tol = self.tol_rel * mag;
-                let noise = self.noise_rel * mag;
-                let reach = R::from_f64(2.0) * mag;
+                let first = self.most_violated(&z0);
                 let mut ws = WorkingSet::empty(self.n);
                 z.clone_from(&z0);
-                self.warm_start(&mut ws, &mut z, &rows);
-                let known = if ws.len == 0 {
-                    Some(self.most_violated(&z0))
-                } else {
-                    None
-                };
-                let (status, more, last) = self.dual_active_set(
-                    &mut ws,
-                    &mut z,
-                    (tol, noise, reach * reach),
-                    known,
-                    limit,
-                );
+                let (status, more, last) =
+                    self.solve_from(&mut ws, &mut z, mag, first, &rows, limit);
                 (status, steps.saturating_add(more), last)
             }
             _ => {
@@ -1168,34 +1196,23 @@ impl<R: Float> Mirror<R> {
         let mut failed = vec![false; m];
         let mut skip_same = false;
         loop {
-            let mut in_w: Vec<bool> = (0..m).map(|i| l[i] > s[i]).collect();
-            let mut count = in_w.iter().filter(|w| **w).count();
-            if count == 0 {
-                let mut d_max = R::ZERO;
-                for i in 0..m {
-                    let d = l[i] / s[i];
-                    d_max = if d > d_max { d } else { d_max };
-                }
-                let bar = p.guess_ratio * d_max;
-                for i in 0..m {
-                    in_w[i] = l[i] >= bar * s[i];
-                }
-                count = in_w.iter().filter(|w| **w).count();
-            }
             if iterations >= self.max_iterations {
                 return (
                     Status::MaxIterations,
                     iterations,
                     z,
-                    crossover_rows(&in_w, &l),
+                    self.crossover_rows(&s, &l),
                 );
             }
-            if iterations > 0 && count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
-                if let Some(exact) = self.polish(q, o, &in_w, &l) {
-                    return (Status::Solved, iterations, exact, Vec::new());
+            if iterations > 0 {
+                let (in_w, count) = self.guess(&s, &l);
+                if count <= polish_max_rows(n) && !(skip_same && in_w == failed) {
+                    if let Some(exact) = self.polish(q, o, &in_w, &l) {
+                        return (Status::Solved, iterations, exact, Vec::new());
+                    }
+                    failed = in_w;
+                    skip_same = count <= n;
                 }
-                failed.clone_from(&in_w);
-                skip_same = count <= n;
             }
             let mut gap = R::ZERO;
             let mut res_p = R::ZERO;
@@ -1263,7 +1280,7 @@ impl<R: Float> Mirror<R> {
                     Status::NumericalError,
                     iterations,
                     z,
-                    crossover_rows(&in_w, &l),
+                    self.crossover_rows(&s, &l),
                 );
             }
             axpy(&mut z, step, &dz);
