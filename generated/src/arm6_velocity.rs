@@ -10,9 +10,11 @@
 ///
 /// # Contract
 ///
-/// For every input, NaN and infinities included, [`Solver::project`](arm6_velocity::Solver::project) returns a point `x`
-/// that satisfies every row within [`FEAS_TOL`](arm6_velocity::FEAS_TOL), and a [`Status`](arm6_velocity::Status). With status `Solved`
-/// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
+/// For every input, NaN and infinities included, [`Solver::project`](arm6_velocity::Solver::project) returns a [`Status`](arm6_velocity::Status) and a point `x`
+/// with `NORMALS[i] . z - OFFSETS[i] <= FEAS_TOL` with `z = SQRT_W * (x - SAFE_POINT)` (entrywise), the rows of [`NORMALS`](arm6_velocity::NORMALS),
+/// for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`](arm6_velocity::FEAS_TOL) = 1.7677669529663688e-9).
+/// `B` is the same right-hand side in the original coordinates, for reference.
+/// With status `Solved` no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
 /// the input from [`SAFE_POINT`](arm6_velocity::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 176.7766952966369; inputs farther than 1.1785113019775794e16
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
@@ -107,10 +109,10 @@ pub mod arm6_velocity {
         0.0f64,
         0.0f64,
     ];
-    /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
-    /// row by row, evaluated in `Real` arithmetic.
+    /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
+    /// (`OFFSETS`) within this, as the module doc states.
     pub const FEAS_TOL: Real = 1.7677669529663688e-9f64;
-    /// What happened in a call to [`Solver::project`].
+    /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {
         /// The input was already inside the polytope; it is returned unchanged.
@@ -123,7 +125,7 @@ pub mod arm6_velocity {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is [`SAFE_POINT`].
+        /// The input had a NaN or infinite entry; the result is the safe point.
         InvalidInput,
     }
     impl Status {
@@ -133,7 +135,7 @@ pub mod arm6_velocity {
             matches!(self, Status::Inside | Status::Solved)
         }
     }
-    /// Result of a projection: always a point of the polytope (within [`FEAS_TOL`]).
+    /// Result of a projection: always a point of the polytope (within the feasibility tolerance).
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct Solution {
         /// The point.
@@ -143,8 +145,9 @@ pub mod arm6_velocity {
         /// Solver iterations used.
         pub iterations: u32,
     }
-    /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
-    const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = [
+    /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`: the rows of [`A`] scaled by
+    /// `1 / sqrt(W)` and normalised.
+    pub const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = [
         [1.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64],
         [-1.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64],
         [0.0f64, 1.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64],
@@ -183,161 +186,8 @@ pub mod arm6_velocity {
         ],
         [0.0f64, -0.816496580927726f64, -0.5773502691896257f64, 0.0f64, 0.0f64, 0.0f64],
     ];
-    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
-    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
-        [
-            1.0f64,
-            -1.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.7071067811865476f64,
-            0.7071067811865476f64,
-            -0.7071067811865476f64,
-            -0.7071067811865476f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-        ],
-        [
-            0.0f64,
-            0.0f64,
-            1.0f64,
-            -1.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.5773502691896257f64,
-            0.5773502691896257f64,
-            -0.5773502691896257f64,
-            -0.5773502691896257f64,
-            0.7071067811865476f64,
-            -0.7071067811865476f64,
-            0.7071067811865476f64,
-            -0.7071067811865476f64,
-            0.0f64,
-            0.0f64,
-            -0.816496580927726f64,
-        ],
-        [
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            1.0f64,
-            -1.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.8164965809277259f64,
-            -0.8164965809277259f64,
-            -0.8164965809277259f64,
-            0.8164965809277259f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            -0.5773502691896257f64,
-        ],
-        [
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            1.0f64,
-            -1.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.5773502691896258f64,
-            -0.5773502691896258f64,
-            0.0f64,
-        ],
-        [
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            1.0f64,
-            -1.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.5773502691896258f64,
-            -0.5773502691896258f64,
-            0.0f64,
-        ],
-        [
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            1.0f64,
-            -1.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.0f64,
-            0.5773502691896258f64,
-            -0.5773502691896258f64,
-            0.0f64,
-        ],
-    ];
-    /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
-    const OFFSETS: [Real; N_CONSTRAINTS] = [
+    /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+    pub const OFFSETS: [Real; N_CONSTRAINTS] = [
         150.0f64,
         150.0f64,
         150.0f64,
@@ -361,32 +211,6 @@ pub mod arm6_velocity {
         129.9038105676658f64,
         129.9038105676658f64,
         155.13435037626795f64,
-    ];
-    /// `-OFFSETS`, the start of the row scan.
-    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
-        -150.0f64,
-        -150.0f64,
-        -150.0f64,
-        -150.0f64,
-        -127.27922061357856f64,
-        -127.27922061357856f64,
-        -112.5f64,
-        -112.5f64,
-        -112.5f64,
-        -112.5f64,
-        -112.5f64,
-        -112.5f64,
-        -138.56406460551017f64,
-        -155.88457268119896f64,
-        -138.56406460551017f64,
-        -155.88457268119896f64,
-        -176.7766952966369f64,
-        -176.7766952966369f64,
-        -176.7766952966369f64,
-        -176.7766952966369f64,
-        -129.9038105676658f64,
-        -129.9038105676658f64,
-        -155.13435037626795f64,
     ];
     /// `sqrt(W)`, with the weights scaled so that the largest is 1.
     const SQRT_W: [Real; N_VARS] = [
@@ -421,104 +245,81 @@ pub mod arm6_velocity {
     pub const MAX_ITERATIONS: u32 = 116u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
     const PULLBACK: Real = 0.9999999999999964f64;
-    /// Projection solver with warm start: it remembers the active rows of its last call.
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub struct Solver {
-        /// Active rows of the last optimal solution.
-        active: [usize; N_VARS],
-        /// How many entries of `active` are in use.
-        n_active: usize,
-    }
-    impl Default for Solver {
-        fn default() -> Self {
-            Self::new()
-        }
-    }
+    /// This module's polytope and constants, as the algorithms take them.
+    const PROBLEM: Problem<'static> = Problem {
+        safe_point: SAFE_POINT,
+        weights: Some(Weights {
+            sqrt: SQRT_W,
+            inv_sqrt: INV_SQRT_W,
+        }),
+        normals: &NORMALS,
+        offsets: &OFFSETS,
+        scale: SCALE,
+        tol_rel: TOL_REL,
+        noise_rel: NOISE_REL,
+        tol_dep_sq: TOL_DEP_SQ,
+        input_limit: INPUT_LIMIT,
+        feas_tol: FEAS_TOL,
+        pullback: PULLBACK,
+    };
     impl Solver {
-        /// A solver with no warm-start information.
-        #[must_use]
-        pub const fn new() -> Self {
-            Solver {
-                active: [0; N_VARS],
-                n_active: 0,
-            }
-        }
-        /// Forgets the warm-start information.
-        pub fn reset(&mut self) {
-            self.n_active = 0;
-        }
-        /// Indices of the rows active at the last optimal solution (empty after `Inside`).
-        #[must_use]
-        pub fn active_set(&self) -> &[usize] {
-            self.active.get(..self.n_active).unwrap_or(&[])
-        }
         /// Projects `y` onto the polytope, warm-started from the previous call.
         pub fn project(&mut self, y: &[Real; N_VARS]) -> Solution {
-            if !y.iter().all(|v| v.is_finite()) {
-                self.reset();
-                return Solution {
-                    x: SAFE_POINT,
-                    status: Status::InvalidInput,
-                    iterations: 0,
-                };
-            }
-            let mut z0 = [0.0; N_VARS];
-            for (((z, yi), ci), wi) in z0.iter_mut().zip(y).zip(&SAFE_POINT).zip(&SQRT_W)
-            {
-                *z = (yi - ci) * wi;
-            }
-            let mut norm: Real = 0.0;
-            for v in &z0 {
-                norm = norm.max(abs(*v));
-            }
-            if norm > INPUT_LIMIT {
-                let shrink = INPUT_LIMIT / norm;
-                for v in &mut z0 {
-                    *v *= shrink;
-                }
-                norm = INPUT_LIMIT;
-            }
-            let first = most_violated(&z0);
-            if first.violation <= 0.0 {
-                self.reset();
-                return Solution {
-                    x: *y,
-                    status: Status::Inside,
-                    iterations: 0,
-                };
-            }
-            let mut ws = WorkingSet::EMPTY;
-            let mut z = z0;
-            let (status, iterations, last) = solve_from(
-                &mut ws,
-                &mut z,
-                SCALE + norm,
-                first,
-                &self.active,
-                self.n_active,
-            );
-            let status = make_feasible(&mut z, status, last);
-            if status == Status::Solved {
-                self.active = ws.index;
-                self.n_active = ws.len;
-            } else {
-                self.reset();
-            }
-            let mut out = SAFE_POINT;
-            for ((o, zi), wi) in out.iter_mut().zip(&z).zip(&INV_SQRT_W) {
-                *o += zi * wi;
-            }
-            Solution {
-                x: out,
-                status,
-                iterations,
-            }
+            self.solve(&PROBLEM, MAX_ITERATIONS, y)
         }
     }
     /// Projects `y` onto the polytope from a cold start.
     #[must_use]
     pub fn project(y: &[Real; N_VARS]) -> Solution {
         Solver::new().project(y)
+    }
+    /// The metric `sqrt(W)` of a weighted projection (weights scaled so that the largest is 1)
+    /// and its inverse.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Weights {
+        /// `sqrt(W)`.
+        pub sqrt: [Real; N_VARS],
+        /// `1 / sqrt(W)`.
+        pub inv_sqrt: [Real; N_VARS],
+    }
+    /// The polytope in solver coordinates `z = sqrt(W) (x - safe_point)`, rows
+    /// `normals[i] . z <= offsets[i]` with unit normals and positive offsets, and the constants
+    /// of the solver.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Problem<'a> {
+        /// The origin of the solver coordinates, strictly inside; returned for invalid input.
+        pub safe_point: [Real; N_VARS],
+        /// The weighted metric, if the projection is weighted.
+        pub weights: Option<Weights>,
+        /// Row normals in solver coordinates, unit length.
+        pub normals: &'a [[Real; N_VARS]],
+        /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+        pub offsets: &'a [Real],
+        /// The largest offset, the polytope's length scale.
+        pub scale: Real,
+        /// Relative stopping tolerance on the row violations (relative to `scale + |z0|`).
+        pub tol_rel: Real,
+        /// Rounding level of a row violation relative to `scale + |z0|`: a row that depends on
+        /// the working rows and is violated by less than this counts as satisfied.
+        pub noise_rel: Real,
+        /// A row whose part orthogonal to the working rows has a squared length below this is
+        /// dependent on them.
+        pub tol_dep_sq: Real,
+        /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe
+        /// point to this distance.
+        pub input_limit: Real,
+        /// Every returned point satisfies every row within this.
+        pub feas_tol: Real,
+        /// Factor applied when pulling a point back into the polytope, to absorb rounding.
+        pub pullback: Real,
+    }
+    /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy, Debug)]
+    struct Violation {
+        /// Row index.
+        index: usize,
+        /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
+        violation: Real,
     }
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
@@ -533,35 +334,128 @@ pub mod arm6_velocity {
         acc
     }
     /// `y += alpha x`.
-    fn axpy(y: &mut [Real; N_VARS], alpha: Real, x: &[Real; N_VARS]) {
+    fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
         for (yi, xi) in y.iter_mut().zip(x) {
             *yi += alpha * xi;
         }
     }
-    /// The most violated row at a point (the first one on ties).
-    #[derive(Clone, Copy)]
-    struct Violation {
-        /// Row index.
-        index: usize,
-        /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
-        violation: Real,
-    }
-    /// Finds the most violated row at `z`.
-    fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut violations = NEG_OFFSETS;
-        for (column, zk) in NORMALS_T.iter().zip(z) {
-            for (v, a) in violations.iter_mut().zip(column) {
-                *v += a * zk;
+    impl Problem<'_> {
+        /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
+        /// farther, and its max norm; `None` when an entry is NaN or infinite.
+        fn solver_coordinates(
+            &self,
+            y: &[Real; N_VARS],
+        ) -> Option<([Real; N_VARS], Real)> {
+            if !y.iter().all(|v| v.is_finite()) {
+                return None;
             }
+            let mut z = [0.0; N_VARS];
+            match &self.weights {
+                Some(w) => {
+                    for (((z, yi), ci), wi) in z
+                        .iter_mut()
+                        .zip(y)
+                        .zip(&self.safe_point)
+                        .zip(&w.sqrt)
+                    {
+                        *z = (yi - ci) * wi;
+                    }
+                }
+                None => {
+                    for ((z, yi), ci) in z.iter_mut().zip(y).zip(&self.safe_point) {
+                        *z = yi - ci;
+                    }
+                }
+            }
+            let mut norm: Real = 0.0;
+            for v in &z {
+                norm = norm.max(abs(*v));
+            }
+            if norm > self.input_limit {
+                let shrink = self.input_limit / norm;
+                for v in &mut z {
+                    *v *= shrink;
+                }
+                norm = self.input_limit;
+            }
+            Some((z, norm))
         }
-        let mut largest = Real::NEG_INFINITY;
-        for v in &violations {
-            largest = if *v > largest { *v } else { largest };
+        /// The point of solver coordinates `z` in the original coordinates.
+        fn original_coordinates(&self, z: &[Real; N_VARS]) -> [Real; N_VARS] {
+            let mut x = self.safe_point;
+            match &self.weights {
+                Some(w) => {
+                    for ((xi, zi), wi) in x.iter_mut().zip(z).zip(&w.inv_sqrt) {
+                        *xi += zi * wi;
+                    }
+                }
+                None => {
+                    for (xi, zi) in x.iter_mut().zip(z) {
+                        *xi += zi;
+                    }
+                }
+            }
+            x
         }
-        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
-        Violation {
-            index,
-            violation: largest,
+        /// Finds the most violated row at `z`.
+        fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+            let mut most = Violation {
+                index: 0,
+                violation: Real::NEG_INFINITY,
+            };
+            for (index, (normal, offset)) in self
+                .normals
+                .iter()
+                .zip(self.offsets)
+                .enumerate()
+            {
+                let violation = dot(normal, z) - offset;
+                if violation > most.violation {
+                    most = Violation { index, violation };
+                }
+            }
+            most
+        }
+        /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
+        /// along the segment to the safe point, and replaced by the safe point when even that
+        /// fails. `violation` is the largest row violation at `z`, if known.
+        fn make_feasible(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
+            if !z.iter().all(|v| v.is_finite()) {
+                *z = [0.0; N_VARS];
+                return Status::NumericalError;
+            }
+            let violation = match violation {
+                Some(v) => v,
+                None => self.most_violated(z).violation,
+            };
+            if violation <= self.feas_tol {
+                return status;
+            }
+            let mut t: Real = 1.0;
+            for (normal, offset) in self.normals.iter().zip(self.offsets) {
+                let a = dot(normal, z);
+                if a > *offset {
+                    let ratio = offset / a;
+                    if ratio < t {
+                        t = ratio;
+                    }
+                }
+            }
+            t *= self.pullback;
+            for v in z.iter_mut() {
+                *v *= t;
+            }
+            if self.most_violated(z).violation <= self.feas_tol {
+                status
+            } else {
+                *z = [0.0; N_VARS];
+                Status::NumericalError
+            }
         }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
@@ -654,9 +548,10 @@ pub mod arm6_velocity {
             self.len = k + 1;
             true
         }
-        /// Appends a row unless it is dependent on the current rows.
+        /// Appends a row unless it is dependent on the current rows (`tol_dep_sq`).
         fn try_add(
             &mut self,
+            tol_dep_sq: Real,
             index: usize,
             normal: &[Real; N_VARS],
             offset: Real,
@@ -664,16 +559,17 @@ pub mod arm6_velocity {
         ) -> bool {
             let (d, h) = self.split(normal);
             let dd = dot(&d, &d);
-            dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
+            dd > tol_dep_sq && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
         /// Removes the row at position `pos`. The basis of the rows before it stays; the
         /// rows after it are added again.
-        fn remove(&mut self, pos: usize) {
+        fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
             let old = *self;
             self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
                 if i > pos && i < old.len {
                     self.try_add(
+                        tol_dep_sq,
                         old.index[i],
                         &old.normal[i],
                         old.offset[i],
@@ -705,22 +601,22 @@ pub mod arm6_velocity {
             z
         }
     }
-    /// Rebuilds the previous active set in the empty `ws` and drops rows with negative
-    /// multipliers until the minimiser on the remaining rows is dual feasible; `z` goes from
-    /// the unconstrained minimiser to that minimiser (it stays put if nothing is left).
+    /// Rebuilds the rows `active` of a previous solution in the empty `ws` and drops rows with
+    /// negative multipliers until the minimiser on the remaining rows is dual feasible; `z` goes
+    /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        active: &[usize; N_VARS],
-        n_active: usize,
+        active: &[usize],
     ) {
         let z0 = *z;
-        for &index in active.iter().take(n_active) {
+        for &index in active {
             if let (Some(normal), Some(offset)) = (
-                NORMALS.get(index),
-                OFFSETS.get(index),
+                problem.normals.get(index),
+                problem.offsets.get(index),
             ) {
-                ws.try_add(index, normal, *offset, 0.0);
+                ws.try_add(problem.tol_dep_sq, index, normal, *offset, 0.0);
             }
         }
         for _ in 0..=N_VARS {
@@ -739,68 +635,68 @@ pub mod arm6_velocity {
                     worst = Some(i);
                 }
             }
-            match worst {
-                Some(pos) => ws.remove(pos),
-                None => {
-                    *z = face;
-                    return;
-                }
+            if let Some(pos) = worst {
+                ws.remove(problem.tol_dep_sq, pos);
+            } else {
+                *z = face;
+                return;
             }
         }
         *ws = WorkingSet::EMPTY;
     }
-    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z`
-    /// becomes the result): warm-started in the empty `ws` from the rows
-    /// `active[..n_active]` (none for a cold start), then [`dual_active_set`].
-    /// `first` is the most violated row at `z` and `mag = SCALE + |z|`, the scale of
-    /// the tolerances. Returns as [`dual_active_set`]. Inlined: a call costs the
-    /// active-set solver about 8 ns of its 143 ns median on hull28.
+    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z` becomes
+    /// the result): warm-started in the empty `ws` from the rows `active` (none for a cold
+    /// start), then at most `limit` dual active-set iterations. `first` is the most violated row
+    /// at `z` and `mag = scale + |z|`, the scale of the tolerances. Returns the status, the
+    /// iteration count and the largest row violation at the returned `z`, if known.
     #[allow(clippy::inline_always)]
     #[inline(always)]
     fn solve_from(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        mag: Real,
-        first: Violation,
-        active: &[usize; N_VARS],
-        n_active: usize,
+        (mag, first): (Real, Violation),
+        active: &[usize],
+        limit: u32,
     ) -> (Status, u32, Option<Real>) {
-        let tol = TOL_REL * mag;
-        let noise = NOISE_REL * mag;
+        let tol = problem.tol_rel * mag;
+        let noise = problem.noise_rel * mag;
         let reach = 2.0 * mag;
         let reach_sq = reach * reach;
-        if n_active > 0 {
-            warm_start(ws, z, active, n_active);
+        if !active.is_empty() {
+            warm_start(problem, ws, z, active);
         }
         let known = if ws.len == 0 { Some(first) } else { None };
-        dual_active_set(ws, z, (tol, noise, reach_sq), known)
+        dual_active_set(problem, ws, z, (tol, noise, reach_sq), known, limit)
     }
-    /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    /// At most `limit` dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
     /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
     /// the squared distance of the iterates from the rows' intersections; `known` is the scan
-    /// of `z` if the caller has it. Returns the status, the iteration
-    /// count and the largest row violation at the returned `z`, if known.
+    /// of `z` if the caller has it. Returns as `solve_from`.
     fn dual_active_set(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         limits: (Real, Real, Real),
         known: Option<Violation>,
+        limit: u32,
     ) -> (Status, u32, Option<Real>) {
         let (tol, noise, reach_sq) = limits;
+        let tol_dep_sq = problem.tol_dep_sq;
         let mut iterations: u32 = 0;
         let mut known = known;
-        while iterations < MAX_ITERATIONS {
+        while iterations < limit {
             let add = match known.take() {
                 Some(scan) => scan,
-                None => most_violated(z),
+                None => problem.most_violated(z),
             };
             if add.violation <= tol {
                 return (Status::Solved, iterations, Some(add.violation));
             }
             let (Some(normal), Some(offset)) = (
-                NORMALS.get(add.index),
-                OFFSETS.get(add.index),
+                problem.normals.get(add.index),
+                problem.offsets.get(add.index),
             ) else {
                 return (Status::NumericalError, iterations, None);
             };
@@ -811,7 +707,7 @@ pub mod arm6_velocity {
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
                 let violation = dot(normal, z) - offset;
-                let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
+                let dependent = dd <= tol_dep_sq || dd.is_nan();
                 let excess = violation - tol;
                 if dependent && (violation <= noise || excess * excess <= dd * reach_sq)
                 {
@@ -845,53 +741,93 @@ pub mod arm6_velocity {
                     break;
                 }
                 if let Some(pos) = blocking {
-                    ws.remove(pos);
+                    ws.remove(tol_dep_sq, pos);
                 }
-                if iterations >= MAX_ITERATIONS {
+                if iterations >= limit {
                     return (Status::MaxIterations, iterations, None);
                 }
             }
         }
         (Status::MaxIterations, iterations, None)
     }
-    /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
-    /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails. `violation` is the largest row violation at `z`, if known.
-    fn make_feasible(
-        z: &mut [Real; N_VARS],
-        status: Status,
-        violation: Option<Real>,
-    ) -> Status {
-        if !z.iter().all(|v| v.is_finite()) {
-            *z = [0.0; N_VARS];
-            return Status::NumericalError;
+    /// Projection solver with warm start: it remembers the active rows of its last call.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Solver {
+        /// Active rows of the last optimal solution.
+        active: [usize; N_VARS],
+        /// How many entries of `active` are in use.
+        n_active: usize,
+    }
+    impl Default for Solver {
+        fn default() -> Self {
+            Self::new()
         }
-        let violation = match violation {
-            Some(v) => v,
-            None => most_violated(z).violation,
-        };
-        if violation <= FEAS_TOL {
-            return status;
-        }
-        let mut t: Real = 1.0;
-        for (normal, offset) in NORMALS.iter().zip(&OFFSETS) {
-            let a = dot(normal, z);
-            if a > *offset {
-                let ratio = offset / a;
-                if ratio < t {
-                    t = ratio;
-                }
+    }
+    impl Solver {
+        /// A solver with no warm-start information.
+        #[must_use]
+        pub const fn new() -> Self {
+            Solver {
+                active: [0; N_VARS],
+                n_active: 0,
             }
         }
-        t *= PULLBACK;
-        for v in z.iter_mut() {
-            *v *= t;
+        /// Forgets the warm-start information.
+        pub fn reset(&mut self) {
+            self.n_active = 0;
         }
-        if most_violated(z).violation <= FEAS_TOL {
-            status
-        } else {
-            *z = [0.0; N_VARS];
-            Status::NumericalError
+        /// Indices of the rows active at the last optimal solution (empty after `Inside`).
+        #[must_use]
+        pub fn active_set(&self) -> &[usize] {
+            self.active.get(..self.n_active).unwrap_or(&[])
+        }
+        /// Projects `y` onto `problem` with at most `limit` iterations, warm-started from the
+        /// previous call.
+        fn solve(
+            &mut self,
+            problem: &Problem<'_>,
+            limit: u32,
+            y: &[Real; N_VARS],
+        ) -> Solution {
+            let Some((z0, norm)) = problem.solver_coordinates(y) else {
+                self.reset();
+                return Solution {
+                    x: problem.safe_point,
+                    status: Status::InvalidInput,
+                    iterations: 0,
+                };
+            };
+            let first = problem.most_violated(&z0);
+            if first.violation <= 0.0 {
+                self.reset();
+                return Solution {
+                    x: *y,
+                    status: Status::Inside,
+                    iterations: 0,
+                };
+            }
+            let mut ws = WorkingSet::EMPTY;
+            let mut z = z0;
+            let (status, iterations, last) = solve_from(
+                problem,
+                &mut ws,
+                &mut z,
+                (problem.scale + norm, first),
+                self.active_set(),
+                limit,
+            );
+            let status = problem.make_feasible(&mut z, status, last);
+            if status == Status::Solved {
+                self.active = ws.index;
+                self.n_active = ws.len;
+            } else {
+                self.reset();
+            }
+            Solution {
+                x: problem.original_coordinates(&z),
+                status,
+                iterations,
+            }
         }
     }
 }

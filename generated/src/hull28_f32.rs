@@ -10,9 +10,11 @@
 ///
 /// # Contract
 ///
-/// For every input, NaN and infinities included, [`Solver::project`](hull28_f32::Solver::project) returns a point `x`
-/// that satisfies every row within [`FEAS_TOL`](hull28_f32::FEAS_TOL), and a [`Status`](hull28_f32::Status). With status `Solved`
-/// no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
+/// For every input, NaN and infinities included, [`Solver::project`](hull28_f32::Solver::project) returns a [`Status`](hull28_f32::Status) and a point `x`
+/// with `A[i] . (x - SAFE_POINT) - OFFSETS[i] <= FEAS_TOL`, the rows of [`A`](hull28_f32::A) and [`OFFSETS`](hull28_f32::OFFSETS),
+/// for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`](hull28_f32::FEAS_TOL) = 0.00037985493).
+/// `B` is the same right-hand side in the original coordinates, for reference.
+/// With status `Solved` no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
 /// the input from [`SAFE_POINT`](hull28_f32::SAFE_POINT) in solver coordinates, `TOL_REL` = 2.5e-7 and `SCALE` = 37.985493; inputs farther than 4748186.5
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
@@ -96,10 +98,10 @@ pub mod hull28_f32 {
     /// A point strictly inside the polytope. It is returned for invalid input, and the
     /// solver works in coordinates centred on it.
     pub const SAFE_POINT: [Real; N_VARS] = [135.0f32, 135.0f32, 135.0f32];
-    /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
-    /// row by row, evaluated in `Real` arithmetic.
+    /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
+    /// (`OFFSETS`) within this, as the module doc states.
     pub const FEAS_TOL: Real = 0.00037985493f32;
-    /// What happened in a call to [`Solver::project`].
+    /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {
         /// The input was already inside the polytope; it is returned unchanged.
@@ -112,7 +114,7 @@ pub mod hull28_f32 {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is [`SAFE_POINT`].
+        /// The input had a NaN or infinite entry; the result is the safe point.
         InvalidInput,
     }
     impl Status {
@@ -122,7 +124,7 @@ pub mod hull28_f32 {
             matches!(self, Status::Inside | Status::Solved)
         }
     }
-    /// Result of a projection: always a point of the polytope (within [`FEAS_TOL`]).
+    /// Result of a projection: always a point of the polytope (within the feasibility tolerance).
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct Solution {
         /// The point.
@@ -132,132 +134,8 @@ pub mod hull28_f32 {
         /// Solver iterations used.
         pub iterations: u32,
     }
-    /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
-    const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = [
-        [0.74818724f32, -0.3051411f32, 0.589156f32],
-        [-0.47614744f32, 0.31838465f32, 0.8197041f32],
-        [-0.4702249f32, 0.2885567f32, 0.8340405f32],
-        [0.44177583f32, 0.2596625f32, -0.8587255f32],
-        [-0.36822435f32, 0.66537946f32, 0.64936966f32],
-        [0.4133407f32, 0.762688f32, 0.49745002f32],
-        [0.45327705f32, 0.2087778f32, -0.8665747f32],
-        [-0.4006236f32, -0.22625454f32, 0.88786805f32],
-        [0.61032027f32, -0.76378864f32, 0.21008599f32],
-        [0.66669625f32, -0.69873893f32, 0.25938398f32],
-        [0.66675293f32, -0.7002336f32, 0.2551735f32],
-        [-0.3197112f32, -0.65320563f32, -0.68637246f32],
-        [-0.46176842f32, 0.78708744f32, 0.40897834f32],
-        [-0.09119033f32, -0.9541665f32, 0.2850451f32],
-        [-0.49939114f32, -0.57280684f32, 0.65000063f32],
-        [-0.1556662f32, -0.4447725f32, -0.8820122f32],
-        [-0.32036453f32, -0.6335159f32, -0.70428985f32],
-        [-0.23162256f32, 0.61274135f32, -0.7555786f32],
-        [-0.24255422f32, 0.6217382f32, -0.7447208f32],
-        [-0.39333066f32, 0.2613316f32, -0.8814742f32],
-        [-0.6444979f32, -0.2579154f32, -0.71979314f32],
-        [-0.8257359f32, -0.079635255f32, -0.558407f32],
-        [-0.8267901f32, 0.08413521f32, -0.5561829f32],
-        [-0.5973765f32, -0.8006055f32, -0.046606205f32],
-        [-0.97755927f32, -0.09933483f32, 0.18576986f32],
-        [-0.9790451f32, -0.15058662f32, -0.13709275f32],
-        [-0.53901297f32, -0.8011058f32, -0.26018184f32],
-        [-0.5552659f32, -0.81527543f32, -0.16433409f32],
-    ];
-    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
-    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
-        [
-            0.74818724f32,
-            -0.47614744f32,
-            -0.4702249f32,
-            0.44177583f32,
-            -0.36822435f32,
-            0.4133407f32,
-            0.45327705f32,
-            -0.4006236f32,
-            0.61032027f32,
-            0.66669625f32,
-            0.66675293f32,
-            -0.3197112f32,
-            -0.46176842f32,
-            -0.09119033f32,
-            -0.49939114f32,
-            -0.1556662f32,
-            -0.32036453f32,
-            -0.23162256f32,
-            -0.24255422f32,
-            -0.39333066f32,
-            -0.6444979f32,
-            -0.8257359f32,
-            -0.8267901f32,
-            -0.5973765f32,
-            -0.97755927f32,
-            -0.9790451f32,
-            -0.53901297f32,
-            -0.5552659f32,
-        ],
-        [
-            -0.3051411f32,
-            0.31838465f32,
-            0.2885567f32,
-            0.2596625f32,
-            0.66537946f32,
-            0.762688f32,
-            0.2087778f32,
-            -0.22625454f32,
-            -0.76378864f32,
-            -0.69873893f32,
-            -0.7002336f32,
-            -0.65320563f32,
-            0.78708744f32,
-            -0.9541665f32,
-            -0.57280684f32,
-            -0.4447725f32,
-            -0.6335159f32,
-            0.61274135f32,
-            0.6217382f32,
-            0.2613316f32,
-            -0.2579154f32,
-            -0.079635255f32,
-            0.08413521f32,
-            -0.8006055f32,
-            -0.09933483f32,
-            -0.15058662f32,
-            -0.8011058f32,
-            -0.81527543f32,
-        ],
-        [
-            0.589156f32,
-            0.8197041f32,
-            0.8340405f32,
-            -0.8587255f32,
-            0.64936966f32,
-            0.49745002f32,
-            -0.8665747f32,
-            0.88786805f32,
-            0.21008599f32,
-            0.25938398f32,
-            0.2551735f32,
-            -0.68637246f32,
-            0.40897834f32,
-            0.2850451f32,
-            0.65000063f32,
-            -0.8820122f32,
-            -0.70428985f32,
-            -0.7555786f32,
-            -0.7447208f32,
-            -0.8814742f32,
-            -0.71979314f32,
-            -0.558407f32,
-            -0.5561829f32,
-            -0.046606205f32,
-            0.18576986f32,
-            -0.13709275f32,
-            -0.26018184f32,
-            -0.16433409f32,
-        ],
-    ];
-    /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
-    const OFFSETS: [Real; N_CONSTRAINTS] = [
+    /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+    pub const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833923f32,
         15.944648f32,
         16.304731f32,
@@ -287,37 +165,6 @@ pub mod hull28_f32 {
         31.757113f32,
         32.35308f32,
     ];
-    /// `-OFFSETS`, the start of the row scan.
-    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
-        -26.833923f32,
-        -15.944648f32,
-        -16.304731f32,
-        -18.392427f32,
-        -14.516729f32,
-        -23.425285f32,
-        -18.368448f32,
-        -22.556503f32,
-        -21.409798f32,
-        -19.749601f32,
-        -19.73336f32,
-        -25.044207f32,
-        -20.073923f32,
-        -33.412563f32,
-        -30.26076f32,
-        -26.204765f32,
-        -24.936602f32,
-        -25.461721f32,
-        -25.606955f32,
-        -30.66915f32,
-        -31.664145f32,
-        -34.61508f32,
-        -35.530216f32,
-        -33.421207f32,
-        -36.512115f32,
-        -37.985493f32,
-        -31.757113f32,
-        -32.35308f32,
-    ];
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 37.985493f32;
     /// Relative stopping tolerance on the row violations.
@@ -333,103 +180,78 @@ pub mod hull28_f32 {
     pub const MAX_ITERATIONS: u32 = 124u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
     const PULLBACK: Real = 0.9999981f32;
-    /// Projection solver with warm start: it remembers the active rows of its last call.
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub struct Solver {
-        /// Active rows of the last optimal solution.
-        active: [usize; N_VARS],
-        /// How many entries of `active` are in use.
-        n_active: usize,
-    }
-    impl Default for Solver {
-        fn default() -> Self {
-            Self::new()
-        }
-    }
+    /// This module's polytope and constants, as the algorithms take them.
+    const PROBLEM: Problem<'static> = Problem {
+        safe_point: SAFE_POINT,
+        weights: None,
+        normals: &A,
+        offsets: &OFFSETS,
+        scale: SCALE,
+        tol_rel: TOL_REL,
+        noise_rel: NOISE_REL,
+        tol_dep_sq: TOL_DEP_SQ,
+        input_limit: INPUT_LIMIT,
+        feas_tol: FEAS_TOL,
+        pullback: PULLBACK,
+    };
     impl Solver {
-        /// A solver with no warm-start information.
-        #[must_use]
-        pub const fn new() -> Self {
-            Solver {
-                active: [0; N_VARS],
-                n_active: 0,
-            }
-        }
-        /// Forgets the warm-start information.
-        pub fn reset(&mut self) {
-            self.n_active = 0;
-        }
-        /// Indices of the rows active at the last optimal solution (empty after `Inside`).
-        #[must_use]
-        pub fn active_set(&self) -> &[usize] {
-            self.active.get(..self.n_active).unwrap_or(&[])
-        }
         /// Projects `y` onto the polytope, warm-started from the previous call.
         pub fn project(&mut self, y: &[Real; N_VARS]) -> Solution {
-            if !y.iter().all(|v| v.is_finite()) {
-                self.reset();
-                return Solution {
-                    x: SAFE_POINT,
-                    status: Status::InvalidInput,
-                    iterations: 0,
-                };
-            }
-            let mut z0 = [0.0; N_VARS];
-            for ((z, yi), ci) in z0.iter_mut().zip(y).zip(&SAFE_POINT) {
-                *z = yi - ci;
-            }
-            let mut norm: Real = 0.0;
-            for v in &z0 {
-                norm = norm.max(abs(*v));
-            }
-            if norm > INPUT_LIMIT {
-                let shrink = INPUT_LIMIT / norm;
-                for v in &mut z0 {
-                    *v *= shrink;
-                }
-                norm = INPUT_LIMIT;
-            }
-            let first = most_violated(&z0);
-            if first.violation <= 0.0 {
-                self.reset();
-                return Solution {
-                    x: *y,
-                    status: Status::Inside,
-                    iterations: 0,
-                };
-            }
-            let mut ws = WorkingSet::EMPTY;
-            let mut z = z0;
-            let (status, iterations, last) = solve_from(
-                &mut ws,
-                &mut z,
-                SCALE + norm,
-                first,
-                &self.active,
-                self.n_active,
-            );
-            let status = make_feasible(&mut z, status, last);
-            if status == Status::Solved {
-                self.active = ws.index;
-                self.n_active = ws.len;
-            } else {
-                self.reset();
-            }
-            let mut out = SAFE_POINT;
-            for (o, zi) in out.iter_mut().zip(&z) {
-                *o += zi;
-            }
-            Solution {
-                x: out,
-                status,
-                iterations,
-            }
+            self.solve(&PROBLEM, MAX_ITERATIONS, y)
         }
     }
     /// Projects `y` onto the polytope from a cold start.
     #[must_use]
     pub fn project(y: &[Real; N_VARS]) -> Solution {
         Solver::new().project(y)
+    }
+    /// The metric `sqrt(W)` of a weighted projection (weights scaled so that the largest is 1)
+    /// and its inverse.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Weights {
+        /// `sqrt(W)`.
+        pub sqrt: [Real; N_VARS],
+        /// `1 / sqrt(W)`.
+        pub inv_sqrt: [Real; N_VARS],
+    }
+    /// The polytope in solver coordinates `z = sqrt(W) (x - safe_point)`, rows
+    /// `normals[i] . z <= offsets[i]` with unit normals and positive offsets, and the constants
+    /// of the solver.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Problem<'a> {
+        /// The origin of the solver coordinates, strictly inside; returned for invalid input.
+        pub safe_point: [Real; N_VARS],
+        /// The weighted metric, if the projection is weighted.
+        pub weights: Option<Weights>,
+        /// Row normals in solver coordinates, unit length.
+        pub normals: &'a [[Real; N_VARS]],
+        /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+        pub offsets: &'a [Real],
+        /// The largest offset, the polytope's length scale.
+        pub scale: Real,
+        /// Relative stopping tolerance on the row violations (relative to `scale + |z0|`).
+        pub tol_rel: Real,
+        /// Rounding level of a row violation relative to `scale + |z0|`: a row that depends on
+        /// the working rows and is violated by less than this counts as satisfied.
+        pub noise_rel: Real,
+        /// A row whose part orthogonal to the working rows has a squared length below this is
+        /// dependent on them.
+        pub tol_dep_sq: Real,
+        /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe
+        /// point to this distance.
+        pub input_limit: Real,
+        /// Every returned point satisfies every row within this.
+        pub feas_tol: Real,
+        /// Factor applied when pulling a point back into the polytope, to absorb rounding.
+        pub pullback: Real,
+    }
+    /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy, Debug)]
+    struct Violation {
+        /// Row index.
+        index: usize,
+        /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
+        violation: Real,
     }
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
@@ -444,35 +266,128 @@ pub mod hull28_f32 {
         acc
     }
     /// `y += alpha x`.
-    fn axpy(y: &mut [Real; N_VARS], alpha: Real, x: &[Real; N_VARS]) {
+    fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
         for (yi, xi) in y.iter_mut().zip(x) {
             *yi += alpha * xi;
         }
     }
-    /// The most violated row at a point (the first one on ties).
-    #[derive(Clone, Copy)]
-    struct Violation {
-        /// Row index.
-        index: usize,
-        /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
-        violation: Real,
-    }
-    /// Finds the most violated row at `z`.
-    fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut violations = NEG_OFFSETS;
-        for (column, zk) in NORMALS_T.iter().zip(z) {
-            for (v, a) in violations.iter_mut().zip(column) {
-                *v += a * zk;
+    impl Problem<'_> {
+        /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
+        /// farther, and its max norm; `None` when an entry is NaN or infinite.
+        fn solver_coordinates(
+            &self,
+            y: &[Real; N_VARS],
+        ) -> Option<([Real; N_VARS], Real)> {
+            if !y.iter().all(|v| v.is_finite()) {
+                return None;
             }
+            let mut z = [0.0; N_VARS];
+            match &self.weights {
+                Some(w) => {
+                    for (((z, yi), ci), wi) in z
+                        .iter_mut()
+                        .zip(y)
+                        .zip(&self.safe_point)
+                        .zip(&w.sqrt)
+                    {
+                        *z = (yi - ci) * wi;
+                    }
+                }
+                None => {
+                    for ((z, yi), ci) in z.iter_mut().zip(y).zip(&self.safe_point) {
+                        *z = yi - ci;
+                    }
+                }
+            }
+            let mut norm: Real = 0.0;
+            for v in &z {
+                norm = norm.max(abs(*v));
+            }
+            if norm > self.input_limit {
+                let shrink = self.input_limit / norm;
+                for v in &mut z {
+                    *v *= shrink;
+                }
+                norm = self.input_limit;
+            }
+            Some((z, norm))
         }
-        let mut largest = Real::NEG_INFINITY;
-        for v in &violations {
-            largest = if *v > largest { *v } else { largest };
+        /// The point of solver coordinates `z` in the original coordinates.
+        fn original_coordinates(&self, z: &[Real; N_VARS]) -> [Real; N_VARS] {
+            let mut x = self.safe_point;
+            match &self.weights {
+                Some(w) => {
+                    for ((xi, zi), wi) in x.iter_mut().zip(z).zip(&w.inv_sqrt) {
+                        *xi += zi * wi;
+                    }
+                }
+                None => {
+                    for (xi, zi) in x.iter_mut().zip(z) {
+                        *xi += zi;
+                    }
+                }
+            }
+            x
         }
-        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
-        Violation {
-            index,
-            violation: largest,
+        /// Finds the most violated row at `z`.
+        fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+            let mut most = Violation {
+                index: 0,
+                violation: Real::NEG_INFINITY,
+            };
+            for (index, (normal, offset)) in self
+                .normals
+                .iter()
+                .zip(self.offsets)
+                .enumerate()
+            {
+                let violation = dot(normal, z) - offset;
+                if violation > most.violation {
+                    most = Violation { index, violation };
+                }
+            }
+            most
+        }
+        /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
+        /// along the segment to the safe point, and replaced by the safe point when even that
+        /// fails. `violation` is the largest row violation at `z`, if known.
+        fn make_feasible(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
+            if !z.iter().all(|v| v.is_finite()) {
+                *z = [0.0; N_VARS];
+                return Status::NumericalError;
+            }
+            let violation = match violation {
+                Some(v) => v,
+                None => self.most_violated(z).violation,
+            };
+            if violation <= self.feas_tol {
+                return status;
+            }
+            let mut t: Real = 1.0;
+            for (normal, offset) in self.normals.iter().zip(self.offsets) {
+                let a = dot(normal, z);
+                if a > *offset {
+                    let ratio = offset / a;
+                    if ratio < t {
+                        t = ratio;
+                    }
+                }
+            }
+            t *= self.pullback;
+            for v in z.iter_mut() {
+                *v *= t;
+            }
+            if self.most_violated(z).violation <= self.feas_tol {
+                status
+            } else {
+                *z = [0.0; N_VARS];
+                Status::NumericalError
+            }
         }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
@@ -565,9 +480,10 @@ pub mod hull28_f32 {
             self.len = k + 1;
             true
         }
-        /// Appends a row unless it is dependent on the current rows.
+        /// Appends a row unless it is dependent on the current rows (`tol_dep_sq`).
         fn try_add(
             &mut self,
+            tol_dep_sq: Real,
             index: usize,
             normal: &[Real; N_VARS],
             offset: Real,
@@ -575,16 +491,17 @@ pub mod hull28_f32 {
         ) -> bool {
             let (d, h) = self.split(normal);
             let dd = dot(&d, &d);
-            dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
+            dd > tol_dep_sq && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
         /// Removes the row at position `pos`. The basis of the rows before it stays; the
         /// rows after it are added again.
-        fn remove(&mut self, pos: usize) {
+        fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
             let old = *self;
             self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
                 if i > pos && i < old.len {
                     self.try_add(
+                        tol_dep_sq,
                         old.index[i],
                         &old.normal[i],
                         old.offset[i],
@@ -616,22 +533,22 @@ pub mod hull28_f32 {
             z
         }
     }
-    /// Rebuilds the previous active set in the empty `ws` and drops rows with negative
-    /// multipliers until the minimiser on the remaining rows is dual feasible; `z` goes from
-    /// the unconstrained minimiser to that minimiser (it stays put if nothing is left).
+    /// Rebuilds the rows `active` of a previous solution in the empty `ws` and drops rows with
+    /// negative multipliers until the minimiser on the remaining rows is dual feasible; `z` goes
+    /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        active: &[usize; N_VARS],
-        n_active: usize,
+        active: &[usize],
     ) {
         let z0 = *z;
-        for &index in active.iter().take(n_active) {
+        for &index in active {
             if let (Some(normal), Some(offset)) = (
-                NORMALS.get(index),
-                OFFSETS.get(index),
+                problem.normals.get(index),
+                problem.offsets.get(index),
             ) {
-                ws.try_add(index, normal, *offset, 0.0);
+                ws.try_add(problem.tol_dep_sq, index, normal, *offset, 0.0);
             }
         }
         for _ in 0..=N_VARS {
@@ -650,68 +567,68 @@ pub mod hull28_f32 {
                     worst = Some(i);
                 }
             }
-            match worst {
-                Some(pos) => ws.remove(pos),
-                None => {
-                    *z = face;
-                    return;
-                }
+            if let Some(pos) = worst {
+                ws.remove(problem.tol_dep_sq, pos);
+            } else {
+                *z = face;
+                return;
             }
         }
         *ws = WorkingSet::EMPTY;
     }
-    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z`
-    /// becomes the result): warm-started in the empty `ws` from the rows
-    /// `active[..n_active]` (none for a cold start), then [`dual_active_set`].
-    /// `first` is the most violated row at `z` and `mag = SCALE + |z|`, the scale of
-    /// the tolerances. Returns as [`dual_active_set`]. Inlined: a call costs the
-    /// active-set solver about 8 ns of its 143 ns median on hull28.
+    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z` becomes
+    /// the result): warm-started in the empty `ws` from the rows `active` (none for a cold
+    /// start), then at most `limit` dual active-set iterations. `first` is the most violated row
+    /// at `z` and `mag = scale + |z|`, the scale of the tolerances. Returns the status, the
+    /// iteration count and the largest row violation at the returned `z`, if known.
     #[allow(clippy::inline_always)]
     #[inline(always)]
     fn solve_from(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        mag: Real,
-        first: Violation,
-        active: &[usize; N_VARS],
-        n_active: usize,
+        (mag, first): (Real, Violation),
+        active: &[usize],
+        limit: u32,
     ) -> (Status, u32, Option<Real>) {
-        let tol = TOL_REL * mag;
-        let noise = NOISE_REL * mag;
+        let tol = problem.tol_rel * mag;
+        let noise = problem.noise_rel * mag;
         let reach = 2.0 * mag;
         let reach_sq = reach * reach;
-        if n_active > 0 {
-            warm_start(ws, z, active, n_active);
+        if !active.is_empty() {
+            warm_start(problem, ws, z, active);
         }
         let known = if ws.len == 0 { Some(first) } else { None };
-        dual_active_set(ws, z, (tol, noise, reach_sq), known)
+        dual_active_set(problem, ws, z, (tol, noise, reach_sq), known, limit)
     }
-    /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    /// At most `limit` dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
     /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
     /// the squared distance of the iterates from the rows' intersections; `known` is the scan
-    /// of `z` if the caller has it. Returns the status, the iteration
-    /// count and the largest row violation at the returned `z`, if known.
+    /// of `z` if the caller has it. Returns as `solve_from`.
     fn dual_active_set(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         limits: (Real, Real, Real),
         known: Option<Violation>,
+        limit: u32,
     ) -> (Status, u32, Option<Real>) {
         let (tol, noise, reach_sq) = limits;
+        let tol_dep_sq = problem.tol_dep_sq;
         let mut iterations: u32 = 0;
         let mut known = known;
-        while iterations < MAX_ITERATIONS {
+        while iterations < limit {
             let add = match known.take() {
                 Some(scan) => scan,
-                None => most_violated(z),
+                None => problem.most_violated(z),
             };
             if add.violation <= tol {
                 return (Status::Solved, iterations, Some(add.violation));
             }
             let (Some(normal), Some(offset)) = (
-                NORMALS.get(add.index),
-                OFFSETS.get(add.index),
+                problem.normals.get(add.index),
+                problem.offsets.get(add.index),
             ) else {
                 return (Status::NumericalError, iterations, None);
             };
@@ -722,7 +639,7 @@ pub mod hull28_f32 {
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
                 let violation = dot(normal, z) - offset;
-                let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
+                let dependent = dd <= tol_dep_sq || dd.is_nan();
                 let excess = violation - tol;
                 if dependent && (violation <= noise || excess * excess <= dd * reach_sq)
                 {
@@ -756,53 +673,93 @@ pub mod hull28_f32 {
                     break;
                 }
                 if let Some(pos) = blocking {
-                    ws.remove(pos);
+                    ws.remove(tol_dep_sq, pos);
                 }
-                if iterations >= MAX_ITERATIONS {
+                if iterations >= limit {
                     return (Status::MaxIterations, iterations, None);
                 }
             }
         }
         (Status::MaxIterations, iterations, None)
     }
-    /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
-    /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails. `violation` is the largest row violation at `z`, if known.
-    fn make_feasible(
-        z: &mut [Real; N_VARS],
-        status: Status,
-        violation: Option<Real>,
-    ) -> Status {
-        if !z.iter().all(|v| v.is_finite()) {
-            *z = [0.0; N_VARS];
-            return Status::NumericalError;
+    /// Projection solver with warm start: it remembers the active rows of its last call.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Solver {
+        /// Active rows of the last optimal solution.
+        active: [usize; N_VARS],
+        /// How many entries of `active` are in use.
+        n_active: usize,
+    }
+    impl Default for Solver {
+        fn default() -> Self {
+            Self::new()
         }
-        let violation = match violation {
-            Some(v) => v,
-            None => most_violated(z).violation,
-        };
-        if violation <= FEAS_TOL {
-            return status;
-        }
-        let mut t: Real = 1.0;
-        for (normal, offset) in NORMALS.iter().zip(&OFFSETS) {
-            let a = dot(normal, z);
-            if a > *offset {
-                let ratio = offset / a;
-                if ratio < t {
-                    t = ratio;
-                }
+    }
+    impl Solver {
+        /// A solver with no warm-start information.
+        #[must_use]
+        pub const fn new() -> Self {
+            Solver {
+                active: [0; N_VARS],
+                n_active: 0,
             }
         }
-        t *= PULLBACK;
-        for v in z.iter_mut() {
-            *v *= t;
+        /// Forgets the warm-start information.
+        pub fn reset(&mut self) {
+            self.n_active = 0;
         }
-        if most_violated(z).violation <= FEAS_TOL {
-            status
-        } else {
-            *z = [0.0; N_VARS];
-            Status::NumericalError
+        /// Indices of the rows active at the last optimal solution (empty after `Inside`).
+        #[must_use]
+        pub fn active_set(&self) -> &[usize] {
+            self.active.get(..self.n_active).unwrap_or(&[])
+        }
+        /// Projects `y` onto `problem` with at most `limit` iterations, warm-started from the
+        /// previous call.
+        fn solve(
+            &mut self,
+            problem: &Problem<'_>,
+            limit: u32,
+            y: &[Real; N_VARS],
+        ) -> Solution {
+            let Some((z0, norm)) = problem.solver_coordinates(y) else {
+                self.reset();
+                return Solution {
+                    x: problem.safe_point,
+                    status: Status::InvalidInput,
+                    iterations: 0,
+                };
+            };
+            let first = problem.most_violated(&z0);
+            if first.violation <= 0.0 {
+                self.reset();
+                return Solution {
+                    x: *y,
+                    status: Status::Inside,
+                    iterations: 0,
+                };
+            }
+            let mut ws = WorkingSet::EMPTY;
+            let mut z = z0;
+            let (status, iterations, last) = solve_from(
+                problem,
+                &mut ws,
+                &mut z,
+                (problem.scale + norm, first),
+                self.active_set(),
+                limit,
+            );
+            let status = problem.make_feasible(&mut z, status, last);
+            if status == Status::Solved {
+                self.active = ws.index;
+                self.n_active = ws.len;
+            } else {
+                self.reset();
+            }
+            Solution {
+                x: problem.original_coordinates(&z),
+                status,
+                iterations,
+            }
         }
     }
 }

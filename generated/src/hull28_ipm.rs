@@ -99,10 +99,10 @@ pub mod hull28_ipm {
     /// A point strictly inside the polytope. It is returned for invalid input, and the
     /// solver works in coordinates centred on it.
     pub const SAFE_POINT: [Real; N_VARS] = [135.0f64, 135.0f64, 135.0f64];
-    /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
-    /// row by row, evaluated in `Real` arithmetic.
+    /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
+    /// (`OFFSETS`) within this, as the module doc states.
     pub const FEAS_TOL: Real = 3.798549305599788e-10f64;
-    /// What happened in a call to [`Solver::project`].
+    /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {
         /// The input was already inside the polytope; it is returned unchanged.
@@ -115,7 +115,7 @@ pub mod hull28_ipm {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is [`SAFE_POINT`].
+        /// The input had a NaN or infinite entry; the result is the safe point.
         InvalidInput,
     }
     impl Status {
@@ -125,7 +125,7 @@ pub mod hull28_ipm {
             matches!(self, Status::Inside | Status::Solved)
         }
     }
-    /// Result of a projection: always a point of the polytope (within [`FEAS_TOL`]).
+    /// Result of a projection: always a point of the polytope (within the feasibility tolerance).
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct Solution {
         /// The point.
@@ -138,18 +138,18 @@ pub mod hull28_ipm {
     /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
     const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = [
         [0.7481872351825857f64, -0.3051410827405571f64, 0.5891559901535066f64],
-        [-0.47614745392045454f64, 0.31838463470425427f64, 0.8197041091206674f64],
+        [-0.47614745392045466f64, 0.3183846347042543f64, 0.8197041091206676f64],
         [-0.4702248867577425f64, 0.2885566907343751f64, 0.8340405218609552f64],
-        [0.4417758405010809f64, 0.2596624971501722f64, -0.8587255058068908f64],
-        [-0.36822435451726293f64, 0.6653794904328824f64, 0.6493696624047224f64],
+        [0.4417758405010808f64, 0.25966249715017214f64, -0.8587255058068907f64],
+        [-0.3682243545172629f64, 0.6653794904328822f64, 0.6493696624047223f64],
         [0.4133406865533941f64, 0.7626879794593969f64, 0.4974500204319136f64],
-        [0.4532770598168089f64, 0.2087777965338868f64, -0.8665747161775978f64],
+        [0.4532770598168088f64, 0.20877779653388678f64, -0.8665747161775977f64],
         [-0.4006235981714418f64, -0.2262545332957706f64, 0.8878680187681502f64],
         [0.6103202563915395f64, -0.7637886249374435f64, 0.21008598490697755f64],
         [0.6666962370406736f64, -0.6987389227161602f64, 0.25938397289976467f64],
         [0.6667529163156956f64, -0.7002335565784076f64, 0.2551734994588372f64],
         [-0.31971119995570163f64, -0.6532056471889712f64, -0.6863724434323705f64],
-        [-0.4617684236144723f64, 0.7870874448235216f64, 0.40897833335494116f64],
+        [-0.46176842361447223f64, 0.7870874448235214f64, 0.4089783333549411f64],
         [-0.09119033232770558f64, -0.9541664530619709f64, 0.2850450896631974f64],
         [-0.4993911390596856f64, -0.5728068338726185f64, 0.6500006317669978f64],
         [-0.15566620656150276f64, -0.4447724973586435f64, -0.8820121641610772f64],
@@ -162,26 +162,26 @@ pub mod hull28_ipm {
         [-0.8267900773691288f64, 0.08413520858929159f64, -0.5561829147318231f64],
         [-0.5973765261893457f64, -0.8006054880054143f64, -0.04660620702827537f64],
         [-0.9775592835474101f64, -0.09933483137553197f64, 0.1857698533828055f64],
-        [-0.9790450686309253f64, -0.1505866230843515f64, -0.1370927515863553f64],
+        [-0.9790450686309256f64, -0.15058662308435153f64, -0.13709275158635534f64],
         [-0.5390129434921235f64, -0.8011057716489651f64, -0.26018183906389997f64],
-        [-0.5552659161206087f64, -0.8152754561389375f64, -0.16433408962290416f64],
+        [-0.5552659161206086f64, -0.8152754561389374f64, -0.16433408962290413f64],
     ];
     /// [`NORMALS`] by columns (the products with `N` run over the rows and vectorise).
     const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
         [
             0.7481872351825857f64,
-            -0.47614745392045454f64,
+            -0.47614745392045466f64,
             -0.4702248867577425f64,
-            0.4417758405010809f64,
-            -0.36822435451726293f64,
+            0.4417758405010808f64,
+            -0.3682243545172629f64,
             0.4133406865533941f64,
-            0.4532770598168089f64,
+            0.4532770598168088f64,
             -0.4006235981714418f64,
             0.6103202563915395f64,
             0.6666962370406736f64,
             0.6667529163156956f64,
             -0.31971119995570163f64,
-            -0.4617684236144723f64,
+            -0.46176842361447223f64,
             -0.09119033232770558f64,
             -0.4993911390596856f64,
             -0.15566620656150276f64,
@@ -194,24 +194,24 @@ pub mod hull28_ipm {
             -0.8267900773691288f64,
             -0.5973765261893457f64,
             -0.9775592835474101f64,
-            -0.9790450686309253f64,
+            -0.9790450686309256f64,
             -0.5390129434921235f64,
-            -0.5552659161206087f64,
+            -0.5552659161206086f64,
         ],
         [
             -0.3051410827405571f64,
-            0.31838463470425427f64,
+            0.3183846347042543f64,
             0.2885566907343751f64,
-            0.2596624971501722f64,
-            0.6653794904328824f64,
+            0.25966249715017214f64,
+            0.6653794904328822f64,
             0.7626879794593969f64,
-            0.2087777965338868f64,
+            0.20877779653388678f64,
             -0.2262545332957706f64,
             -0.7637886249374435f64,
             -0.6987389227161602f64,
             -0.7002335565784076f64,
             -0.6532056471889712f64,
-            0.7870874448235216f64,
+            0.7870874448235214f64,
             -0.9541664530619709f64,
             -0.5728068338726185f64,
             -0.4447724973586435f64,
@@ -224,24 +224,24 @@ pub mod hull28_ipm {
             0.08413520858929159f64,
             -0.8006054880054143f64,
             -0.09933483137553197f64,
-            -0.1505866230843515f64,
+            -0.15058662308435153f64,
             -0.8011057716489651f64,
-            -0.8152754561389375f64,
+            -0.8152754561389374f64,
         ],
         [
             0.5891559901535066f64,
-            0.8197041091206674f64,
+            0.8197041091206676f64,
             0.8340405218609552f64,
-            -0.8587255058068908f64,
-            0.6493696624047224f64,
+            -0.8587255058068907f64,
+            0.6493696624047223f64,
             0.4974500204319136f64,
-            -0.8665747161775978f64,
+            -0.8665747161775977f64,
             0.8878680187681502f64,
             0.21008598490697755f64,
             0.25938397289976467f64,
             0.2551734994588372f64,
             -0.6863724434323705f64,
-            0.40897833335494116f64,
+            0.4089783333549411f64,
             0.2850450896631974f64,
             0.6500006317669978f64,
             -0.8820121641610772f64,
@@ -254,9 +254,9 @@ pub mod hull28_ipm {
             -0.5561829147318231f64,
             -0.04660620702827537f64,
             0.1857698533828055f64,
-            -0.1370927515863553f64,
+            -0.13709275158635534f64,
             -0.26018183906389997f64,
-            -0.16433408962290416f64,
+            -0.16433408962290413f64,
         ],
     ];
     /// Number of entries `(j, k)`, `j <= k`, of a symmetric `N_VARS x N_VARS` matrix.
@@ -273,12 +273,12 @@ pub mod hull28_ipm {
             0.3471047807337588f64,
         ],
         [
-            0.2267163978749314f64,
-            -0.15159803318182466f64,
-            -0.3903000245259402f64,
-            0.10136877561576144f64,
-            0.2609811933479599f64,
-            0.671914826509307f64,
+            0.2267163978749315f64,
+            -0.15159803318182472f64,
+            -0.3903000245259404f64,
+            0.10136877561576146f64,
+            0.26098119334796f64,
+            0.6719148265093073f64,
         ],
         [
             0.22111144412633174f64,
@@ -289,20 +289,20 @@ pub mod hull28_ipm {
             0.6956235921060946f64,
         ],
         [
-            0.19516589325043646f64,
-            0.11471261792512684f64,
-            -0.37936418208755496f64,
-            0.06742461242626319f64,
-            -0.22297880920436194f64,
-            0.7374094943233004f64,
+            0.1951658932504364f64,
+            0.1147126179251268f64,
+            -0.3793641820875549f64,
+            0.06742461242626316f64,
+            -0.2229788092043619f64,
+            0.7374094943233002f64,
         ],
         [
-            0.13558917525965494f64,
-            -0.24500893337367344f64,
-            -0.23911372478207185f64,
-            0.4427298662887222f64,
-            0.43207725507342704f64,
-            0.4216809584516231f64,
+            0.1355891752596549f64,
+            -0.24500893337367335f64,
+            -0.23911372478207177f64,
+            0.442729866288722f64,
+            0.43207725507342687f64,
+            0.42168095845162296f64,
         ],
         [
             0.1708505231604312f64,
@@ -313,12 +313,12 @@ pub mod hull28_ipm {
             0.24745652282771127f64,
         ],
         [
-            0.20546009295617093f64,
-            0.09463418576791216f64,
-            -0.3927984394605672f64,
-            0.04358816832554504f64,
-            -0.18092155977553723f64,
-            0.7509517387182842f64,
+            0.20546009295617088f64,
+            0.09463418576791215f64,
+            -0.3927984394605671f64,
+            0.043588168325545025f64,
+            -0.1809215597755372f64,
+            0.750951738718284f64,
         ],
         [
             0.16049926741183285f64,
@@ -361,12 +361,12 @@ pub mod hull28_ipm {
             0.4711071311033226f64,
         ],
         [
-            0.21323007704739472f64,
-            -0.3634521286429005f64,
-            -0.18885328028578532f64,
-            0.6195066457988201f64,
-            0.3219017113885231f64,
-            0.1672632771537854f64,
+            0.2132300770473947f64,
+            -0.3634521286429004f64,
+            -0.1888532802857853f64,
+            0.6195066457988199f64,
+            0.32190171138852297f64,
+            0.16726327715378533f64,
         ],
         [
             0.008315676710037386f64,
@@ -465,12 +465,12 @@ pub mod hull28_ipm {
             0.03451043842586905f64,
         ],
         [
-            0.9585292464105333f64,
-            0.1474310907325182f64,
-            0.13421998238566563f64,
-            0.022676331051948544f64,
-            0.020644334510731117f64,
-            0.018794422537518125f64,
+            0.9585292464105337f64,
+            0.14743109073251826f64,
+            0.13421998238566568f64,
+            0.022676331051948554f64,
+            0.020644334510731128f64,
+            0.018794422537518136f64,
         ],
         [
             0.2905349532520431f64,
@@ -481,12 +481,12 @@ pub mod hull28_ipm {
             0.06769458937867315f64,
         ],
         [
-            0.3083202376052589f64,
-            0.45269467304363425f64,
-            0.0912491188243081f64,
-            0.6646740693825526f64,
-            0.13397754987649022f64,
-            0.0270056930121887f64,
+            0.30832023760525873f64,
+            0.45269467304363414f64,
+            0.09124911882430807f64,
+            0.6646740693825524f64,
+            0.1339775498764902f64,
+            0.02700569301218869f64,
         ],
     ];
     /// [`factor_pairs`] of `I + N^T N`, the matrix of the starting point (computed at
@@ -494,7 +494,7 @@ pub mod hull28_ipm {
     const START_FACTORS: [[Real; N_VARS]; N_VARS] = [
         [9.754584025093704f64, 0.0f64, 0.0f64],
         [0.032866958622746606f64, 9.789863779092888f64, 0.0f64],
-        [0.13432784772214906f64, 0.034567375450956485f64, 11.257305563487355f64],
+        [0.13432784772214904f64, 0.034567375450956464f64, 11.257305563487353f64],
     ];
     /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
     const OFFSETS: [Real; N_CONSTRAINTS] = [
@@ -526,37 +526,6 @@ pub mod hull28_ipm {
         37.985493055997885f64,
         31.757111706304613f64,
         32.35307905918979f64,
-    ];
-    /// `-OFFSETS`, the start of the row scan.
-    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
-        -26.833924197259023f64,
-        -15.944647647240782f64,
-        -16.304731289184375f64,
-        -18.392427482245953f64,
-        -14.516729348635709f64,
-        -23.425284755436934f64,
-        -18.368448461268233f64,
-        -22.556503447004495f64,
-        -21.409797074098446f64,
-        -19.749600907854102f64,
-        -19.733360225302697f64,
-        -25.044207551817692f64,
-        -20.073922444598683f64,
-        -33.41256500659797f64,
-        -30.260759589013713f64,
-        -26.204765692982676f64,
-        -24.936601956238633f64,
-        -25.461721197026474f64,
-        -25.60695431926023f64,
-        -30.669149895814783f64,
-        -31.664143595079338f64,
-        -34.615082721407674f64,
-        -35.53021811563835f64,
-        -33.42120900889182f64,
-        -36.512116448510895f64,
-        -37.985493055997885f64,
-        -31.757111706304613f64,
-        -32.35307905918979f64,
     ];
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 37.985493055997885f64;
@@ -629,29 +598,14 @@ pub mod hull28_ipm {
     /// Projects `y` onto the polytope.
     #[must_use]
     pub fn project(y: &[Real; N_VARS]) -> Solution {
-        if !y.iter().all(|v| v.is_finite()) {
+        let Some((z0, norm)) = PROBLEM.solver_coordinates(y) else {
             return Solution {
                 x: SAFE_POINT,
                 status: Status::InvalidInput,
                 iterations: 0,
             };
-        }
-        let mut z0 = [0.0; N_VARS];
-        for ((z, yi), ci) in z0.iter_mut().zip(y).zip(&SAFE_POINT) {
-            *z = yi - ci;
-        }
-        let mut norm: Real = 0.0;
-        for v in &z0 {
-            norm = norm.max(abs(*v));
-        }
-        if norm > INPUT_LIMIT {
-            let shrink = INPUT_LIMIT / norm;
-            for v in &mut z0 {
-                *v *= shrink;
-            }
-            norm = INPUT_LIMIT;
-        }
-        let first = most_violated(&z0);
+        };
+        let first = PROBLEM.most_violated(&z0);
         if first.violation <= 0.0 {
             return Solution {
                 x: *y,
@@ -678,43 +632,22 @@ pub mod hull28_ipm {
         } else {
             let mut ws = WorkingSet::EMPTY;
             z = z0;
+            let rows = rows.get(..len).unwrap_or(&[]);
             let (status, more, last) = solve_from(
+                &PROBLEM,
                 &mut ws,
                 &mut z,
-                mag,
-                first,
-                &rows,
-                len,
+                (mag, first),
+                rows,
+                CROSSOVER_ITERATIONS,
             );
             (status, steps.saturating_add(more), last)
         };
-        let status = make_feasible(&mut z, status, last);
-        let mut out = SAFE_POINT;
-        for (o, zi) in out.iter_mut().zip(&z) {
-            *o += zi;
-        }
+        let status = PROBLEM.make_feasible(&mut z, status, last);
         Solution {
-            x: out,
+            x: PROBLEM.original_coordinates(&z),
             status,
             iterations,
-        }
-    }
-    /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
-    fn abs(v: Real) -> Real {
-        if v < 0.0 { -v } else { v }
-    }
-    /// Dot product of two vectors of length `N_VARS`.
-    fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
-        let mut acc = 0.0;
-        for (x, y) in a.iter().zip(b) {
-            acc += x * y;
-        }
-        acc
-    }
-    /// `y += alpha x` (any length).
-    fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
-        for (yi, xi) in y.iter_mut().zip(x) {
-            *yi += alpha * xi;
         }
     }
     /// `N v`, accumulated by columns.
@@ -1272,30 +1205,203 @@ pub mod hull28_ipm {
             _ => (rows, 0),
         }
     }
+    /// This module's polytope and constants, as the algorithms take them.
+    const PROBLEM: Problem<'static> = Problem {
+        safe_point: SAFE_POINT,
+        weights: None,
+        normals: &NORMALS,
+        offsets: &OFFSETS,
+        scale: SCALE,
+        tol_rel: TOL_REL,
+        noise_rel: NOISE_REL,
+        tol_dep_sq: TOL_DEP_SQ,
+        input_limit: INPUT_LIMIT,
+        feas_tol: FEAS_TOL,
+        pullback: PULLBACK,
+    };
+    /// The metric `sqrt(W)` of a weighted projection (weights scaled so that the largest is 1)
+    /// and its inverse.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Weights {
+        /// `sqrt(W)`.
+        pub sqrt: [Real; N_VARS],
+        /// `1 / sqrt(W)`.
+        pub inv_sqrt: [Real; N_VARS],
+    }
+    /// The polytope in solver coordinates `z = sqrt(W) (x - safe_point)`, rows
+    /// `normals[i] . z <= offsets[i]` with unit normals and positive offsets, and the constants
+    /// of the solver.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Problem<'a> {
+        /// The origin of the solver coordinates, strictly inside; returned for invalid input.
+        pub safe_point: [Real; N_VARS],
+        /// The weighted metric, if the projection is weighted.
+        pub weights: Option<Weights>,
+        /// Row normals in solver coordinates, unit length.
+        pub normals: &'a [[Real; N_VARS]],
+        /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+        pub offsets: &'a [Real],
+        /// The largest offset, the polytope's length scale.
+        pub scale: Real,
+        /// Relative stopping tolerance on the row violations (relative to `scale + |z0|`).
+        pub tol_rel: Real,
+        /// Rounding level of a row violation relative to `scale + |z0|`: a row that depends on
+        /// the working rows and is violated by less than this counts as satisfied.
+        pub noise_rel: Real,
+        /// A row whose part orthogonal to the working rows has a squared length below this is
+        /// dependent on them.
+        pub tol_dep_sq: Real,
+        /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe
+        /// point to this distance.
+        pub input_limit: Real,
+        /// Every returned point satisfies every row within this.
+        pub feas_tol: Real,
+        /// Factor applied when pulling a point back into the polytope, to absorb rounding.
+        pub pullback: Real,
+    }
     /// The most violated row at a point (the first one on ties).
-    #[derive(Clone, Copy)]
+    #[derive(Clone, Copy, Debug)]
     struct Violation {
         /// Row index.
         index: usize,
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
-    /// Finds the most violated row at `z`.
-    fn most_violated(z: &[Real; N_VARS]) -> Violation {
-        let mut violations = NEG_OFFSETS;
-        for (column, zk) in NORMALS_T.iter().zip(z) {
-            for (v, a) in violations.iter_mut().zip(column) {
-                *v += a * zk;
+    /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
+    fn abs(v: Real) -> Real {
+        if v < 0.0 { -v } else { v }
+    }
+    /// Dot product.
+    fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+        let mut acc = 0.0;
+        for (x, y) in a.iter().zip(b) {
+            acc += x * y;
+        }
+        acc
+    }
+    /// `y += alpha x`.
+    fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi += alpha * xi;
+        }
+    }
+    impl Problem<'_> {
+        /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
+        /// farther, and its max norm; `None` when an entry is NaN or infinite.
+        fn solver_coordinates(
+            &self,
+            y: &[Real; N_VARS],
+        ) -> Option<([Real; N_VARS], Real)> {
+            if !y.iter().all(|v| v.is_finite()) {
+                return None;
             }
+            let mut z = [0.0; N_VARS];
+            match &self.weights {
+                Some(w) => {
+                    for (((z, yi), ci), wi) in z
+                        .iter_mut()
+                        .zip(y)
+                        .zip(&self.safe_point)
+                        .zip(&w.sqrt)
+                    {
+                        *z = (yi - ci) * wi;
+                    }
+                }
+                None => {
+                    for ((z, yi), ci) in z.iter_mut().zip(y).zip(&self.safe_point) {
+                        *z = yi - ci;
+                    }
+                }
+            }
+            let mut norm: Real = 0.0;
+            for v in &z {
+                norm = norm.max(abs(*v));
+            }
+            if norm > self.input_limit {
+                let shrink = self.input_limit / norm;
+                for v in &mut z {
+                    *v *= shrink;
+                }
+                norm = self.input_limit;
+            }
+            Some((z, norm))
         }
-        let mut largest = Real::NEG_INFINITY;
-        for v in &violations {
-            largest = if *v > largest { *v } else { largest };
+        /// The point of solver coordinates `z` in the original coordinates.
+        fn original_coordinates(&self, z: &[Real; N_VARS]) -> [Real; N_VARS] {
+            let mut x = self.safe_point;
+            match &self.weights {
+                Some(w) => {
+                    for ((xi, zi), wi) in x.iter_mut().zip(z).zip(&w.inv_sqrt) {
+                        *xi += zi * wi;
+                    }
+                }
+                None => {
+                    for (xi, zi) in x.iter_mut().zip(z) {
+                        *xi += zi;
+                    }
+                }
+            }
+            x
         }
-        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
-        Violation {
-            index,
-            violation: largest,
+        /// Finds the most violated row at `z`.
+        fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+            let mut most = Violation {
+                index: 0,
+                violation: Real::NEG_INFINITY,
+            };
+            for (index, (normal, offset)) in self
+                .normals
+                .iter()
+                .zip(self.offsets)
+                .enumerate()
+            {
+                let violation = dot(normal, z) - offset;
+                if violation > most.violation {
+                    most = Violation { index, violation };
+                }
+            }
+            most
+        }
+        /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
+        /// along the segment to the safe point, and replaced by the safe point when even that
+        /// fails. `violation` is the largest row violation at `z`, if known.
+        fn make_feasible(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
+            if !z.iter().all(|v| v.is_finite()) {
+                *z = [0.0; N_VARS];
+                return Status::NumericalError;
+            }
+            let violation = match violation {
+                Some(v) => v,
+                None => self.most_violated(z).violation,
+            };
+            if violation <= self.feas_tol {
+                return status;
+            }
+            let mut t: Real = 1.0;
+            for (normal, offset) in self.normals.iter().zip(self.offsets) {
+                let a = dot(normal, z);
+                if a > *offset {
+                    let ratio = offset / a;
+                    if ratio < t {
+                        t = ratio;
+                    }
+                }
+            }
+            t *= self.pullback;
+            for v in z.iter_mut() {
+                *v *= t;
+            }
+            if self.most_violated(z).violation <= self.feas_tol {
+                status
+            } else {
+                *z = [0.0; N_VARS];
+                Status::NumericalError
+            }
         }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis
@@ -1388,9 +1494,10 @@ pub mod hull28_ipm {
             self.len = k + 1;
             true
         }
-        /// Appends a row unless it is dependent on the current rows.
+        /// Appends a row unless it is dependent on the current rows (`tol_dep_sq`).
         fn try_add(
             &mut self,
+            tol_dep_sq: Real,
             index: usize,
             normal: &[Real; N_VARS],
             offset: Real,
@@ -1398,16 +1505,17 @@ pub mod hull28_ipm {
         ) -> bool {
             let (d, h) = self.split(normal);
             let dd = dot(&d, &d);
-            dd > TOL_DEP_SQ && self.push(index, normal, offset, lambda, (&d, dd, &h))
+            dd > tol_dep_sq && self.push(index, normal, offset, lambda, (&d, dd, &h))
         }
         /// Removes the row at position `pos`. The basis of the rows before it stays; the
         /// rows after it are added again.
-        fn remove(&mut self, pos: usize) {
+        fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
             let old = *self;
             self.len = if pos < old.len { pos } else { old.len };
             for i in 0..N_VARS {
                 if i > pos && i < old.len {
                     self.try_add(
+                        tol_dep_sq,
                         old.index[i],
                         &old.normal[i],
                         old.offset[i],
@@ -1439,22 +1547,22 @@ pub mod hull28_ipm {
             z
         }
     }
-    /// Rebuilds the previous active set in the empty `ws` and drops rows with negative
-    /// multipliers until the minimiser on the remaining rows is dual feasible; `z` goes from
-    /// the unconstrained minimiser to that minimiser (it stays put if nothing is left).
+    /// Rebuilds the rows `active` of a previous solution in the empty `ws` and drops rows with
+    /// negative multipliers until the minimiser on the remaining rows is dual feasible; `z` goes
+    /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        active: &[usize; N_VARS],
-        n_active: usize,
+        active: &[usize],
     ) {
         let z0 = *z;
-        for &index in active.iter().take(n_active) {
+        for &index in active {
             if let (Some(normal), Some(offset)) = (
-                NORMALS.get(index),
-                OFFSETS.get(index),
+                problem.normals.get(index),
+                problem.offsets.get(index),
             ) {
-                ws.try_add(index, normal, *offset, 0.0);
+                ws.try_add(problem.tol_dep_sq, index, normal, *offset, 0.0);
             }
         }
         for _ in 0..=N_VARS {
@@ -1473,68 +1581,68 @@ pub mod hull28_ipm {
                     worst = Some(i);
                 }
             }
-            match worst {
-                Some(pos) => ws.remove(pos),
-                None => {
-                    *z = face;
-                    return;
-                }
+            if let Some(pos) = worst {
+                ws.remove(problem.tol_dep_sq, pos);
+            } else {
+                *z = face;
+                return;
             }
         }
         *ws = WorkingSet::EMPTY;
     }
-    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z`
-    /// becomes the result): warm-started in the empty `ws` from the rows
-    /// `active[..n_active]` (none for a cold start), then [`dual_active_set`].
-    /// `first` is the most violated row at `z` and `mag = SCALE + |z|`, the scale of
-    /// the tolerances. Returns as [`dual_active_set`]. Inlined: a call costs the
-    /// active-set solver about 8 ns of its 143 ns median on hull28.
+    /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z` becomes
+    /// the result): warm-started in the empty `ws` from the rows `active` (none for a cold
+    /// start), then at most `limit` dual active-set iterations. `first` is the most violated row
+    /// at `z` and `mag = scale + |z|`, the scale of the tolerances. Returns the status, the
+    /// iteration count and the largest row violation at the returned `z`, if known.
     #[allow(clippy::inline_always)]
     #[inline(always)]
     fn solve_from(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
-        mag: Real,
-        first: Violation,
-        active: &[usize; N_VARS],
-        n_active: usize,
+        (mag, first): (Real, Violation),
+        active: &[usize],
+        limit: u32,
     ) -> (Status, u32, Option<Real>) {
-        let tol = TOL_REL * mag;
-        let noise = NOISE_REL * mag;
+        let tol = problem.tol_rel * mag;
+        let noise = problem.noise_rel * mag;
         let reach = 2.0 * mag;
         let reach_sq = reach * reach;
-        if n_active > 0 {
-            warm_start(ws, z, active, n_active);
+        if !active.is_empty() {
+            warm_start(problem, ws, z, active);
         }
         let known = if ws.len == 0 { Some(first) } else { None };
-        dual_active_set(ws, z, (tol, noise, reach_sq), known)
+        dual_active_set(problem, ws, z, (tol, noise, reach_sq), known, limit)
     }
-    /// The dual active-set iterations from a dual-feasible start `(ws, z)`.
+    /// At most `limit` dual active-set iterations from a dual-feasible start `(ws, z)`.
     ///
     /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
     /// the squared distance of the iterates from the rows' intersections; `known` is the scan
-    /// of `z` if the caller has it. Returns the status, the iteration
-    /// count and the largest row violation at the returned `z`, if known.
+    /// of `z` if the caller has it. Returns as `solve_from`.
     fn dual_active_set(
+        problem: &Problem<'_>,
         ws: &mut WorkingSet,
         z: &mut [Real; N_VARS],
         limits: (Real, Real, Real),
         known: Option<Violation>,
+        limit: u32,
     ) -> (Status, u32, Option<Real>) {
         let (tol, noise, reach_sq) = limits;
+        let tol_dep_sq = problem.tol_dep_sq;
         let mut iterations: u32 = 0;
         let mut known = known;
-        while iterations < CROSSOVER_ITERATIONS {
+        while iterations < limit {
             let add = match known.take() {
                 Some(scan) => scan,
-                None => most_violated(z),
+                None => problem.most_violated(z),
             };
             if add.violation <= tol {
                 return (Status::Solved, iterations, Some(add.violation));
             }
             let (Some(normal), Some(offset)) = (
-                NORMALS.get(add.index),
-                OFFSETS.get(add.index),
+                problem.normals.get(add.index),
+                problem.offsets.get(add.index),
             ) else {
                 return (Status::NumericalError, iterations, None);
             };
@@ -1545,7 +1653,7 @@ pub mod hull28_ipm {
                 let r = ws.back_substitute(&h);
                 let dd = dot(&d, &d);
                 let violation = dot(normal, z) - offset;
-                let dependent = dd <= TOL_DEP_SQ || dd.is_nan();
+                let dependent = dd <= tol_dep_sq || dd.is_nan();
                 let excess = violation - tol;
                 if dependent && (violation <= noise || excess * excess <= dd * reach_sq)
                 {
@@ -1579,53 +1687,13 @@ pub mod hull28_ipm {
                     break;
                 }
                 if let Some(pos) = blocking {
-                    ws.remove(pos);
+                    ws.remove(tol_dep_sq, pos);
                 }
-                if iterations >= CROSSOVER_ITERATIONS {
+                if iterations >= limit {
                     return (Status::MaxIterations, iterations, None);
                 }
             }
         }
         (Status::MaxIterations, iterations, None)
-    }
-    /// Guarantees feasibility: a point violating a row by more than [`FEAS_TOL`] is pulled
-    /// back along the segment to the safe point, and replaced by the safe point when even
-    /// that fails. `violation` is the largest row violation at `z`, if known.
-    fn make_feasible(
-        z: &mut [Real; N_VARS],
-        status: Status,
-        violation: Option<Real>,
-    ) -> Status {
-        if !z.iter().all(|v| v.is_finite()) {
-            *z = [0.0; N_VARS];
-            return Status::NumericalError;
-        }
-        let violation = match violation {
-            Some(v) => v,
-            None => most_violated(z).violation,
-        };
-        if violation <= FEAS_TOL {
-            return status;
-        }
-        let mut t: Real = 1.0;
-        for (normal, offset) in NORMALS.iter().zip(&OFFSETS) {
-            let a = dot(normal, z);
-            if a > *offset {
-                let ratio = offset / a;
-                if ratio < t {
-                    t = ratio;
-                }
-            }
-        }
-        t *= PULLBACK;
-        for v in z.iter_mut() {
-            *v *= t;
-        }
-        if most_violated(z).violation <= FEAS_TOL {
-            status
-        } else {
-            *z = [0.0; N_VARS];
-            Status::NumericalError
-        }
     }
 }

@@ -223,8 +223,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         .collect();
     let normals_t = matrix(s, &columns);
     let offsets = vector(s, &data.offsets);
-    let neg: Vec<f64> = data.offsets.iter().map(|v| -v).collect();
-    let neg_offsets = vector(s, &neg);
     let scale = lit(s, data.scale);
     let input_limit = lit(s, data.input_limit);
     let max_iterations = data.max_iterations;
@@ -238,7 +236,9 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let tol_rel = lit(s, data.tol_rel);
     let noise_rel = lit(s, data.noise_rel);
     let crossover_iterations = crate::math::solver_data::active_set_iterations(data.n, data.m);
-    let shared = super::active_set::shared_items(&quote::format_ident!("CROSSOVER_ITERATIONS"));
+    let common = super::embed(qpgen_runtime::source::COMMON);
+    let dual = super::embed(qpgen_runtime::source::DUAL);
+    let problem = super::problem_const(data, &quote::format_ident!("NORMALS"));
     let inv_m = lit(s, crate::math::solver_data::round(s, inv_rows(data.m)));
     let pullback = lit(s, pullback(s));
     let factor = factor_body(data.n);
@@ -259,45 +259,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         " Stopping rule (scaled coordinates, `{real_doc}`): primal residual `N z + s - o`, max norm."
     );
 
-    let (weight_consts, to_solver, from_solver) = match (&data.sqrt_w, &data.inv_sqrt_w) {
-        (Some(w), Some(inv)) => {
-            let w = vector(s, w);
-            let inv = vector(s, inv);
-            (
-                quote! {
-                    /// `sqrt(W)`, with the weights scaled so that the largest is 1.
-                    const SQRT_W: [Real; N_VARS] = #w;
-                    /// `1 / sqrt(W)`.
-                    const INV_SQRT_W: [Real; N_VARS] = #inv;
-                },
-                quote! {
-                    for (((z, yi), ci), wi) in z0.iter_mut().zip(y).zip(&SAFE_POINT).zip(&SQRT_W) {
-                        *z = (yi - ci) * wi;
-                    }
-                },
-                quote! {
-                    let mut out = SAFE_POINT;
-                    for ((o, zi), wi) in out.iter_mut().zip(&z).zip(&INV_SQRT_W) {
-                        *o += zi * wi;
-                    }
-                },
-            )
-        }
-        _ => (
-            TokenStream::new(),
-            quote! {
-                for ((z, yi), ci) in z0.iter_mut().zip(y).zip(&SAFE_POINT) {
-                    *z = yi - ci;
-                }
-            },
-            quote! {
-                let mut out = SAFE_POINT;
-                for (o, zi) in out.iter_mut().zip(&z) {
-                    *o += zi;
-                }
-            },
-        ),
-    };
+    let weight_consts = super::active_set::weight_consts(data);
 
     quote! {
         /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
@@ -314,8 +276,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         const START_FACTORS: [[Real; N_VARS]; N_VARS] = #start_factors;
         /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
         const OFFSETS: [Real; N_CONSTRAINTS] = #offsets;
-        /// `-OFFSETS`, the start of the row scan.
-        const NEG_OFFSETS: [Real; N_CONSTRAINTS] = #neg_offsets;
         #weight_consts
         /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
         pub const SCALE: Real = #scale;
@@ -393,23 +353,10 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         /// Projects `y` onto the polytope.
         #[must_use]
         pub fn project(y: &[Real; N_VARS]) -> Solution {
-            if !y.iter().all(|v| v.is_finite()) {
+            let Some((z0, norm)) = PROBLEM.solver_coordinates(y) else {
                 return Solution { x: SAFE_POINT, status: Status::InvalidInput, iterations: 0 };
-            }
-            let mut z0 = [0.0; N_VARS];
-            #to_solver
-            let mut norm: Real = 0.0;
-            for v in &z0 {
-                norm = norm.max(abs(*v));
-            }
-            if norm > INPUT_LIMIT {
-                let shrink = INPUT_LIMIT / norm;
-                for v in &mut z0 {
-                    *v *= shrink;
-                }
-                norm = INPUT_LIMIT;
-            }
-            let first = most_violated(&z0);
+            };
+            let first = PROBLEM.most_violated(&z0);
             if first.violation <= 0.0 {
                 return Solution { x: *y, status: Status::Inside, iterations: 0 };
             }
@@ -435,34 +382,13 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
                 // points at, on the unscaled problem.
                 let mut ws = WorkingSet::EMPTY;
                 z = z0;
-                let (status, more, last) = solve_from(&mut ws, &mut z, mag, first, &rows, len);
+                let rows = rows.get(..len).unwrap_or(&[]);
+                let (status, more, last) =
+                    solve_from(&PROBLEM, &mut ws, &mut z, (mag, first), rows, CROSSOVER_ITERATIONS);
                 (status, steps.saturating_add(more), last)
             };
-            let status = make_feasible(&mut z, status, last);
-            #from_solver
-            Solution { x: out, status, iterations }
-        }
-
-        /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
-        fn abs(v: Real) -> Real {
-            if v < 0.0 { -v } else { v }
-        }
-
-        /// Dot product of two vectors of length `N_VARS`.
-        fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
-            let mut acc = 0.0;
-            for (x, y) in a.iter().zip(b) {
-                acc += x * y;
-            }
-            acc
-        }
-
-
-        /// `y += alpha x` (any length).
-        fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
-            for (yi, xi) in y.iter_mut().zip(x) {
-                *yi += alpha * xi;
-            }
+            let status = PROBLEM.make_feasible(&mut z, status, last);
+            Solution { x: PROBLEM.original_coordinates(&z), status, iterations }
         }
 
         /// `N v`, accumulated by columns.
@@ -985,6 +911,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
             }
         }
 
-        #shared
+        #problem
+        #common
+        #dual
     }
 }

@@ -239,6 +239,7 @@ fn common_items(poly: &Polytope, data: &SolverData) -> TokenStream {
     let center = vector(scalar, &data.center);
     let names = &poly.variables;
     let feas_tol = lit(scalar, data.feas_tol);
+    let types = embed(qpgen_runtime::source::TYPES);
     let rows_doc = format!(
         " Row `i` of the file's `A` for each row here: {:?}.",
         data.source_rows
@@ -260,44 +261,63 @@ fn common_items(poly: &Polytope, data: &SolverData) -> TokenStream {
         /// A point strictly inside the polytope. It is returned for invalid input, and the
         /// solver works in coordinates centred on it.
         pub const SAFE_POINT: [Real; N_VARS] = #center;
-        /// Feasibility guarantee: every returned `x` satisfies `A (x - SAFE_POINT) <= B - A SAFE_POINT + FEAS_TOL`
-        /// row by row, evaluated in `Real` arithmetic.
+        /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
+        /// (`OFFSETS`) within this, as the module doc states.
         pub const FEAS_TOL: Real = #feas_tol;
 
-        /// What happened in a call to [`Solver::project`].
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-        pub enum Status {
-            /// The input was already inside the polytope; it is returned unchanged.
-            Inside,
-            /// The input was outside; the result is its projection.
-            Solved,
-            /// The iteration limit was reached; the result is a feasible point on the segment
-            /// from the safe point towards the last iterate, not the projection.
-            MaxIterations,
-            /// A numerical problem stopped the solver; the result is a feasible point on the
-            /// segment from the safe point towards the last iterate, or the safe point itself.
-            NumericalError,
-            /// The input had a NaN or infinite entry; the result is [`SAFE_POINT`].
-            InvalidInput,
-        }
-
-        impl Status {
-            /// True when the result is the exact projection (statuses `Inside` and `Solved`).
-            #[must_use]
-            pub const fn is_optimal(self) -> bool {
-                matches!(self, Status::Inside | Status::Solved)
-            }
-        }
-
-        /// Result of a projection: always a point of the polytope (within [`FEAS_TOL`]).
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        pub struct Solution {
-            /// The point.
-            pub x: [Real; N_VARS],
-            /// How it was obtained.
-            pub status: Status,
-            /// Solver iterations used.
-            pub iterations: u32,
-        }
+        #types
     }
+}
+
+/// The items of one of `qpgen-runtime`'s algorithm source files ([`qpgen_runtime::source`]),
+/// parsed: the algorithm is written once there and embedded as it is.
+///
+/// # Panics
+/// Never for the sources of this version of `qpgen-runtime`, which its own build compiles.
+pub(crate) fn embed(source: &str) -> TokenStream {
+    let file = syn::parse_file(source).expect("qpgen-runtime's sources are Rust");
+    let items = file.items;
+    quote! { #(#items)* }
+}
+
+/// The constant `PROBLEM`: the runtime's view of this module's tables and constants.
+/// `normals` names the table of rows in solver coordinates.
+pub(crate) fn problem_const(data: &SolverData, normals: &proc_macro2::Ident) -> TokenStream {
+    let weights = if data.sqrt_w.is_some() {
+        quote! { Some(Weights { sqrt: SQRT_W, inv_sqrt: INV_SQRT_W }) }
+    } else {
+        quote! { None }
+    };
+    quote! {
+        /// This module's polytope and constants, as the algorithms take them.
+        const PROBLEM: Problem<'static> = Problem {
+            safe_point: SAFE_POINT,
+            weights: #weights,
+            normals: &#normals,
+            offsets: &OFFSETS,
+            scale: SCALE,
+            tol_rel: TOL_REL,
+            noise_rel: NOISE_REL,
+            tol_dep_sq: TOL_DEP_SQ,
+            input_limit: INPUT_LIMIT,
+            feas_tol: FEAS_TOL,
+            pullback: PULLBACK,
+        };
+    }
+}
+
+/// The feasibility half of the contract of the methods that share `qpgen-runtime`'s final
+/// check: which table the bound refers to, and how it is evaluated.
+pub(crate) fn feasibility_doc(data: &SolverData, module: &str) -> Vec<String> {
+    let row = if data.sqrt_w.is_some() {
+        format!("`NORMALS[i] . z - OFFSETS[i] <= FEAS_TOL` with `z = SQRT_W * (x - SAFE_POINT)` (entrywise), the rows of [`NORMALS`]({module}::NORMALS)")
+    } else {
+        format!("`A[i] . (x - SAFE_POINT) - OFFSETS[i] <= FEAS_TOL`, the rows of [`A`]({module}::A) and [`OFFSETS`]({module}::OFFSETS)")
+    };
+    vec![
+        format!(" For every input, NaN and infinities included, [`Solver::project`]({module}::Solver::project) returns a [`Status`]({module}::Status) and a point `x`"),
+        format!(" with {row},"),
+        format!(" for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`]({module}::FEAS_TOL) = {}).", show(data.scalar, data.feas_tol)),
+        " `B` is the same right-hand side in the original coordinates, for reference.".into(),
+    ]
 }

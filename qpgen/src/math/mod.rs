@@ -8,6 +8,7 @@ pub mod geometry;
 pub mod hull;
 pub mod inner_approx;
 pub mod lp;
+pub mod run;
 pub mod simulate;
 pub mod solver_data;
 pub mod worst_case;

@@ -1,115 +1,23 @@
-//! Faithful mirrors of the generated solvers, for the generator's own use.
+//! The interior-point method's Newton steps, in the generator, for the worst-case search and
+//! `qpgen check`.
 //!
-//! The generator cannot run the code it emits, yet it reports the worst case of that code (see
-//! [`super::worst_case`]). These functions follow the generated algorithms operation by
-//! operation, in the same order and in the same scalar type (`f32` or `f64`, through
-//! [`Float`]), with the same constants from [`SolverData`]: on the same input they return the
-//! same status, iteration count and output bits as the generated `project` (cold start). The
-//! tests crate checks that on every query of its property tests.
-//!
-//! Keep them in step with `codegen/active_set.rs` and `codegen/interior_point.rs`: any change
-//! to the arithmetic of one must be made to the other.
+//! The row scan, the crossover (the dual active-set iterations) and the feasibility guarantee
+//! run through [`super::run`], the runtime's own code. The Newton steps and the polish here
+//! still mirror `codegen/interior_point.rs` operation by operation, in the same scalar type
+//! (through [`Float`]) and order: on the same input they return the same status, iteration
+//! count and output bits as the generated `project` (cold start), which the tests crate
+//! checks. They move into `qpgen-runtime` next, as the active-set method did.
 
-// The mirrors keep the generated code's names (`z`, `s`, `l`, `d`, ...) and its loops over
+// The mirror keeps the generated code's names (`z`, `s`, `l`, `d`, ...) and its loops over
 // indices, so that the two read side by side.
 #![allow(clippy::many_single_char_names, clippy::needless_range_loop)]
 
-use std::fmt::Debug;
-use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use std::sync::Arc;
 
+use super::run::Engine;
+pub use super::run::{Float, Run, Status};
 use super::solver_data::SolverData;
 use crate::options::{Method, Scalar};
-
-/// The arithmetic of a generated solver's `Real`.
-pub trait Float:
-    Copy
-    + Debug
-    + PartialOrd
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
-    + Neg<Output = Self>
-    + AddAssign
-    + SubAssign
-    + MulAssign
-{
-    /// `0`.
-    const ZERO: Self;
-    /// `1`.
-    const ONE: Self;
-    /// `+inf`.
-    const INFINITY: Self;
-    /// `-inf`.
-    const NEG_INFINITY: Self;
-    /// Rounds an `f64` to this type (`as`).
-    fn from_f64(v: f64) -> Self;
-    /// Widens to `f64` (exact).
-    fn to_f64(self) -> f64;
-    /// Whether the value is neither infinite nor NaN.
-    fn is_finite(self) -> bool;
-    /// Whether the value is NaN.
-    fn is_nan(self) -> bool;
-    /// The standard library's `max` (NaN-ignoring).
-    #[must_use]
-    fn max(self, other: Self) -> Self;
-}
-
-macro_rules! float_impl {
-    ($t:ty) => {
-        impl Float for $t {
-            const ZERO: Self = 0.0;
-            const ONE: Self = 1.0;
-            const INFINITY: Self = <$t>::INFINITY;
-            const NEG_INFINITY: Self = <$t>::NEG_INFINITY;
-            #[allow(clippy::cast_possible_truncation)]
-            fn from_f64(v: f64) -> Self {
-                v as $t
-            }
-            fn to_f64(self) -> f64 {
-                f64::from(self)
-            }
-            fn is_finite(self) -> bool {
-                <$t>::is_finite(self)
-            }
-            fn is_nan(self) -> bool {
-                <$t>::is_nan(self)
-            }
-            fn max(self, other: Self) -> Self {
-                <$t>::max(self, other)
-            }
-        }
-    };
-}
-
-float_impl!(f32);
-float_impl!(f64);
-
-/// Status of a call, as the generated `Status`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Status {
-    /// The input was inside.
-    Inside,
-    /// Converged.
-    Solved,
-    /// The iteration limit was reached.
-    MaxIterations,
-    /// A numerical problem stopped the solver.
-    NumericalError,
-    /// NaN or infinite input.
-    InvalidInput,
-}
-
-/// What one mirrored call returns.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Run {
-    /// The output point in the original coordinates, widened to `f64`.
-    pub x: Vec<f64>,
-    /// Status.
-    pub status: Status,
-    /// Iterations.
-    pub iterations: u32,
-}
 
 /// Constants of the interior-point method that are not in [`SolverData`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -221,38 +129,28 @@ pub fn start_factors(data: &SolverData) -> Vec<Vec<f64>> {
 /// Default iteration limit of the interior-point method.
 pub const IPM_DEFAULT_ITERATIONS: u32 = 1;
 
-/// The factor by which a point is pulled back into the polytope (the generated `PULLBACK`).
-#[must_use]
-pub fn pullback(scalar: Scalar) -> f64 {
-    match scalar {
-        Scalar::F32 => 1.0 - 16.0 * f64::from(f32::EPSILON),
-        Scalar::F64 => 1.0 - 16.0 * f64::EPSILON,
-    }
-}
+pub use super::run::pullback;
 
 /// The constants of one generated solver in its own type.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Mirror<R: Float> {
+    /// The runtime's row scan, crossover and feasibility guarantee on the same constants.
+    engine: Arc<dyn Engine>,
     n: usize,
     m: usize,
     normals: Vec<Vec<R>>,
     normals_t: Vec<Vec<R>>,
     products: Vec<Vec<R>>,
     offsets: Vec<R>,
-    neg_offsets: Vec<R>,
     center: Vec<R>,
     sqrt_w: Option<Vec<R>>,
     inv_sqrt_w: Option<Vec<R>>,
     scale: R,
-    tol_rel: R,
-    noise_rel: R,
     tol_dep_sq: R,
-    feas_tol: R,
     input_limit: R,
     max_iterations: u32,
     /// Limit of the interior-point solver's crossover; `None` stops at the last iterate.
     crossover_iterations: Option<u32>,
-    pullback: R,
     ipm: IpmParamsIn<R>,
 }
 
@@ -296,173 +194,37 @@ fn abs<R: Float>(v: R) -> R {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Violation<R> {
-    index: usize,
-    violation: R,
-}
-
-/// The working set of the active-set solver (see `codegen/active_set.rs`).
-#[derive(Clone, Debug)]
-struct WorkingSet<R> {
-    len: usize,
-    index: Vec<usize>,
-    normal: Vec<Vec<R>>,
-    offset: Vec<R>,
-    lambda: Vec<R>,
-    basis: Vec<Vec<R>>,
-    basis_sq: Vec<R>,
-    mu: Vec<Vec<R>>,
-}
-
-impl<R: Float> WorkingSet<R> {
-    fn empty(n: usize) -> Self {
-        WorkingSet {
-            len: 0,
-            index: vec![0; n],
-            normal: vec![vec![R::ZERO; n]; n],
-            offset: vec![R::ZERO; n],
-            lambda: vec![R::ZERO; n],
-            basis: vec![vec![R::ZERO; n]; n],
-            basis_sq: vec![R::ZERO; n],
-            mu: vec![vec![R::ZERO; n]; n],
-        }
-    }
-
-    fn split(&self, v: &[R]) -> (Vec<R>, Vec<R>) {
-        let mut d = v.to_vec();
-        let mut h = vec![R::ZERO; v.len()];
-        for _ in 0..2 {
-            for ((hi, b), bsq) in h
-                .iter_mut()
-                .zip(&self.basis)
-                .zip(&self.basis_sq)
-                .take(self.len)
-            {
-                let c = dot(&d, b) / *bsq;
-                *hi += c;
-                axpy(&mut d, -c, b);
-            }
-        }
-        (d, h)
-    }
-
-    fn back_substitute(&self, h: &[R]) -> Vec<R> {
-        let mut r = h.to_vec();
-        for i in (0..r.len()).rev() {
-            if i < self.len {
-                let mut acc = r[i];
-                for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
-                    acc -= mu_j[i] * *rj;
-                }
-                r[i] = acc;
-            }
-        }
-        r
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn push(
-        &mut self,
-        index: usize,
-        normal: &[R],
-        offset: R,
-        lambda: R,
-        d: &[R],
-        dd: R,
-        h: &[R],
-    ) -> bool {
-        let k = self.len;
-        if k >= self.index.len() {
-            return false;
-        }
-        self.index[k] = index;
-        self.normal[k] = normal.to_vec();
-        self.offset[k] = offset;
-        self.lambda[k] = lambda;
-        self.basis[k] = d.to_vec();
-        self.basis_sq[k] = dd;
-        self.mu[k] = h.to_vec();
-        self.len = k + 1;
-        true
-    }
-
-    fn try_add(&mut self, index: usize, normal: &[R], offset: R, lambda: R, tol_dep_sq: R) -> bool {
-        let (d, h) = self.split(normal);
-        let dd = dot(&d, &d);
-        dd > tol_dep_sq && self.push(index, normal, offset, lambda, &d, dd, &h)
-    }
-
-    /// The generated `solve_face`: the minimiser of `|z - z0|^2` on the rows' planes, with
-    /// the multipliers set.
-    fn solve_face(&mut self, z0: &[R]) -> Vec<R> {
-        let n = z0.len();
-        let mut q = vec![R::ZERO; n];
-        for i in 0..self.len.min(n) {
-            let mut acc = dot(&self.normal[i], z0) - self.offset[i];
-            for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
-                acc -= *mu_ij * *qj;
-            }
-            q[i] = acc;
-        }
-        for (qi, bsq) in q.iter_mut().zip(&self.basis_sq).take(self.len) {
-            *qi = *qi / *bsq;
-        }
-        self.lambda = self.back_substitute(&q);
-        let mut z = z0.to_vec();
-        for (l, normal) in self.lambda.iter().zip(&self.normal).take(self.len) {
-            axpy(&mut z, -*l, normal);
-        }
-        z
-    }
-
-    fn remove(&mut self, pos: usize, tol_dep_sq: R) {
-        let old = self.clone();
-        self.len = if pos < old.len { pos } else { old.len };
-        for i in 0..old.index.len() {
-            if i > pos && i < old.len {
-                self.try_add(
-                    old.index[i],
-                    &old.normal[i],
-                    old.offset[i],
-                    old.lambda[i],
-                    tol_dep_sq,
-                );
-            }
-        }
-    }
-}
-
 impl<R: Float> Mirror<R> {
     /// The mirror of the solver generated from `data` (whose scalar must be `R`'s).
     #[must_use]
+    ///
+    /// # Panics
+    /// For more than `qpgen_runtime::MAX_DIM` variables (see [`super::run::engine`]).
     pub fn new(data: &SolverData) -> Self {
         let s = data.scalar;
+        let engine: Arc<dyn Engine> = super::run::engine(data)
+            .expect("the mirror covers the runtime's dimensions")
+            .into();
         let ipm = IpmParams::for_scalar(s);
-        let neg: Vec<f64> = data.offsets.iter().map(|v| -v).collect();
         let columns: Vec<Vec<f64>> = (0..data.n)
             .map(|k| data.normals.iter().map(|row| row[k]).collect())
             .collect();
         Mirror {
+            engine,
             n: data.n,
             m: data.m,
             normals: data.normals.iter().map(|r| conv(r)).collect(),
             normals_t: columns.iter().map(|r| conv(r)).collect(),
             products: products(data).iter().map(|r| conv(r)).collect(),
             offsets: conv(&data.offsets),
-            neg_offsets: conv(&neg),
             center: conv(&data.center),
             sqrt_w: data.sqrt_w.as_deref().map(conv),
             inv_sqrt_w: data.inv_sqrt_w.as_deref().map(conv),
             scale: R::from_f64(data.scale),
-            tol_rel: R::from_f64(data.tol_rel),
-            noise_rel: R::from_f64(data.noise_rel),
             tol_dep_sq: R::from_f64(data.tol_dep_sq),
-            feas_tol: R::from_f64(data.feas_tol),
             input_limit: R::from_f64(data.input_limit),
             max_iterations: data.max_iterations,
             crossover_iterations: Some(super::solver_data::active_set_iterations(data.n, data.m)),
-            pullback: R::from_f64(pullback(s)),
             ipm: IpmParamsIn {
                 tol_primal: R::from_f64(ipm.tol_primal),
                 tol_dual: R::from_f64(ipm.tol_dual),
@@ -494,22 +256,11 @@ impl<R: Float> Mirror<R> {
         self
     }
 
-    fn most_violated(&self, z: &[R]) -> Violation<R> {
-        let mut violations = self.neg_offsets.clone();
-        for (column, zk) in self.normals_t.iter().zip(z) {
-            for (v, a) in violations.iter_mut().zip(column) {
-                *v += *a * *zk;
-            }
-        }
-        let mut largest = R::NEG_INFINITY;
-        for v in &violations {
-            largest = if *v > largest { *v } else { largest };
-        }
-        let index = violations.iter().position(|v| *v == largest).unwrap_or(0);
-        Violation {
-            index,
-            violation: largest,
-        }
+    /// The runtime's row scan.
+    fn most_violated(&self, z: &[R]) -> (usize, R) {
+        let z: Vec<f64> = z.iter().map(|v| v.to_f64()).collect();
+        let (index, v) = self.engine.most_violated(&z);
+        (index, R::from_f64(v))
     }
 
     /// The common start of `project`: `Err` with the finished run (invalid input, inside),
@@ -546,7 +297,7 @@ impl<R: Float> Mirror<R> {
             }
             norm = self.input_limit;
         }
-        if self.most_violated(&z0).violation <= R::ZERO {
+        if self.most_violated(&z0).1 <= R::ZERO {
             return Err(Run {
                 x: y.iter().map(|v| v.to_f64()).collect(),
                 status: Status::Inside,
@@ -577,83 +328,39 @@ impl<R: Float> Mirror<R> {
         }
     }
 
-    /// The generated `make_feasible`.
+    /// The runtime's feasibility guarantee.
     fn make_feasible(&self, z: &mut [R], status: Status, violation: Option<R>) -> Status {
-        if !z.iter().all(|v| v.is_finite()) {
-            z.fill(R::ZERO);
-            return Status::NumericalError;
+        let mut wide: Vec<f64> = z.iter().map(|v| v.to_f64()).collect();
+        let status = self
+            .engine
+            .make_feasible(&mut wide, status, violation.map(Float::to_f64));
+        for (o, v) in z.iter_mut().zip(wide) {
+            *o = R::from_f64(v);
         }
-        let violation = match violation {
-            Some(v) => v,
-            None => self.most_violated(z).violation,
-        };
-        if violation <= self.feas_tol {
-            return status;
-        }
-        let mut t = R::ONE;
-        for (normal, offset) in self.normals.iter().zip(&self.offsets) {
-            let a = dot(normal, z);
-            if a > *offset {
-                let ratio = *offset / a;
-                if ratio < t {
-                    t = ratio;
-                }
-            }
-        }
-        t *= self.pullback;
-        for v in z.iter_mut() {
-            *v *= t;
-        }
-        if self.most_violated(z).violation <= self.feas_tol {
-            status
-        } else {
-            z.fill(R::ZERO);
-            Status::NumericalError
-        }
+        status
     }
 
-    /// The generated active-set `project` from a cold start.
-    #[must_use]
-    pub fn active_set(&self, y: &[R]) -> Run {
-        let (z0, norm) = match self.start(y) {
-            Ok(v) => v,
-            Err(run) => return run,
-        };
-        let first = self.most_violated(&z0);
-        let mut ws = WorkingSet::empty(self.n);
-        let mut z = z0;
-        let (status, iterations, last) = self.solve_from(
-            &mut ws,
-            &mut z,
-            self.scale + norm,
-            first,
-            &[],
-            self.max_iterations,
-        );
-        let status = self.make_feasible(&mut z, status, last);
-        self.finish(&z, status, iterations)
-    }
-
-    /// The generated `solve_from`: `ws` is empty, `z` the unconstrained minimiser whose most
-    /// violated row is `first`, `mag = SCALE + |z|`; at most `limit` iterations.
+    /// The runtime's crossover: the dual active-set solve from the unconstrained minimiser
+    /// `z`, warm-started from `rows`.
     fn solve_from(
         &self,
-        ws: &mut WorkingSet<R>,
-        z: &mut Vec<R>,
+        z: &mut [R],
         mag: R,
-        first: Violation<R>,
+        first: (usize, R),
         rows: &[usize],
         limit: u32,
     ) -> (Status, u32, Option<R>) {
-        let tol = self.tol_rel * mag;
-        let noise = self.noise_rel * mag;
-        let reach = R::from_f64(2.0) * mag;
-        let reach_sq = reach * reach;
-        if !rows.is_empty() {
-            self.warm_start(ws, z, rows);
+        let mut wide: Vec<f64> = z.iter().map(|v| v.to_f64()).collect();
+        let (status, iterations, last) = self.engine.crossover(
+            &mut wide,
+            (mag.to_f64(), (first.0, first.1.to_f64())),
+            rows,
+            limit,
+        );
+        for (o, v) in z.iter_mut().zip(wide) {
+            *o = R::from_f64(v);
         }
-        let known = if ws.len == 0 { Some(first) } else { None };
-        self.dual_active_set(ws, z, (tol, noise, reach_sq), known, limit)
+        (status, iterations, last.map(R::from_f64))
     }
 
     /// The generated `guess`: the rows with `l > s`, else those with `l / s` within
@@ -691,120 +398,6 @@ impl<R: Float> Mirror<R> {
         pick.into_iter().collect()
     }
 
-    /// The generated `warm_start`: `ws` is empty and `z` the unconstrained minimiser.
-    fn warm_start(&self, ws: &mut WorkingSet<R>, z: &mut Vec<R>, rows: &[usize]) {
-        let z0 = z.clone();
-        for &index in rows {
-            if let (Some(normal), Some(offset)) = (self.normals.get(index), self.offsets.get(index))
-            {
-                ws.try_add(index, normal, *offset, R::ZERO, self.tol_dep_sq);
-            }
-        }
-        for _ in 0..=self.n {
-            if ws.len == 0 {
-                return;
-            }
-            let face = ws.solve_face(&z0);
-            if !face.iter().all(|v| v.is_finite()) {
-                break;
-            }
-            let mut worst = None;
-            let mut most = R::ZERO;
-            for (i, l) in ws.lambda.iter().enumerate().take(ws.len) {
-                if *l < most {
-                    most = *l;
-                    worst = Some(i);
-                }
-            }
-            if let Some(pos) = worst {
-                ws.remove(pos, self.tol_dep_sq);
-            } else {
-                *z = face;
-                return;
-            }
-        }
-        *ws = WorkingSet::empty(self.n);
-    }
-
-    #[allow(clippy::similar_names)]
-    fn dual_active_set(
-        &self,
-        ws: &mut WorkingSet<R>,
-        z: &mut [R],
-        limits: (R, R, R),
-        known: Option<Violation<R>>,
-        limit: u32,
-    ) -> (Status, u32, Option<R>) {
-        let (tol, noise, reach_sq) = limits;
-        let mut iterations: u32 = 0;
-        let mut known = known;
-        while iterations < limit {
-            let add = match known.take() {
-                Some(scan) => scan,
-                None => self.most_violated(z),
-            };
-            if add.violation <= tol {
-                return (Status::Solved, iterations, Some(add.violation));
-            }
-            let (Some(normal), Some(offset)) =
-                (self.normals.get(add.index), self.offsets.get(add.index))
-            else {
-                return (Status::NumericalError, iterations, None);
-            };
-            let mut u = R::ZERO;
-            loop {
-                iterations += 1;
-                let (d, h) = ws.split(normal);
-                let r = ws.back_substitute(&h);
-                let dd = dot(&d, &d);
-                let violation = dot(normal, z) - *offset;
-                let dependent = dd <= self.tol_dep_sq || dd.is_nan();
-                let excess = violation - tol;
-                if dependent && (violation <= noise || excess * excess <= dd * reach_sq) {
-                    return (Status::Solved, iterations, None);
-                }
-                let full = if dependent {
-                    R::INFINITY
-                } else {
-                    violation / dd
-                };
-                let mut partial = R::INFINITY;
-                let mut blocking = None;
-                for (i, (l, ri)) in ws.lambda.iter().zip(&r).enumerate().take(ws.len) {
-                    if *ri > R::ZERO {
-                        let t = *l / *ri;
-                        if t < partial {
-                            partial = t;
-                            blocking = Some(i);
-                        }
-                    }
-                }
-                let t = if full <= partial { full } else { partial };
-                if !t.is_finite() {
-                    return (Status::NumericalError, iterations, None);
-                }
-                axpy(z, -t, &d);
-                for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
-                    *l -= t * *ri;
-                }
-                u += t;
-                if full <= partial {
-                    if !ws.push(add.index, normal, *offset, u, &d, dd, &h) {
-                        return (Status::NumericalError, iterations, None);
-                    }
-                    break;
-                }
-                if let Some(pos) = blocking {
-                    ws.remove(pos, self.tol_dep_sq);
-                }
-                if iterations >= limit {
-                    return (Status::MaxIterations, iterations, None);
-                }
-            }
-        }
-        (Status::MaxIterations, iterations, None)
-    }
-
     /// The generated interior-point `project`.
     #[must_use]
     pub fn interior_point(&self, y: &[R]) -> Run {
@@ -820,10 +413,8 @@ impl<R: Float> Mirror<R> {
         let (status, iterations, last) = match self.crossover_iterations {
             Some(limit) if status != Status::Solved => {
                 let first = self.most_violated(&z0);
-                let mut ws = WorkingSet::empty(self.n);
                 z.clone_from(&z0);
-                let (status, more, last) =
-                    self.solve_from(&mut ws, &mut z, mag, first, &rows, limit);
+                let (status, more, last) = self.solve_from(&mut z, mag, first, &rows, limit);
                 (status, steps.saturating_add(more), last)
             }
             _ => {
@@ -1296,7 +887,10 @@ impl<R: Float> Mirror<R> {
     #[must_use]
     pub fn run(&self, method: Method, y: &[R]) -> Option<Run> {
         match method {
-            Method::ActiveSet => Some(self.active_set(y)),
+            Method::ActiveSet => {
+                let y: Vec<f64> = y.iter().map(|v| v.to_f64()).collect();
+                Some(self.engine.active_set(self.max_iterations, &y))
+            }
             Method::InteriorPoint => Some(self.interior_point(y)),
             Method::Explicit => None,
         }
@@ -1304,7 +898,7 @@ impl<R: Float> Mirror<R> {
 }
 
 /// A mirror in the scalar type of its [`SolverData`], with `f64` inputs.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub enum AnyMirror {
     /// `f32` solver.
     F32(Mirror<f32>),

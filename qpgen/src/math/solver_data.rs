@@ -21,7 +21,8 @@ pub struct SolverData {
     pub source_rows: Vec<usize>,
     /// Safe point `c`, the origin of the solver's coordinates.
     pub center: Vec<f64>,
-    /// Rows in solver coordinates `z = sqrt(W) (x - c)`, unit-normalised.
+    /// Rows in solver coordinates `z = sqrt(W) (x - c)`, unit-normalised; equal to `a` when
+    /// the projection is not weighted.
     pub normals: Vec<Vec<f64>>,
     /// Right-hand sides in solver coordinates; all strictly positive.
     pub offsets: Vec<f64>,
@@ -112,7 +113,13 @@ pub fn solver_data(
         };
         let (unit, norm) = normalise(&scaled);
         let offset = (row.offset - dot(&row.normal, &center)) / norm;
-        normals.push(unit.iter().map(|&v| r(v)).collect::<Vec<f64>>());
+        // Unweighted, the rows are already unit length (validation normalised them): the
+        // solver uses the public table `A` itself, so that the contract names one table.
+        normals.push(if inv_sqrt_w.is_some() {
+            unit.iter().map(|&v| r(v)).collect::<Vec<f64>>()
+        } else {
+            row.normal.iter().map(|&v| r(v)).collect()
+        });
         offsets.push(r(offset));
     }
     let scale = offsets.iter().fold(0.0_f64, |acc, v| acc.max(*v));

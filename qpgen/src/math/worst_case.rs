@@ -264,7 +264,8 @@ pub fn bound(data: &SolverData, method: Method) -> WorstCase {
 #[must_use]
 pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) -> WorstCase {
     let mut report = bound(data, method);
-    if points == 0 {
+    if points == 0 || super::run::engine(data).is_none() {
+        // No in-process instance beyond `qpgen_runtime::MAX_DIM` variables: no search.
         return report;
     }
     let sampler = Sampler::new(data);

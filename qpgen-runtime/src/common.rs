@@ -1,0 +1,187 @@
+// Items every generated solver shares: the result types, the polytope in solver coordinates
+// with the solver's constants, the row scan and the final feasibility guarantee.
+//
+// This file is part of the algorithm source that qpgen embeds in every generated module (see
+// the crate docs). It names the module's `Real` and `N_VARS` and the types of `types.rs`.
+
+/// The metric `sqrt(W)` of a weighted projection (weights scaled so that the largest is 1)
+/// and its inverse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Weights {
+    /// `sqrt(W)`.
+    pub sqrt: [Real; N_VARS],
+    /// `1 / sqrt(W)`.
+    pub inv_sqrt: [Real; N_VARS],
+}
+
+/// The polytope in solver coordinates `z = sqrt(W) (x - safe_point)`, rows
+/// `normals[i] . z <= offsets[i]` with unit normals and positive offsets, and the constants
+/// of the solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Problem<'a> {
+    /// The origin of the solver coordinates, strictly inside; returned for invalid input.
+    pub safe_point: [Real; N_VARS],
+    /// The weighted metric, if the projection is weighted.
+    pub weights: Option<Weights>,
+    /// Row normals in solver coordinates, unit length.
+    pub normals: &'a [[Real; N_VARS]],
+    /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+    pub offsets: &'a [Real],
+    /// The largest offset, the polytope's length scale.
+    pub scale: Real,
+    /// Relative stopping tolerance on the row violations (relative to `scale + |z0|`).
+    pub tol_rel: Real,
+    /// Rounding level of a row violation relative to `scale + |z0|`: a row that depends on
+    /// the working rows and is violated by less than this counts as satisfied.
+    pub noise_rel: Real,
+    /// A row whose part orthogonal to the working rows has a squared length below this is
+    /// dependent on them.
+    pub tol_dep_sq: Real,
+    /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe
+    /// point to this distance.
+    pub input_limit: Real,
+    /// Every returned point satisfies every row within this.
+    pub feas_tol: Real,
+    /// Factor applied when pulling a point back into the polytope, to absorb rounding.
+    pub pullback: Real,
+}
+
+/// The most violated row at a point (the first one on ties).
+#[derive(Clone, Copy, Debug)]
+struct Violation {
+    /// Row index.
+    index: usize,
+    /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
+    violation: Real,
+}
+
+/// Absolute value (`core` has no `abs` for floats on every toolchain we support).
+fn abs(v: Real) -> Real {
+    if v < 0.0 {
+        -v
+    } else {
+        v
+    }
+}
+
+/// Dot product.
+fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+    let mut acc = 0.0;
+    for (x, y) in a.iter().zip(b) {
+        acc += x * y;
+    }
+    acc
+}
+
+/// `y += alpha x`.
+fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+impl Problem<'_> {
+    /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
+    /// farther, and its max norm; `None` when an entry is NaN or infinite.
+    fn solver_coordinates(&self, y: &[Real; N_VARS]) -> Option<([Real; N_VARS], Real)> {
+        if !y.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let mut z = [0.0; N_VARS];
+        match &self.weights {
+            Some(w) => {
+                for (((z, yi), ci), wi) in z.iter_mut().zip(y).zip(&self.safe_point).zip(&w.sqrt)
+                {
+                    *z = (yi - ci) * wi;
+                }
+            }
+            None => {
+                for ((z, yi), ci) in z.iter_mut().zip(y).zip(&self.safe_point) {
+                    *z = yi - ci;
+                }
+            }
+        }
+        let mut norm: Real = 0.0;
+        for v in &z {
+            norm = norm.max(abs(*v));
+        }
+        if norm > self.input_limit {
+            let shrink = self.input_limit / norm;
+            for v in &mut z {
+                *v *= shrink;
+            }
+            norm = self.input_limit;
+        }
+        Some((z, norm))
+    }
+
+    /// The point of solver coordinates `z` in the original coordinates.
+    fn original_coordinates(&self, z: &[Real; N_VARS]) -> [Real; N_VARS] {
+        let mut x = self.safe_point;
+        match &self.weights {
+            Some(w) => {
+                for ((xi, zi), wi) in x.iter_mut().zip(z).zip(&w.inv_sqrt) {
+                    *xi += zi * wi;
+                }
+            }
+            None => {
+                for (xi, zi) in x.iter_mut().zip(z) {
+                    *xi += zi;
+                }
+            }
+        }
+        x
+    }
+
+    /// Finds the most violated row at `z`.
+    fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+        let mut most = Violation {
+            index: 0,
+            violation: Real::NEG_INFINITY,
+        };
+        for (index, (normal, offset)) in self.normals.iter().zip(self.offsets).enumerate() {
+            let violation = dot(normal, z) - offset;
+            if violation > most.violation {
+                most = Violation { index, violation };
+            }
+        }
+        most
+    }
+
+    /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
+    /// along the segment to the safe point, and replaced by the safe point when even that
+    /// fails. `violation` is the largest row violation at `z`, if known.
+    fn make_feasible(&self, z: &mut [Real; N_VARS], status: Status, violation: Option<Real>) -> Status {
+        if !z.iter().all(|v| v.is_finite()) {
+            *z = [0.0; N_VARS];
+            return Status::NumericalError;
+        }
+        let violation = match violation {
+            Some(v) => v,
+            None => self.most_violated(z).violation,
+        };
+        if violation <= self.feas_tol {
+            return status;
+        }
+        let mut t: Real = 1.0;
+        for (normal, offset) in self.normals.iter().zip(self.offsets) {
+            let a = dot(normal, z);
+            if a > *offset {
+                let ratio = offset / a;
+                if ratio < t {
+                    t = ratio;
+                }
+            }
+        }
+        t *= self.pullback;
+        for v in z.iter_mut() {
+            *v *= t;
+        }
+        if self.most_violated(z).violation <= self.feas_tol {
+            status
+        } else {
+            *z = [0.0; N_VARS];
+            Status::NumericalError
+        }
+    }
+}

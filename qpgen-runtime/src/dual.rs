@@ -1,0 +1,319 @@
+// The dual active-set iterations (Goldfarb-Idnani for the identity Hessian), shared by the
+// active-set solver and the interior-point solver's crossover.
+//
+// In solver coordinates every row is a unit normal and every offset is positive, so `z = 0`
+// (the safe point) is strictly feasible. The iterations start from the unconstrained
+// minimiser (or from a warm-started face), add the most violated row, and move along the part
+// of its normal orthogonal to the working rows, dropping rows whose multiplier reaches zero.
+// Working rows stay linearly independent; their orthogonal basis is kept by Gram-Schmidt with
+// reorthogonalisation, so no square roots are needed.
+//
+// Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs`.
+
+/// Linearly independent working rows with their multipliers and an orthogonal basis
+/// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
+#[derive(Clone, Copy)]
+struct WorkingSet {
+    /// Number of rows.
+    len: usize,
+    /// Row indices.
+    index: [usize; N_VARS],
+    /// Row normals.
+    normal: [[Real; N_VARS]; N_VARS],
+    /// Row offsets.
+    offset: [Real; N_VARS],
+    /// Multipliers (non-negative).
+    lambda: [Real; N_VARS],
+    /// Orthogonal basis of the span of the rows.
+    basis: [[Real; N_VARS]; N_VARS],
+    /// Squared lengths of the basis vectors.
+    basis_sq: [Real; N_VARS],
+    /// Gram-Schmidt coefficients `mu[i][j]`, `j < i`.
+    mu: [[Real; N_VARS]; N_VARS],
+}
+
+impl WorkingSet {
+    /// No rows.
+    const EMPTY: WorkingSet = WorkingSet {
+        len: 0,
+        index: [0; N_VARS],
+        normal: [[0.0; N_VARS]; N_VARS],
+        offset: [0.0; N_VARS],
+        lambda: [0.0; N_VARS],
+        basis: [[0.0; N_VARS]; N_VARS],
+        basis_sq: [0.0; N_VARS],
+        mu: [[0.0; N_VARS]; N_VARS],
+    };
+
+    /// Splits `v` into `(d, h)`: `d` orthogonal to the rows, and `v - d = sum h_i basis_i`.
+    fn split(&self, v: &[Real; N_VARS]) -> ([Real; N_VARS], [Real; N_VARS]) {
+        let mut d = *v;
+        let mut h = [0.0; N_VARS];
+        // Twice is enough: the second pass removes what rounding left of the first.
+        for _ in 0..2 {
+            for ((hi, b), bsq) in h
+                .iter_mut()
+                .zip(&self.basis)
+                .zip(&self.basis_sq)
+                .take(self.len)
+            {
+                let c = dot(&d, b) / bsq;
+                *hi += c;
+                axpy(&mut d, -c, b);
+            }
+        }
+        (d, h)
+    }
+
+    /// Solves `M^T r = h` for the unit lower-triangular `M` of Gram-Schmidt
+    /// coefficients: the coordinates of `sum h_i basis_i` on the rows.
+    fn back_substitute(&self, h: &[Real; N_VARS]) -> [Real; N_VARS] {
+        let mut r = *h;
+        for i in (0..N_VARS).rev() {
+            if i < self.len {
+                let mut acc = r[i];
+                for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
+                    acc -= mu_j[i] * rj;
+                }
+                r[i] = acc;
+            }
+        }
+        r
+    }
+
+    /// Appends a row given its split `(d, h)` against the current rows and `dd = |d|^2`.
+    fn push(
+        &mut self,
+        index: usize,
+        normal: &[Real; N_VARS],
+        offset: Real,
+        lambda: Real,
+        split: (&[Real; N_VARS], Real, &[Real; N_VARS]),
+    ) -> bool {
+        let k = self.len;
+        if k >= N_VARS {
+            return false;
+        }
+        let (d, dd, h) = split;
+        self.index[k] = index;
+        self.normal[k] = *normal;
+        self.offset[k] = offset;
+        self.lambda[k] = lambda;
+        self.basis[k] = *d;
+        self.basis_sq[k] = dd;
+        self.mu[k] = *h;
+        self.len = k + 1;
+        true
+    }
+
+    /// Appends a row unless it is dependent on the current rows (`tol_dep_sq`).
+    fn try_add(
+        &mut self,
+        tol_dep_sq: Real,
+        index: usize,
+        normal: &[Real; N_VARS],
+        offset: Real,
+        lambda: Real,
+    ) -> bool {
+        let (d, h) = self.split(normal);
+        let dd = dot(&d, &d);
+        dd > tol_dep_sq && self.push(index, normal, offset, lambda, (&d, dd, &h))
+    }
+
+    /// Removes the row at position `pos`. The basis of the rows before it stays; the
+    /// rows after it are added again.
+    fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
+        let old = *self;
+        self.len = if pos < old.len { pos } else { old.len };
+        for i in 0..N_VARS {
+            if i > pos && i < old.len {
+                self.try_add(
+                    tol_dep_sq,
+                    old.index[i],
+                    &old.normal[i],
+                    old.offset[i],
+                    old.lambda[i],
+                );
+            }
+        }
+    }
+
+    /// Minimises `|z - z0|^2` on the rows' planes: sets the multipliers, returns `z`.
+    fn solve_face(&mut self, z0: &[Real; N_VARS]) -> [Real; N_VARS] {
+        // Gram matrix G = M diag(basis_sq) M^T; solve G lambda = normal z0 - offset.
+        let mut q = [0.0; N_VARS];
+        for i in 0..N_VARS {
+            if i < self.len {
+                let mut acc = dot(&self.normal[i], z0) - self.offset[i];
+                for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
+                    acc -= mu_ij * qj;
+                }
+                q[i] = acc;
+            }
+        }
+        for (qi, bsq) in q.iter_mut().zip(&self.basis_sq).take(self.len) {
+            *qi /= bsq;
+        }
+        self.lambda = self.back_substitute(&q);
+        let mut z = *z0;
+        for (l, normal) in self.lambda.iter().zip(&self.normal).take(self.len) {
+            axpy(&mut z, -l, normal);
+        }
+        z
+    }
+}
+
+/// Rebuilds the rows `active` of a previous solution in the empty `ws` and drops rows with
+/// negative multipliers until the minimiser on the remaining rows is dual feasible; `z` goes
+/// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
+fn warm_start(problem: &Problem<'_>, ws: &mut WorkingSet, z: &mut [Real; N_VARS], active: &[usize]) {
+    let z0 = *z;
+    for &index in active {
+        if let (Some(normal), Some(offset)) =
+            (problem.normals.get(index), problem.offsets.get(index))
+        {
+            ws.try_add(problem.tol_dep_sq, index, normal, *offset, 0.0);
+        }
+    }
+    for _ in 0..=N_VARS {
+        if ws.len == 0 {
+            return;
+        }
+        let face = ws.solve_face(&z0);
+        if !face.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        let mut worst = None;
+        let mut most: Real = 0.0;
+        for (i, l) in ws.lambda.iter().enumerate().take(ws.len) {
+            if *l < most {
+                most = *l;
+                worst = Some(i);
+            }
+        }
+        if let Some(pos) = worst {
+            ws.remove(problem.tol_dep_sq, pos);
+        } else {
+            *z = face;
+            return;
+        }
+    }
+    *ws = WorkingSet::EMPTY;
+}
+
+/// The active-set solve of the projection of `z`, the unconstrained minimiser (`z` becomes
+/// the result): warm-started in the empty `ws` from the rows `active` (none for a cold
+/// start), then at most `limit` dual active-set iterations. `first` is the most violated row
+/// at `z` and `mag = scale + |z|`, the scale of the tolerances. Returns the status, the
+/// iteration count and the largest row violation at the returned `z`, if known.
+#[allow(clippy::inline_always)]
+#[inline(always)]
+fn solve_from(
+    problem: &Problem<'_>,
+    ws: &mut WorkingSet,
+    z: &mut [Real; N_VARS],
+    (mag, first): (Real, Violation),
+    active: &[usize],
+    limit: u32,
+) -> (Status, u32, Option<Real>) {
+    let tol = problem.tol_rel * mag;
+    let noise = problem.noise_rel * mag;
+    // Square of a bound on how far the iterates get from the polytope's rows.
+    let reach = 2.0 * mag;
+    let reach_sq = reach * reach;
+    if !active.is_empty() {
+        warm_start(problem, ws, z, active);
+    }
+    // From a cold start the first scan is `first`.
+    let known = if ws.len == 0 { Some(first) } else { None };
+    dual_active_set(problem, ws, z, (tol, noise, reach_sq), known, limit)
+}
+
+/// At most `limit` dual active-set iterations from a dual-feasible start `(ws, z)`.
+///
+/// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
+/// the squared distance of the iterates from the rows' intersections; `known` is the scan
+/// of `z` if the caller has it. Returns as `solve_from`.
+fn dual_active_set(
+    problem: &Problem<'_>,
+    ws: &mut WorkingSet,
+    z: &mut [Real; N_VARS],
+    limits: (Real, Real, Real),
+    known: Option<Violation>,
+    limit: u32,
+) -> (Status, u32, Option<Real>) {
+    let (tol, noise, reach_sq) = limits;
+    let tol_dep_sq = problem.tol_dep_sq;
+    let mut iterations: u32 = 0;
+    let mut known = known;
+    while iterations < limit {
+        let add = match known.take() {
+            Some(scan) => scan,
+            None => problem.most_violated(z),
+        };
+        if add.violation <= tol {
+            return (Status::Solved, iterations, Some(add.violation));
+        }
+        let (Some(normal), Some(offset)) = (
+            problem.normals.get(add.index),
+            problem.offsets.get(add.index),
+        ) else {
+            // NaN: no row compared.
+            return (Status::NumericalError, iterations, None);
+        };
+        // Multiplier of the row being added.
+        let mut u: Real = 0.0;
+        loop {
+            iterations += 1;
+            let (d, h) = ws.split(normal);
+            let r = ws.back_substitute(&h);
+            let dd = dot(&d, &d);
+            let violation = dot(normal, z) - offset;
+            let dependent = dd <= tol_dep_sq || dd.is_nan();
+            let excess = violation - tol;
+            if dependent && (violation <= noise || excess * excess <= dd * reach_sq) {
+                // Parallel to the working rows (|d| tiny) and violated at rounding level,
+                // or by no more than |d| times the reach: swapping it in could only trade
+                // places with a working row and back. The final check restores
+                // feasibility.
+                return (Status::Solved, iterations, None);
+            }
+            let full = if dependent { Real::INFINITY } else { violation / dd };
+            // Ratio test: the first working row whose multiplier reaches zero.
+            let mut partial = Real::INFINITY;
+            let mut blocking = None;
+            for (i, (l, ri)) in ws.lambda.iter().zip(&r).enumerate().take(ws.len) {
+                if *ri > 0.0 {
+                    let t = l / ri;
+                    if t < partial {
+                        partial = t;
+                        blocking = Some(i);
+                    }
+                }
+            }
+            let t = if full <= partial { full } else { partial };
+            if !t.is_finite() {
+                // No step: the rows are inconsistent (rounding), or a NaN appeared.
+                return (Status::NumericalError, iterations, None);
+            }
+            axpy(z, -t, &d);
+            for (l, ri) in ws.lambda.iter_mut().zip(&r).take(ws.len) {
+                *l -= t * ri;
+            }
+            u += t;
+            if full <= partial {
+                if !ws.push(add.index, normal, *offset, u, (&d, dd, &h)) {
+                    return (Status::NumericalError, iterations, None);
+                }
+                break;
+            }
+            if let Some(pos) = blocking {
+                ws.remove(tol_dep_sq, pos);
+            }
+            if iterations >= limit {
+                return (Status::MaxIterations, iterations, None);
+            }
+        }
+    }
+    (Status::MaxIterations, iterations, None)
+}
