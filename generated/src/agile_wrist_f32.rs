@@ -21,7 +21,8 @@
 #[allow(
     clippy::excessive_precision,
     clippy::unreadable_literal,
-    clippy::approx_constant
+    clippy::approx_constant,
+    clippy::many_single_char_names
 )]
 pub mod agile_wrist_f32 {
     /// The floating-point type of this solver.

@@ -23,7 +23,8 @@
 #[allow(
     clippy::excessive_precision,
     clippy::unreadable_literal,
-    clippy::approx_constant
+    clippy::approx_constant,
+    clippy::many_single_char_names
 )]
 pub mod hull28_explicit {
     /// The floating-point type of this solver.
@@ -5299,11 +5300,11 @@ pub mod hull28_explicit {
         for v in z.iter_mut() {
             *v *= t;
         }
-        if !violates(z, FEAS_TOL) {
-            true
-        } else {
+        if violates(z, FEAS_TOL) {
             *z = [0.0; N_VARS];
             false
+        } else {
+            true
         }
     }
 }

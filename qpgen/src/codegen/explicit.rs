@@ -351,11 +351,11 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
             for v in z.iter_mut() {
                 *v *= t;
             }
-            if !violates(z, FEAS_TOL) {
-                true
-            } else {
+            if violates(z, FEAS_TOL) {
                 *z = [0.0; N_VARS];
                 false
+            } else {
+                true
             }
         }
     }

@@ -43,7 +43,15 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
     let ident = format_ident!("{}", module);
     Ok(quote! {
         #(#[doc = #doc])*
-        #[allow(clippy::excessive_precision, clippy::unreadable_literal, clippy::approx_constant)]
+        // The tables are printed with every digit of their values (`excessive_precision`,
+        // `unreadable_literal`; a value may be close to a named constant, `approx_constant`), and
+        // the algorithms keep the names of their maths (`z`, `d`, `h`, `r`, `t`, `u`).
+        #[allow(
+            clippy::excessive_precision,
+            clippy::unreadable_literal,
+            clippy::approx_constant,
+            clippy::many_single_char_names
+        )]
         pub mod #ident {
             #common
             #body
