@@ -9,11 +9,13 @@ step() { printf '\n==> %s\n' "$*"; }
 
 step "format"
 cargo fmt --all -- --check
+# The runtime's algorithm files are `include!`d, which `cargo fmt` does not follow.
+rustfmt --edition 2021 --check qpgen-runtime/src/{types,common,dual,active_set}.rs
 
-step "clippy (warnings denied; pedantic on qpgen)"
+step "clippy (warnings denied; pedantic on qpgen, qpgen-runtime and the generated solvers)"
 cargo clippy --workspace --all-targets -- -D warnings
 cargo clippy -p firmware-sim --all-targets --all-features -- -D warnings
-cargo clippy -p qpgen --lib --bins -- -D warnings -W clippy::pedantic
+cargo clippy -p qpgen -p qpgen-runtime -p generated --lib --bins -- -D warnings -W clippy::pedantic
 cargo clippy -p spm-firmware --lib --bins --examples --target thumbv7em-none-eabihf -- -D warnings
 
 step "tests (unit, CLI goldens, freshness, property tests against Clarabel, firmware under QEMU vs host)"

@@ -90,8 +90,7 @@ impl Problem<'_> {
         let mut z = [0.0; N_VARS];
         match &self.weights {
             Some(w) => {
-                for (((z, yi), ci), wi) in z.iter_mut().zip(y).zip(&self.safe_point).zip(&w.sqrt)
-                {
+                for (((z, yi), ci), wi) in z.iter_mut().zip(y).zip(&self.safe_point).zip(&w.sqrt) {
                     *z = (yi - ci) * wi;
                 }
             }
@@ -151,7 +150,12 @@ impl Problem<'_> {
     /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
     /// along the segment to the safe point, and replaced by the safe point when even that
     /// fails. `violation` is the largest row violation at `z`, if known.
-    fn make_feasible(&self, z: &mut [Real; N_VARS], status: Status, violation: Option<Real>) -> Status {
+    fn make_feasible(
+        &self,
+        z: &mut [Real; N_VARS],
+        status: Status,
+        violation: Option<Real>,
+    ) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
             *z = [0.0; N_VARS];
             return Status::NumericalError;

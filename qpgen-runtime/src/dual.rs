@@ -166,7 +166,12 @@ impl WorkingSet {
 /// Rebuilds the rows `active` of a previous solution in the empty `ws` and drops rows with
 /// negative multipliers until the minimiser on the remaining rows is dual feasible; `z` goes
 /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
-fn warm_start(problem: &Problem<'_>, ws: &mut WorkingSet, z: &mut [Real; N_VARS], active: &[usize]) {
+fn warm_start(
+    problem: &Problem<'_>,
+    ws: &mut WorkingSet,
+    z: &mut [Real; N_VARS],
+    active: &[usize],
+) {
     let z0 = *z;
     for &index in active {
         if let (Some(normal), Some(offset)) =
@@ -278,7 +283,11 @@ fn dual_active_set(
                 // feasibility.
                 return (Status::Solved, iterations, None);
             }
-            let full = if dependent { Real::INFINITY } else { violation / dd };
+            let full = if dependent {
+                Real::INFINITY
+            } else {
+                violation / dd
+            };
             // Ratio test: the first working row whose multiplier reaches zero.
             let mut partial = Real::INFINITY;
             let mut blocking = None;

@@ -131,12 +131,48 @@ macro_rules! instances {
 
 /// The algorithms in `f64`, one module per dimension.
 pub mod f64 {
-    instances!(f64, f64, d1 = 1, d2 = 2, d3 = 3, d4 = 4, d5 = 5, d6 = 6, d7 = 7, d8 = 8,
-        d9 = 9, d10 = 10, d11 = 11, d12 = 12, d13 = 13, d14 = 14, d15 = 15, d16 = 16);
+    instances!(
+        f64,
+        f64,
+        d1 = 1,
+        d2 = 2,
+        d3 = 3,
+        d4 = 4,
+        d5 = 5,
+        d6 = 6,
+        d7 = 7,
+        d8 = 8,
+        d9 = 9,
+        d10 = 10,
+        d11 = 11,
+        d12 = 12,
+        d13 = 13,
+        d14 = 14,
+        d15 = 15,
+        d16 = 16
+    );
 }
 
 /// The algorithms in `f32`, one module per dimension.
 pub mod f32 {
-    instances!(f32, f32, d1 = 1, d2 = 2, d3 = 3, d4 = 4, d5 = 5, d6 = 6, d7 = 7, d8 = 8,
-        d9 = 9, d10 = 10, d11 = 11, d12 = 12, d13 = 13, d14 = 14, d15 = 15, d16 = 16);
+    instances!(
+        f32,
+        f32,
+        d1 = 1,
+        d2 = 2,
+        d3 = 3,
+        d4 = 4,
+        d5 = 5,
+        d6 = 6,
+        d7 = 7,
+        d8 = 8,
+        d9 = 9,
+        d10 = 10,
+        d11 = 11,
+        d12 = 12,
+        d13 = 13,
+        d14 = 14,
+        d15 = 15,
+        d16 = 16
+    );
 }
