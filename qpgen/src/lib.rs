@@ -22,11 +22,9 @@
 pub mod builder;
 pub mod codegen;
 pub mod error;
-pub mod grid;
 pub mod math;
 pub mod model;
 pub mod options;
-pub mod plot;
 pub mod render;
 pub mod validate;
 
@@ -156,8 +154,9 @@ fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {
 
 /// Line, column and message of a JSON error, with hints for the mistakes users make most
 /// (NaN and Infinity, which Python's `json.dumps` writes; numbers out of range). Shared by
-/// every file format of the crate.
-pub(crate) fn json_diagnostic(text: &str, e: &serde_json::Error) -> (usize, usize, String) {
+/// every file format of the crate and by the grid files of `qpgen-workspace`.
+#[must_use]
+pub fn json_diagnostic(text: &str, e: &serde_json::Error) -> (usize, usize, String) {
     let (line, column) = (e.line(), e.column());
     let mut message = e.to_string();
     if let Some(pos) = message.rfind(" at line ") {

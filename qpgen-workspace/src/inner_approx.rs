@@ -1,5 +1,5 @@
 //! Convex inner approximation of a labelled grid's feasible set (the paper's Algorithm 1) and
-//! its independent verification. The facet reduction is in [`crate::math::facet_reduce`].
+//! its independent verification. The facet reduction is in [`crate::facet_reduce`].
 //!
 //! # The algorithm
 //!
@@ -15,7 +15,7 @@
 //!   coordinates and cell faces odd ones. The home point is rounded to this half-step lattice
 //!   for the construction (for the paper's home `135` on the grid `60 + 2k` it is exact); the
 //!   home point as given must end strictly inside. Every predicate is then exact integer
-//!   arithmetic in `f64` ([`crate::math::hull`]).
+//!   arithmetic in `f64` ([`crate::hull`]).
 //! * `P` is an incremental hull ([`Hull`]) that keeps only its extreme points: after each
 //!   insertion, horizon vertices that now lie inside a face or an edge are removed, so a flat
 //!   face of many grid points stays two triangles. Inserting `v` walks the facets `v` sees from
@@ -43,10 +43,10 @@ use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
 use std::fmt::{self, Write as _};
 
+use crate::box_intersect::{polytope_meets_box, SimplexSat};
 use crate::grid::{Coords, Grid, Label, CELL_SHRINK};
-use crate::math::box_intersect::{polytope_meets_box, SimplexSat};
-use crate::math::geometry;
-use crate::math::hull::{Hull, MAX_COORD};
+use crate::hull::{Hull, MAX_COORD};
+use qpgen::math::geometry;
 
 /// A simplex joining a new point to a facet it sees, with that facet's plane `(n, b)`.
 type Cap<const N: usize> = (Vec<[f64; N]>, ([f64; N], f64));
@@ -1016,7 +1016,7 @@ fn simplex_cuts<const N: usize>(simplex: &[[f64; N]]) -> Vec<([f64; N], f64)> {
                 j += 1;
             }
         }
-        let mut n = crate::math::hull::plane_normal(&face);
+        let mut n = crate::hull::plane_normal(&face);
         let mut b: f64 = (0..N).map(|k| n[k] * face[0][k]).sum();
         let opposite: f64 = (0..N).map(|k| n[k] * simplex[skip][k]).sum();
         if opposite > b {
@@ -1567,7 +1567,7 @@ impl InnerApprox {
         grid: &Grid,
         name: &str,
         provenance: serde_json::Value,
-    ) -> crate::model::PolytopeFile {
+    ) -> qpgen::model::PolytopeFile {
         polytope_file(grid, name, &self.rows, &self.home, provenance)
     }
 
@@ -1577,7 +1577,7 @@ impl InnerApprox {
     pub fn provenance(&self, grid: &Grid, grid_file: &str, command: &str) -> serde_json::Value {
         let s = &self.stats;
         serde_json::json!({
-            "tool": format!("qpgen {} inner-approx", env!("CARGO_PKG_VERSION")),
+            "tool": format!("qpgen-workspace {} inner-approx", env!("CARGO_PKG_VERSION")),
             "command": command,
             "method": "Algorithm 1 (convex estimate of the feasible workspace): grow the hull of the home point by the nearest feasible grid points, dropping every point whose hull with it meets a forbidden cell (cells are open boxes of edge epsilon)",
             "grid": {
@@ -1615,9 +1615,9 @@ pub fn polytope_file(
     rows: &[(Vec<f64>, f64)],
     home: &[f64],
     provenance: serde_json::Value,
-) -> crate::model::PolytopeFile {
-    crate::model::PolytopeFile {
-        version: Some(crate::model::FORMAT_VERSION),
+) -> qpgen::model::PolytopeFile {
+    qpgen::model::PolytopeFile {
+        version: Some(qpgen::model::FORMAT_VERSION),
         name: Some(name.to_string()),
         notes: Some(format!(
             "convex inner approximation of the feasible points of a labelled grid ({} facets), free of the forbidden cells",
@@ -1637,7 +1637,7 @@ pub fn polytope_file(
 /// A polytope file as JSON text: one row of `A` per line, the rest as `serde_json` writes it.
 /// Deterministic: the same file gives the same bytes.
 #[must_use]
-pub fn polytope_json(file: &crate::model::PolytopeFile) -> String {
+pub fn polytope_json(file: &qpgen::model::PolytopeFile) -> String {
     let value = serde_json::to_value(file).unwrap_or(serde_json::Value::Null);
     let serde_json::Value::Object(map) = value else {
         return String::new();

@@ -726,13 +726,13 @@ mod tests {
                 + v[0][2] * (v[1][0] * v[2][1] - v[1][1] * v[2][0]);
             vol += det / 6.0;
         }
-        let rows = crate::math::geometry::hull_from_vertices(
+        let rows = qpgen::math::geometry::hull_from_vertices(
             &pts.iter().map(|p| p.to_vec()).collect::<Vec<_>>(),
         )
         .unwrap();
         let (a, b): (Vec<Vec<f64>>, Vec<f64>) = rows.into_iter().unzip();
-        let vs = crate::math::geometry::vertices(&a, &b, &[0.0; 3]).unwrap();
-        let want = crate::math::geometry::volume(&a, &b, &[0.0; 3], &vs).unwrap();
+        let vs = qpgen::math::geometry::vertices(&a, &b, &[0.0; 3]).unwrap();
+        let want = qpgen::math::geometry::volume(&a, &b, &[0.0; 3], &vs).unwrap();
         assert!((vol - want).abs() < 1e-9, "{vol} vs {want}");
     }
 
@@ -782,12 +782,12 @@ mod tests {
         let mut used: Vec<u32> = hull.alive_facets().flat_map(|f| hull.facet(f).v).collect();
         used.sort_unstable();
         used.dedup();
-        let rows = crate::math::geometry::hull_from_vertices(
+        let rows = qpgen::math::geometry::hull_from_vertices(
             &pts.iter().map(|p| p.to_vec()).collect::<Vec<_>>(),
         )
         .unwrap();
         let (a, b): (Vec<Vec<f64>>, Vec<f64>) = rows.into_iter().unzip();
-        let vs = crate::math::geometry::vertices(&a, &b, &[0.0; 3]).unwrap();
+        let vs = qpgen::math::geometry::vertices(&a, &b, &[0.0; 3]).unwrap();
         assert_eq!(used.len(), vs.len());
         for &i in &used {
             let p = hull.points()[i as usize];

@@ -1,5 +1,5 @@
 //! Labelled grids: a box of configurations sampled on a regular grid, each point labelled
-//! feasible or forbidden (the input of `qpgen inner-approx`, the paper's `V` and `F`).
+//! feasible or forbidden (the input of `qpgen-workspace inner-approx`, the paper's `V` and `F`).
 //!
 //! Three ways to write one, all read by [`read`] / [`parse_str`]:
 //!
@@ -322,8 +322,8 @@ pub enum Error {
 /// One problem with a grid. `field` strings use JSON paths with 0-based indices.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum Problem {
-    /// `version` is newer than this qpgen understands.
-    #[error("version: grid format version {found} is not supported (this qpgen reads version {supported})")]
+    /// `version` is newer than this qpgen-workspace understands.
+    #[error("version: grid format version {found} is not supported (this qpgen-workspace reads version {supported})")]
     UnsupportedVersion {
         /// The version in the file.
         found: u32,
@@ -1223,7 +1223,7 @@ fn shape(dims: &[usize]) -> String {
 }
 
 fn json_error(text: &str, path: &Path, e: &serde_json::Error) -> Error {
-    let (line, column, message) = crate::json_diagnostic(text, e);
+    let (line, column, message) = qpgen::json_diagnostic(text, e);
     Error::Json {
         path: path.to_path_buf(),
         line,

@@ -1,6 +1,6 @@
 //! Exact tests of whether a convex polytope meets an axis-aligned box, in 2 and 3 dimensions.
 //!
-//! Two independent methods, one for each side of `qpgen inner-approx`:
+//! Two independent methods, one for each side of `qpgen-workspace inner-approx`:
 //!
 //! * [`SimplexSat`]: the convex hull of a few points (a simplex of the construction) against
 //!   boxes, by the separating axis theorem. Two convex polytopes are disjoint exactly when
@@ -404,7 +404,7 @@ mod tests {
     /// Rows of the hull of `pts` (3D), `None` when it is flat.
     fn rows(pts: &[[f64; 3]]) -> Option<(Vec<Vec<f64>>, Vec<f64>)> {
         let v: Vec<Vec<f64>> = pts.iter().map(|p| p.to_vec()).collect();
-        crate::math::geometry::hull_from_vertices(&v)
+        qpgen::math::geometry::hull_from_vertices(&v)
             .ok()
             .map(|r| r.into_iter().unzip())
     }
@@ -491,7 +491,7 @@ mod tests {
             let half = [1.0 - 1e-6; 2];
             let sat = SimplexSat::new(&pts).meets(&c, &half);
             let v: Vec<Vec<f64>> = pts.iter().map(|p| p.to_vec()).collect();
-            let (a, b): (Vec<Vec<f64>>, Vec<f64>) = crate::math::geometry::hull_from_vertices(&v)
+            let (a, b): (Vec<Vec<f64>>, Vec<f64>) = qpgen::math::geometry::hull_from_vertices(&v)
                 .unwrap()
                 .into_iter()
                 .unzip();

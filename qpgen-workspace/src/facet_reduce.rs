@@ -1,6 +1,6 @@
 //! Fewer facets and more volume: a local search over polytopes `{x : a_k . x <= b_k}` with at
 //! most `N` facets that meet no forbidden cell of a grid, lie in its box and keep the home point
-//! inside (`qpgen inner-approx --max-facets N`).
+//! inside (`qpgen-workspace inner-approx --max-facets N`).
 //!
 //! The hull from Algorithm 1 has its facets through grid points, and its growth stops where a
 //! whole face is blocked. This search starts from it and repeats three moves, each keeping the
@@ -17,13 +17,13 @@
 //! * **turn**: tilt one normal by an angle (halved when no tilt helps), push it, then push every
 //!   facet; kept when the volume grows.
 //!
-//! The result is checked again by [`crate::math::inner_approx::verify`] before it is written.
+//! The result is checked again by [`crate::inner_approx::verify`] before it is written.
 
 use std::time::{Duration, Instant};
 
+use crate::box_intersect::min_over_box_and_polytope;
 use crate::grid::{Grid, Label, CELL_SHRINK};
-use crate::math::box_intersect::min_over_box_and_polytope;
-use crate::math::geometry;
+use qpgen::math::geometry;
 
 /// One inequality `a . x <= b`.
 type Row = (Vec<f64>, f64);

@@ -1,7 +1,7 @@
-//! Tests of the SVG figures in `qpgen::plot`: document shape, determinism, robustness against
+//! Tests of the SVG figures in `qpgen_workspace::plot`: document shape, determinism, robustness against
 //! NaN and empty inputs, escaping, well-formedness, polytope faces, depth order and file size.
 
-use qpgen::plot::{
+use qpgen_workspace::plot::{
     chart_svg, charts_svg, nice_ticks, polytope_faces, scene_svg, scenes_svg, Chart, Marker, Path3,
     PointSet3, Polytope3, Scene3, Series, Style, View, PALETTE,
 };

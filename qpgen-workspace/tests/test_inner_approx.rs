@@ -1,15 +1,15 @@
-//! `qpgen inner-approx` (the paper's Algorithm 1), the labelled-grid formats, the verification
+//! `qpgen-workspace inner-approx` (the paper's Algorithm 1), the labelled-grid formats, the verification
 //! (`qpgen check --forbidden`) and `--max-facets`, on small synthetic grids and a coarse grid
 //! of the Agile Wrist from `spm-grid`, in `tests/fixtures/grids/`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use qpgen::grid::{self, Grid, Label, CELL_SHRINK};
-use qpgen::math::box_intersect::polytope_meets_box;
-use qpgen::math::facet_reduce;
 use qpgen::math::geometry;
-use qpgen::math::inner_approx::{self, InnerApprox};
+use qpgen_workspace::box_intersect::polytope_meets_box;
+use qpgen_workspace::facet_reduce;
+use qpgen_workspace::grid::{self, Grid, Label, CELL_SHRINK};
+use qpgen_workspace::inner_approx::{self, InnerApprox};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -25,12 +25,12 @@ fn run(g: &Grid) -> InnerApprox {
     inner_approx::inner_approx(g, &mut |_| {}).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn qpgen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qpgen"))
+fn qpgen_workspace(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_qpgen-workspace"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
-        .expect("run qpgen")
+        .expect("run qpgen-workspace")
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -511,13 +511,13 @@ fn cli_writes_a_verified_polytope_that_qpgen_accepts() {
     let out = dir.join("spm.json");
     let out_s = out.to_str().unwrap();
     let grid_s = "tests/fixtures/grids/spm_step10.json";
-    let o = qpgen(&["inner-approx", grid_s, "-o", out_s, "--quiet"]);
+    let o = qpgen_workspace(&["inner-approx", grid_s, "-o", out_s, "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary = String::from_utf8(o.stdout).unwrap();
     assert!(summary.contains("verification    passed"), "{summary}");
     // Same bytes again.
     let first = std::fs::read(&out).unwrap();
-    let o = qpgen(&["inner-approx", grid_s, "-o", out_s, "-q"]);
+    let o = qpgen_workspace(&["inner-approx", grid_s, "-o", out_s, "-q"]);
     assert!(o.status.success());
     assert_eq!(first, std::fs::read(&out).unwrap());
     // The file is a polytope file: check, verification, generation.
@@ -526,19 +526,23 @@ fn cli_writes_a_verified_polytope_that_qpgen_accepts() {
         text.contains("\"interior_point\": [135.0, 135.0, 135.0]"),
         "{text}"
     );
-    assert!(text.contains("\"command\": \"qpgen inner-approx tests/fixtures/grids/spm_step10.json"));
-    let o = qpgen(&["check", out_s, "--forbidden", grid_s]);
+    assert!(text.contains(
+        "\"command\": \"qpgen-workspace inner-approx tests/fixtures/grids/spm_step10.json"
+    ));
+    let o = qpgen_workspace(&["verify", out_s, "--forbidden", grid_s]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = String::from_utf8(o.stdout).unwrap();
+    let parsed: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = parsed["A"].as_array().unwrap().len();
     assert!(
-        s.contains("rows removed    none") && s.contains("  passed"),
-        "{s}"
+        s.contains(&format!("n = 3, m = {rows}\n")) && s.contains("  passed"),
+        "{rows} rows: {s}"
     );
-    let o = qpgen(&[out_s]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8(o.stdout)
-        .unwrap()
-        .contains("pub fn project("));
+    // No row was removed by validation, and qpgen generates a solver from it.
+    let poly = qpgen::validate(&qpgen::parse_str(&text, &out).unwrap(), &out).unwrap();
+    assert_eq!(poly.num_rows(), poly.input_rows);
+    let tokens = qpgen::generate(&poly, &qpgen::Options::default()).unwrap();
+    assert!(tokens.to_string().contains("pub fn project"));
     // A grown copy fails the verification with status 1.
     let mut file: serde_json::Value = serde_json::from_str(&text).unwrap();
     for b in file["b"].as_array_mut().unwrap() {
@@ -546,7 +550,7 @@ fn cli_writes_a_verified_polytope_that_qpgen_accepts() {
     }
     let grown = dir.join("grown.json");
     std::fs::write(&grown, file.to_string()).unwrap();
-    let o = qpgen(&["check", grown.to_str().unwrap(), "--forbidden", grid_s]);
+    let o = qpgen_workspace(&["verify", grown.to_str().unwrap(), "--forbidden", grid_s]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8(o.stdout).unwrap().contains("FAILED"));
     let _ = std::fs::remove_dir_all(&dir);
@@ -557,7 +561,7 @@ fn cli_max_facets_and_full_output() {
     let dir = temp_dir("max");
     let out = dir.join("p.json");
     let full = dir.join("full.json");
-    let o = qpgen(&[
+    let o = qpgen_workspace(&[
         "inner-approx",
         "tests/fixtures/grids/blobs3d.json",
         "--max-facets",
@@ -579,8 +583,8 @@ fn cli_max_facets_and_full_output() {
     assert_eq!(p["name"], "blobs");
     assert_eq!(p["provenance"]["reduction"]["max_facets"], 10);
     assert!(p["provenance"]["full"]["facets"].as_u64().unwrap() > 10);
-    let o = qpgen(&[
-        "check",
+    let o = qpgen_workspace(&[
+        "verify",
         out.to_str().unwrap(),
         "--forbidden",
         "tests/fixtures/grids/blobs3d.json",
@@ -598,7 +602,7 @@ fn cli_errors_name_the_file_and_write_nothing() {
         "bad.json",
         r#"{"lower": [0, 0], "upper": [1, 1], "step": [1, 1], "labels": "011"}"#,
     );
-    let o = qpgen(&[
+    let o = qpgen_workspace(&[
         "inner-approx",
         bad.to_str().unwrap(),
         "-o",
@@ -611,7 +615,7 @@ fn cli_errors_name_the_file_and_write_nothing() {
         "{err}"
     );
     assert!(!out.exists());
-    let o = qpgen(&[
+    let o = qpgen_workspace(&[
         "inner-approx",
         "tests/fixtures/grids/notch.json",
         "--home",
@@ -626,16 +630,22 @@ fn cli_errors_name_the_file_and_write_nothing() {
         "{err}"
     );
     assert!(!out.exists());
-    let o = qpgen(&[
+    let o = qpgen_workspace(&[
         "inner-approx",
         "tests/fixtures/grids/notch.json",
         "--step",
         "1,1",
     ]);
     assert_eq!(o.status.code(), Some(1));
-    let o = qpgen(&[
-        "check",
-        "tests/fixtures/valid/messy_square.json",
+    let square = dir.join("square.json");
+    std::fs::write(
+        &square,
+        r#"{"A": [[1, 0], [-1, 0], [0, 1], [0, -1]], "b": [1, 1, 1, 1]}"#,
+    )
+    .unwrap();
+    let o = qpgen_workspace(&[
+        "verify",
+        square.to_str().unwrap(),
         "--forbidden",
         "tests/fixtures/grids/blobs3d.json",
     ]);
@@ -709,7 +719,7 @@ fn grid_json_errors() {
         ),
         (
             r#"{"version": 2, "lower": [0], "upper": [1], "step": [1], "labels": "01"}"#,
-            "g.json: invalid grid: version: grid format version 2 is not supported (this qpgen reads version 1)",
+            "g.json: invalid grid: version: grid format version 2 is not supported (this qpgen-workspace reads version 1)",
         ),
         (
             r#"{"lower": [0], "upper": [1], "labels": "01"}"#,
@@ -829,15 +839,13 @@ fn committed_agile_wrist_polytope_is_verified() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = temp_dir("committed_agile_wrist");
     let svg = dir.join("agile_wrist.svg");
-    let out = qpgen(&[
-        "check",
+    let out = qpgen_workspace(&[
+        "verify",
         root.join("polytopes/agile_wrist.json").to_str().unwrap(),
         "--forbidden",
         root.join("grids/agile_wrist_grid.json").to_str().unwrap(),
         "--plot",
         svg.to_str().unwrap(),
-        "--worst-case-points",
-        "1000",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(

@@ -2,7 +2,7 @@
 //! subplots) and 3-D scenes (points, convex polytopes and paths) in orthographic projection.
 //!
 //! ```
-//! use qpgen::plot::{chart_svg, Chart, Series, Style};
+//! use qpgen_workspace::plot::{chart_svg, Chart, Series, Style};
 //! let t: Vec<f64> = (0..50).map(|i| f64::from(i) * 0.1).collect();
 //! let chart = Chart {
 //!     title: "Joint angle".into(),
@@ -20,7 +20,7 @@
 //! A 3-D scene: the faces of the unit cube from its facets and vertices, with points inside.
 //!
 //! ```
-//! use qpgen::plot::{polytope_faces, scene_svg, PointSet3, Polytope3, Scene3, View};
+//! use qpgen_workspace::plot::{polytope_faces, scene_svg, PointSet3, Polytope3, Scene3, View};
 //! let normals = [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0],
 //!     [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
 //! let offsets = [1.0, 0.0, 1.0, 0.0, 1.0, 0.0];
