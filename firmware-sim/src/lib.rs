@@ -17,8 +17,6 @@
 //!   index of a symmetric 3-RRR spherical parallel manipulator.
 //! * [`collision_model`]: the geometric self-collision model (rules C1-C3).
 //! * [`feasibility`]: FK from home + conditioning + collisions, the verdict on a configuration.
-//! * `grid` (feature `host`): the parallel classification of a joint-space grid.
-//! * `sim` (feature `host`): the closed-loop simulator behind the `spm-sim` binary.
 //! * [`workspace`] and [`constrain`]: the projection step on the generated `f32` solver.
 //! * [`orientation`]: `q = q_base (x) q_ref` from the IMU attitude and the reference.
 //! * [`detector`]: the current-based collision detector (high-pass filter, eq. 7 threshold).
@@ -48,11 +46,9 @@
 //! spec are checked in `f64`. The library is `no_std`, allocation-free, has no `unsafe` and
 //! returns errors as values.
 //!
-//! # Feature flags
-//!
-//! * `host`: the std-only parts, the `grid` and `sim` modules and the `spm-grid` and `spm-sim`
-//!   binaries (serde, clap, anyhow; `qpgen` for its SVG plots).
-#![cfg_attr(not(any(test, feature = "host")), no_std)]
+//! The host tools built on it, the grid classifier (`spm-grid`) and the closed-loop simulator
+//! (`spm-sim`), are in the `spm-sim` crate.
+#![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 // `!(x >= limit)` is deliberate throughout: a NaN fails every such test and so counts as
@@ -63,13 +59,9 @@ pub mod collision_model;
 pub mod controller;
 pub mod detector;
 pub mod feasibility;
-#[cfg(any(test, feature = "host"))]
-pub mod grid;
 pub mod kinematics;
 pub mod orientation;
 pub mod real;
-#[cfg(feature = "host")]
-pub mod sim;
 
 /// The workspace polytope of the Agile Wrist (`polytopes/agile_wrist.json`, joint angles in
 /// degrees): the generated `f32` solver.

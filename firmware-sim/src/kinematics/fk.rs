@@ -83,7 +83,6 @@ impl<T: Real> core::fmt::Display for FkError<T> {
 
 /// Options of the FK by continuation from home ([`fk_from_home`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "host", derive(serde::Serialize))]
 pub struct Continuation {
     /// Number of stages: `theta(s) = theta_home + s (theta - theta_home)`, `s = k / stages`.
     pub stages: u32,

@@ -3,7 +3,7 @@
 //! `P`. Writes a CSV and two SVG figures per scenario and prints a summary.
 //!
 //! ```text
-//! cargo run --release -p firmware-sim --features host --bin spm-sim -- --scenario stabilisation --out sim-out/
+//! cargo run --release -p spm-sim --bin spm-sim -- --scenario stabilisation --out sim-out/
 //! ```
 
 use std::fmt::Write as _;
@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
-use firmware_sim::sim::{self, Scenario, SimOptions, SimRun};
+use spm_sim::sim::{self, Scenario, SimOptions, SimRun};
 
 /// Simulate the SPM orientation controller in closed loop (Ts = 25 ms, servo model, IMU on the
 /// base) and compare unconstrained Theta*, the box S (110 to 150 deg on every joint) and the projection onto

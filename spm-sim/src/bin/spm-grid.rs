@@ -3,7 +3,7 @@
 //! `spm-kinematics.md`) and writes the labelled grid (JSON, version 1) and optionally a CSV.
 //!
 //! ```text
-//! cargo run --release -p firmware-sim --features host --bin spm-grid -- -o grids/agile_wrist_grid.json
+//! cargo run --release -p spm-sim --bin spm-grid -- -o grids/agile_wrist_grid.json
 //! ```
 
 use std::fmt::Write as _;
@@ -16,13 +16,13 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
 use firmware_sim::collision_model::CollisionParams;
 use firmware_sim::feasibility::FeasibilityOptions;
-use firmware_sim::grid::{
-    classify, Classification, Counts, Grid, GridOptions, Progress, SPEC_COUNTS,
-    SPEC_COUNT_TOLERANCE,
-};
 use firmware_sim::kinematics::{ConditionNorm, Continuation, Spm, SpmParams};
 use firmware_sim::real::Real;
 use serde::{Serialize, Serializer};
+use spm_sim::grid::{
+    classify, Classification, Counts, Grid, GridOptions, Progress, SPEC_COUNTS,
+    SPEC_COUNT_TOLERANCE,
+};
 
 /// Classify the joint-space grid of the Agile Wrist SPM into feasible and forbidden configurations.
 ///
@@ -171,8 +171,26 @@ struct Params<'a> {
     zeta_min: Num,
     norm: &'a str,
     collision: CollisionOut,
-    continuation: Continuation,
+    continuation: ContinuationOut,
     symmetry: bool,
+}
+
+/// [`Continuation`], as written into the provenance.
+#[derive(Serialize)]
+struct ContinuationOut {
+    stages: u32,
+    steps_per_stage: u32,
+    final_steps: u32,
+}
+
+impl From<Continuation> for ContinuationOut {
+    fn from(c: Continuation) -> Self {
+        Self {
+            stages: c.stages,
+            steps_per_stage: c.steps_per_stage,
+            final_steps: c.final_steps,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -448,7 +466,7 @@ fn grid_json(
         home: spm.theta_home().map(deg),
         labels: result.labels(),
         provenance: Provenance {
-            tool: "firmware-sim spm-grid",
+            tool: "spm-sim spm-grid",
             command: command_line(),
             params: Params {
                 spec: "spm-kinematics.md",
@@ -472,7 +490,7 @@ fn grid_json(
                     phi_min: Num(args.phi_min),
                     phi_max: Num(args.phi_max),
                 },
-                continuation: f.continuation,
+                continuation: f.continuation.into(),
                 symmetry: result.used_symmetry,
             },
             counts: CountsOut {

@@ -1,4 +1,4 @@
-//! Closed-loop host simulation of the orientation controller (feature `host`): the paper's
+//! Closed-loop host simulation of the orientation controller: the paper's
 //! scenarios with three ways of turning the ideal joint reference into a servo command.
 //!
 //! # The loop
@@ -10,7 +10,7 @@
 //! rules C1-C3) and the achieved platform orientation (FK of the actual joints) is compared with
 //! the desired one. The FK is warm-started from the previous step's pose, which follows the
 //! robot's assembly mode along its continuous motion, and falls back to the continuation from
-//! home of [`crate::feasibility::evaluate`] (the grid's definition) at the first step or when
+//! home of [`firmware_sim::feasibility::evaluate`] (the grid's definition) at the first step or when
 //! Newton fails; [`SimOptions::check_fk_every`] cross-checks the two.
 //!
 //! Each strategy runs its own controller, servos and synthetic motor currents, so the collision
@@ -38,11 +38,11 @@ use std::time::Instant;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::collision_model;
-use crate::controller::{Controller, StepInput, StepOutput, StepStatus, TS};
-use crate::feasibility::{self, FeasibilityOptions};
-use crate::kinematics::{fk, ConditionNorm, FkError, Jacobian, Spm};
-use crate::real::Real;
+use firmware_sim::collision_model;
+use firmware_sim::controller::{Controller, StepInput, StepOutput, StepStatus, TS};
+use firmware_sim::feasibility::{self, FeasibilityOptions};
+use firmware_sim::kinematics::{fk, ConditionNorm, FkError, Jacobian, Spm};
+use firmware_sim::real::Real;
 
 /// The paper's box of eq. 13, `S = [110, 150]^3` degrees.
 pub const BOX_S: (f64, f64) = (110.0, 150.0);
@@ -734,11 +734,14 @@ pub fn csv(run: &SimRun) -> String {
 
 /// The joint-space view of `P`: its facets (degrees) as `(normals, offsets)`.
 pub fn workspace_facets() -> (Vec<[f64; 3]>, Vec<f64>) {
-    let normals = crate::workspace::A
+    let normals = firmware_sim::workspace::A
         .iter()
         .map(|r| r.map(f64::from))
         .collect();
-    let offsets = crate::workspace::B.iter().map(|&b| f64::from(b)).collect();
+    let offsets = firmware_sim::workspace::B
+        .iter()
+        .map(|&b| f64::from(b))
+        .collect();
     (normals, offsets)
 }
 
@@ -803,7 +806,7 @@ impl SimRun {
 pub fn workspace_vertices() -> Vec<[f64; 3]> {
     let (normals, offsets) = workspace_facets();
     let rows: Vec<Vec<f64>> = normals.iter().map(|n| n.to_vec()).collect();
-    let interior = crate::workspace::SAFE_POINT.map(f64::from).to_vec();
+    let interior = firmware_sim::workspace::SAFE_POINT.map(f64::from).to_vec();
     qpgen::math::geometry::vertices(&rows, &offsets, &interior)
         .unwrap_or_default()
         .into_iter()
@@ -815,7 +818,7 @@ pub fn workspace_vertices() -> Vec<[f64; 3]> {
 pub fn volumes() -> (f64, f64) {
     let (normals, offsets) = workspace_facets();
     let rows: Vec<Vec<f64>> = normals.iter().map(|n| n.to_vec()).collect();
-    let interior = crate::workspace::SAFE_POINT.map(f64::from).to_vec();
+    let interior = firmware_sim::workspace::SAFE_POINT.map(f64::from).to_vec();
     let vertices: Vec<Vec<f64>> = workspace_vertices().iter().map(|v| v.to_vec()).collect();
     let p =
         qpgen::math::geometry::volume(&rows, &offsets, &interior, &vertices).unwrap_or(f64::NAN);
@@ -839,13 +842,13 @@ fn box_faces() -> Vec<Vec<[f64; 3]>> {
     let vertices: Vec<[f64; 3]> = (0..8)
         .map(|i| [0, 1, 2].map(|k| if (i >> k) & 1 == 1 { hi } else { lo }))
         .collect();
-    qpgen::plot::polytope_faces(&normals, &offsets, &vertices, 1e-9)
+    qpgen_workspace::plot::polytope_faces(&normals, &offsets, &vertices, 1e-9)
 }
 
 /// The figures of a run as `(file name, SVG)`: the joint angles against time (paper Fig. 8)
 /// with the orientation error, and the joint-space view of `Theta*`, `theta*` and `P` (Fig. 9).
 pub fn plots(run: &SimRun) -> Vec<(String, String)> {
-    use qpgen::plot::{
+    use qpgen_workspace::plot::{
         charts_svg, polytope_faces, scenes_svg, Chart, Path3, PointSet3, Polytope3, Scene3, Series,
         Style, View,
     };

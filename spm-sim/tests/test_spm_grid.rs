@@ -94,7 +94,7 @@ fn writes_the_labelled_grid_and_the_csv() {
     .collect();
     assert!(order.windows(2).all(|w| w[0] < w[1]), "{order:?}");
     let provenance = &json["provenance"];
-    assert_eq!(provenance["tool"], "firmware-sim spm-grid");
+    assert_eq!(provenance["tool"], "spm-sim spm-grid");
     let command = provenance["command"].as_str().unwrap();
     assert!(
         command.starts_with("spm-grid --lower 100 --upper 170 --step 10 -o "),

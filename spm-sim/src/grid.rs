@@ -1,7 +1,6 @@
-//! Classification of a joint-space grid into feasible and forbidden points (std only: feature
-//! `host`, and the crate's own tests).
+//! Classification of a joint-space grid into feasible and forbidden points, in parallel (std).
 //!
-//! Every point is evaluated with [`feasibility::evaluate`](crate::feasibility::evaluate): FK from
+//! Every point is evaluated with [`feasibility::evaluate`](firmware_sim::feasibility::evaluate): FK from
 //! home by continuation, both conditioning indices, the collision model. When all three axes are
 //! the same, the cyclic symmetry of the legs is used: `theta -> (theta3, theta1, theta2)` maps a
 //! configuration to an equivalent one (a 120 deg turn of the whole robot about `+z`), so only one
@@ -12,9 +11,9 @@ use std::fmt;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use crate::feasibility::{evaluate, Feasibility, FeasibilityOptions};
-use crate::kinematics::{ConditionNorm, FkError, Spm};
-use crate::real::Real;
+use firmware_sim::feasibility::{evaluate, Feasibility, FeasibilityOptions};
+use firmware_sim::kinematics::{ConditionNorm, FkError, Spm};
+use firmware_sim::real::Real;
 
 /// Largest number of points per axis accepted (keeps every index product far from overflow).
 pub const MAX_AXIS_POINTS: usize = 10_000;
@@ -303,8 +302,7 @@ pub struct Progress {
 }
 
 /// Counts over all grid points (orbits expanded).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "host", derive(serde::Serialize))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Counts {
     /// Grid points.
     pub points: usize,
@@ -554,12 +552,12 @@ mod tests {
 
     /// The full grid of the spec's Sec. 9. About 0.6 s optimised on 2 cores, but about 3 min
     /// unoptimised (nalgebra's generic code is slow without inlining), so it runs only in
-    /// optimised test builds: `cargo test --release -p firmware-sim`. The `spm-grid --check-spec`
+    /// optimised test builds: `cargo test --release -p spm-sim`. The `spm-grid --check-spec`
     /// binary checks the same counts.
     #[test]
     #[cfg_attr(
         debug_assertions,
-        ignore = "3 min unoptimised: run `cargo test --release -p firmware-sim`"
+        ignore = "3 min unoptimised: run `cargo test --release -p spm-sim`"
     )]
     fn full_grid_reproduces_the_spec_counts() {
         let grid = Grid::cube(60.0, 170.0, 2.0).unwrap();

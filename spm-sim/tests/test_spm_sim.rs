@@ -4,8 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use firmware_sim::sim::{self, Scenario, SimOptions, SimRun, Strategy};
 use firmware_sim::workspace;
+use spm_sim::sim::{self, Scenario, SimOptions, SimRun, Strategy};
 
 /// Index of a strategy in the records.
 fn index(s: Strategy) -> usize {
