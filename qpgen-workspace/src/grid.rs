@@ -3,7 +3,7 @@
 //!
 //! Three ways to write one, all read by [`read`] / [`parse_str`]:
 //!
-//! * the grid file (JSON, `version` 1), what the SPM classifier writes:
+//! * the grid file (JSON, `version` 1), what the SPM classifier writes with [`GridFileOut`]:
 //!
 //!   ```json
 //!   {"version": 1, "variables": ["theta1", "theta2"], "unit": "deg",
@@ -36,7 +36,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize, Serializer};
 
 /// The newest grid file format version this crate reads.
 pub const GRID_FORMAT_VERSION: u32 = 1;
@@ -593,6 +593,90 @@ struct GridFile {
     feasible: Option<Vec<bool>>,
     #[serde(default)]
     provenance: Option<serde_json::Value>,
+}
+
+/// A number written as a JSON integer when it is one (`60`, not `60.0`), as grid files are.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Number(pub f64);
+
+impl Number {
+    /// `x` rounded to `1e-9` (removes rounding noise such as `135.00000000000003`).
+    #[must_use]
+    pub fn tidy(x: f64) -> Self {
+        Self((x * 1e9).round() / 1e9)
+    }
+}
+
+impl Serialize for Number {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let x = self.0;
+        if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 {
+            // |x| < 1e15 and integral: exact as i64.
+            #[allow(clippy::cast_possible_truncation)]
+            s.serialize_i64(x as i64)
+        } else {
+            s.serialize_f64(x)
+        }
+    }
+}
+
+/// A grid file (JSON, version [`GRID_FORMAT_VERSION`]) to be written: the form [`read`] reads
+/// with `labels`, and what a classifier of configurations writes. `P` is the writer's own
+/// provenance record.
+#[derive(Clone, Debug)]
+pub struct GridFileOut<'a, P> {
+    /// Names of the variables.
+    pub variables: &'a [&'a str],
+    /// Unit of the variables (written when not empty).
+    pub unit: &'a str,
+    /// First grid value of each variable.
+    pub lower: &'a [Number],
+    /// Last grid value of each variable.
+    pub upper: &'a [Number],
+    /// Grid step of each variable.
+    pub step: &'a [Number],
+    /// The home point, if the writer knows one.
+    pub home: Option<&'a [Number]>,
+    /// One character per grid point, `1` feasible and `0` forbidden, the last variable fastest.
+    pub labels: &'a str,
+    /// How the grid was made.
+    pub provenance: P,
+}
+
+impl<P: Serialize> GridFileOut<'_, P> {
+    /// The file's text: pretty-printed JSON with a final newline.
+    ///
+    /// # Errors
+    /// Any error of serialising `provenance`.
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        #[derive(Serialize)]
+        struct Out<'b, P> {
+            version: u32,
+            variables: &'b [&'b str],
+            #[serde(skip_serializing_if = "str::is_empty")]
+            unit: &'b str,
+            lower: &'b [Number],
+            upper: &'b [Number],
+            step: &'b [Number],
+            #[serde(skip_serializing_if = "Option::is_none")]
+            home: Option<&'b [Number]>,
+            labels: &'b str,
+            provenance: &'b P,
+        }
+        let mut text = serde_json::to_string_pretty(&Out {
+            version: GRID_FORMAT_VERSION,
+            variables: self.variables,
+            unit: self.unit,
+            lower: self.lower,
+            upper: self.upper,
+            step: self.step,
+            home: self.home,
+            labels: self.labels,
+            provenance: &self.provenance,
+        })?;
+        text.push('\n');
+        Ok(text)
+    }
 }
 
 fn parse_json(text: &str, path: &Path) -> Result<Grid, Error> {
@@ -1238,6 +1322,44 @@ mod tests {
 
     fn parse(text: &str) -> Result<Grid, Error> {
         parse_str(text, Path::new("g.json"))
+    }
+
+    #[test]
+    fn a_written_grid_file_reads_back() {
+        let n = |v: &[f64]| v.iter().copied().map(Number::tidy).collect::<Vec<_>>();
+        let (lower, upper, step, home) = (
+            n(&[0.0, 10.0]),
+            n(&[2.0, 13.000_000_000_000_002]),
+            n(&[1.0, 1.5]),
+            n(&[1.0, 11.5]),
+        );
+        let out = GridFileOut {
+            variables: &["a", "b"],
+            unit: "deg",
+            lower: &lower,
+            upper: &upper,
+            step: &step,
+            home: Some(&home),
+            labels: "011111110",
+            provenance: serde_json::json!({"tool": "test"}),
+        };
+        let text = out.to_json().unwrap();
+        assert!(text.starts_with("{\n  \"version\": 1,\n"), "{text}");
+        assert!(text.contains("\"upper\": [\n    2,\n    13\n  ]"), "{text}");
+        assert!(text.ends_with("}\n"));
+        let g = parse(&text).unwrap();
+        assert_eq!(
+            (g.dims.clone(), g.step.clone()),
+            (vec![3, 3], vec![1.0, 1.5])
+        );
+        assert_eq!(g.variables, ["a", "b"]);
+        assert_eq!(g.unit.as_deref(), Some("deg"));
+        assert_eq!(g.home(), Some(vec![1.0, 11.5]));
+        assert_eq!(
+            (g.count(Label::Feasible), g.count(Label::Forbidden)),
+            (7, 2)
+        );
+        assert_eq!(g.provenance, Some(serde_json::json!({"tool": "test"})));
     }
 
     #[test]

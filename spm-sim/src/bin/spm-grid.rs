@@ -18,7 +18,8 @@ use firmware_sim::collision_model::CollisionParams;
 use firmware_sim::feasibility::FeasibilityOptions;
 use firmware_sim::kinematics::{ConditionNorm, Continuation, Spm, SpmParams};
 use firmware_sim::real::Real;
-use serde::{Serialize, Serializer};
+use qpgen_workspace::grid::{GridFileOut, Number as Num};
+use serde::Serialize;
 use spm_sim::grid::{
     classify, Classification, Counts, Grid, GridOptions, Progress, SPEC_COUNTS,
     SPEC_COUNT_TOLERANCE,
@@ -112,42 +113,6 @@ impl Norm {
             Self::Spectral => "spectral",
         }
     }
-}
-
-/// A number written as a JSON integer when it is one (`60`, not `60.0`).
-#[derive(Clone, Copy, Debug)]
-struct Num(f64);
-
-impl Serialize for Num {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let x = self.0;
-        if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 {
-            // |x| < 1e15 and integral: exact as i64.
-            #[allow(clippy::cast_possible_truncation)]
-            s.serialize_i64(x as i64)
-        } else {
-            s.serialize_f64(x)
-        }
-    }
-}
-
-/// Rounds to 1e-9 (removes rounding noise such as 135.00000000000003).
-fn tidy(x: f64) -> Num {
-    Num((x * 1e9).round() / 1e9)
-}
-
-/// The labelled grid file, version 1.
-#[derive(Serialize)]
-struct GridFile<'a> {
-    version: u32,
-    variables: [&'a str; 3],
-    unit: &'a str,
-    lower: [Num; 3],
-    upper: [Num; 3],
-    step: [Num; 3],
-    home: [Num; 3],
-    labels: String,
-    provenance: Provenance<'a>,
 }
 
 #[derive(Serialize)]
@@ -455,16 +420,20 @@ fn grid_json(
 ) -> Result<String> {
     let p = spm.params;
     let f = &options.feasibility;
-    let deg = |x: f64| tidy(x.to_deg());
-    let file = GridFile {
-        version: 1,
-        variables: ["theta1", "theta2", "theta3"],
+    let deg = |x: f64| Num::tidy(x.to_deg());
+    let lower = result.grid.axes().map(|a| Num::tidy(a.lower));
+    let upper = result.grid.axes().map(|a| Num::tidy(a.upper()));
+    let step = result.grid.axes().map(|a| Num::tidy(a.step));
+    let home = spm.theta_home().map(deg);
+    let labels = result.labels();
+    let file = GridFileOut {
+        variables: &["theta1", "theta2", "theta3"],
         unit: "deg",
-        lower: result.grid.axes().map(|a| tidy(a.lower)),
-        upper: result.grid.axes().map(|a| tidy(a.upper())),
-        step: result.grid.axes().map(|a| tidy(a.step)),
-        home: spm.theta_home().map(deg),
-        labels: result.labels(),
+        lower: &lower,
+        upper: &upper,
+        step: &step,
+        home: Some(&home),
+        labels: &labels,
         provenance: Provenance {
             tool: "spm-sim spm-grid",
             command: command_line(),
@@ -499,9 +468,7 @@ fn grid_json(
             },
         },
     };
-    let mut json = serde_json::to_string_pretty(&file).context("serialising the grid")?;
-    json.push('\n');
-    Ok(json)
+    file.to_json().context("serialising the grid")
 }
 
 fn csv(result: &Classification) -> String {
