@@ -10,29 +10,27 @@ step() { printf '\n==> %s\n' "$*"; }
 step "format"
 cargo fmt --all -- --check
 
-step "clippy (warnings denied; pedantic on qpgen)"
+step "clippy (warnings denied; pedantic on qpgen and qpgen-workspace)"
 cargo clippy --workspace --all-targets -- -D warnings
-cargo clippy -p firmware-sim --all-targets --all-features -- -D warnings
-cargo clippy -p qpgen --lib --bins -- -D warnings -W clippy::pedantic
+cargo clippy -p qpgen -p qpgen-workspace --lib --bins -- -D warnings -W clippy::pedantic
 cargo clippy -p spm-firmware --lib --bins --examples --target thumbv7em-none-eabihf -- -D warnings
 
 step "tests (unit, CLI goldens, freshness, property tests against Clarabel, firmware under QEMU vs host)"
 cargo test --workspace
-cargo test -p firmware-sim --features host
 
 step "full-grid SPM classification against the spec's counts (release: about 1 s)"
-cargo test --release -p firmware-sim --lib grid
+cargo test --release -p spm-sim --lib grid
 
 step "the committed grid and workspace polytope are what their commands produce (release, ~1 min)"
-cargo build --release -q -p qpgen --bin qpgen
-cargo build --release -q -p firmware-sim --features host --bin spm-grid
+cargo build --release -q -p qpgen-workspace --bin qpgen-workspace
+cargo build --release -q -p spm-sim --bin spm-grid
 root=$(pwd)
 scratch=$(mktemp -d)
 mkdir -p "$scratch/grids" "$scratch/polytopes"
 (
   cd "$scratch"
   "$root/target/release/spm-grid" -o grids/agile_wrist_grid.json
-  "$root/target/release/qpgen" inner-approx grids/agile_wrist_grid.json --max-facets 28 \
+  "$root/target/release/qpgen-workspace" inner-approx grids/agile_wrist_grid.json --max-facets 28 \
     --full-output polytopes/agile_wrist_full.json -o polytopes/agile_wrist.json -q
 )
 for f in grids/agile_wrist_grid.json polytopes/agile_wrist.json polytopes/agile_wrist_full.json; do

@@ -1,5 +1,5 @@
-//! `qpgen-workspace inner-approx` (the paper's Algorithm 1), the labelled-grid formats, the verification
-//! (`qpgen check --forbidden`) and `--max-facets`, on small synthetic grids and a coarse grid
+//! `qpgen-workspace inner-approx` (the paper's Algorithm 1), the labelled-grid formats, the
+//! verification (`qpgen-workspace verify`) and `--max-facets`, on small synthetic grids and a coarse grid
 //! of the Agile Wrist from `spm-grid`, in `tests/fixtures/grids/`.
 
 use std::path::{Path, PathBuf};
