@@ -2,7 +2,7 @@
 //! one line per step with the instruction counts (semihosting) and exits with a semihosting
 //! status: success when every command was inside the workspace polytope.
 //!
-//! Run it under QEMU from the repository root (see the README):
+//! Run it under QEMU from the repository root (see firmware/README.md):
 //! `cargo run --release -p spm-firmware --config firmware/.cargo/config.toml`.
 //!
 //! Built for the host, the same binary runs the scenario natively and prints the same lines

@@ -153,3 +153,8 @@ pub fn diff(expected: &str, actual: &str) -> String {
 #[doc = include_str!("../../README.md")]
 #[cfg(doctest)]
 pub struct ReadmeDoctests;
+
+/// The Rust examples of firmware-sim's README (the controller), compiled and run as doc tests.
+#[doc = include_str!("../../firmware-sim/README.md")]
+#[cfg(doctest)]
+pub struct FirmwareSimReadmeDoctests;

@@ -75,7 +75,7 @@ const TOL_F32: f64 = 1e-3;
 const ENUM_TOL_F64: f64 = 1e-9;
 /// Backward error of the f64 solvers' stopping test, relative: a row independent of the working
 /// rows stops the iteration once violated by at most `TOL_REL` = 1e-15, a row dependent on them
-/// (to `TOL_DEP`) once violated by at most `NOISE_REL` = 1.5e-14 (see the README's "Method");
+/// (to `TOL_DEP`) once violated by at most `NOISE_REL` = 1.5e-14 (see docs/methods.md);
 /// twice the larger.
 const STOP_F64: f64 = 3e-14;
 /// The same for f32 (`NOISE_REL` = 8e-6).
