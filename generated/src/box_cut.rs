@@ -324,7 +324,10 @@ pub mod box_cut {
                 .zip(self.offsets)
                 .enumerate()
             {
-                let violation = dot(normal, z) - offset;
+                let mut violation = -offset;
+                for (a, zk) in normal.iter().zip(z) {
+                    violation += a * zk;
+                }
                 if violation > most.violation {
                     most = Violation { index, violation };
                 }

@@ -1356,7 +1356,10 @@ pub mod hull28_ipm {
                 .zip(self.offsets)
                 .enumerate()
             {
-                let violation = dot(normal, z) - offset;
+                let mut violation = -offset;
+                for (a, zk) in normal.iter().zip(z) {
+                    violation += a * zk;
+                }
                 if violation > most.violation {
                     most = Violation { index, violation };
                 }

@@ -139,7 +139,11 @@ impl Problem<'_> {
             violation: Real::NEG_INFINITY,
         };
         for (index, (normal, offset)) in self.normals.iter().zip(self.offsets).enumerate() {
-            let violation = dot(normal, z) - offset;
+            // From `-offset`, not `0 - offset` after the products: one addition fewer per row.
+            let mut violation = -offset;
+            for (a, zk) in normal.iter().zip(z) {
+                violation += a * zk;
+            }
             if violation > most.violation {
                 most = Violation { index, violation };
             }
