@@ -330,7 +330,10 @@ pub mod hull28 {
             }
             x
         }
-        /// Finds the most violated row at `z`.
+        /// Finds the most violated row at `z`. Inlined, so that in a generated module, where the
+        /// problem is a constant, the loop over the rows is fully unrolled.
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
             let mut most = Violation {
                 index: 0,
