@@ -171,6 +171,20 @@ pub enum ValidationError {
         /// The value.
         value: f64,
     },
+    /// The weights span too many orders of magnitude for the solver's coordinates.
+    #[error("weights: the dynamic range is too large: weights[{max_index}] = {} is more than {} times weights[{min_index}] = {} (the largest weight may be at most {} times the smallest; rescale the variables instead)", Num(*max), Num(*limit), Num(*min), Num(*limit))]
+    WeightRange {
+        /// Index of the smallest weight.
+        min_index: usize,
+        /// The smallest weight.
+        min: f64,
+        /// Index of the largest weight.
+        max_index: usize,
+        /// The largest weight.
+        max: f64,
+        /// The largest ratio accepted.
+        limit: f64,
+    },
     /// The vertex list is too large for the built-in hull computation.
     #[error(
         "vertices: {count} vertices in {dim} dimensions is too many for the built-in hull ({why})"

@@ -19,6 +19,12 @@ pub const REDUNDANCY_TOL: f64 = 1e-10;
 pub const FLAT_TOL: f64 = 1e-7;
 /// The interior point must have at least this slack (times the scale) on every row.
 pub const INTERIOR_TOL: f64 = 1e-9;
+/// The largest weight may be at most this many times the smallest. The solvers work in
+/// coordinates `z = sqrt(W) (x - c)`, whose rows are the file's rows scaled by `1 / sqrt(W)`:
+/// beyond a range of `1e12` (`1e6` in `sqrt(W)`) the rows lose more than six of `f64`'s sixteen
+/// digits there, and long before `1e308` the scaled weights underflow to zero. Weights that
+/// far apart are a unit mistake: rescale the variables instead.
+pub const MAX_WEIGHT_RATIO: f64 = 1e12;
 
 /// One inequality `normal . x <= offset` of a validated polytope, with `|normal| = 1`.
 #[derive(Clone, Debug, PartialEq)]
@@ -330,6 +336,9 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
                 errors.push(ValidationError::BadWeight { index, value });
             }
         }
+        if let Some(range) = weight_range(w) {
+            errors.push(range);
+        }
     }
     if let Some(p) = &file.interior_point {
         check_vector(
@@ -565,6 +574,32 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         chebyshev_radius,
         bounds,
         weights: file.weights.clone(),
+    })
+}
+
+/// The error for weights (all positive and finite, else `None`: those are reported one by one)
+/// whose largest is more than [`MAX_WEIGHT_RATIO`] times their smallest.
+fn weight_range(w: &[f64]) -> Option<ValidationError> {
+    if w.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+        return None;
+    }
+    let (min_index, min) = w
+        .iter()
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (max_index, max) = w
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    // `max / min >= 1`, and infinite when it overflows: both compare correctly.
+    (max / min > MAX_WEIGHT_RATIO).then_some(ValidationError::WeightRange {
+        min_index,
+        min,
+        max_index,
+        max,
+        limit: MAX_WEIGHT_RATIO,
     })
 }
 
