@@ -22,9 +22,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::simulate::{
-    inv_rows, polish_max_rows, products, pullback, start_factors, IpmParams,
-};
+use crate::math::simulate::{inv_rows, polish_max_rows, pullback, IpmParams};
 use crate::math::solver_data::SolverData;
 use crate::options::Scalar;
 
@@ -213,8 +211,14 @@ fn solve_body(n: usize) -> TokenStream {
 }
 
 /// The solver items: constants in solver coordinates, `Solver`, `project` and helpers.
+/// `products` and `start_factors` are the tables of
+/// [`checked_tables`](crate::math::simulate::checked_tables).
 #[allow(clippy::too_many_lines)]
-pub(super) fn solver(data: &SolverData) -> TokenStream {
+pub(super) fn solver(
+    data: &SolverData,
+    products: &[Vec<f64>],
+    start_factors: &[Vec<f64>],
+) -> TokenStream {
     let s = data.scalar;
     let p = IpmParams::for_scalar(s);
     let normals = matrix(s, &data.normals);
@@ -243,8 +247,8 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let pullback = lit(s, pullback(s));
     let factor = factor_body(data.n);
     let n_pairs = data.n * (data.n + 1) / 2;
-    let products = matrix(s, &products(data));
-    let start_factors = matrix(s, &start_factors(data));
+    let products = matrix(s, products);
+    let start_factors = matrix(s, start_factors);
     let polish_tol = lit(s, p.polish_primal);
     let polish_max_rows = polish_max_rows(data.n);
     let guess_ratio = lit(s, p.guess_ratio);

@@ -21,6 +21,7 @@ use crate::validate::{CenterSource, Polytope};
 pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
     let module = module_name(poly, options)?;
     let data = method_data(poly, options)?;
+    NON_FINITE_LITERAL.with(|flag| flag.set(false));
     let (method_doc, body) = match options.method_kind() {
         Method::ActiveSet => (
             active_set::method_doc(&data, &module),
@@ -33,14 +34,25 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
                 explicit::solver(&data, &e),
             )
         }
-        Method::InteriorPoint => (
-            interior_point::method_doc(&data, &module),
-            interior_point::solver(&data),
-        ),
+        Method::InteriorPoint => {
+            let (products, start_factors) =
+                crate::math::simulate::checked_tables(&data).map_err(Error::Options)?;
+            (
+                interior_point::method_doc(&data, &module),
+                interior_point::solver(&data, &products, &start_factors),
+            )
+        }
     };
     let doc = module_doc(poly, &data, method_doc);
     let common = common_items(poly, &data);
     let ident = format_ident!("{}", module);
+    if NON_FINITE_LITERAL.with(std::cell::Cell::get) {
+        return Err(Error::Options(format!(
+            "a constant of the solver is not finite in {} (an internal error: qpgen checks every \
+             constant and should have named the field)",
+            options.scalar_type().name()
+        )));
+    }
     Ok(quote! {
         #(#[doc = #doc])*
         // The tables are printed with every digit of their values (`excessive_precision`,
@@ -115,13 +127,40 @@ pub fn explicit_regions(
     options: &Options,
 ) -> Result<crate::math::explicit::Explicit, Error> {
     let (normals, offsets) = crate::math::explicit::solver_rows(poly, data);
-    crate::math::explicit::build(
+    let e = crate::math::explicit::build(
         &normals,
         &offsets,
         data.input_limit,
         options.max_regions_limit(),
     )
-    .map_err(Error::Options)
+    .map_err(Error::Options)?;
+    check_explicit(data.scalar, &e).map_err(Error::Options)?;
+    Ok(e)
+}
+
+/// Checks that every constant of the explicit solver's tables is finite in `scalar`.
+fn check_explicit(scalar: Scalar, e: &crate::math::explicit::Explicit) -> Result<(), String> {
+    use crate::math::solver_data::{check_finite, check_table};
+    let why = "the explicit solution is not representable in this scalar type";
+    for (i, node) in e.nodes.iter().enumerate() {
+        check_table(
+            scalar,
+            &format!("NODES[{i}].normal"),
+            std::slice::from_ref(&node.normal),
+            why,
+        )?;
+        check_finite(scalar, &format!("NODES[{i}].offset"), node.offset, why)?;
+    }
+    for (i, region) in e.regions.iter().enumerate() {
+        check_table(scalar, &format!("REGIONS[{i}].map"), &region.map, why)?;
+        check_table(
+            scalar,
+            &format!("REGIONS[{i}].offset"),
+            std::slice::from_ref(&region.offset),
+            why,
+        )?;
+    }
+    Ok(())
 }
 
 /// The module name: the option, else the polytope name made into a snake-case identifier.
@@ -164,20 +203,31 @@ fn is_identifier(s: &str) -> bool {
         && syn::parse_str::<syn::Ident>(s).is_ok()
 }
 
+thread_local! {
+    /// Set by [`lit`] when it was given a value that is not finite in its scalar type; checked
+    /// by [`generate`], which then fails instead of returning the tokens.
+    static NON_FINITE_LITERAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// A literal of the target scalar type, e.g. `0.5f64`.
 ///
 /// The digits are the shortest that round-trip (`{:?}`), with an exponent for very small or
 /// large magnitudes, so `1e-20f64` rather than twenty zeros.
+///
+/// Never panics. Every constant is checked finite in its scalar type where it is computed
+/// ([`crate::math::solver_data::check_finite`]), so the text always parses; should a value
+/// slip through, the literal is a string (which could not compile) and [`generate`] returns an
+/// error instead of the tokens. `Literal::f64_suffixed`, which panics on NaN and infinities, is
+/// never called.
 pub(crate) fn lit(scalar: Scalar, v: f64) -> Literal {
     #[allow(clippy::cast_possible_truncation)]
     let text = match scalar {
         Scalar::F32 => format!("{:?}f32", v as f32),
         Scalar::F64 => format!("{v:?}f64"),
     };
-    text.parse().unwrap_or_else(|_| match scalar {
-        #[allow(clippy::cast_possible_truncation)]
-        Scalar::F32 => Literal::f32_suffixed(v as f32),
-        Scalar::F64 => Literal::f64_suffixed(v),
+    text.parse().unwrap_or_else(|_| {
+        NON_FINITE_LITERAL.with(|flag| flag.set(true));
+        Literal::string(&text)
     })
 }
 

@@ -68,11 +68,127 @@ fn normalise(v: &[f64]) -> (Vec<f64>, f64) {
     (v.iter().map(|x| x / norm).collect(), norm)
 }
 
+/// Checks that `v` is finite in `scalar`: finite itself and after rounding to `scalar` (an `f64`
+/// beyond about `3.4e38` is infinite as an `f32`). `field` names the generated constant and
+/// `why` says what in the file it comes from. Every constant of a generated solver passes this
+/// (or [`check_positive`]) before any token is built: a literal cannot be NaN or infinite.
+///
+/// # Errors
+/// A message naming `field`, the value, the scalar and `why`.
+pub fn check_finite(scalar: Scalar, field: &str, v: f64, why: &str) -> Result<(), String> {
+    if v.is_finite() && round(scalar, v).is_finite() {
+        return Ok(());
+    }
+    let reason = if v.is_finite() {
+        format!("{v:e} overflows {}", scalar.name())
+    } else {
+        format!("{v} is not finite")
+    };
+    Err(format!("{field}: {reason} ({why})"))
+}
+
+/// Checks that `v` is positive and normal in `scalar`: finite, and not flushed to zero or to a
+/// subnormal by rounding (for constants that are divided by, or that must stay positive).
+///
+/// # Errors
+/// As [`check_finite`], and a message when `v` is zero, negative or too small for `scalar`.
+pub fn check_positive(scalar: Scalar, field: &str, v: f64, why: &str) -> Result<(), String> {
+    check_finite(scalar, field, v, why)?;
+    let min = match scalar {
+        Scalar::F32 => f64::from(f32::MIN_POSITIVE),
+        Scalar::F64 => f64::MIN_POSITIVE,
+    };
+    if round(scalar, v) >= min {
+        return Ok(());
+    }
+    let reason = if v > 0.0 {
+        format!(
+            "{v:e} is below the smallest normal {} ({min:e})",
+            scalar.name()
+        )
+    } else {
+        format!("{v:e} is not positive")
+    };
+    Err(format!("{field}: {reason} ({why})"))
+}
+
+/// [`check_finite`] for every entry of a table; `field` is its name and entries are named
+/// `field[i][k]`.
+///
+/// # Errors
+/// The message of the first entry that is not finite in `scalar`.
+pub fn check_table(
+    scalar: Scalar,
+    field: &str,
+    rows: &[Vec<f64>],
+    why: &str,
+) -> Result<(), String> {
+    for (i, row) in rows.iter().enumerate() {
+        for (k, &v) in row.iter().enumerate() {
+            check_finite(scalar, &format!("{field}[{i}][{k}]"), v, why)?;
+        }
+    }
+    Ok(())
+}
+
+/// Why a table computed from the file's coordinates does not fit the scalar type.
+const COORDINATES: &str = "the polytope's coordinates are too large for this scalar type";
+/// Why a table computed from the weights does not fit the scalar type.
+const WEIGHTS: &str = "the dynamic range of `weights` is too large for this scalar type";
+
+/// Checks every constant of `data` (see [`check_finite`]): the rounded values, after the
+/// file's numbers were checked before rounding.
+fn check_constants(data: &SolverData) -> Result<(), String> {
+    let s = data.scalar;
+    let (coordinates, weights) = (COORDINATES, WEIGHTS);
+    let size = "the polytope is too large or too small for this scalar type";
+    check_table(s, "A", &data.a, coordinates)?;
+    check_table(s, "B", std::slice::from_ref(&data.b), coordinates)?;
+    check_table(
+        s,
+        "SAFE_POINT",
+        std::slice::from_ref(&data.center),
+        coordinates,
+    )?;
+    let normals_why = if data.sqrt_w.is_some() {
+        weights
+    } else {
+        coordinates
+    };
+    check_table(s, "NORMALS", &data.normals, normals_why)?;
+    for (i, &o) in data.offsets.iter().enumerate() {
+        check_positive(
+            s,
+            &format!("OFFSETS[{i}] (row A[{}])", data.source_rows[i]),
+            o,
+            size,
+        )?;
+    }
+    for (name, table) in [("SQRT_W", &data.sqrt_w), ("INV_SQRT_W", &data.inv_sqrt_w)] {
+        for (k, &v) in table.iter().flatten().enumerate() {
+            check_positive(s, &format!("{name}[{k}] (from weights[{k}])"), v, weights)?;
+        }
+    }
+    check_positive(s, "SCALE", data.scale, size)?;
+    check_positive(s, "FEAS_TOL", data.feas_tol, size)?;
+    check_positive(s, "INPUT_LIMIT", data.input_limit, size)?;
+    for (name, v) in [
+        ("TOL_REL", data.tol_rel),
+        ("NOISE_REL", data.noise_rel),
+        ("TOL_DEP", data.tol_dep),
+        ("TOL_DEP_SQ", data.tol_dep_sq),
+    ] {
+        check_positive(s, name, v, "a built-in tolerance")?;
+    }
+    Ok(())
+}
+
 /// Computes the solver constants of `poly` for `scalar`.
 ///
 /// # Errors
 /// A message when the safe point is too close to a facet to stay strictly inside after
-/// rounding to `scalar`.
+/// rounding to `scalar`, or when a constant is not finite in `scalar` (or is flushed to zero
+/// where it must be positive): see [`check_finite`] and [`check_positive`].
 #[allow(clippy::many_single_char_names)]
 pub fn solver_data(
     poly: &Polytope,
@@ -82,6 +198,26 @@ pub fn solver_data(
     let r = |v: f64| round(scalar, v);
     let n = poly.dim;
     let m = poly.rows.len();
+    // The file's numbers first, before rounding, so that a message shows the value itself.
+    for (k, &v) in poly.center.iter().enumerate() {
+        check_finite(scalar, &format!("SAFE_POINT[{k}]"), v, COORDINATES)?;
+    }
+    for (i, row) in poly.rows.iter().enumerate() {
+        for (k, &v) in row.normal.iter().enumerate() {
+            check_finite(
+                scalar,
+                &format!("A[{i}][{k}] (row A[{}])", row.source),
+                v,
+                COORDINATES,
+            )?;
+        }
+        check_finite(
+            scalar,
+            &format!("B[{i}] (row A[{}])", row.source),
+            row.offset,
+            COORDINATES,
+        )?;
+    }
     let center: Vec<f64> = poly.center.iter().map(|&v| r(v)).collect();
     let a: Vec<Vec<f64>> = poly
         .rows
@@ -96,6 +232,14 @@ pub fn solver_data(
         let max = w.iter().fold(0.0_f64, |acc, v| acc.max(*v));
         w.iter().map(|v| v / max).collect::<Vec<f64>>()
     });
+    for (k, v) in weights.iter().flatten().enumerate() {
+        check_positive(
+            scalar,
+            &format!("SQRT_W[{k}] (from weights[{k}])"),
+            v.sqrt(),
+            WEIGHTS,
+        )?;
+    }
     let sqrt_w = weights
         .as_ref()
         .map(|w| w.iter().map(|v| r(v.sqrt())).collect::<Vec<f64>>());
@@ -120,6 +264,12 @@ pub fn solver_data(
         } else {
             row.normal.iter().map(|&v| r(v)).collect()
         });
+        check_finite(
+            scalar,
+            &format!("OFFSETS (row A[{}])", row.source),
+            offset,
+            COORDINATES,
+        )?;
         offsets.push(r(offset));
     }
     let scale = offsets.iter().fold(0.0_f64, |acc, v| acc.max(*v));
@@ -145,7 +295,7 @@ pub fn solver_data(
         }
     }
     let default_iterations = active_set_iterations(n, m);
-    Ok(SolverData {
+    let data = SolverData {
         scalar,
         n,
         m,
@@ -165,7 +315,9 @@ pub fn solver_data(
         feas_tol,
         input_limit: r(scale / noise_rel),
         max_iterations: max_iterations.unwrap_or(default_iterations),
-    })
+    };
+    check_constants(&data)?;
+    Ok(data)
 }
 
 /// The active-set solver's default iteration limit for `n` variables and `m` rows (also the
