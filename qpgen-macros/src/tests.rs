@@ -288,3 +288,138 @@ fn file_errors() {
     let lit = LitStr::new(absolute.to_str().unwrap(), Span::call_site());
     assert!(expand(quote!(path = #lit), None).is_ok());
 }
+
+/// The fuzzing campaign's file (weights `1e-300` to `1e300`) once panicked in
+/// `Literal::f64_suffixed`: now a compile error naming the weights, for every option.
+#[test]
+fn extreme_weights_are_an_error_not_a_panic() {
+    for scalar in [quote!(f32), quote!(f64)] {
+        for method in ["active-set", "explicit", "interior-point"] {
+            let input = quote!(
+                path = "../qpgen/tests/fuzz_corpus/pyramid_apex.json",
+                scalar = #scalar,
+                method = #method
+            );
+            let result = std::panic::catch_unwind(|| error(input));
+            let message = result.unwrap_or_else(|_| panic!("{scalar} {method}: panicked"));
+            assert!(
+                message.contains("invalid polytope: weights: the dynamic range is too large"),
+                "{message}"
+            );
+        }
+    }
+}
+
+/// splitmix64, for the argument fuzzing below.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn pick<'a>(&mut self, items: &[&'a str]) -> &'a str {
+        items[usize::try_from(self.next() % items.len() as u64).unwrap()]
+    }
+}
+
+/// Random argument lists (keys, values of every kind, broken punctuation) parse into options
+/// or into errors, and expand into a solver or an error: never a panic.
+#[test]
+fn fuzzed_arguments_never_panic() {
+    const KEYS: &[&str] = &[
+        "path",
+        "scalar",
+        "method",
+        "module",
+        "max_iterations",
+        "r#path",
+        "r#scalar",
+        "Path",
+        "colour",
+        "_",
+        "self",
+    ];
+    const VALUES: &[&str] = &[
+        "\"../qpgen/tests/fixtures/valid/triangle_weighted.json\"",
+        "\"../qpgen/tests/fuzz_corpus/pyramid_apex.json\"",
+        "\"\"",
+        "\"no/such.json\"",
+        "r\"raw.json\"",
+        "b\"bytes.json\"",
+        "'c'",
+        "f32",
+        "f64",
+        "f16",
+        "r#f32",
+        "\"active-set\"",
+        "\"explicit\"",
+        "\"interior-point\"",
+        "\"simplex\"",
+        "wrist",
+        "r#type",
+        "self",
+        "crate",
+        "_",
+        "Übergröße",
+        "0",
+        "1",
+        "200",
+        "200u32",
+        "200u8",
+        "-1",
+        "4294967296",
+        "99999999999999999999999999999",
+        "1.5",
+        "1e400",
+        "0x10",
+        "concat!(\"a\", \"b\")",
+        "[1, 2]",
+        "{ }",
+        "(f32)",
+        "a::b",
+        "<T as U>::V",
+        "#[doc] x",
+        "true",
+    ];
+    const GLUE: &[&str] = &[",", ",", ",", ", ,", ";", "", "=", "==", "=>"];
+    let mut rng = Rng(0x6d61_6372_6f73);
+    let mut expanded = 0;
+    for case in 0..3000 {
+        // Half the lists start with a valid `path`, so that many of them expand.
+        let mut text = String::new();
+        if rng.next() % 2 == 0 {
+            text.push_str("path = \"../qpgen/tests/fixtures/valid/triangle_weighted.json\", ");
+        }
+        for _ in 0..rng.next() % 4 {
+            text.push_str(rng.pick(KEYS));
+            text.push(' ');
+            if rng.next() % 10 != 0 {
+                text.push_str("= ");
+            }
+            text.push_str(rng.pick(VALUES));
+            text.push_str(rng.pick(GLUE));
+            text.push(' ');
+        }
+        let Ok(input) = text.parse::<TokenStream>() else {
+            continue;
+        };
+        let parsed =
+            std::panic::catch_unwind(|| super::args::parse(input.clone()).map(|a| a.options()));
+        assert!(
+            parsed.is_ok(),
+            "case {case}: args::parse panicked on `{text}`"
+        );
+        // Expanding generates a solver: only for some of the valid argument lists (slow).
+        if parsed.is_ok_and(|r| r.is_ok()) && (expanded < 40 || case % 10 == 0) {
+            expanded += 1;
+            let result = std::panic::catch_unwind(|| expand(input, Some(&manifest_dir())));
+            assert!(result.is_ok(), "case {case}: expand panicked on `{text}`");
+        }
+    }
+    assert!(expanded >= 20, "only {expanded} argument lists were valid");
+}
