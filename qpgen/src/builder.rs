@@ -304,6 +304,30 @@ mod tests {
         assert!(matches!(err, Error::Options(_)), "{err}");
     }
 
+    /// The fuzzing campaign's file (weights from `1e-300` to `1e300`) once panicked in the
+    /// generator: now a validation error naming the weights, and nothing is written.
+    #[test]
+    fn extreme_weights_are_an_error_not_a_panic() {
+        let dir = std::env::temp_dir().join(format!("qpgen-builder-w-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("apex.rs");
+        for scalar in [Scalar::F32, Scalar::F64] {
+            let builder = Builder::new(root().join("qpgen/tests/fuzz_corpus/pyramid_apex.json"))
+                .options(Options::default().scalar(scalar).worst_case_points(0))
+                .out_file(&out)
+                .emit_rerun_if_changed(false);
+            let err = builder.compile().unwrap_err();
+            assert!(matches!(err, Error::Invalid { .. }), "{err:?}");
+            assert!(
+                err.to_string()
+                    .contains("weights: the dynamic range is too large"),
+                "{err}"
+            );
+            assert!(!out.exists(), "nothing written on error");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn default_output_path_is_in_out_dir() {
         // OUT_DIR is not set for unit tests, so the default path is an error, not a panic.

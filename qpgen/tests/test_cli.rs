@@ -266,3 +266,49 @@ fn explicit_region_limit_is_a_clear_error_and_writes_nothing() {
     );
     assert!(text.contains("--method explicit --scalar f64 --max-regions 87"));
 }
+
+/// The fuzzing campaign's file (weights from `1e-300` to `1e300`) once made `qpgen FILE -o OUT`
+/// panic in `Literal::f64_suffixed`: now `check` and generation both fail with the reason, and
+/// no output file is written.
+#[test]
+fn extreme_weights_are_a_clear_error_and_write_nothing() {
+    let src = "tests/fuzz_corpus/pyramid_apex.json";
+    let check = qpgen(&["check", src]);
+    assert_eq!(check.status.code(), Some(1));
+    let stderr = String::from_utf8(check.stderr).unwrap();
+    assert!(
+        stderr.starts_with(&format!(
+            "error: {src}: invalid polytope: weights: the dynamic range is too large"
+        )),
+        "{stderr}"
+    );
+    let dir = temp_dir("weights");
+    let target = dir.join("out.rs");
+    for method in ["active-set", "explicit", "interior-point"] {
+        for scalar in ["f32", "f64"] {
+            let out = qpgen(&[
+                src,
+                "-o",
+                target.to_str().unwrap(),
+                "--worst-case-points",
+                "0",
+                "--method",
+                method,
+                "--scalar",
+                scalar,
+            ]);
+            let err = String::from_utf8(out.stderr).unwrap();
+            assert_eq!(out.status.code(), Some(1), "{method} {scalar}: {err}");
+            assert_eq!(err, stderr, "{method} {scalar}");
+            assert!(
+                !target.exists(),
+                "{method} {scalar}: no output file on error"
+            );
+        }
+    }
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "no temporary files left"
+    );
+}
