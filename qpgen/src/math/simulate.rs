@@ -126,12 +126,15 @@ pub fn start_factors(data: &SolverData) -> Vec<Vec<f64>> {
     }
 }
 
+/// A table of constants, row by row.
+pub type Table = Vec<Vec<f64>>;
+
 /// The interior-point method's tables of [`products`] and [`start_factors`], each checked to be
 /// finite in the solver's scalar (see [`super::solver_data::check_table`]).
 ///
 /// # Errors
 /// A message naming the first entry that is not finite in the scalar.
-pub fn checked_tables(data: &SolverData) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), String> {
+pub fn checked_tables(data: &SolverData) -> Result<(Table, Table), String> {
     let why = "the rows in solver coordinates are not representable in this scalar type";
     let p = products(data);
     super::solver_data::check_table(data.scalar, "PRODUCTS", &p, why)?;

@@ -183,22 +183,9 @@ fn check_constants(data: &SolverData) -> Result<(), String> {
     Ok(())
 }
 
-/// Computes the solver constants of `poly` for `scalar`.
-///
-/// # Errors
-/// A message when the safe point is too close to a facet to stay strictly inside after
-/// rounding to `scalar`, or when a constant is not finite in `scalar` (or is flushed to zero
-/// where it must be positive): see [`check_finite`] and [`check_positive`].
-#[allow(clippy::many_single_char_names)]
-pub fn solver_data(
-    poly: &Polytope,
-    scalar: Scalar,
-    max_iterations: Option<u32>,
-) -> Result<SolverData, String> {
-    let r = |v: f64| round(scalar, v);
-    let n = poly.dim;
-    let m = poly.rows.len();
-    // The file's numbers first, before rounding, so that a message shows the value itself.
+/// Checks the validated polytope's numbers before rounding, so that a message shows the value
+/// itself (see [`check_finite`]).
+fn check_inputs(poly: &Polytope, scalar: Scalar) -> Result<(), String> {
     for (k, &v) in poly.center.iter().enumerate() {
         check_finite(scalar, &format!("SAFE_POINT[{k}]"), v, COORDINATES)?;
     }
@@ -218,6 +205,25 @@ pub fn solver_data(
             COORDINATES,
         )?;
     }
+    Ok(())
+}
+
+/// Computes the solver constants of `poly` for `scalar`.
+///
+/// # Errors
+/// A message when the safe point is too close to a facet to stay strictly inside after
+/// rounding to `scalar`, or when a constant is not finite in `scalar` (or is flushed to zero
+/// where it must be positive): see [`check_finite`] and [`check_positive`].
+#[allow(clippy::many_single_char_names)]
+pub fn solver_data(
+    poly: &Polytope,
+    scalar: Scalar,
+    max_iterations: Option<u32>,
+) -> Result<SolverData, String> {
+    let r = |v: f64| round(scalar, v);
+    let n = poly.dim;
+    let m = poly.rows.len();
+    check_inputs(poly, scalar)?;
     let center: Vec<f64> = poly.center.iter().map(|&v| r(v)).collect();
     let a: Vec<Vec<f64>> = poly
         .rows
