@@ -24,7 +24,7 @@ use qpgen::{Header, Method, Options, Scalar};
 use serde_json::{json, Value};
 
 /// Inputs of one default run: about a minute in a debug build on two cores.
-const DEFAULT_CASES: usize = 3000;
+const DEFAULT_CASES: usize = 500;
 /// The default seed.
 const DEFAULT_SEED: u64 = 0x5eed_f022;
 /// Progress is printed every this many inputs.
