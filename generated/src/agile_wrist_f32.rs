@@ -237,14 +237,6 @@ pub mod agile_wrist_f32 {
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
         pub pullback: Real,
     }
-    /// The most violated row at a point (the first one on ties).
-    #[derive(Clone, Copy, Debug)]
-    struct Violation {
-        /// Row index.
-        index: usize,
-        /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
-        violation: Real,
-    }
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
@@ -256,12 +248,6 @@ pub mod agile_wrist_f32 {
             acc += x * y;
         }
         acc
-    }
-    /// `y += alpha x`.
-    fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
-        for (yi, xi) in y.iter_mut().zip(x) {
-            *yi += alpha * xi;
-        }
     }
     impl Problem<'_> {
         /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
@@ -321,27 +307,30 @@ pub mod agile_wrist_f32 {
             }
             x
         }
-        /// Finds the most violated row at `z`.
-        fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
-            let mut most = Violation {
-                index: 0,
-                violation: Real::NEG_INFINITY,
-            };
-            for (index, (normal, offset)) in self
-                .normals
+        /// The row violations `normal . z - offset` at `z`, in row order.
+        fn violations<'p>(
+            &'p self,
+            z: &'p [Real; N_VARS],
+        ) -> impl Iterator<Item = Real> + 'p {
+            self.normals
                 .iter()
                 .zip(self.offsets)
-                .enumerate()
-            {
-                let mut violation = -offset;
-                for (a, zk) in normal.iter().zip(z) {
-                    violation += a * zk;
-                }
-                if violation > most.violation {
-                    most = Violation { index, violation };
-                }
+                .map(move |(normal, offset)| {
+                    let mut violation = -offset;
+                    for (a, zk) in normal.iter().zip(z) {
+                        violation += a * zk;
+                    }
+                    violation
+                })
+        }
+        /// Whether every row holds within `tol` at `z` (not when a violation is NaN). It has no
+        /// branches, so it vectorises over the rows.
+        fn within(&self, z: &[Real; N_VARS], tol: Real) -> bool {
+            let mut within = true;
+            for violation in self.violations(z) {
+                within &= violation <= tol;
             }
-            most
+            within
         }
         /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
         /// along the segment to the safe point, and replaced by the safe point when even that
@@ -356,11 +345,11 @@ pub mod agile_wrist_f32 {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
             }
-            let violation = match violation {
-                Some(v) => v,
-                None => self.most_violated(z).violation,
+            let within = match violation {
+                Some(v) => v <= self.feas_tol,
+                None => self.within(z, self.feas_tol),
             };
-            if violation <= self.feas_tol {
+            if within {
                 return status;
             }
             let mut t: Real = 1.0;
@@ -377,12 +366,41 @@ pub mod agile_wrist_f32 {
             for v in z.iter_mut() {
                 *v *= t;
             }
-            if self.most_violated(z).violation <= self.feas_tol {
+            if self.within(z, self.feas_tol) {
                 status
             } else {
                 *z = [0.0; N_VARS];
                 Status::NumericalError
             }
+        }
+    }
+    /// The most violated row at a point (the first one on ties).
+    #[derive(Clone, Copy, Debug)]
+    struct Violation {
+        /// Row index.
+        index: usize,
+        /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
+        violation: Real,
+    }
+    impl Problem<'_> {
+        /// Finds the most violated row at `z`.
+        fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+            let mut most = Violation {
+                index: 0,
+                violation: Real::NEG_INFINITY,
+            };
+            for (index, violation) in self.violations(z).enumerate() {
+                if violation > most.violation {
+                    most = Violation { index, violation };
+                }
+            }
+            most
+        }
+    }
+    /// `y += alpha x`.
+    fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi += alpha * xi;
         }
     }
     /// Linearly independent working rows with their multipliers and an orthogonal basis

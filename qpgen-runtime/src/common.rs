@@ -1,5 +1,5 @@
-// Items every generated solver shares: the result types, the polytope in solver coordinates
-// with the solver's constants, the row scan and the final feasibility guarantee.
+// Items every generated solver shares: the polytope in solver coordinates with the solver's
+// constants, the change of coordinates, the row scan and the final feasibility guarantee.
 //
 // This file is part of the algorithm source that qpgen embeds in every generated module (see
 // the crate docs). It names the module's `Real` and `N_VARS` and the types of `types.rs`.
@@ -46,15 +46,6 @@ pub struct Problem<'a> {
     pub pullback: Real,
 }
 
-/// The most violated row at a point (the first one on ties).
-#[derive(Clone, Copy, Debug)]
-struct Violation {
-    /// Row index.
-    index: usize,
-    /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
-    violation: Real,
-}
-
 /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
 fn abs(v: Real) -> Real {
     if v < 0.0 {
@@ -71,13 +62,6 @@ fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
         acc += x * y;
     }
     acc
-}
-
-/// `y += alpha x`.
-fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
 }
 
 impl Problem<'_> {
@@ -132,23 +116,29 @@ impl Problem<'_> {
         x
     }
 
-    /// Finds the most violated row at `z`.
-    fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
-        let mut most = Violation {
-            index: 0,
-            violation: Real::NEG_INFINITY,
-        };
-        for (index, (normal, offset)) in self.normals.iter().zip(self.offsets).enumerate() {
-            // From `-offset`, not `0 - offset` after the products: one addition fewer per row.
-            let mut violation = -offset;
-            for (a, zk) in normal.iter().zip(z) {
-                violation += a * zk;
-            }
-            if violation > most.violation {
-                most = Violation { index, violation };
-            }
+    /// The row violations `normal . z - offset` at `z`, in row order.
+    fn violations<'p>(&'p self, z: &'p [Real; N_VARS]) -> impl Iterator<Item = Real> + 'p {
+        self.normals
+            .iter()
+            .zip(self.offsets)
+            .map(move |(normal, offset)| {
+                // From `-offset`, not `0 - offset` after the products: one addition fewer per row.
+                let mut violation = -offset;
+                for (a, zk) in normal.iter().zip(z) {
+                    violation += a * zk;
+                }
+                violation
+            })
+    }
+
+    /// Whether every row holds within `tol` at `z` (not when a violation is NaN). It has no
+    /// branches, so it vectorises over the rows.
+    fn within(&self, z: &[Real; N_VARS], tol: Real) -> bool {
+        let mut within = true;
+        for violation in self.violations(z) {
+            within &= violation <= tol;
         }
-        most
+        within
     }
 
     /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
@@ -164,11 +154,11 @@ impl Problem<'_> {
             *z = [0.0; N_VARS];
             return Status::NumericalError;
         }
-        let violation = match violation {
-            Some(v) => v,
-            None => self.most_violated(z).violation,
+        let within = match violation {
+            Some(v) => v <= self.feas_tol,
+            None => self.within(z, self.feas_tol),
         };
-        if violation <= self.feas_tol {
+        if within {
             return status;
         }
         let mut t: Real = 1.0;
@@ -185,7 +175,7 @@ impl Problem<'_> {
         for v in z.iter_mut() {
             *v *= t;
         }
-        if self.most_violated(z).violation <= self.feas_tol {
+        if self.within(z, self.feas_tol) {
             status
         } else {
             *z = [0.0; N_VARS];

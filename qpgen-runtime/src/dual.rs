@@ -10,6 +10,38 @@
 //
 // Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs`.
 
+/// The most violated row at a point (the first one on ties).
+#[derive(Clone, Copy, Debug)]
+struct Violation {
+    /// Row index.
+    index: usize,
+    /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
+    violation: Real,
+}
+
+impl Problem<'_> {
+    /// Finds the most violated row at `z`.
+    fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+        let mut most = Violation {
+            index: 0,
+            violation: Real::NEG_INFINITY,
+        };
+        for (index, violation) in self.violations(z).enumerate() {
+            if violation > most.violation {
+                most = Violation { index, violation };
+            }
+        }
+        most
+    }
+}
+
+/// `y += alpha x`.
+fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
 /// Linearly independent working rows with their multipliers and an orthogonal basis
 /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
 #[derive(Clone, Copy)]

@@ -36,6 +36,8 @@ pub mod source {
     pub const DUAL: &str = include_str!("dual.rs");
     /// The active-set method's `Solver`.
     pub const ACTIVE_SET: &str = include_str!("active_set.rs");
+    /// The explicit method: the point-location tree, the regions' affine maps and its `Solver`.
+    pub const EXPLICIT: &str = include_str!("explicit.rs");
 }
 
 /// The largest number of variables the in-process instances cover.
@@ -54,6 +56,27 @@ macro_rules! instance {
             include!("common.rs");
             include!("dual.rs");
             include!("active_set.rs");
+
+            /// The explicit method, in a module of its own: its `Solver` is not the
+            /// active-set method's.
+            pub mod explicit {
+                #[allow(clippy::wildcard_imports)]
+                use super::*;
+                include!("explicit.rs");
+
+                /// One call of the explicit method on the data `problem` and `tree`.
+                #[must_use]
+                pub fn project(problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
+                    Solver::new().solve(problem, tree, y)
+                }
+
+                impl Solver {
+                    /// `Solver::project` of a generated module, on the data `problem` and `tree`.
+                    pub fn project_on(&mut self, problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
+                        self.solve(problem, tree, y)
+                    }
+                }
+            }
 
             impl Problem<'static> {
                 /// A problem with no rows and the default tolerances of this scalar type;
@@ -175,4 +198,138 @@ pub mod f32 {
         d15 = 15,
         d16 = 16
     );
+}
+
+// The square's projections are exact in binary: compared bit for bit.
+#[cfg(test)]
+#[allow(clippy::float_cmp)]
+mod tests {
+    use crate::f64::d2::explicit::{project, Node, Region, Solver, Tree};
+    use crate::f64::d2::{Problem, Status};
+
+    /// The square `|x|, |y| <= 1` around the safe point 0: rows `x <= 1`, `-x <= 1`, `y <= 1`,
+    /// `-y <= 1`.
+    const NORMALS: [[f64; 2]; 4] = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
+    const OFFSETS: [f64; 4] = [1.0; 4];
+
+    const fn node(normal: [f64; 2], below: u32, above: u32) -> Node {
+        Node {
+            normal,
+            offset: 1.0,
+            child: [below, above],
+        }
+    }
+
+    const fn region(keep: [f64; 2], offset: [f64; 2], rows: [usize; 2], rank: usize) -> Region {
+        Region {
+            map: [[keep[0], 0.0], [0.0, keep[1]]],
+            offset,
+            rows,
+            rank,
+        }
+    }
+
+    /// 8 nodes: regions start at child 8.
+    const R: u32 = 8;
+    /// Split on x first (right, middle, left column), then on y.
+    const NODES: [Node; 8] = [
+        node([1.0, 0.0], 1, 2),          // 0: x <= 1?
+        node([-1.0, 0.0], 3, 4),         // 1: x >= -1?
+        node([0.0, 1.0], 5, R + 5),      // 2 (x > 1): y <= 1?
+        node([0.0, 1.0], 6, R + 3),      // 3 (middle): y <= 1?
+        node([0.0, 1.0], 7, R + 7),      // 4 (x < -1): y <= 1?
+        node([0.0, -1.0], R + 1, R + 6), // 5: y >= -1?
+        node([0.0, -1.0], R, R + 4),     // 6: y >= -1?
+        node([0.0, -1.0], R + 2, R + 8), // 7: y >= -1?
+    ];
+    const REGIONS: [Region; 9] = [
+        region([1.0, 1.0], [0.0, 0.0], [0, 0], 0),   // 0: interior
+        region([0.0, 1.0], [1.0, 0.0], [0, 0], 1),   // 1: x = 1
+        region([0.0, 1.0], [-1.0, 0.0], [1, 0], 1),  // 2: x = -1
+        region([1.0, 0.0], [0.0, 1.0], [2, 0], 1),   // 3: y = 1
+        region([1.0, 0.0], [0.0, -1.0], [3, 0], 1),  // 4: y = -1
+        region([0.0, 0.0], [1.0, 1.0], [0, 2], 2),   // 5: (1, 1)
+        region([0.0, 0.0], [1.0, -1.0], [0, 3], 2),  // 6: (1, -1)
+        region([0.0, 0.0], [-1.0, 1.0], [1, 2], 2),  // 7: (-1, 1)
+        region([0.0, 0.0], [-1.0, -1.0], [1, 3], 2), // 8: (-1, -1)
+    ];
+    const TREE: Tree<'static> = Tree {
+        nodes: &NODES,
+        regions: &REGIONS,
+        depth: 4,
+    };
+
+    fn square() -> Problem<'static> {
+        Problem {
+            normals: &NORMALS,
+            offsets: &OFFSETS,
+            ..Problem::template()
+        }
+    }
+
+    #[test]
+    fn projects_onto_the_square() {
+        let p = square();
+        let cases = [
+            ([3.0, 0.5], [1.0, 0.5], 3),
+            ([-3.0, 0.5], [-1.0, 0.5], 4),
+            ([0.25, 2.0], [0.25, 1.0], 3),
+            ([0.25, -2.0], [0.25, -1.0], 4),
+            ([2.0, 2.0], [1.0, 1.0], 2),
+            ([2.0, -2.0], [1.0, -1.0], 3),
+            ([-2.0, 2.0], [-1.0, 1.0], 3),
+            ([-2.0, -5.0], [-1.0, -1.0], 4),
+            ([1e300, -1e300], [1.0, -1.0], 3),
+        ];
+        for (y, x, tests) in cases {
+            let sol = project(&p, &TREE, &y);
+            assert_eq!(sol.status, Status::Solved, "{y:?}");
+            assert_eq!(sol.x, x, "{y:?}");
+            assert_eq!(sol.iterations, tests, "{y:?}");
+        }
+    }
+
+    #[test]
+    fn inside_invalid_and_active_rows() {
+        let p = square();
+        let mut solver = Solver::new();
+        let sol = solver.project_on(&p, &TREE, &[2.0, -2.0]);
+        assert_eq!(sol.x, [1.0, -1.0]);
+        assert_eq!(solver.active_set(), &[0, 3]);
+        let sol = solver.project_on(&p, &TREE, &[0.5, 1.0]);
+        assert_eq!(
+            (sol.x, sol.status, sol.iterations),
+            ([0.5, 1.0], Status::Inside, 0)
+        );
+        assert_eq!(solver.active_set(), &[] as &[usize]);
+        solver.project_on(&p, &TREE, &[0.0, 3.0]);
+        assert_eq!(solver.active_set(), &[2]);
+        let sol = solver.project_on(&p, &TREE, &[f64::NAN, 0.0]);
+        assert_eq!((sol.x, sol.status), ([0.0, 0.0], Status::InvalidInput));
+        assert_eq!(solver.active_set(), &[] as &[usize]);
+    }
+
+    #[test]
+    fn a_broken_tree_gives_a_feasible_point() {
+        let p = square();
+        // A walk that ends on a node, and a map that leaves the polytope.
+        let short = Tree { depth: 1, ..TREE };
+        let sol = project(&p, &short, &[3.0, 0.0]);
+        assert_eq!(
+            (sol.x, sol.status, sol.iterations),
+            ([0.0, 0.0], Status::NumericalError, 1)
+        );
+        let outside = [region([2.0, 2.0], [0.0, 0.0], [0, 0], 0); 9];
+        let bad = Tree {
+            regions: &outside,
+            ..TREE
+        };
+        let sol = project(&p, &bad, &[3.0, 0.5]);
+        assert_eq!(sol.status, Status::Solved);
+        assert!(
+            sol.x[0] <= 1.0 + p.feas_tol && sol.x[0] > 0.99,
+            "{:?}",
+            sol.x
+        );
+    }
 }
