@@ -137,132 +137,8 @@ pub mod hull28_explicit {
         /// Solver iterations used.
         pub iterations: u32,
     }
-    /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
-    const NORMALS: [[Real; N_VARS]; N_CONSTRAINTS] = [
-        [0.7481872351825857f64, -0.3051410827405571f64, 0.5891559901535066f64],
-        [-0.47614745392045466f64, 0.3183846347042543f64, 0.8197041091206676f64],
-        [-0.4702248867577425f64, 0.2885566907343751f64, 0.8340405218609552f64],
-        [0.4417758405010808f64, 0.25966249715017214f64, -0.8587255058068907f64],
-        [-0.3682243545172629f64, 0.6653794904328822f64, 0.6493696624047223f64],
-        [0.4133406865533941f64, 0.7626879794593969f64, 0.4974500204319136f64],
-        [0.4532770598168088f64, 0.20877779653388678f64, -0.8665747161775977f64],
-        [-0.4006235981714418f64, -0.2262545332957706f64, 0.8878680187681502f64],
-        [0.6103202563915395f64, -0.7637886249374435f64, 0.21008598490697755f64],
-        [0.6666962370406736f64, -0.6987389227161602f64, 0.25938397289976467f64],
-        [0.6667529163156956f64, -0.7002335565784076f64, 0.2551734994588372f64],
-        [-0.31971119995570163f64, -0.6532056471889712f64, -0.6863724434323705f64],
-        [-0.46176842361447223f64, 0.7870874448235214f64, 0.4089783333549411f64],
-        [-0.09119033232770558f64, -0.9541664530619709f64, 0.2850450896631974f64],
-        [-0.4993911390596856f64, -0.5728068338726185f64, 0.6500006317669978f64],
-        [-0.15566620656150276f64, -0.4447724973586435f64, -0.8820121641610772f64],
-        [-0.32036453634911966f64, -0.6335158733723909f64, -0.704289856547026f64],
-        [-0.2316225690585531f64, 0.6127413785770052f64, -0.7555785786285019f64],
-        [-0.2425542153744741f64, 0.6217381798685172f64, -0.7447208123168417f64],
-        [-0.39333067013138323f64, 0.2613316020903641f64, -0.881474207043451f64],
-        [-0.6444978583149172f64, -0.2579153926786882f64, -0.719793137538059f64],
-        [-0.825735932640416f64, -0.07963525607669851f64, -0.5584070160161502f64],
-        [-0.8267900773691288f64, 0.08413520858929159f64, -0.5561829147318231f64],
-        [-0.5973765261893457f64, -0.8006054880054143f64, -0.04660620702827537f64],
-        [-0.9775592835474101f64, -0.09933483137553197f64, 0.1857698533828055f64],
-        [-0.9790450686309256f64, -0.15058662308435153f64, -0.13709275158635534f64],
-        [-0.5390129434921235f64, -0.8011057716489651f64, -0.26018183906389997f64],
-        [-0.5552659161206086f64, -0.8152754561389374f64, -0.16433408962290413f64],
-    ];
-    /// [`NORMALS`] by columns, for the row scan (it vectorises over the rows).
-    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
-        [
-            0.7481872351825857f64,
-            -0.47614745392045466f64,
-            -0.4702248867577425f64,
-            0.4417758405010808f64,
-            -0.3682243545172629f64,
-            0.4133406865533941f64,
-            0.4532770598168088f64,
-            -0.4006235981714418f64,
-            0.6103202563915395f64,
-            0.6666962370406736f64,
-            0.6667529163156956f64,
-            -0.31971119995570163f64,
-            -0.46176842361447223f64,
-            -0.09119033232770558f64,
-            -0.4993911390596856f64,
-            -0.15566620656150276f64,
-            -0.32036453634911966f64,
-            -0.2316225690585531f64,
-            -0.2425542153744741f64,
-            -0.39333067013138323f64,
-            -0.6444978583149172f64,
-            -0.825735932640416f64,
-            -0.8267900773691288f64,
-            -0.5973765261893457f64,
-            -0.9775592835474101f64,
-            -0.9790450686309256f64,
-            -0.5390129434921235f64,
-            -0.5552659161206086f64,
-        ],
-        [
-            -0.3051410827405571f64,
-            0.3183846347042543f64,
-            0.2885566907343751f64,
-            0.25966249715017214f64,
-            0.6653794904328822f64,
-            0.7626879794593969f64,
-            0.20877779653388678f64,
-            -0.2262545332957706f64,
-            -0.7637886249374435f64,
-            -0.6987389227161602f64,
-            -0.7002335565784076f64,
-            -0.6532056471889712f64,
-            0.7870874448235214f64,
-            -0.9541664530619709f64,
-            -0.5728068338726185f64,
-            -0.4447724973586435f64,
-            -0.6335158733723909f64,
-            0.6127413785770052f64,
-            0.6217381798685172f64,
-            0.2613316020903641f64,
-            -0.2579153926786882f64,
-            -0.07963525607669851f64,
-            0.08413520858929159f64,
-            -0.8006054880054143f64,
-            -0.09933483137553197f64,
-            -0.15058662308435153f64,
-            -0.8011057716489651f64,
-            -0.8152754561389374f64,
-        ],
-        [
-            0.5891559901535066f64,
-            0.8197041091206676f64,
-            0.8340405218609552f64,
-            -0.8587255058068907f64,
-            0.6493696624047223f64,
-            0.4974500204319136f64,
-            -0.8665747161775977f64,
-            0.8878680187681502f64,
-            0.21008598490697755f64,
-            0.25938397289976467f64,
-            0.2551734994588372f64,
-            -0.6863724434323705f64,
-            0.4089783333549411f64,
-            0.2850450896631974f64,
-            0.6500006317669978f64,
-            -0.8820121641610772f64,
-            -0.704289856547026f64,
-            -0.7555785786285019f64,
-            -0.7447208123168417f64,
-            -0.881474207043451f64,
-            -0.719793137538059f64,
-            -0.5584070160161502f64,
-            -0.5561829147318231f64,
-            -0.04660620702827537f64,
-            0.1857698533828055f64,
-            -0.13709275158635534f64,
-            -0.26018183906389997f64,
-            -0.16433408962290413f64,
-        ],
-    ];
-    /// Right-hand sides in solver coordinates (distances of the safe point to the facets).
-    const OFFSETS: [Real; N_CONSTRAINTS] = [
+    /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+    pub const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833924197259023f64,
         15.944647647240782f64,
         16.304731289184375f64,
@@ -292,37 +168,6 @@ pub mod hull28_explicit {
         31.757111706304613f64,
         32.35307905918979f64,
     ];
-    /// `-OFFSETS`, the start of the row scan.
-    const NEG_OFFSETS: [Real; N_CONSTRAINTS] = [
-        -26.833924197259023f64,
-        -15.944647647240782f64,
-        -16.304731289184375f64,
-        -18.392427482245953f64,
-        -14.516729348635709f64,
-        -23.425284755436934f64,
-        -18.368448461268233f64,
-        -22.556503447004495f64,
-        -21.409797074098446f64,
-        -19.749600907854102f64,
-        -19.733360225302697f64,
-        -25.044207551817692f64,
-        -20.073922444598683f64,
-        -33.41256500659797f64,
-        -30.260759589013713f64,
-        -26.204765692982676f64,
-        -24.936601956238633f64,
-        -25.461721197026474f64,
-        -25.60695431926023f64,
-        -30.669149895814783f64,
-        -31.664143595079338f64,
-        -34.615082721407674f64,
-        -35.53021811563835f64,
-        -33.42120900889182f64,
-        -36.512116448510895f64,
-        -37.985493055997885f64,
-        -31.757111706304613f64,
-        -32.35307905918979f64,
-    ];
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 37.985493055997885f64;
     /// Accuracy of the result relative to `SCALE + |z0|` (max norm, solver coordinates).
@@ -337,29 +182,22 @@ pub mod hull28_explicit {
     pub const N_NODES: usize = 394;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
     const PULLBACK: Real = 0.9999999999999964f64;
-    /// A node of the point-location tree.
-    struct Node {
-        /// Unit normal of the hyperplane (solver coordinates).
-        normal: [Real; N_VARS],
-        /// Its offset.
-        offset: Real,
-        /// Where to go when `normal . z <= offset` and otherwise: a node below `N_NODES`,
-        /// else the region `child - N_NODES`.
-        child: [u32; 2],
-    }
-    /// The affine solution on one region: `z* = map z + offset`.
-    struct Region {
-        /// `I - U U'`, `U` an orthonormal basis of the face's normal space.
-        map: [[Real; N_VARS]; N_VARS],
-        /// The offset.
-        offset: [Real; N_VARS],
-        /// Independent rows tight on the face (the first `rank` entries).
-        rows: [usize; N_VARS],
-        /// How many entries of `rows` are used.
-        rank: usize,
-    }
+    /// This module's polytope and constants, as the algorithm takes them (the tolerances of the dual active-set iterations, `noise_rel` and `tol_dep_sq`, are unused).
+    const PROBLEM: Problem<'static> = Problem {
+        safe_point: SAFE_POINT,
+        weights: None,
+        normals: &A,
+        offsets: &OFFSETS,
+        scale: SCALE,
+        tol_rel: TOL_REL,
+        noise_rel: 0.0f64,
+        tol_dep_sq: 0.0f64,
+        input_limit: INPUT_LIMIT,
+        feas_tol: FEAS_TOL,
+        pullback: PULLBACK,
+    };
     /// The point-location tree; node 0 is the root.
-    static TREE: [Node; N_NODES] = [
+    const NODES: [Node; N_NODES] = [
         Node {
             normal: [
                 0.020270178011396345f64,
@@ -3844,7 +3682,7 @@ pub mod hull28_explicit {
         },
     ];
     /// The regions, one per face: 16, 42, 28, 1 (by face dimension 0 to n), region 0 the interior.
-    static REGIONS: [Region; N_REGIONS] = [
+    const REGIONS: [Region; N_REGIONS] = [
         Region {
             map: [
                 [1.0f64, 0.0f64, 0.0f64],
@@ -5128,47 +4966,62 @@ pub mod hull28_explicit {
             rank: 3,
         },
     ];
-    /// Explicit projection solver. It keeps no warm-start state (the worst case does not
-    /// depend on history), only the region of its last call for [`Solver::active_set`].
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub struct Solver {
-        /// Region of the last `Solved` call, or `N_REGIONS` for none.
-        region: usize,
-    }
-    impl Default for Solver {
-        fn default() -> Self {
-            Self::new()
-        }
-    }
+    /// This module's piecewise-affine solution, as the algorithm takes it.
+    const TREE: Tree<'static> = Tree {
+        nodes: &NODES,
+        regions: &REGIONS,
+        depth: MAX_ITERATIONS,
+    };
     impl Solver {
-        /// A solver.
-        #[must_use]
-        pub const fn new() -> Self {
-            Solver { region: N_REGIONS }
-        }
-        /// Forgets the last region.
-        pub fn reset(&mut self) {
-            self.region = N_REGIONS;
-        }
-        /// Independent rows active at the last `Solved` result (empty otherwise).
-        #[must_use]
-        pub fn active_set(&self) -> &[usize] {
-            match REGIONS.get(self.region) {
-                Some(r) => r.rows.get(..r.rank).unwrap_or(&[]),
-                None => &[],
-            }
-        }
         /// Projects `y` onto the polytope.
         pub fn project(&mut self, y: &[Real; N_VARS]) -> Solution {
-            let (solution, region) = locate_and_map(y);
-            self.region = region;
-            solution
+            self.solve(&PROBLEM, &TREE, y)
         }
     }
     /// Projects `y` onto the polytope.
     #[must_use]
     pub fn project(y: &[Real; N_VARS]) -> Solution {
-        locate_and_map(y).0
+        Solver::new().project(y)
+    }
+    /// The metric `sqrt(W)` of a weighted projection (weights scaled so that the largest is 1)
+    /// and its inverse.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Weights {
+        /// `sqrt(W)`.
+        pub sqrt: [Real; N_VARS],
+        /// `1 / sqrt(W)`.
+        pub inv_sqrt: [Real; N_VARS],
+    }
+    /// The polytope in solver coordinates `z = sqrt(W) (x - safe_point)`, rows
+    /// `normals[i] . z <= offsets[i]` with unit normals and positive offsets, and the constants
+    /// of the solver.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Problem<'a> {
+        /// The origin of the solver coordinates, strictly inside; returned for invalid input.
+        pub safe_point: [Real; N_VARS],
+        /// The weighted metric, if the projection is weighted.
+        pub weights: Option<Weights>,
+        /// Row normals in solver coordinates, unit length.
+        pub normals: &'a [[Real; N_VARS]],
+        /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
+        pub offsets: &'a [Real],
+        /// The largest offset, the polytope's length scale.
+        pub scale: Real,
+        /// Relative stopping tolerance on the row violations (relative to `scale + |z0|`).
+        pub tol_rel: Real,
+        /// Rounding level of a row violation relative to `scale + |z0|`: a row that depends on
+        /// the working rows and is violated by less than this counts as satisfied.
+        pub noise_rel: Real,
+        /// A row whose part orthogonal to the working rows has a squared length below this is
+        /// dependent on them.
+        pub tol_dep_sq: Real,
+        /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe
+        /// point to this distance.
+        pub input_limit: Real,
+        /// Every returned point satisfies every row within this.
+        pub feas_tol: Real,
+        /// Factor applied when pulling a point back into the polytope, to absorb rounding.
+        pub pullback: Real,
     }
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
@@ -5182,129 +5035,270 @@ pub mod hull28_explicit {
         }
         acc
     }
-    /// Whether some row is violated by more than `tol` at `z` (or a NaN appeared). Both
-    /// loops run over all rows without branches, so they vectorise.
-    fn violates(z: &[Real; N_VARS], tol: Real) -> bool {
-        let mut violations = NEG_OFFSETS;
-        for (column, zk) in NORMALS_T.iter().zip(z) {
-            for (v, a) in violations.iter_mut().zip(column) {
-                *v += a * zk;
+    impl Problem<'_> {
+        /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
+        /// farther, and its max norm; `None` when an entry is NaN or infinite.
+        fn solver_coordinates(
+            &self,
+            y: &[Real; N_VARS],
+        ) -> Option<([Real; N_VARS], Real)> {
+            if !y.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            let mut z = [0.0; N_VARS];
+            match &self.weights {
+                Some(w) => {
+                    for (((z, yi), ci), wi) in z
+                        .iter_mut()
+                        .zip(y)
+                        .zip(&self.safe_point)
+                        .zip(&w.sqrt)
+                    {
+                        *z = (yi - ci) * wi;
+                    }
+                }
+                None => {
+                    for ((z, yi), ci) in z.iter_mut().zip(y).zip(&self.safe_point) {
+                        *z = yi - ci;
+                    }
+                }
+            }
+            let mut norm: Real = 0.0;
+            for v in &z {
+                norm = norm.max(abs(*v));
+            }
+            if norm > self.input_limit {
+                let shrink = self.input_limit / norm;
+                for v in &mut z {
+                    *v *= shrink;
+                }
+                norm = self.input_limit;
+            }
+            Some((z, norm))
+        }
+        /// The point of solver coordinates `z` in the original coordinates.
+        fn original_coordinates(&self, z: &[Real; N_VARS]) -> [Real; N_VARS] {
+            let mut x = self.safe_point;
+            match &self.weights {
+                Some(w) => {
+                    for ((xi, zi), wi) in x.iter_mut().zip(z).zip(&w.inv_sqrt) {
+                        *xi += zi * wi;
+                    }
+                }
+                None => {
+                    for (xi, zi) in x.iter_mut().zip(z) {
+                        *xi += zi;
+                    }
+                }
+            }
+            x
+        }
+        /// The row violations `normal . z - offset` at `z`, in row order.
+        fn violations<'p>(
+            &'p self,
+            z: &'p [Real; N_VARS],
+        ) -> impl Iterator<Item = Real> + 'p {
+            self.normals
+                .iter()
+                .zip(self.offsets)
+                .map(move |(normal, offset)| {
+                    let mut violation = -offset;
+                    for (a, zk) in normal.iter().zip(z) {
+                        violation += a * zk;
+                    }
+                    violation
+                })
+        }
+        /// Whether every row holds within `tol` at `z` (not when a violation is NaN). It has no
+        /// branches, so it vectorises over the rows.
+        fn within(&self, z: &[Real; N_VARS], tol: Real) -> bool {
+            let mut within = true;
+            for violation in self.violations(z) {
+                within &= violation <= tol;
+            }
+            within
+        }
+        /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
+        /// along the segment to the safe point, and replaced by the safe point when even that
+        /// fails. `violation` is the largest row violation at `z`, if known.
+        fn make_feasible(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
+            if !z.iter().all(|v| v.is_finite()) {
+                *z = [0.0; N_VARS];
+                return Status::NumericalError;
+            }
+            let within = match violation {
+                Some(v) => v <= self.feas_tol,
+                None => self.within(z, self.feas_tol),
+            };
+            if within {
+                return status;
+            }
+            let mut t: Real = 1.0;
+            for (normal, offset) in self.normals.iter().zip(self.offsets) {
+                let a = dot(normal, z);
+                if a > *offset {
+                    let ratio = offset / a;
+                    if ratio < t {
+                        t = ratio;
+                    }
+                }
+            }
+            t *= self.pullback;
+            for v in z.iter_mut() {
+                *v *= t;
+            }
+            if self.within(z, self.feas_tol) {
+                status
+            } else {
+                *z = [0.0; N_VARS];
+                Status::NumericalError
             }
         }
-        let mut within = true;
-        for v in &violations {
-            within &= *v <= tol;
-        }
-        !within
     }
-    /// The projection and the region it came from (`N_REGIONS` when none).
-    fn locate_and_map(y: &[Real; N_VARS]) -> (Solution, usize) {
-        if !y.iter().all(|v| v.is_finite()) {
-            return (
-                Solution {
-                    x: SAFE_POINT,
+    /// A node of the point-location tree.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Node {
+        /// Unit normal of the hyperplane (solver coordinates).
+        pub normal: [Real; N_VARS],
+        /// Its offset.
+        pub offset: Real,
+        /// Where to go when `normal . z <= offset` and otherwise: the node `child` when it is
+        /// below the number of nodes, else the region `child - ` that number.
+        pub child: [u32; 2],
+    }
+    /// The affine solution on one region: `z* = map z + offset`.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Region {
+        /// `I - U U'`, `U` an orthonormal basis of the face's normal space.
+        pub map: [[Real; N_VARS]; N_VARS],
+        /// The offset.
+        pub offset: [Real; N_VARS],
+        /// Independent rows tight on the face (the first `rank` entries).
+        pub rows: [usize; N_VARS],
+        /// How many entries of `rows` are used.
+        pub rank: usize,
+    }
+    /// The piecewise-affine solution: the point-location tree over the regions.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Tree<'a> {
+        /// The nodes; node 0 is the root.
+        pub nodes: &'a [Node],
+        /// The regions, region 0 the interior.
+        pub regions: &'a [Region],
+        /// The depth of the tree: the most hyperplane tests of one call.
+        pub depth: u32,
+    }
+    impl Tree<'_> {
+        /// The region of `z` (solver coordinates) and the number of hyperplane tests made; `None`
+        /// when the walk does not end in a region within `depth` tests (not for a tree the
+        /// generator built).
+        fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Region>, u32) {
+            let mut next: usize = 0;
+            let mut tests: u32 = 0;
+            while tests < self.depth {
+                let Some(node) = self.nodes.get(next) else {
+                    break;
+                };
+                tests += 1;
+                let [below, above] = node.child;
+                let child = if dot(&node.normal, z) <= node.offset {
+                    below
+                } else {
+                    above
+                };
+                next = child as usize;
+            }
+            (self.regions.get(next.wrapping_sub(self.nodes.len())), tests)
+        }
+    }
+    impl Region {
+        /// The region's affine map at `z`.
+        fn apply(&self, z: &[Real; N_VARS]) -> [Real; N_VARS] {
+            let mut out = self.offset;
+            for (o, row) in out.iter_mut().zip(&self.map) {
+                *o += dot(row, z);
+            }
+            out
+        }
+    }
+    /// Explicit projection solver. It keeps no warm-start state (the worst case does not depend
+    /// on history), only the active rows of its last call for [`Solver::active_set`].
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Solver {
+        /// Independent rows active at the last `Solved` result (the first `n_active` entries).
+        active: [usize; N_VARS],
+        /// How many entries of `active` are in use.
+        n_active: usize,
+    }
+    impl Default for Solver {
+        fn default() -> Self {
+            Self::new()
+        }
+    }
+    impl Solver {
+        /// A solver.
+        #[must_use]
+        pub const fn new() -> Self {
+            Solver {
+                active: [0; N_VARS],
+                n_active: 0,
+            }
+        }
+        /// Forgets the last active rows.
+        pub fn reset(&mut self) {
+            self.n_active = 0;
+        }
+        /// Independent rows active at the last `Solved` result (empty otherwise).
+        #[must_use]
+        pub fn active_set(&self) -> &[usize] {
+            self.active.get(..self.n_active).unwrap_or(&[])
+        }
+        /// Projects `y` onto `problem`, whose piecewise-affine solution is `tree`.
+        fn solve(
+            &mut self,
+            problem: &Problem<'_>,
+            tree: &Tree<'_>,
+            y: &[Real; N_VARS],
+        ) -> Solution {
+            self.reset();
+            let Some((z0, _)) = problem.solver_coordinates(y) else {
+                return Solution {
+                    x: problem.safe_point,
                     status: Status::InvalidInput,
                     iterations: 0,
-                },
-                N_REGIONS,
-            );
-        }
-        let mut z0 = [0.0; N_VARS];
-        for ((z, yi), ci) in z0.iter_mut().zip(y).zip(&SAFE_POINT) {
-            *z = yi - ci;
-        }
-        let mut norm: Real = 0.0;
-        for v in &z0 {
-            norm = norm.max(abs(*v));
-        }
-        if norm > INPUT_LIMIT {
-            let shrink = INPUT_LIMIT / norm;
-            for v in &mut z0 {
-                *v *= shrink;
-            }
-        }
-        if !violates(&z0, 0.0) {
-            return (
-                Solution {
+                };
+            };
+            if problem.within(&z0, 0.0) {
+                return Solution {
                     x: *y,
                     status: Status::Inside,
                     iterations: 0,
-                },
-                N_REGIONS,
-            );
-        }
-        let mut next: usize = 0;
-        let mut iterations: u32 = 0;
-        while iterations < MAX_ITERATIONS {
-            let Some(node) = TREE.get(next) else { break };
-            iterations += 1;
-            let go = if dot(&node.normal, &z0) <= node.offset {
-                node.child[0]
-            } else {
-                node.child[1]
-            };
-            next = go as usize;
-        }
-        let region = next.wrapping_sub(N_NODES);
-        let Some(r) = REGIONS.get(region) else {
-            return (
-                Solution {
-                    x: SAFE_POINT,
+                };
+            }
+            let (region, iterations) = tree.locate(&z0);
+            let Some(region) = region else {
+                return Solution {
+                    x: problem.safe_point,
                     status: Status::NumericalError,
                     iterations,
-                },
-                N_REGIONS,
-            );
-        };
-        let mut z = r.offset;
-        for (zi, row) in z.iter_mut().zip(&r.map) {
-            *zi += dot(row, &z0);
-        }
-        let status = if !violates(&z, FEAS_TOL) || pull_back(&mut z) {
-            Status::Solved
-        } else {
-            Status::NumericalError
-        };
-        let mut out = SAFE_POINT;
-        for (o, zi) in out.iter_mut().zip(&z) {
-            *o += zi;
-        }
-        let region = if status == Status::Solved { region } else { N_REGIONS };
-        (
+                };
+            };
+            let mut z = region.apply(&z0);
+            let status = problem.make_feasible(&mut z, Status::Solved, None);
+            if status == Status::Solved {
+                self.active = region.rows;
+                self.n_active = region.rank;
+            }
             Solution {
-                x: out,
+                x: problem.original_coordinates(&z),
                 status,
                 iterations,
-            },
-            region,
-        )
-    }
-    /// Moves `z` along the segment to the safe point until every row holds within
-    /// [`FEAS_TOL`]; the safe point itself (and `false`) when that fails.
-    fn pull_back(z: &mut [Real; N_VARS]) -> bool {
-        if !z.iter().all(|v| v.is_finite()) {
-            *z = [0.0; N_VARS];
-            return false;
-        }
-        let mut t: Real = 1.0;
-        for (normal, offset) in NORMALS.iter().zip(&OFFSETS) {
-            let a = dot(normal, z);
-            if a > *offset {
-                let ratio = offset / a;
-                if ratio < t {
-                    t = ratio;
-                }
             }
-        }
-        t *= PULLBACK;
-        for v in z.iter_mut() {
-            *v *= t;
-        }
-        if violates(z, FEAS_TOL) {
-            *z = [0.0; N_VARS];
-            false
-        } else {
-            true
         }
     }
 }

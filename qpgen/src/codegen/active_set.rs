@@ -59,7 +59,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let max_iterations = data.max_iterations;
     let pullback = lit(s, crate::math::run::pullback(s));
     let weights = weight_consts(data);
-    let problem = super::problem_const(data, &normals_ident);
+    let problem = super::problem_const(data, &normals_ident, true);
     let common = super::embed(qpgen_runtime::source::COMMON);
     let dual = super::embed(qpgen_runtime::source::DUAL);
     let solver = super::embed(qpgen_runtime::source::ACTIVE_SET);

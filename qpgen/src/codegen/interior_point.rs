@@ -238,7 +238,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let crossover_iterations = crate::math::solver_data::active_set_iterations(data.n, data.m);
     let common = super::embed(qpgen_runtime::source::COMMON);
     let dual = super::embed(qpgen_runtime::source::DUAL);
-    let problem = super::problem_const(data, &quote::format_ident!("NORMALS"));
+    let problem = super::problem_const(data, &quote::format_ident!("NORMALS"), true);
     let inv_m = lit(s, crate::math::solver_data::round(s, inv_rows(data.m)));
     let pullback = lit(s, pullback(s));
     let factor = factor_body(data.n);

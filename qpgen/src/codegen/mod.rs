@@ -5,7 +5,7 @@ mod explicit;
 mod interior_point;
 
 use proc_macro2::{Literal, TokenStream};
-use quote::{format_ident, quote};
+use quote::{format_ident, quote, ToTokens};
 
 use crate::error::Error;
 use crate::math::solver_data::{solver_data, SolverData};
@@ -289,15 +289,36 @@ pub(crate) fn embed(source: &str) -> TokenStream {
 }
 
 /// The constant `PROBLEM`: the runtime's view of this module's tables and constants.
-/// `normals` names the table of rows in solver coordinates.
-pub(crate) fn problem_const(data: &SolverData, normals: &proc_macro2::Ident) -> TokenStream {
+/// `normals` names the table of rows in solver coordinates; `dual` tells whether the module
+/// runs the dual active-set iterations, whose tolerances `NOISE_REL` and `TOL_DEP_SQ` it then
+/// defines (they are 0 otherwise, unused).
+pub(crate) fn problem_const(
+    data: &SolverData,
+    normals: &proc_macro2::Ident,
+    dual: bool,
+) -> TokenStream {
     let weights = if data.sqrt_w.is_some() {
         quote! { Some(Weights { sqrt: SQRT_W, inv_sqrt: INV_SQRT_W }) }
     } else {
         quote! { None }
     };
+    let (noise_rel, tol_dep_sq, doc) = if dual {
+        (
+            quote! { NOISE_REL },
+            quote! { TOL_DEP_SQ },
+            " This module's polytope and constants, as the algorithms take them.",
+        )
+    } else {
+        let zero = lit(data.scalar, 0.0);
+        (
+            zero.to_token_stream(),
+            zero.to_token_stream(),
+            " This module's polytope and constants, as the algorithm takes them (the tolerances \
+             of the dual active-set iterations, `noise_rel` and `tol_dep_sq`, are unused).",
+        )
+    };
     quote! {
-        /// This module's polytope and constants, as the algorithms take them.
+        #[doc = #doc]
         const PROBLEM: Problem<'static> = Problem {
             safe_point: SAFE_POINT,
             weights: #weights,
@@ -305,8 +326,8 @@ pub(crate) fn problem_const(data: &SolverData, normals: &proc_macro2::Ident) -> 
             offsets: &OFFSETS,
             scale: SCALE,
             tol_rel: TOL_REL,
-            noise_rel: NOISE_REL,
-            tol_dep_sq: TOL_DEP_SQ,
+            noise_rel: #noise_rel,
+            tol_dep_sq: #tol_dep_sq,
             input_limit: INPUT_LIMIT,
             feas_tol: FEAS_TOL,
             pullback: PULLBACK,
