@@ -7,7 +7,7 @@
 //!
 //! The generator also runs these algorithms in-process (the worst-case search and
 //! `qpgen check`): this crate compiles the same files once per scalar type and dimension
-//! `1..=`[`MAX_DIM`] in the modules [`f64`] and [`f32`], whose functions take the
+//! `1..=`[`MAX_DIM`] in the modules [`f64`](mod@f64) and [`f32`](mod@f32), whose functions take the
 //! polytope as data. A generated module and an instance of the same scalar and dimension,
 //! given the same constants, return the same bits: they are the same code.
 //!
