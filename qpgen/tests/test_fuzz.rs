@@ -9,7 +9,8 @@
 //! the wrong type; and byte-level damage of the JSON text.
 //!
 //! `QPGEN_FUZZ_CASES` sets the number of inputs (default [`DEFAULT_CASES`], about a minute in a
-//! debug build), `QPGEN_FUZZ_SEED` the seed and `QPGEN_FUZZ_THREADS` the worker threads.
+//! debug build), `QPGEN_FUZZ_SEED` the seed, `QPGEN_FUZZ_THREADS` the worker threads and
+//! `QPGEN_FUZZ_CASE_LIMIT_S` the seconds after which a case counts as a hang.
 //! A failing input is printed and written to `<target>/tmp/fuzz-failures/`; once fixed, add it
 //! to `tests/fuzz_corpus/`, whose files are replayed (all methods and scalars) on every run.
 
@@ -29,8 +30,9 @@ const DEFAULT_CASES: usize = 500;
 const DEFAULT_SEED: u64 = 0x5eed_f022;
 /// Progress is printed every this many inputs.
 const PROGRESS_EVERY: usize = 5000;
-/// A case running longer than this is a hang.
-const CASE_LIMIT: Duration = Duration::from_secs(10);
+/// A case running longer than this (wall time) is a hang; `QPGEN_FUZZ_CASE_LIMIT_S` raises it
+/// on a loaded machine.
+const CASE_LIMIT_S: u64 = 10;
 /// Explicit solvers are built up to this many regions in the fuzz loop (beyond: a clear
 /// error), so that a case stays fast.
 const FUZZ_MAX_REGIONS: usize = 200;
@@ -623,6 +625,7 @@ fn save_failure(index: usize, text: &[u8]) -> PathBuf {
 fn fuzzed_files_end_in_an_error_or_a_solver() {
     let cases = usize::try_from(env_number("QPGEN_FUZZ_CASES", DEFAULT_CASES as u64)).unwrap();
     let seed = env_number("QPGEN_FUZZ_SEED", DEFAULT_SEED);
+    let case_limit = Duration::from_secs(env_number("QPGEN_FUZZ_CASE_LIMIT_S", CASE_LIMIT_S));
     let threads = usize::try_from(env_number(
         "QPGEN_FUZZ_THREADS",
         std::thread::available_parallelism().map_or(1, |n| n.get().min(2)) as u64,
@@ -697,7 +700,7 @@ fn fuzzed_files_end_in_an_error_or_a_solver() {
             }
             for slot in &running {
                 if let Some((index, since)) = *slot.lock().unwrap() {
-                    if since.elapsed() > CASE_LIMIT {
+                    if since.elapsed() > case_limit {
                         hung = Some(index);
                     }
                 }
@@ -714,7 +717,7 @@ fn fuzzed_files_end_in_an_error_or_a_solver() {
             let saved = save_failure(index, &text);
             let _ = std::panic::take_hook();
             panic!(
-                "case {index} (seed {seed:#x}) ran longer than {CASE_LIMIT:?}: a hang \
+                "case {index} (seed {seed:#x}) ran longer than {case_limit:?}: a hang \
                  (options {options:?}; input saved to {})",
                 saved.display()
             );
