@@ -31,8 +31,8 @@
 //! reaction (reverse and return home) is the application's decision.
 //!
 //! No heap, no panics, no `std`; all state (solver warm start, detector filters, last command)
-//! lives in [`Controller`]. `examples/no_panic_step.rs` proves the absence of panic paths at
-//! link time.
+//! lives in [`Controller`]. `firmware/examples/no_panic.rs` (in `spm-firmware`) proves the absence of
+//! panic paths at link time.
 //!
 //! ```
 //! use firmware_sim::controller::{in_workspace, Controller, StepInput, StepStatus};

@@ -312,3 +312,29 @@ fn extreme_weights_are_a_clear_error_and_write_nothing() {
         "no temporary files left"
     );
 }
+
+/// The regenerate command in a committed solver's header, run from the workspace root with
+/// `--check`, reproduces it. (Every committed file's bytes and header are checked in-process by
+/// the freshness test of `qpgen-tests`; this ties the header's command line to the CLI.)
+#[test]
+fn committed_header_command_reproduces_the_file() {
+    let root = manifest_dir().parent().unwrap().to_path_buf();
+    let file = "generated/src/box_cut.rs";
+    let text = std::fs::read_to_string(root.join(file)).unwrap();
+    let command = text
+        .lines()
+        .nth(1)
+        .and_then(|l| l.strip_prefix("// Regenerate with: qpgen "))
+        .unwrap_or_else(|| panic!("{file}: no regenerate command on line 2"));
+    let out = Command::new(env!("CARGO_BIN_EXE_qpgen"))
+        .args(command.split_whitespace())
+        .arg("--check")
+        .current_dir(&root)
+        .output()
+        .expect("run qpgen");
+    assert!(
+        out.status.success(),
+        "`qpgen {command} --check` failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

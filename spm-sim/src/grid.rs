@@ -550,15 +550,11 @@ mod tests {
         classify_point(&spm(), theta, &FeasibilityOptions::default()).feasible()
     }
 
-    /// The full grid of the spec's Sec. 9. About 0.6 s optimised on 2 cores, but about 3 min
-    /// unoptimised (nalgebra's generic code is slow without inlining), so it runs only in
-    /// optimised test builds: `cargo test --release -p spm-sim`. The `spm-grid --check-spec`
-    /// binary checks the same counts.
+    /// The full grid of the spec's Sec. 9. About 0.6 s optimised on 2 cores, about 3 min
+    /// unoptimised (nalgebra's generic code is slow without inlining): the workspace's dev
+    /// profile optimises spm-sim and firmware-sim for it. The `spm-grid --check-spec` binary
+    /// checks the same counts.
     #[test]
-    #[cfg_attr(
-        debug_assertions,
-        ignore = "3 min unoptimised: run `cargo test --release -p spm-sim`"
-    )]
     fn full_grid_reproduces_the_spec_counts() {
         let grid = Grid::cube(60.0, 170.0, 2.0).unwrap();
         let c = classify(&spm(), &grid, &GridOptions::default(), None);
