@@ -279,7 +279,10 @@ pub mod agile_wrist {
             }
             let mut norm: Real = 0.0;
             for v in &z {
-                norm = norm.max(abs(*v));
+                let v = abs(*v);
+                if v > norm {
+                    norm = v;
+                }
             }
             if norm > self.input_limit {
                 let shrink = self.input_limit / norm;

@@ -1302,7 +1302,10 @@ pub mod hull28_ipm {
             }
             let mut norm: Real = 0.0;
             for v in &z {
-                norm = norm.max(abs(*v));
+                let v = abs(*v);
+                if v > norm {
+                    norm = v;
+                }
             }
             if norm > self.input_limit {
                 let shrink = self.input_limit / norm;

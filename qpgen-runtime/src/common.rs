@@ -84,9 +84,14 @@ impl Problem<'_> {
                 }
             }
         }
+        // A comparison, not `Real::max`: the entries are finite here, and `max` is a library call
+        // on targets without a max instruction (Cortex-M4F).
         let mut norm: Real = 0.0;
         for v in &z {
-            norm = norm.max(abs(*v));
+            let v = abs(*v);
+            if v > norm {
+                norm = v;
+            }
         }
         if norm > self.input_limit {
             let shrink = self.input_limit / norm;
