@@ -80,6 +80,10 @@ fn expansion_builder_and_committed_file_agree() {
                     input.extend(quote!(, max_iterations = #lit));
                     builder = builder.max_iterations(n.parse().unwrap());
                 }
+                // The search writes only header lines, which an expansion does not have.
+                ["--worst-case-points", n] => {
+                    builder = builder.worst_case_points(n.parse().unwrap());
+                }
                 ["-o", o] => builder = builder.out_file(*o),
                 other => panic!("{}: unexpected arguments {other:?}", file.display()),
             }

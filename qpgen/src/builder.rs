@@ -94,6 +94,15 @@ impl Builder {
         self
     }
 
+    /// Runs a worst-case search of `points` points and writes its result into the header
+    /// (default: none, so that a build script stays fast; see
+    /// [`RECOMMENDED_WORST_CASE_POINTS`](crate::RECOMMENDED_WORST_CASE_POINTS)).
+    #[must_use]
+    pub fn worst_case_points(mut self, points: u64) -> Self {
+        self.options = self.options.worst_case_points(points);
+        self
+    }
+
     /// Replaces all generator options at once.
     #[must_use]
     pub fn options(mut self, options: Options) -> Self {
@@ -234,6 +243,7 @@ mod tests {
                     ["--method", m] => builder.method(Method::from_name(m).unwrap()),
                     ["--module", m] => builder.module_name(*m),
                     ["--max-iterations", n] => builder.max_iterations(n.parse().unwrap()),
+                    ["--worst-case-points", n] => builder.worst_case_points(n.parse().unwrap()),
                     ["-o", o] => builder.out_file(*o),
                     other => panic!("{}: unexpected arguments {other:?}", path.display()),
                 };

@@ -35,7 +35,9 @@ pub use codegen::{generate, worst_case};
 pub use error::{Error, ValidationError};
 pub use math::worst_case::WorstCase;
 pub use model::PolytopeFile;
-pub use options::{Method, Options, Scalar};
+pub use options::{
+    Method, Options, Scalar, DEFAULT_WORST_CASE_POINTS, RECOMMENDED_WORST_CASE_POINTS,
+};
 pub use render::{render, Header};
 pub use validate::{validate, Polytope};
 

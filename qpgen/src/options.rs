@@ -66,8 +66,17 @@ impl Method {
     }
 }
 
-/// Default number of points of the worst-case search.
-pub const DEFAULT_WORST_CASE_POINTS: u64 = 1_000_000;
+/// Default number of points of the worst-case search: none. The search is opt-in
+/// ([`Options::worst_case_points`], `--worst-case-points N`): it runs the solver on every point,
+/// which takes seconds in an optimised generator but much longer in a build script's
+/// unoptimised one. Without it the header states the iteration bound and that no search ran.
+/// The committed solvers of this repository are generated with
+/// [`RECOMMENDED_WORST_CASE_POINTS`].
+pub const DEFAULT_WORST_CASE_POINTS: u64 = 0;
+
+/// A search size that finds the hard inputs of the example polytopes: about 2 s for the
+/// active-set method in an optimised generator.
+pub const RECOMMENDED_WORST_CASE_POINTS: u64 = 1_000_000;
 
 /// What to generate. Start from [`Options::default`] and chain the setters.
 ///
@@ -109,7 +118,7 @@ impl Options {
     }
 
     /// Sets the number of points of the worst-case search (default
-    /// [`DEFAULT_WORST_CASE_POINTS`]; `0` runs no search).
+    /// [`DEFAULT_WORST_CASE_POINTS`], no search; see [`RECOMMENDED_WORST_CASE_POINTS`]).
     #[must_use]
     pub fn worst_case_points(mut self, points: u64) -> Self {
         self.worst_case_points = Some(points);

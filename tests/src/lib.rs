@@ -26,6 +26,7 @@ impl Committed {
     #[must_use]
     pub fn options(&self) -> Options {
         Options::default()
+            .worst_case_points(qpgen::RECOMMENDED_WORST_CASE_POINTS)
             .method(self.method)
             .scalar(self.scalar)
             .module_name(self.module)
@@ -34,19 +35,11 @@ impl Committed {
     /// The command-line arguments that regenerate it (after `qpgen`).
     #[must_use]
     pub fn args(&self) -> Vec<String> {
-        let mut args = vec![self.polytope.to_string()];
-        if self.method != Method::default() {
-            args.extend(["--method".into(), self.method.name().into()]);
-        }
-        args.extend([
-            "--scalar".into(),
-            self.scalar.name().into(),
-            "--module".into(),
-            self.module.into(),
-            "-o".into(),
-            self.output.into(),
-        ]);
-        args
+        qpgen::regenerate_command(self.polytope, Some(self.output), &self.options())
+            .split(' ')
+            .skip(1)
+            .map(String::from)
+            .collect()
     }
 }
 

@@ -57,7 +57,8 @@ struct GenerateArgs {
     /// error beyond it [default: 2000].
     #[arg(long, value_name = "N")]
     max_regions: Option<usize>,
-    /// Points of the worst-case search written into the header (0: no search) [default: 1000000].
+    /// Points of the worst-case search written into the header, e.g. 1000000 (opt-in: the
+    /// header then says that no search ran) [default: 0].
     #[arg(long, value_name = "N")]
     worst_case_points: Option<u64>,
     /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
@@ -75,7 +76,7 @@ struct CheckArgs {
     /// Floating-point type of the solvers whose worst case is reported.
     #[arg(long, value_enum, default_value_t = ScalarArg::F64)]
     scalar: ScalarArg,
-    /// Points of the worst-case search (0: no search) [default: 1000000].
+    /// Points of the worst-case search, e.g. 1000000 (opt-in) [default: 0].
     #[arg(long, value_name = "N")]
     worst_case_points: Option<u64>,
 }

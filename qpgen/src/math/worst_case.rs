@@ -62,7 +62,7 @@ impl WorstCase {
                 self.points_searched
             ),
             None if self.exact => format!("{bound}, computed at generation."),
-            None => format!("{bound}; no search run."),
+            None => format!("{bound}; no search run (`--worst-case-points N` runs one)."),
         }];
         if self.not_optimal > 0 {
             lines.push(format!(
