@@ -10,7 +10,7 @@ step() { printf '\n==> %s (at %ds)\n' "$*" "$SECONDS"; }
 step "format"
 cargo fmt --all -- --check
 # The runtime's algorithm files are `include!`d, which `cargo fmt` does not follow.
-rustfmt --edition 2021 --check qpgen-runtime/src/{types,common,dual,active_set}.rs
+rustfmt --edition 2021 --check qpgen-runtime/src/{types,common,dual,active_set,interior_point}.rs
 
 step "clippy (warnings denied; pedantic on qpgen, qpgen-runtime, qpgen-workspace and the generated solvers)"
 cargo clippy --workspace --all-targets -- -D warnings

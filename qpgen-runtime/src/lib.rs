@@ -38,6 +38,9 @@ pub mod source {
     pub const ACTIVE_SET: &str = include_str!("active_set.rs");
     /// The explicit method: the point-location tree, the regions' affine maps and its `Solver`.
     pub const EXPLICIT: &str = include_str!("explicit.rs");
+    /// The interior-point method: the Newton steps, the polish, the factorisation and its
+    /// `Solver` (it uses `COMMON` and `DUAL` for the crossover).
+    pub const INTERIOR_POINT: &str = include_str!("interior_point.rs");
 }
 
 /// The largest number of variables the in-process instances cover.
@@ -75,6 +78,36 @@ macro_rules! instance {
                     pub fn project_on(&mut self, problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
                         self.solve(problem, tree, y)
                     }
+                }
+            }
+
+            /// The interior-point method, in a module of its own: its `Solver` is not the
+            /// active-set method's.
+            pub mod interior_point {
+                #[allow(clippy::wildcard_imports)]
+                use super::*;
+                include!("interior_point.rs");
+
+                /// One call of the interior-point method on the data `problem` and `ipm`;
+                /// `rows` holds one entry per row of `problem`.
+                #[must_use]
+                pub fn project(problem: &Problem<'_>, ipm: &Ipm<'_>, rows: &mut [RowState], y: &[Real; N_VARS]) -> Solution {
+                    solve(problem, ipm, rows, y)
+                }
+
+                /// The factors of `I + N^T N` from the `products` of its rows (see
+                /// `Ipm::start_factors`), computed as the iterations factor their matrices.
+                #[must_use]
+                pub fn start_factors(products: &[[Real; N_PAIRS]], pivot_min: Real) -> [[Real; N_VARS]; N_VARS] {
+                    let mut g = [0.0; N_PAIRS];
+                    for row in products {
+                        for (gp, pp) in g.iter_mut().zip(row) {
+                            *gp += pp;
+                        }
+                    }
+                    let mut k = [[0.0; N_VARS]; N_VARS];
+                    factor_pairs(&g, pivot_min, &mut k);
+                    k
                 }
             }
 
@@ -332,4 +365,150 @@ mod tests {
             sol.x
         );
     }
+}
+
+// The interior-point method against the active-set method on a few small polytopes.
+#[cfg(test)]
+mod ipm_tests {
+    extern crate std;
+    use std::{vec, vec::Vec};
+
+    macro_rules! ipm_test {
+        ($name:ident, $real:ident, $d:ident, $tol:expr, $params:expr) => {
+            #[test]
+            fn $name() {
+                use crate::$real::$d as m;
+                use m::interior_point::{project, start_factors, Ipm, RowState, N_PAIRS};
+                type Real = $real;
+                const N: usize = m::N_VARS;
+                // The box |x_k| <= 1 plus the cuts sum x_k <= 1 and x_0 - x_1 <= 1.2 (unit
+                // rows, safe point 0).
+                let mut normals: Vec<[Real; N]> = Vec::new();
+                let mut offsets: Vec<Real> = Vec::new();
+                for k in 0..N {
+                    for sign in [1.0, -1.0] {
+                        let mut row = [0.0; N];
+                        row[k] = sign;
+                        normals.push(row);
+                        offsets.push(1.0);
+                    }
+                }
+                #[allow(clippy::cast_precision_loss)]
+                let inv_sqrt_n = 1.0 / (N as Real).sqrt();
+                normals.push([inv_sqrt_n; N]);
+                offsets.push(0.9);
+                if N > 1 {
+                    let mut row = [0.0; N];
+                    row[0] = core::f64::consts::FRAC_1_SQRT_2 as Real;
+                    row[1] = -core::f64::consts::FRAC_1_SQRT_2 as Real;
+                    normals.push(row);
+                    offsets.push(0.85);
+                }
+                let problem = m::Problem {
+                    normals: &normals,
+                    offsets: &offsets,
+                    feas_tol: $tol * 0.1,
+                    ..m::Problem::template()
+                };
+                let products: Vec<[Real; N_PAIRS]> = normals
+                    .iter()
+                    .map(|row| {
+                        let mut out = [0.0; N_PAIRS];
+                        let mut p = 0;
+                        for j in 0..N {
+                            for k in j..N {
+                                out[p] = row[j] * row[k];
+                                p += 1;
+                            }
+                        }
+                        out
+                    })
+                    .collect();
+                let (tol_primal, tol_dual, tol_gap, floor, polish_dual_tol, polish_tol): (
+                    Real,
+                    Real,
+                    Real,
+                    Real,
+                    Real,
+                    Real,
+                ) = $params;
+                #[allow(clippy::cast_precision_loss)]
+                let base = Ipm {
+                    products: &products,
+                    start_factors: start_factors(&products, 1.0),
+                    inv_m: 1.0 / normals.len() as Real,
+                    max_iterations: 1,
+                    crossover_iterations: Some(100),
+                    tol_primal,
+                    tol_dual,
+                    tol_gap,
+                    eta: 0.99,
+                    step_limit: 1.0 / 0.99,
+                    floor,
+                    pivot_min: 1.0,
+                    polish_tol,
+                    polish_dual_tol,
+                    guess_ratio: 0.1,
+                    polish_max_rows: 3 * N,
+                };
+                let mut rows = vec![RowState::ZERO; normals.len()];
+                // Seeded queries from just outside to far away.
+                let mut state: u64 = 0x5EED;
+                let mut next = || {
+                    state = state
+                        .wrapping_mul(6_364_136_223_846_793_005)
+                        .wrapping_add(1);
+                    #[allow(clippy::cast_precision_loss)]
+                    let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+                    2.0 * u - 1.0
+                };
+                for case in 0..300 {
+                    let mut y = [0.0; N];
+                    #[allow(clippy::cast_possible_truncation)]
+                    for v in &mut y {
+                        *v = (next() * [1.5, 4.0, 100.0][case % 3]) as Real;
+                    }
+                    let exact = m::active_set(&problem, 100, &y);
+                    for (limit, crossover) in [(1, Some(100)), (5, Some(100)), (60, None)] {
+                        let ipm = Ipm {
+                            max_iterations: limit,
+                            crossover_iterations: crossover,
+                            ..base
+                        };
+                        let sol = project(&problem, &ipm, &mut rows, &y);
+                        let mag = 1.0 + y.iter().fold(0.0 as Real, |a, v| a.max(v.abs()));
+                        if exact.status == m::Status::Inside {
+                            assert_eq!((sol.status, sol.x), (m::Status::Inside, y));
+                            continue;
+                        }
+                        assert_eq!(sol.status, m::Status::Solved, "{y:?} {limit}");
+                        for (a, b) in sol.x.iter().zip(&exact.x) {
+                            assert!(
+                                (a - b).abs() <= $tol * mag,
+                                "{y:?} {limit}: {:?} vs {:?}",
+                                sol.x,
+                                exact.x
+                            );
+                        }
+                        for (row, o) in normals.iter().zip(&offsets) {
+                            let v: Real = row.iter().zip(&sol.x).map(|(a, x)| a * x).sum();
+                            // Summed in another order than the solver's: twice the tolerance.
+                            assert!(v - o <= 2.0 * problem.feas_tol, "{y:?}");
+                        }
+                    }
+                }
+                let sol = project(&problem, &base, &mut rows, &[Real::NAN; N]);
+                assert_eq!((sol.status, sol.x), (m::Status::InvalidInput, [0.0; N]));
+            }
+        };
+    }
+
+    const F64: (f64, f64, f64, f64, f64, f64) = (1e-13, 1e-4, 1e-18, 1e-8, 1e-10, 1.5e-14);
+    const F32: (f32, f32, f32, f32, f32, f32) = (1e-5, 1e-2, 1e-8, 1e-4, 1e-5, 8e-6);
+    ipm_test!(ipm_f64_d1, f64, d1, 1e-9, F64);
+    ipm_test!(ipm_f64_d2, f64, d2, 1e-9, F64);
+    ipm_test!(ipm_f64_d3, f64, d3, 1e-9, F64);
+    ipm_test!(ipm_f64_d5, f64, d5, 1e-9, F64);
+    ipm_test!(ipm_f32_d2, f32, d2, 1e-4, F32);
+    ipm_test!(ipm_f32_d3, f32, d3, 1e-4, F32);
 }
