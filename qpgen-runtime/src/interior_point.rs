@@ -316,27 +316,27 @@ fn newton(
     }
     let mut lo = Real::INFINITY;
     let mut hi = Real::NEG_INFINITY;
-    for r in rows.iter() {
+    for r in &*rows {
         lo = if r.s < lo { r.s } else { lo };
         hi = if r.s > hi { r.s } else { hi };
     }
     let shift_s = if lo < 0.0 { -1.5 * lo } else { 0.0 };
     let shift_l = if hi > 0.0 { 1.5 * hi } else { 0.0 };
-    for r in rows.iter_mut() {
+    for r in &mut *rows {
         r.l = shift_l - r.s;
         r.s += shift_s;
     }
     let mut sl: Real = 0.0;
     let mut sum_s: Real = 0.0;
     let mut sum_l: Real = 0.0;
-    for r in rows.iter() {
+    for r in &*rows {
         sl += r.s * r.l;
         sum_s += r.s;
         sum_l += r.l;
     }
     let grow_s = 0.5 * sl / sum_l;
     let grow_l = 0.5 * sl / sum_s;
-    for r in rows.iter_mut() {
+    for r in &mut *rows {
         r.s += grow_s;
         r.l += grow_l;
         if r.s.is_nan() || r.s < ipm.floor {
@@ -371,7 +371,7 @@ fn newton(
                 if let Some(exact) = polish(problem, ipm, rows, q) {
                     return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
                 }
-                for r in rows.iter_mut() {
+                for r in &mut *rows {
                     r.failed = r.guess;
                 }
                 skip_same = count <= N_VARS;
@@ -417,13 +417,13 @@ fn newton(
             *v = -rd - ntk;
         }
         solve_factored(&k, &mut dz);
-        for r in rows.iter_mut() {
+        for r in &mut *rows {
             r.c = 0.0;
         }
         steps(normals, rows, &dz);
         let a = max_step(1.0, rows);
         let mut gap_aff: Real = 0.0;
-        for r in rows.iter() {
+        for r in &*rows {
             gap_aff += (r.s + a * r.ds) * (r.l + a * r.dl);
         }
         let mu = gap * ipm.inv_m;
@@ -454,7 +454,7 @@ fn newton(
             );
         }
         axpy(&mut z, step, &dz);
-        for r in rows.iter_mut() {
+        for r in &mut *rows {
             r.s += step * r.ds;
             r.l += step * r.dl;
         }
@@ -467,18 +467,18 @@ fn newton(
 /// `l / s` is within `ratio` of the largest.
 fn guess(rows: &mut [RowState], ratio: Real) -> usize {
     let mut count = 0usize;
-    for r in rows.iter_mut() {
+    for r in &mut *rows {
         r.guess = r.l > r.s;
         count += usize::from(r.guess);
     }
     if count == 0 {
         let mut d_max: Real = 0.0;
-        for r in rows.iter() {
+        for r in &*rows {
             let d = r.l / r.s;
             d_max = if d > d_max { d } else { d_max };
         }
         let bar = ratio * d_max;
-        for r in rows.iter_mut() {
+        for r in &mut *rows {
             r.guess = r.l >= bar * r.s;
             count += usize::from(r.guess);
         }
@@ -532,12 +532,12 @@ fn polish(
     let tol = ipm.polish_tol;
     let dual_tol = ipm.polish_dual_tol;
     // A dropped row's `weight` is set to 0.
-    for r in rows.iter_mut() {
+    for r in &mut *rows {
         r.weight = if r.guess { r.l } else { 0.0 };
     }
     for _ in 0..N_VARS {
         // `key` is `weight` less the rows taken; `in_b` marks the rows of `B`.
-        for r in rows.iter_mut() {
+        for r in &mut *rows {
             r.key = r.weight;
             r.in_b = false;
         }

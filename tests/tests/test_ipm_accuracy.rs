@@ -1,17 +1,18 @@
 //! Accuracy of the interior-point method against its iteration count, on hull28 (f64).
 //!
 //! The generated solver's step limit is fixed at generation, so the tables are computed with
-//! the generator's mirror of the algorithm (`qpgen::math::simulate`), limited to `k` Newton
-//! steps: without the crossover (the accuracy of the steps alone) and with it (the iterations it
-//! adds). The property tests check that the mirror reproduces the generated solvers bit for
-//! bit, and this test checks it again for the committed `generated::hull28_ipm`. The reference is the committed active-set solver
+//! the generator's in-process run of the algorithm (`qpgen::math::run`: the runtime's code,
+//! which the generated modules embed), limited to `k` Newton steps: without the crossover (the
+//! accuracy of the steps alone) and with it (the iterations it adds). The property tests check
+//! that the in-process run reproduces the generated solvers bit for bit, and this test checks it
+//! again for the committed `generated::hull28_ipm`. The reference is the committed active-set solver
 //! `generated::hull28` (exact to rounding; checked against enumeration and Clarabel by the
 //! property tests). Run with `--nocapture` to see the table.
 
 use std::path::Path;
 
 use generated::{hull28, hull28_ipm};
-use qpgen::math::simulate::{AnyMirror, Status};
+use qpgen::math::run::{Runner, Status};
 use qpgen::{Method, Options};
 
 /// Queries of the table.
@@ -83,13 +84,13 @@ fn queries() -> Vec<[f64; 3]> {
     out
 }
 
-fn mirror() -> AnyMirror {
+fn runner() -> Runner {
     let root = qpgen_tests::workspace_root();
     let path = root.join("polytopes/hull28.json");
     let file = qpgen::read(&path).unwrap();
     let poly = qpgen::validate(&file, Path::new("polytopes/hull28.json")).unwrap();
     let options = Options::default().method(Method::InteriorPoint);
-    AnyMirror::new(&qpgen::codegen::method_data(&poly, &options).unwrap())
+    Runner::new(&qpgen::codegen::method_data(&poly, &options).unwrap()).unwrap()
 }
 
 fn relative_error(x: &[f64], reference: &[f64; 3], y: &[f64; 3]) -> f64 {
@@ -110,13 +111,13 @@ fn relative_error(x: &[f64], reference: &[f64; 3], y: &[f64; 3]) -> f64 {
 fn accuracy_against_iterations_on_hull28() {
     let queries = queries();
     let exact: Vec<[f64; 3]> = queries.iter().map(|y| hull28::project(y).x).collect();
-    let full = mirror();
+    let full = runner();
     // The committed solver has the generator's default number of steps.
     assert_eq!(
         hull28_ipm::MAX_ITERATIONS,
-        qpgen::math::simulate::IPM_DEFAULT_ITERATIONS
+        qpgen::math::solver_data::IPM_DEFAULT_ITERATIONS
     );
-    // The mirror at the committed limit is the committed solver, bit for bit; with its
+    // The in-process run at the committed limit is the committed solver, bit for bit; with its
     // crossover, every query ends exact.
     let mut worst = 0.0f64;
     for (y, x) in queries.iter().zip(&exact) {
@@ -129,7 +130,7 @@ fn accuracy_against_iterations_on_hull28() {
                 .iter()
                 .zip(&sol.x)
                 .all(|(a, b)| a.to_bits() == b.to_bits()),
-            "y = {y:?}: mirror {:?}, generated {:?}",
+            "y = {y:?}: in-process {:?}, generated {:?}",
             run.x,
             sol.x
         );

@@ -37,7 +37,7 @@ use std::fmt::Write as _;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
-use qpgen::math::simulate::{AnyMirror, Status as MirrorStatus};
+use qpgen::math::run::{Runner, Status as RunStatus};
 use qpgen_tests::reference::{
     dist_inf, dot, enumerate_projection, kkt_residual, norm2, norm_inf, round_to, smallest_sine,
     solve_dd, violation_dd, Case, ClarabelProjector, Constants, EnumTolerances, Outcome, Problem,
@@ -217,8 +217,8 @@ struct Prepared {
     c64: Constants,
     /// Constants of the other variants (f32, interior point f64 and f32), if generated.
     others: [Option<Constants>; 3],
-    /// The generator's mirrors of the variants (same order as [`Prepared::constants`]).
-    mirrors: [Option<AnyMirror>; VARIANTS],
+    /// The generator's in-process runs of the variants (same order as [`Prepared::constants`]).
+    runners: [Option<Runner>; VARIANTS],
     vertices: Vec<Vertex>,
     /// Length scale in `x` for placing queries.
     extent: f64,
@@ -233,7 +233,7 @@ impl Prepared {
     fn new(case: &'static Case) -> Option<Self> {
         let c64 = (case.f64?.constants)();
         let others = [case.f32, case.ipm_f64, case.ipm_f32].map(|v| v.map(|v| (v.constants)()));
-        let mirrors = mirrors(case);
+        let runners = runners(case);
         let problem = Problem::new(case.a, case.b, case.weights, &c64.safe_point);
         let min_sw = problem.sqrt_w.iter().fold(1.0_f64, |m, v| m.min(*v));
         let extent = c64.scale / min_sw;
@@ -243,7 +243,7 @@ impl Prepared {
             problem,
             c64,
             others,
-            mirrors,
+            runners,
             vertices,
             extent,
             clarabel: RefCell::new(None),
@@ -317,11 +317,11 @@ impl Prepared {
     }
 }
 
-/// The generator's mirrors of the four variants of `case` (see [`Prepared::constants`]),
+/// The generator's in-process runs (`qpgen::math::run`, the runtime's code) of the four variants of `case` (see [`Prepared::constants`]),
 /// built from the same polytope file through the library.
-fn mirrors(case: &Case) -> [Option<AnyMirror>; VARIANTS] {
+fn runners(case: &Case) -> [Option<Runner>; VARIANTS] {
     let path = std::path::Path::new("case.json");
-    // The explicit method has no mirror: its worst case is exact, not searched.
+    // The explicit method is not run by the generator: its worst case is exact, not searched.
     if case.method == qpgen::Method::Explicit.name() {
         return [None, None, None, None];
     }
@@ -343,7 +343,7 @@ fn mirrors(case: &Case) -> [Option<AnyMirror>; VARIANTS] {
         let options = qpgen::Options::default().scalar(scalar).method(method);
         *slot = qpgen::codegen::method_data(&poly, &options)
             .ok()
-            .map(|d| AnyMirror::new(&d));
+            .and_then(|d| Runner::new(&d));
     }
     out
 }
@@ -704,8 +704,8 @@ struct Stats {
     clarabel_failures: Vec<String>,
     enumerated: [usize; VARIANTS],
     kkt_checked: [usize; VARIANTS],
-    /// Queries whose status, iteration count and output bits were compared with the mirror.
-    mirrored: [usize; VARIANTS],
+    /// Queries whose status, iteration count and output bits were compared with the generator's in-process run.
+    compared_runs: [usize; VARIANTS],
     /// Most iterations seen.
     most_iterations: [u32; VARIANTS],
     xfail: usize,
@@ -747,8 +747,8 @@ impl Stats {
             let st = &self.statuses[i];
             let _ = writeln!(
                 s,
-                "{name}: Inside {} Solved {} MaxIterations {} NumericalError {} InvalidInput {} (in the boundary band: {}); most iterations {}; {} compared with the generator's mirror",
-                st[0], st[1], st[2], st[3], st[4], self.band[i], self.most_iterations[i], self.mirrored[i]
+                "{name}: Inside {} Solved {} MaxIterations {} NumericalError {} InvalidInput {} (in the boundary band: {}); most iterations {}; {} compared with the generator's in-process run",
+                st[0], st[1], st[2], st[3], st[4], self.band[i], self.most_iterations[i], self.compared_runs[i]
             );
             let _ = writeln!(
                 s,
@@ -796,13 +796,13 @@ impl Stats {
     }
 }
 
-fn mirror_status(s: MirrorStatus) -> Status {
+fn run_status(s: RunStatus) -> Status {
     match s {
-        MirrorStatus::Inside => Status::Inside,
-        MirrorStatus::Solved => Status::Solved,
-        MirrorStatus::MaxIterations => Status::MaxIterations,
-        MirrorStatus::NumericalError => Status::NumericalError,
-        MirrorStatus::InvalidInput => Status::InvalidInput,
+        RunStatus::Inside => Status::Inside,
+        RunStatus::Solved => Status::Solved,
+        RunStatus::MaxIterations => Status::MaxIterations,
+        RunStatus::NumericalError => Status::NumericalError,
+        RunStatus::InvalidInput => Status::InvalidInput,
     }
 }
 
@@ -867,22 +867,22 @@ fn check_query(
     };
     st.statuses[si][status_index(out.status)] += 1;
     st.most_iterations[si] = st.most_iterations[si].max(out.iterations);
-    // The generator's mirror (behind its worst-case report) must reproduce the call exactly:
+    // The generator's in-process run (behind its worst-case report) must reproduce the call exactly:
     // status, iteration count and output bits.
-    if let Some(mirror) = &p.mirrors[si] {
+    if let Some(runner) = &p.runners[si] {
         let method = if k.method == "interior-point" {
             qpgen::Method::InteriorPoint
         } else {
             qpgen::Method::ActiveSet
         };
-        if let Some(run) = mirror.run(method, &y) {
-            st.mirrored[si] += 1;
+        if let Some(run) = runner.run(method, &y) {
+            st.compared_runs[si] += 1;
             if run.iterations != out.iterations
-                || mirror_status(run.status) != out.status
+                || run_status(run.status) != out.status
                 || !bits_equal(&run.x, &out.x)
             {
                 return Err(fail(format!(
-                    "the generator's mirror differs: {:?} after {} iterations at {:?}",
+                    "the generator's in-process run differs: {:?} after {} iterations at {:?}",
                     run.status, run.iterations, run.x
                 )));
             }

@@ -36,7 +36,7 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
         }
         Method::InteriorPoint => {
             let (products, start_factors) =
-                crate::math::simulate::checked_tables(&data).map_err(Error::Options)?;
+                crate::math::run::ipm_tables(&data).map_err(Error::Options)?;
             (
                 interior_point::method_doc(&data, &module),
                 interior_point::solver(&data, &products, &start_factors),
@@ -81,7 +81,7 @@ pub fn method_data(poly: &Polytope, options: &Options) -> Result<SolverData, Err
         Method::InteriorPoint => Some(
             options
                 .max_iterations_override()
-                .unwrap_or(crate::math::simulate::IPM_DEFAULT_ITERATIONS),
+                .unwrap_or(crate::math::solver_data::IPM_DEFAULT_ITERATIONS),
         ),
     };
     solver_data(poly, options.scalar_type(), limit).map_err(Error::Options)

@@ -5,6 +5,5 @@ pub mod explicit;
 pub mod geometry;
 pub mod lp;
 pub mod run;
-pub mod simulate;
 pub mod solver_data;
 pub mod worst_case;

@@ -11,9 +11,13 @@
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use std::sync::Arc;
 
-use super::solver_data::SolverData;
-use crate::options::Scalar;
+use super::solver_data::{
+    active_set_iterations, check_table, inv_rows, polish_max_rows, products, IpmParams,
+    SolverData,
+};
+use crate::options::{Method, Scalar};
 
 /// The arithmetic of a generated solver's `Real`.
 pub trait Float:
@@ -128,16 +132,32 @@ pub trait Engine: Send + Sync {
         active: &[usize],
         limit: u32,
     ) -> (Status, u32, Option<f64>);
+    /// The interior-point method's `project`, at most `limit` Newton steps, then the crossover
+    /// of at most `crossover` iterations (`None`: the last iterate, made feasible).
+    fn interior_point(&self, limit: u32, crossover: Option<u32>, y: &[f64]) -> Run;
+    /// The interior-point method's factors of `I + N^T N` (row-major, `L` below the diagonal,
+    /// `D` on it), computed by the runtime in the solver's type: the generated `START_FACTORS`.
+    fn start_factors(&self) -> Vec<Vec<f64>>;
 }
 
-/// The constants of [`SolverData`] in the solver's type, shaped for a runtime instance.
-struct Typed<R, const N: usize> {
+/// The constants of [`SolverData`] in the solver's type, shaped for a runtime instance of `N`
+/// variables (`P = N (N + 1) / 2` pairs of them).
+struct Typed<R, const N: usize, const P: usize> {
     safe_point: [R; N],
     weights: Option<([R; N], [R; N])>,
     normals: Vec<[R; N]>,
     offsets: Vec<R>,
     /// `scale, tol_rel, noise_rel, tol_dep_sq, input_limit, feas_tol, pullback`.
     constants: [R; 7],
+    /// The interior-point method's products of the rows' entries (see [`products`]).
+    products: Vec<[R; P]>,
+    /// Its factors of `I + N^T N`, set by the instance (`with_start_factors`).
+    start_factors: [[R; N]; N],
+    /// Its constants: `inv_m, tol_primal, tol_dual, tol_gap, eta, step_limit, floor,
+    /// pivot_min, polish_tol, polish_dual_tol, guess_ratio`.
+    ipm: [R; 11],
+    /// Its `polish_max_rows`.
+    polish_max_rows: usize,
 }
 
 fn array<R: Float, const N: usize>(v: &[f64]) -> [R; N] {
@@ -148,8 +168,9 @@ fn array<R: Float, const N: usize>(v: &[f64]) -> [R; N] {
     out
 }
 
-impl<R: Float, const N: usize> Typed<R, N> {
+impl<R: Float, const N: usize, const P: usize> Typed<R, N, P> {
     fn new(data: &SolverData) -> Self {
+        let p = IpmParams::for_scalar(data.scalar);
         Typed {
             safe_point: array(&data.center),
             weights: data
@@ -169,6 +190,23 @@ impl<R: Float, const N: usize> Typed<R, N> {
                 pullback(data.scalar),
             ]
             .map(R::from_f64),
+            products: products(data).iter().map(|row| array(row)).collect(),
+            start_factors: [[R::ZERO; N]; N],
+            ipm: [
+                inv_rows(data.scalar, data.m),
+                p.tol_primal,
+                p.tol_dual,
+                p.tol_gap,
+                p.eta,
+                p.step_limit,
+                p.floor,
+                p.pivot_min,
+                p.polish_primal,
+                p.polish_dual,
+                p.guess_ratio,
+            ]
+            .map(R::from_f64),
+            polish_max_rows: polish_max_rows(data.n),
         }
     }
 }
@@ -184,7 +222,39 @@ pub fn pullback(scalar: Scalar) -> f64 {
 
 macro_rules! engines {
     ($real:ident: $($n:literal => $d:ident),*) => {$(
-        impl Typed<$real, $n> {
+        impl Typed<$real, $n, { $n * ($n + 1) / 2 }> {
+            /// Sets the interior-point method's start factors, computed by the instance.
+            fn with_start_factors(mut self) -> Self {
+                self.start_factors = qpgen_runtime::$real::$d::interior_point::start_factors(
+                    &self.products,
+                    self.ipm[7],
+                );
+                self
+            }
+
+            fn ipm(&self, limit: u32, crossover: Option<u32>) -> qpgen_runtime::$real::$d::interior_point::Ipm<'_> {
+                let [inv_m, tol_primal, tol_dual, tol_gap, eta, step_limit, floor, pivot_min, polish_tol, polish_dual_tol, guess_ratio] =
+                    self.ipm;
+                qpgen_runtime::$real::$d::interior_point::Ipm {
+                    products: &self.products,
+                    start_factors: self.start_factors,
+                    inv_m,
+                    max_iterations: limit,
+                    crossover_iterations: crossover,
+                    tol_primal,
+                    tol_dual,
+                    tol_gap,
+                    eta,
+                    step_limit,
+                    floor,
+                    pivot_min,
+                    polish_tol,
+                    polish_dual_tol,
+                    guess_ratio,
+                    polish_max_rows: self.polish_max_rows,
+                }
+            }
+
             fn problem(&self) -> qpgen_runtime::$real::$d::Problem<'_> {
                 use qpgen_runtime::$real::$d as m;
                 let [scale, tol_rel, noise_rel, tol_dep_sq, input_limit, feas_tol, pullback] =
@@ -227,7 +297,25 @@ macro_rules! engines {
             }
         }
 
-        impl Engine for Typed<$real, $n> {
+        impl Engine for Typed<$real, $n, { $n * ($n + 1) / 2 }> {
+            fn interior_point(&self, limit: u32, crossover: Option<u32>, y: &[f64]) -> Run {
+                use qpgen_runtime::$real::$d::interior_point as ipm;
+                let mut rows = vec![ipm::RowState::ZERO; self.offsets.len()];
+                let sol = ipm::project(&self.problem(), &self.ipm(limit, crossover), &mut rows, &array(y));
+                Run {
+                    x: sol.x.iter().map(|v| v.to_f64()).collect(),
+                    status: Self::status(sol.status),
+                    iterations: sol.iterations,
+                }
+            }
+
+            fn start_factors(&self) -> Vec<Vec<f64>> {
+                self.start_factors
+                    .iter()
+                    .map(|row| row.iter().map(|v| v.to_f64()).collect())
+                    .collect()
+            }
+
             fn active_set(&self, limit: u32, y: &[f64]) -> Run {
                 let sol = qpgen_runtime::$real::$d::active_set(&self.problem(), limit, &array(y));
                 Run {
@@ -293,12 +381,95 @@ pub fn engine(data: &SolverData) -> Option<Box<dyn Engine>> {
         ($($n:literal),*) => {
             match (data.scalar, data.n) {
                 $(
-                    (Scalar::F64, $n) => Some(Box::new(Typed::<f64, $n>::new(data)) as Box<dyn Engine>),
-                    (Scalar::F32, $n) => Some(Box::new(Typed::<f32, $n>::new(data)) as Box<dyn Engine>),
+                    (Scalar::F64, $n) => Some(Box::new(
+                        Typed::<f64, $n, { $n * ($n + 1) / 2 }>::new(data).with_start_factors(),
+                    ) as Box<dyn Engine>),
+                    (Scalar::F32, $n) => Some(Box::new(
+                        Typed::<f32, $n, { $n * ($n + 1) / 2 }>::new(data).with_start_factors(),
+                    ) as Box<dyn Engine>),
                 )*
                 _ => None,
             }
         };
     }
     pick!(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16)
+}
+
+/// The solver of [`SolverData`] run in-process, as the generated `project` (cold start) of a
+/// method: the runtime instance of its scalar type and dimension, with its iteration limits.
+#[derive(Clone)]
+pub struct Runner {
+    engine: Arc<dyn Engine>,
+    max_iterations: u32,
+    /// Limit of the interior-point method's crossover; `None` stops at the last iterate.
+    crossover_iterations: Option<u32>,
+}
+
+impl Runner {
+    /// The solver built from `data`; `None` for more than `qpgen_runtime::MAX_DIM` variables.
+    #[must_use]
+    pub fn new(data: &SolverData) -> Option<Self> {
+        Some(Runner {
+            engine: engine(data)?.into(),
+            max_iterations: data.max_iterations,
+            crossover_iterations: Some(active_set_iterations(data.n, data.m)),
+        })
+    }
+
+    /// The same solver with another iteration limit (for accuracy studies).
+    #[must_use]
+    pub fn with_max_iterations(mut self, limit: u32) -> Self {
+        self.max_iterations = limit;
+        self
+    }
+
+    /// The same solver with the interior-point crossover off: a call that reaches the
+    /// iteration limit returns its last iterate (made feasible), for accuracy studies of the
+    /// Newton steps alone. The generated solvers always cross over.
+    #[must_use]
+    pub fn without_crossover(mut self) -> Self {
+        self.crossover_iterations = None;
+        self
+    }
+
+    /// Runs `method`'s `project` on `y`, rounded to the solver's type first (as `as` does);
+    /// `None` for the explicit method, whose worst case is exact and needs no run.
+    #[must_use]
+    pub fn run(&self, method: Method, y: &[f64]) -> Option<Run> {
+        match method {
+            Method::ActiveSet => Some(self.engine.active_set(self.max_iterations, y)),
+            Method::InteriorPoint => Some(self.engine.interior_point(
+                self.max_iterations,
+                self.crossover_iterations,
+                y,
+            )),
+            Method::Explicit => None,
+        }
+    }
+}
+
+/// A table of constants, row by row.
+pub type Table = Vec<Vec<f64>>;
+
+/// The interior-point method's tables: the [`products`] of the rows' entries and the start
+/// factors ([`Engine::start_factors`], computed by the runtime), each checked to be finite in
+/// the solver's scalar (see [`check_table`]).
+///
+/// # Errors
+/// A message naming the first entry that is not finite in the scalar, or saying that the
+/// polytope has more variables than the runtime's instances (which compute the start factors).
+pub fn ipm_tables(data: &SolverData) -> Result<(Table, Table), String> {
+    let why = "the rows in solver coordinates are not representable in this scalar type";
+    let p = products(data);
+    check_table(data.scalar, "PRODUCTS", &p, why)?;
+    let engine = engine(data).ok_or_else(|| {
+        format!(
+            "the interior-point method supports at most {} variables (the polytope has {})",
+            qpgen_runtime::MAX_DIM,
+            data.n
+        )
+    })?;
+    let f = engine.start_factors();
+    check_table(data.scalar, "START_FACTORS", &f, why)?;
+    Ok((p, f))
 }

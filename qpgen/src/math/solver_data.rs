@@ -332,3 +332,93 @@ pub fn solver_data(
 pub fn active_set_iterations(n: usize, m: usize) -> u32 {
     u32::try_from(4 * (m + n)).unwrap_or(u32::MAX).max(20)
 }
+
+/// Default iteration limit (Newton steps) of the interior-point method.
+pub const IPM_DEFAULT_ITERATIONS: u32 = 1;
+
+/// Constants of the interior-point method that are not in [`SolverData`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IpmParams {
+    /// Stop when the primal residual `N z + s - o` is below this (normalised coordinates,
+    /// max norm), ...
+    pub tol_primal: f64,
+    /// ... the dual residual `z - q + N^T lambda` below this (loose: near degenerate solutions
+    /// rounding grows it in `lambda` while `z` keeps converging), ...
+    pub tol_dual: f64,
+    /// ... and the duality gap `s . lambda` is below this.
+    pub tol_gap: f64,
+    /// Fraction of the step to the boundary of `s, lambda >= 0` taken.
+    pub eta: f64,
+    /// Smallest initial slack and multiplier.
+    pub floor: f64,
+    /// Smallest pivot of the `LDL^T` factorisation accepted (the matrix is `>= I` exactly).
+    pub pivot_min: f64,
+    /// `1 / eta`: a step to the boundary longer than this is cut to a full step.
+    pub step_limit: f64,
+    /// Dual tolerance of the polish: multipliers at least `-polish_dual`, stationarity
+    /// residual at most `polish_dual` (a polished point is the exact projection of a point
+    /// that close to the input, in scaled coordinates).
+    pub polish_dual: f64,
+    /// Primal tolerance of the polish: every row holds and the kept rows are tight to this
+    /// (scaled coordinates; the active-set solver's noise level).
+    pub polish_primal: f64,
+    /// When no row has `lambda > s`, the polish guesses the rows whose `lambda / s` is at
+    /// least this times the largest.
+    pub guess_ratio: f64,
+}
+
+impl IpmParams {
+    /// The parameters for `scalar`, rounded to it.
+    #[must_use]
+    pub fn for_scalar(scalar: Scalar) -> Self {
+        let (tol_primal, tol_dual, tol_gap, eta, floor, polish_dual, polish_primal) = match scalar {
+            Scalar::F64 => (1e-13, 1e-4, 1e-18, 0.99, 1e-8, 1e-10, 1.5e-14),
+            Scalar::F32 => (1e-5, 1e-2, 1e-8, 0.99, 1e-4, 1e-5, 8e-6),
+        };
+        let r = |v: f64| round(scalar, v);
+        IpmParams {
+            tol_primal: r(tol_primal),
+            tol_dual: r(tol_dual),
+            tol_gap: r(tol_gap),
+            eta: r(eta),
+            floor: r(floor),
+            pivot_min: r(1.0),
+            step_limit: r(1.0 / eta),
+            polish_dual: r(polish_dual),
+            polish_primal: r(polish_primal),
+            guess_ratio: r(0.1),
+        }
+    }
+}
+
+/// `1 / m`, the factor of the mean complementarity, rounded to `scalar`.
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn inv_rows(scalar: Scalar, m: usize) -> f64 {
+    round(scalar, 1.0 / m as f64)
+}
+
+/// `normals[i][j] * normals[i][k]` of each row `i`, for the pairs `j <= k` in the order (0, 0),
+/// (0, 1), ..., (1, 1), ... (the interior-point method's `PRODUCTS`), rounded to the scalar.
+#[must_use]
+pub fn products(data: &SolverData) -> Vec<Vec<f64>> {
+    data.normals
+        .iter()
+        .map(|row| {
+            let mut out = Vec::with_capacity(data.n * (data.n + 1) / 2);
+            for j in 0..data.n {
+                for k in j..data.n {
+                    out.push(round(data.scalar, row[j] * row[k]));
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The interior-point polish is tried only when at most this many rows are guessed active
+/// (the generated `POLISH_MAX_ROWS`): `3 n`.
+#[must_use]
+pub fn polish_max_rows(n: usize) -> usize {
+    3 * n
+}

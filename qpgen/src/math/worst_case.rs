@@ -1,15 +1,15 @@
 //! The worst-case report: the bound a generated solver guarantees on its work per call, and the
 //! most work found by an adversarial search.
 //!
-//! The search runs the faithful mirrors of [`super::simulate`] (the generator cannot run the
-//! code it emits) on seeded points concentrated where iterative solvers work hardest: in the
+//! The search runs the generated solvers' own algorithms, compiled into the generator
+//! ([`super::run`]: the same source on the same constants), on seeded points concentrated where iterative solvers work hardest: in the
 //! normal cones of vertices with some multipliers zero or tiny (the boundaries between regions
 //! of the piecewise-affine solution map), near vertices, just inside and outside facets, and far
 //! away (up to and beyond the input limit). The same seed and count give the same report on
 //! every machine and with any number of threads.
 
 use super::geometry;
-use super::simulate::{AnyMirror, Status};
+use super::run::{Runner, Status};
 use super::solver_data::SolverData;
 use crate::options::Method;
 
@@ -264,12 +264,14 @@ pub fn bound(data: &SolverData, method: Method) -> WorstCase {
 #[must_use]
 pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) -> WorstCase {
     let mut report = bound(data, method);
-    if points == 0 || super::run::engine(data).is_none() {
-        // No in-process instance beyond `qpgen_runtime::MAX_DIM` variables: no search.
+    if points == 0 {
         return report;
     }
+    let Some(runner) = Runner::new(data) else {
+        // No in-process instance beyond `qpgen_runtime::MAX_DIM` variables: no search.
+        return report;
+    };
     let sampler = Sampler::new(data);
-    let mirror = AnyMirror::new(data);
     let chunks = points.div_ceil(CHUNK);
     let threads = u64::try_from(threads.max(1)).unwrap_or(1).min(chunks);
     let run_chunk = |c: u64| -> (u32, u64) {
@@ -280,7 +282,7 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
         for _ in 0..count {
             let z = sampler.point(&mut rng);
             let y = sampler.to_y(&z);
-            if let Some(run) = mirror.run(method, &y) {
+            if let Some(run) = runner.run(method, &y) {
                 most = most.max(run.iterations);
                 if matches!(run.status, Status::MaxIterations | Status::NumericalError) {
                     bad += 1;
