@@ -14,8 +14,7 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 use std::sync::Arc;
 
 use super::solver_data::{
-    active_set_iterations, check_table, inv_rows, polish_max_rows, products, IpmParams,
-    SolverData,
+    active_set_iterations, check_table, inv_rows, polish_max_rows, products, IpmParams, SolverData,
 };
 use crate::options::{Method, Scalar};
 
