@@ -167,101 +167,6 @@ pub mod hull28_ipm {
         [-0.5390129434921235f64, -0.8011057716489651f64, -0.26018183906389997f64],
         [-0.5552659161206086f64, -0.8152754561389374f64, -0.16433408962290413f64],
     ];
-    /// [`NORMALS`] by columns (the products with `N` run over the rows and vectorise).
-    const NORMALS_T: [[Real; N_CONSTRAINTS]; N_VARS] = [
-        [
-            0.7481872351825857f64,
-            -0.47614745392045466f64,
-            -0.4702248867577425f64,
-            0.4417758405010808f64,
-            -0.3682243545172629f64,
-            0.4133406865533941f64,
-            0.4532770598168088f64,
-            -0.4006235981714418f64,
-            0.6103202563915395f64,
-            0.6666962370406736f64,
-            0.6667529163156956f64,
-            -0.31971119995570163f64,
-            -0.46176842361447223f64,
-            -0.09119033232770558f64,
-            -0.4993911390596856f64,
-            -0.15566620656150276f64,
-            -0.32036453634911966f64,
-            -0.2316225690585531f64,
-            -0.2425542153744741f64,
-            -0.39333067013138323f64,
-            -0.6444978583149172f64,
-            -0.825735932640416f64,
-            -0.8267900773691288f64,
-            -0.5973765261893457f64,
-            -0.9775592835474101f64,
-            -0.9790450686309256f64,
-            -0.5390129434921235f64,
-            -0.5552659161206086f64,
-        ],
-        [
-            -0.3051410827405571f64,
-            0.3183846347042543f64,
-            0.2885566907343751f64,
-            0.25966249715017214f64,
-            0.6653794904328822f64,
-            0.7626879794593969f64,
-            0.20877779653388678f64,
-            -0.2262545332957706f64,
-            -0.7637886249374435f64,
-            -0.6987389227161602f64,
-            -0.7002335565784076f64,
-            -0.6532056471889712f64,
-            0.7870874448235214f64,
-            -0.9541664530619709f64,
-            -0.5728068338726185f64,
-            -0.4447724973586435f64,
-            -0.6335158733723909f64,
-            0.6127413785770052f64,
-            0.6217381798685172f64,
-            0.2613316020903641f64,
-            -0.2579153926786882f64,
-            -0.07963525607669851f64,
-            0.08413520858929159f64,
-            -0.8006054880054143f64,
-            -0.09933483137553197f64,
-            -0.15058662308435153f64,
-            -0.8011057716489651f64,
-            -0.8152754561389374f64,
-        ],
-        [
-            0.5891559901535066f64,
-            0.8197041091206676f64,
-            0.8340405218609552f64,
-            -0.8587255058068907f64,
-            0.6493696624047223f64,
-            0.4974500204319136f64,
-            -0.8665747161775977f64,
-            0.8878680187681502f64,
-            0.21008598490697755f64,
-            0.25938397289976467f64,
-            0.2551734994588372f64,
-            -0.6863724434323705f64,
-            0.4089783333549411f64,
-            0.2850450896631974f64,
-            0.6500006317669978f64,
-            -0.8820121641610772f64,
-            -0.704289856547026f64,
-            -0.7555785786285019f64,
-            -0.7447208123168417f64,
-            -0.881474207043451f64,
-            -0.719793137538059f64,
-            -0.5584070160161502f64,
-            -0.5561829147318231f64,
-            -0.04660620702827537f64,
-            0.1857698533828055f64,
-            -0.13709275158635534f64,
-            -0.26018183906389997f64,
-            -0.16433408962290413f64,
-        ],
-    ];
-    /// Number of entries `(j, k)`, `j <= k`, of a symmetric `N_VARS x N_VARS` matrix.
-    const N_PAIRS: usize = 6usize;
     /// `NORMALS[i][j] * NORMALS[i][k]` of each row `i`, for the pairs `j <= k` in the order
     /// (0, 0), (0, 1), ..., (1, 1), ...: row `i`'s term of `N^T diag(d) N` is `d[i]` times them.
     const PRODUCTS: [[Real; N_PAIRS]; N_CONSTRAINTS] = [
@@ -579,633 +484,6 @@ pub mod hull28_ipm {
     /// Rows whose part orthogonal to the rows already taken has a squared norm below this
     /// are dependent on them (an angle of about `sqrt(TOL_DEP_SQ)` radians).
     const TOL_DEP_SQ: Real = 1e-20f64;
-    /// Projection solver. An interior-point method keeps nothing between calls, so this is
-    /// the same as [`project`]; it exists for the same API as the other methods.
-    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-    pub struct Solver {}
-    impl Solver {
-        /// A solver.
-        #[must_use]
-        pub const fn new() -> Self {
-            Solver {}
-        }
-        /// Does nothing (there is no state to forget).
-        pub fn reset(&mut self) {}
-        /// Projects `y` onto the polytope.
-        pub fn project(&mut self, y: &[Real; N_VARS]) -> Solution {
-            project(y)
-        }
-    }
-    /// Projects `y` onto the polytope.
-    #[must_use]
-    pub fn project(y: &[Real; N_VARS]) -> Solution {
-        let Some((z0, norm)) = PROBLEM.solver_coordinates(y) else {
-            return Solution {
-                x: SAFE_POINT,
-                status: Status::InvalidInput,
-                iterations: 0,
-            };
-        };
-        let first = PROBLEM.most_violated(&z0);
-        if first.violation <= 0.0 {
-            return Solution {
-                x: *y,
-                status: Status::Inside,
-                iterations: 0,
-            };
-        }
-        let mag = SCALE + norm;
-        let inv = 1.0 / mag;
-        let mut q = [0.0; N_VARS];
-        for (qk, zk) in q.iter_mut().zip(&z0) {
-            *qk = zk * inv;
-        }
-        let mut o = [0.0; N_CONSTRAINTS];
-        for (oi, bi) in o.iter_mut().zip(&OFFSETS) {
-            *oi = bi * inv;
-        }
-        let (status, steps, mut z, (rows, len)) = interior_point(&q, &o);
-        let (status, iterations, last) = if status == Status::Solved {
-            for v in &mut z {
-                *v *= mag;
-            }
-            (status, steps, None)
-        } else {
-            let mut ws = WorkingSet::EMPTY;
-            z = z0;
-            let rows = rows.get(..len).unwrap_or(&[]);
-            let (status, more, last) = solve_from(
-                &PROBLEM,
-                &mut ws,
-                &mut z,
-                (mag, first),
-                rows,
-                CROSSOVER_ITERATIONS,
-            );
-            (status, steps.saturating_add(more), last)
-        };
-        let status = PROBLEM.make_feasible(&mut z, status, last);
-        Solution {
-            x: PROBLEM.original_coordinates(&z),
-            status,
-            iterations,
-        }
-    }
-    /// `N v`, accumulated by columns.
-    fn rows_times(v: &[Real; N_VARS]) -> [Real; N_CONSTRAINTS] {
-        let mut out = [0.0; N_CONSTRAINTS];
-        for (column, vk) in NORMALS_T.iter().zip(v) {
-            for (o, a) in out.iter_mut().zip(column) {
-                *o += a * vk;
-            }
-        }
-        out
-    }
-    /// `N^T w`, by rows: the `N_VARS` sums run side by side, each in row order.
-    fn columns_times(w: &[Real; N_CONSTRAINTS]) -> [Real; N_VARS] {
-        let mut out = [0.0; N_VARS];
-        for (row, wi) in NORMALS.iter().zip(w) {
-            for (o, a) in out.iter_mut().zip(row) {
-                *o += a * wi;
-            }
-        }
-        out
-    }
-    /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g`
-    /// holds `G = N^T diag(d) N` by pairs (see [`PRODUCTS`]), without square roots. The
-    /// exact pivots are at least 1, so a smaller computed pivot (cancellation when `d`
-    /// spans many orders of magnitude) is raised to [`PIVOT_MIN`]. NaN gives NaN factors.
-    fn factor_pairs(g: &[Real; N_PAIRS], k: &mut [[Real; N_VARS]; N_VARS]) {
-        {
-            let mut dj = 1.0 + g[0];
-            if dj < PIVOT_MIN {
-                dj = PIVOT_MIN;
-            }
-            k[0][0] = dj;
-            let inv = 1.0 / dj;
-            k[1][0] = g[1] * inv;
-            k[2][0] = g[2] * inv;
-        }
-        {
-            let mut dj = 1.0 + g[3];
-            dj -= k[1][0] * (k[1][0] * k[0][0]);
-            if dj < PIVOT_MIN {
-                dj = PIVOT_MIN;
-            }
-            k[1][1] = dj;
-            let inv = 1.0 / dj;
-            {
-                let mut c = g[4];
-                c -= k[2][0] * (k[1][0] * k[0][0]);
-                k[2][1] = c * inv;
-            }
-        }
-        {
-            let mut dj = 1.0 + g[5];
-            dj -= k[2][0] * (k[2][0] * k[0][0]);
-            dj -= k[2][1] * (k[2][1] * k[1][1]);
-            if dj < PIVOT_MIN {
-                dj = PIVOT_MIN;
-            }
-            k[2][2] = dj;
-        }
-    }
-    /// Solves `L D L^T x = b` in place with the factors of [`factor`].
-    fn solve(k: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
-        {
-            let mut acc = x[1];
-            acc -= k[1][0] * x[0];
-            x[1] = acc;
-        }
-        {
-            let mut acc = x[2];
-            acc -= k[2][0] * x[0];
-            acc -= k[2][1] * x[1];
-            x[2] = acc;
-        }
-        x[0] /= k[0][0];
-        x[1] /= k[1][1];
-        x[2] /= k[2][2];
-        {
-            let mut acc = x[1];
-            acc -= k[2][1] * x[2];
-            x[1] = acc;
-        }
-        {
-            let mut acc = x[0];
-            acc -= k[1][0] * x[1];
-            acc -= k[2][0] * x[2];
-            x[0] = acc;
-        }
-    }
-    /// Tries to finish exactly from an iterate (a one-shot guess of the active set it points
-    /// at; the crossover after the last step is the full active-set iterations).
-    ///
-    /// `in_w` marks the guessed active set `W` (the rows with `l > s`). An independent subset `B` of
-    /// them (largest `l` first) defines `z`, the projection of `q` onto the intersection of
-    /// their planes, with multipliers `mu`. `z` is returned when it is a KKT point to
-    /// [`POLISH_TOL`] and [`POLISH_DUAL_TOL`]: every row holds, the rows of `B` are tight,
-    /// the multipliers are non-negative and `z - q + N^T lambda` vanishes. When `mu` has a
-    /// negative entry and other rows of `W` are tight at `z` too (a degenerate vertex, where
-    /// the multipliers are not unique), the multipliers tried are the iterate's `l` on those
-    /// rows and the rest on `B`. Failing that, the row of the most negative multiplier is
-    /// dropped and the rest tried again, at most `N_VARS` times. `None` when nothing passes.
-    #[allow(clippy::needless_range_loop, clippy::too_many_lines)]
-    fn polish(
-        q: &[Real; N_VARS],
-        o: &[Real; N_CONSTRAINTS],
-        in_w: &[bool; N_CONSTRAINTS],
-        l: &[Real; N_CONSTRAINTS],
-    ) -> Option<[Real; N_VARS]> {
-        let mut base = [(0usize, 0.0); N_CONSTRAINTS];
-        let mut len = 0usize;
-        for (i, (wi, li)) in in_w.iter().zip(l).enumerate() {
-            if *wi {
-                if let Some(entry) = base.get_mut(len) {
-                    *entry = (i, *li);
-                    len += 1;
-                }
-            }
-        }
-        for _ in 0..N_VARS {
-            let mut key = base;
-            let mut in_b = [false; N_CONSTRAINTS];
-            let mut taken = [0usize; N_VARS];
-            let mut rows = [[0.0; N_VARS]; N_VARS];
-            let mut offsets = [0.0; N_VARS];
-            let mut v = [[0.0; N_VARS]; N_VARS];
-            let mut dd = [1.0; N_VARS];
-            let mut u = [[0.0; N_VARS]; N_VARS];
-            for (r, row) in u.iter_mut().enumerate() {
-                if let Some(x) = row.get_mut(r) {
-                    *x = 1.0;
-                }
-            }
-            let mut rank = 0usize;
-            while rank < N_VARS {
-                let mut pick = None;
-                let mut top: Real = 0.0;
-                for (j, (i, kj)) in key.iter().take(len).enumerate() {
-                    if *kj > top {
-                        top = *kj;
-                        pick = Some((j, *i));
-                    }
-                }
-                let Some((j, i)) = pick else { break };
-                if let Some(entry) = key.get_mut(j) {
-                    entry.1 = 0.0;
-                }
-                let (Some(row), Some(oi)) = (NORMALS.get(i), o.get(i)) else { break };
-                let mut w = *row;
-                let mut coef = [0.0; N_VARS];
-                for ((cc, vc), dc) in coef.iter_mut().zip(&v).zip(&dd).take(rank) {
-                    *cc = dot(&w, vc) / dc;
-                    for (wk, vk) in w.iter_mut().zip(vc) {
-                        *wk -= *cc * vk;
-                    }
-                }
-                let norm = dot(&w, &w);
-                if norm <= TOL_DEP_SQ {
-                    continue;
-                }
-                coef[rank] = 1.0;
-                u[rank] = coef;
-                v[rank] = w;
-                dd[rank] = norm;
-                rows[rank] = *row;
-                offsets[rank] = *oi;
-                taken[rank] = j;
-                if let Some(flag) = in_b.get_mut(j) {
-                    *flag = true;
-                }
-                rank += 1;
-            }
-            if rank == 0 {
-                return None;
-            }
-            let mut h = [0.0; N_VARS];
-            for r in 0..N_VARS {
-                let mut acc = dot(&rows[r], q) - offsets[r];
-                for c in 0..r {
-                    acc -= u[r][c] * h[c];
-                }
-                h[r] = acc;
-            }
-            for r in 0..N_VARS {
-                h[r] /= dd[r];
-            }
-            let mut z = *q;
-            for r in 0..N_VARS {
-                for k in 0..N_VARS {
-                    z[k] -= h[r] * v[r][k];
-                }
-            }
-            if !z.iter().all(|x| x.is_finite()) {
-                return None;
-            }
-            let mut dh = [0.0; N_VARS];
-            for r in 0..N_VARS {
-                let mut acc = dot(&rows[r], &z) - offsets[r];
-                for c in 0..r {
-                    acc -= u[r][c] * dh[c];
-                }
-                dh[r] = acc;
-            }
-            for r in 0..N_VARS {
-                dh[r] /= dd[r];
-                h[r] += dh[r];
-            }
-            for r in 0..N_VARS {
-                for k in 0..N_VARS {
-                    z[k] -= dh[r] * v[r][k];
-                }
-            }
-            let mut mu = h;
-            back_substitute(&u, &mut mu);
-            let mut extra = [0.0; N_VARS];
-            if mu.iter().any(|m| *m < -POLISH_DUAL_TOL) {
-                let mut degenerate = false;
-                for ((i, li), inb) in base.iter().zip(&in_b).take(len) {
-                    if *li > 0.0 && !*inb {
-                        let (Some(row), Some(oi)) = (NORMALS.get(*i), o.get(*i)) else {
-                            continue
-                        };
-                        let violation = dot(row, &z) - oi;
-                        if abs(violation) <= POLISH_TOL {
-                            degenerate = true;
-                            for k in 0..N_VARS {
-                                extra[k] += li * row[k];
-                            }
-                        }
-                    }
-                }
-                let mut carried = mu;
-                if degenerate {
-                    let mut e = [0.0; N_VARS];
-                    for ((er, vr), dr) in e.iter_mut().zip(&v).zip(&dd).take(rank) {
-                        *er = dot(vr, &extra) / dr;
-                    }
-                    back_substitute(&u, &mut e);
-                    for r in 0..N_VARS {
-                        carried[r] -= e[r];
-                    }
-                }
-                if !degenerate || carried.iter().any(|m| *m < -POLISH_DUAL_TOL) {
-                    let mut worst = 0;
-                    let mut lowest = mu[0];
-                    for (r, m) in mu.iter().enumerate().take(rank).skip(1) {
-                        if *m < lowest {
-                            lowest = *m;
-                            worst = r;
-                        }
-                    }
-                    if let Some(entry) = taken.get(worst).and_then(|j| base.get_mut(*j))
-                    {
-                        entry.1 = 0.0;
-                    }
-                    continue;
-                }
-                mu = carried;
-            }
-            for (row, oi) in NORMALS.iter().zip(o) {
-                if dot(row, &z) - oi > POLISH_TOL {
-                    return None;
-                }
-            }
-            let mut station = extra;
-            for r in 0..N_VARS {
-                if abs(dot(&rows[r], &z) - offsets[r]) > POLISH_TOL {
-                    return None;
-                }
-                for k in 0..N_VARS {
-                    station[k] += mu[r] * rows[r][k];
-                }
-            }
-            for k in 0..N_VARS {
-                if abs(z[k] - q[k] + station[k]) > POLISH_DUAL_TOL {
-                    return None;
-                }
-            }
-            return Some(z);
-        }
-        None
-    }
-    /// `x = U^-T x` for the unit lower triangular `u` of [`polish`].
-    #[allow(clippy::needless_range_loop)]
-    fn back_substitute(u: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
-        for r in (0..N_VARS).rev() {
-            let mut acc = x[r];
-            for c in r + 1..N_VARS {
-                acc -= u[c][r] * x[c];
-            }
-            x[r] = acc;
-        }
-    }
-    /// Largest step `a <= limit` with `s + a ds >= 0` and `l + a dl >= 0` (`s, l > 0`): the
-    /// smallest `-v / dv` over the entries with `v + limit dv < 0` (so `dv < 0`), else
-    /// `limit`. The two running minima are independent, so the divisions overlap.
-    fn max_step(
-        limit: Real,
-        s: &[Real; N_CONSTRAINTS],
-        ds: &[Real; N_CONSTRAINTS],
-        l: &[Real; N_CONSTRAINTS],
-        dl: &[Real; N_CONSTRAINTS],
-    ) -> Real {
-        let mut a_s = limit;
-        let mut a_l = limit;
-        for (((si, dsi), li), dli) in s.iter().zip(ds).zip(l).zip(dl) {
-            if si + limit * dsi < 0.0 {
-                let t = -si / dsi;
-                a_s = if t < a_s { t } else { a_s };
-            }
-            if li + limit * dli < 0.0 {
-                let t = -li / dli;
-                a_l = if t < a_l { t } else { a_l };
-            }
-        }
-        if a_l < a_s { a_l } else { a_s }
-    }
-    /// The steps `ds = -r_p - N dz` and `dl = -(rc + l ds) / s` of one Newton direction,
-    /// with `rc` given as `l + (rc - s l) / s`'s parts: `dl = -l - d ds - c`, where `c` is
-    /// `(rc - s l) / s` (zero for the predictor).
-    fn steps(
-        dz: &[Real; N_VARS],
-        r_p: &[Real; N_CONSTRAINTS],
-        l: &[Real; N_CONSTRAINTS],
-        d: &[Real; N_CONSTRAINTS],
-        c: &[Real; N_CONSTRAINTS],
-        ds: &mut [Real; N_CONSTRAINTS],
-        dl: &mut [Real; N_CONSTRAINTS],
-    ) {
-        for ((((((row, rpi), li), di), ci), dsi), dli) in NORMALS
-            .iter()
-            .zip(r_p)
-            .zip(l)
-            .zip(d)
-            .zip(c)
-            .zip(ds.iter_mut())
-            .zip(dl.iter_mut())
-        {
-            *dsi = -rpi - dot(row, dz);
-            *dli = -li - di * *dsi - ci;
-        }
-    }
-    /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
-    /// `N z + s = o`, `s >= 0`, with a polish (see [`polish`]) before every step after the
-    /// first, at most [`MAX_ITERATIONS`] steps. Returns
-    /// the status, the Newton steps taken, `z` (the polished point or the iterate that met
-    /// the stopping rule, with status `Solved`) and, for the other statuses, the rows
-    /// the crossover starts from.
-    #[allow(clippy::too_many_lines)]
-    fn interior_point(
-        q: &[Real; N_VARS],
-        o: &[Real; N_CONSTRAINTS],
-    ) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize)) {
-        let mut k = START_FACTORS;
-        let mut s = [0.0; N_CONSTRAINTS];
-        let mut l = [0.0; N_CONSTRAINTS];
-        let mut z = columns_times(o);
-        for (zk, qk) in z.iter_mut().zip(q) {
-            *zk += qk;
-        }
-        solve(&k, &mut z);
-        let nz = rows_times(&z);
-        for ((si, oi), ni) in s.iter_mut().zip(o).zip(&nz) {
-            *si = oi - ni;
-        }
-        let mut lo = Real::INFINITY;
-        let mut hi = Real::NEG_INFINITY;
-        for v in &s {
-            lo = if *v < lo { *v } else { lo };
-            hi = if *v > hi { *v } else { hi };
-        }
-        let shift_s = if lo < 0.0 { -1.5 * lo } else { 0.0 };
-        let shift_l = if hi > 0.0 { 1.5 * hi } else { 0.0 };
-        for (si, li) in s.iter_mut().zip(&mut l) {
-            *li = shift_l - *si;
-            *si += shift_s;
-        }
-        let mut sl: Real = 0.0;
-        let mut sum_s: Real = 0.0;
-        let mut sum_l: Real = 0.0;
-        for (si, li) in s.iter().zip(&l) {
-            sl += si * li;
-            sum_s += si;
-            sum_l += li;
-        }
-        let grow_s = 0.5 * sl / sum_l;
-        let grow_l = 0.5 * sl / sum_s;
-        for (si, li) in s.iter_mut().zip(&mut l) {
-            *si += grow_s;
-            *li += grow_l;
-            if si.is_nan() || *si < FLOOR {
-                *si = FLOOR;
-            }
-            if li.is_nan() || *li < FLOOR {
-                *li = FLOOR;
-            }
-        }
-        let mut r_p = [0.0; N_CONSTRAINTS];
-        let mut d = [0.0; N_CONSTRAINTS];
-        let mut inv_s = [0.0; N_CONSTRAINTS];
-        let mut c;
-        let mut ds = [0.0; N_CONSTRAINTS];
-        let mut dl = [0.0; N_CONSTRAINTS];
-        let mut iterations: u32 = 0;
-        let mut failed = [false; N_CONSTRAINTS];
-        let mut skip_same = false;
-        loop {
-            if iterations >= MAX_ITERATIONS {
-                return (Status::MaxIterations, iterations, z, crossover_rows(&s, &l));
-            }
-            if iterations > 0 {
-                let (in_w, count) = guess(&s, &l);
-                if count <= POLISH_MAX_ROWS && !(skip_same && in_w == failed) {
-                    if let Some(exact) = polish(q, o, &in_w, &l) {
-                        return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
-                    }
-                    failed = in_w;
-                    skip_same = count <= N_VARS;
-                }
-            }
-            let mut gap: Real = 0.0;
-            let mut res_p: Real = 0.0;
-            let mut nl = [0.0; N_VARS];
-            let mut nt = [0.0; N_VARS];
-            let mut g = [0.0; N_PAIRS];
-            for (((((((row, products), si), li), oi), rpi), di), isi) in NORMALS
-                .iter()
-                .zip(&PRODUCTS)
-                .zip(&s)
-                .zip(&l)
-                .zip(o)
-                .zip(&mut r_p)
-                .zip(&mut d)
-                .zip(&mut inv_s)
-            {
-                *rpi = dot(row, &z) + si - oi;
-                gap += si * li;
-                res_p = res_p.max(abs(*rpi));
-                *isi = 1.0 / si;
-                *di = li * *isi;
-                let t = *di * *rpi - li;
-                for ((nlk, ntk), a) in nl.iter_mut().zip(&mut nt).zip(row) {
-                    *nlk += a * li;
-                    *ntk += a * t;
-                }
-                for (gp, pp) in g.iter_mut().zip(products) {
-                    *gp += pp * *di;
-                }
-            }
-            let mut r_d = [0.0; N_VARS];
-            let mut res_d: Real = 0.0;
-            for (((rd, zk), qk), nlk) in r_d.iter_mut().zip(&z).zip(q).zip(&nl) {
-                *rd = zk - qk + nlk;
-                res_d = res_d.max(abs(*rd));
-            }
-            if res_p <= TOL_PRIMAL && res_d <= TOL_DUAL && gap <= TOL_GAP {
-                return (Status::Solved, iterations, z, ([0; N_VARS], 0));
-            }
-            iterations += 1;
-            factor_pairs(&g, &mut k);
-            let mut dz = [0.0; N_VARS];
-            for ((v, rd), ntk) in dz.iter_mut().zip(&r_d).zip(&nt) {
-                *v = -rd - ntk;
-            }
-            solve(&k, &mut dz);
-            c = [0.0; N_CONSTRAINTS];
-            steps(&dz, &r_p, &l, &d, &c, &mut ds, &mut dl);
-            let a = max_step(1.0, &s, &ds, &l, &dl);
-            let mut gap_aff: Real = 0.0;
-            for (((si, dsi), li), dli) in s.iter().zip(&ds).zip(&l).zip(&dl) {
-                gap_aff += (si + a * dsi) * (li + a * dli);
-            }
-            let mu = gap * INV_M;
-            let ratio = gap_aff / gap;
-            let sigma = ratio * ratio * ratio;
-            let target = sigma * mu;
-            let mut nc = [0.0; N_VARS];
-            for ((((row, ci), dsi), dli), isi) in NORMALS
-                .iter()
-                .zip(&mut c)
-                .zip(&ds)
-                .zip(&dl)
-                .zip(&inv_s)
-            {
-                *ci = (dsi * dli - target) * isi;
-                for (nck, a) in nc.iter_mut().zip(row) {
-                    *nck += a * *ci;
-                }
-            }
-            for ((v, rd), (ntk, nck)) in dz.iter_mut().zip(&r_d).zip(nt.iter().zip(&nc))
-            {
-                *v = -rd - (ntk - nck);
-            }
-            solve(&k, &mut dz);
-            steps(&dz, &r_p, &l, &d, &c, &mut ds, &mut dl);
-            let a = ETA * max_step(STEP_LIMIT, &s, &ds, &l, &dl);
-            let step = if a < 1.0 { a } else { 1.0 };
-            if !dz.iter().all(|v| v.is_finite()) {
-                return (Status::NumericalError, iterations, z, crossover_rows(&s, &l));
-            }
-            axpy(&mut z, step, &dz);
-            axpy(&mut s, step, &ds);
-            axpy(&mut l, step, &dl);
-        }
-    }
-    /// The active set the iterate points at, and its size: the rows with `l > s` or, when
-    /// there are none (every multiplier below its slack: the input is barely outside `P`,
-    /// near a face whose multipliers are all about zero), the rows whose `l / s` is within
-    /// [`GUESS_RATIO`] of the largest.
-    fn guess(
-        s: &[Real; N_CONSTRAINTS],
-        l: &[Real; N_CONSTRAINTS],
-    ) -> ([bool; N_CONSTRAINTS], usize) {
-        let mut in_w = [false; N_CONSTRAINTS];
-        let mut count = 0usize;
-        for ((wi, si), li) in in_w.iter_mut().zip(s).zip(l) {
-            *wi = li > si;
-            count += usize::from(*wi);
-        }
-        if count == 0 {
-            let mut d_max: Real = 0.0;
-            for (si, li) in s.iter().zip(l) {
-                let d = li / si;
-                d_max = if d > d_max { d } else { d_max };
-            }
-            let bar = GUESS_RATIO * d_max;
-            for ((wi, si), li) in in_w.iter_mut().zip(s).zip(l) {
-                *wi = *li >= bar * si;
-                count += usize::from(*wi);
-            }
-        }
-        (in_w, count)
-    }
-    /// The working set the crossover starts from: the row of the [`guess`] with the largest
-    /// multiplier, if any (one row: the other rows guessed after a step are often wrong,
-    /// and the dual iterations would spend an iteration dropping each).
-    fn crossover_rows(
-        s: &[Real; N_CONSTRAINTS],
-        l: &[Real; N_CONSTRAINTS],
-    ) -> ([usize; N_VARS], usize) {
-        let (in_w, _) = guess(s, l);
-        let mut top: Real = 0.0;
-        let mut pick = None;
-        for (i, (wi, li)) in in_w.iter().zip(l).enumerate() {
-            if *wi && *li > top {
-                top = *li;
-                pick = Some(i);
-            }
-        }
-        let mut rows = [0usize; N_VARS];
-        match (pick, rows.first_mut()) {
-            (Some(i), Some(first)) => {
-                *first = i;
-                (rows, 1)
-            }
-            _ => (rows, 0),
-        }
-    }
     /// This module's polytope and constants, as the algorithms take them.
     const PROBLEM: Problem<'static> = Problem {
         safe_point: SAFE_POINT,
@@ -1220,6 +498,37 @@ pub mod hull28_ipm {
         feas_tol: FEAS_TOL,
         pullback: PULLBACK,
     };
+    /// This module's interior-point tables and constants, as the algorithm takes them.
+    const IPM: Ipm<'static> = Ipm {
+        products: &PRODUCTS,
+        start_factors: START_FACTORS,
+        inv_m: INV_M,
+        max_iterations: MAX_ITERATIONS,
+        crossover_iterations: Some(CROSSOVER_ITERATIONS),
+        tol_primal: TOL_PRIMAL,
+        tol_dual: TOL_DUAL,
+        tol_gap: TOL_GAP,
+        eta: ETA,
+        step_limit: STEP_LIMIT,
+        floor: FLOOR,
+        pivot_min: PIVOT_MIN,
+        polish_tol: POLISH_TOL,
+        polish_dual_tol: POLISH_DUAL_TOL,
+        guess_ratio: GUESS_RATIO,
+        polish_max_rows: POLISH_MAX_ROWS,
+    };
+    impl Solver {
+        /// Projects `y` onto the polytope.
+        pub fn project(&mut self, y: &[Real; N_VARS]) -> Solution {
+            project(y)
+        }
+    }
+    /// Projects `y` onto the polytope.
+    #[must_use]
+    pub fn project(y: &[Real; N_VARS]) -> Solution {
+        let mut rows = [RowState::ZERO; N_CONSTRAINTS];
+        solve(&PROBLEM, &IPM, &mut rows, y)
+    }
     /// The metric `sqrt(W)` of a weighted projection (weights scaled so that the largest is 1)
     /// and its inverse.
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1722,5 +1031,669 @@ pub mod hull28_ipm {
             }
         }
         (Status::MaxIterations, iterations, None)
+    }
+    /// Number of entries `(j, k)`, `j <= k`, of a symmetric `N_VARS x N_VARS` matrix.
+    pub const N_PAIRS: usize = N_VARS * (N_VARS + 1) / 2;
+    /// The interior-point method's tables and constants, besides the polytope's `Problem`.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Ipm<'a> {
+        /// `normals[i][j] * normals[i][k]` of each row `i`, for the pairs `j <= k` in the order
+        /// (0, 0), (0, 1), ..., (1, 1), ...: row `i`'s term of `N^T diag(d) N` is `d[i]` times them.
+        pub products: &'a [[Real; N_PAIRS]],
+        /// The factors of `I + N^T N` (see `factor_pairs`), the matrix of the starting point.
+        pub start_factors: [[Real; N_VARS]; N_VARS],
+        /// `1 / m`, the factor of the mean complementarity.
+        pub inv_m: Real,
+        /// Newton steps of one call at most.
+        pub max_iterations: u32,
+        /// Iteration limit of the crossover; `None` returns the last iterate instead (made
+        /// feasible), for accuracy studies of the steps alone.
+        pub crossover_iterations: Option<u32>,
+        /// Stopping rule (scaled coordinates): primal residual `N z + s - o`, max norm.
+        pub tol_primal: Real,
+        /// Stopping rule: dual residual `z - q + N^T l`, max norm.
+        pub tol_dual: Real,
+        /// Stopping rule: duality gap `s . l`.
+        pub tol_gap: Real,
+        /// Fraction of the step to the boundary of `s, l >= 0` taken.
+        pub eta: Real,
+        /// `1 / eta`: a step to the boundary longer than this is cut to a full Newton step.
+        pub step_limit: Real,
+        /// Smallest initial slack and multiplier.
+        pub floor: Real,
+        /// Smallest pivot of the factorisation (the exact pivots are at least 1).
+        pub pivot_min: Real,
+        /// Primal tolerance of the polish: every row holds and the rows of its active set are
+        /// tight to this.
+        pub polish_tol: Real,
+        /// Dual tolerance of the polish: multipliers at least `-polish_dual_tol`, stationarity
+        /// residual at most this.
+        pub polish_dual_tol: Real,
+        /// When no row has `l > s`, the polish guesses the rows with `l / s` at least this times
+        /// the largest.
+        pub guess_ratio: Real,
+        /// The polish is tried only when at most this many rows are guessed active.
+        pub polish_max_rows: usize,
+    }
+    /// The state of one row during a call: one entry per row of the problem, provided by the
+    /// caller (its contents on entry do not matter).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct RowState {
+        /// Scaled offset `o`.
+        o: Real,
+        /// Slack `s`.
+        s: Real,
+        /// Multiplier `l`.
+        l: Real,
+        /// Primal residual `N z + s - o`.
+        r_p: Real,
+        /// `l / s`.
+        d: Real,
+        /// `1 / s`.
+        inv_s: Real,
+        /// The corrector's term `(ds dl - sigma mu) / s` (zero for the predictor).
+        c: Real,
+        /// Step of `s`.
+        ds: Real,
+        /// Step of `l`.
+        dl: Real,
+        /// The polish's multiplier of the row: `l` if guessed active and not dropped, else 0.
+        weight: Real,
+        /// The polish's `weight` less the rows already taken.
+        key: Real,
+        /// Guessed active.
+        guess: bool,
+        /// Guessed active by the last polish that failed.
+        failed: bool,
+        /// Taken into the polish's independent rows.
+        in_b: bool,
+    }
+    impl RowState {
+        /// An initial state (every field is set before it is read).
+        pub const ZERO: RowState = RowState {
+            o: 0.0,
+            s: 0.0,
+            l: 0.0,
+            r_p: 0.0,
+            d: 0.0,
+            inv_s: 0.0,
+            c: 0.0,
+            ds: 0.0,
+            dl: 0.0,
+            weight: 0.0,
+            key: 0.0,
+            guess: false,
+            failed: false,
+            in_b: false,
+        };
+    }
+    /// Projection solver. An interior-point method keeps nothing between calls, so this is the
+    /// same as `project`; it exists for the same API as the other methods.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub struct Solver {}
+    impl Solver {
+        /// A solver.
+        #[must_use]
+        pub const fn new() -> Self {
+            Solver {}
+        }
+        /// Does nothing (there is no state to forget).
+        pub fn reset(&mut self) {}
+    }
+    /// Projects `y` onto `problem` with the interior-point method `ipm`; `rows` holds one
+    /// `RowState` per row of `problem` (the rows beyond the shorter of the two are ignored).
+    fn solve(
+        problem: &Problem<'_>,
+        ipm: &Ipm<'_>,
+        rows: &mut [RowState],
+        y: &[Real; N_VARS],
+    ) -> Solution {
+        let Some((z0, norm)) = problem.solver_coordinates(y) else {
+            return Solution {
+                x: problem.safe_point,
+                status: Status::InvalidInput,
+                iterations: 0,
+            };
+        };
+        let first = problem.most_violated(&z0);
+        if first.violation <= 0.0 {
+            return Solution {
+                x: *y,
+                status: Status::Inside,
+                iterations: 0,
+            };
+        }
+        let mag = problem.scale + norm;
+        let inv = 1.0 / mag;
+        let mut q = [0.0; N_VARS];
+        for (qk, zk) in q.iter_mut().zip(&z0) {
+            *qk = zk * inv;
+        }
+        for (row, bi) in rows.iter_mut().zip(problem.offsets) {
+            *row = RowState::ZERO;
+            row.o = bi * inv;
+        }
+        let (status, steps, mut z, (active, len)) = newton(problem, ipm, rows, &q);
+        let (status, iterations, last) = match ipm.crossover_iterations {
+            Some(limit) if status != Status::Solved => {
+                let mut ws = WorkingSet::EMPTY;
+                z = z0;
+                let active = active.get(..len).unwrap_or(&[]);
+                let (status, more, last) = solve_from(
+                    problem,
+                    &mut ws,
+                    &mut z,
+                    (mag, first),
+                    active,
+                    limit,
+                );
+                (status, steps.saturating_add(more), last)
+            }
+            _ => {
+                for v in &mut z {
+                    *v *= mag;
+                }
+                (status, steps, None)
+            }
+        };
+        let status = problem.make_feasible(&mut z, status, last);
+        Solution {
+            x: problem.original_coordinates(&z),
+            status,
+            iterations,
+        }
+    }
+    /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g` holds
+    /// `G = N^T diag(d) N` by pairs (see `Ipm::products`), without square roots. The exact pivots
+    /// are at least 1, so a smaller computed pivot (cancellation when `d` spans many orders of
+    /// magnitude) is raised to `pivot_min`. NaN gives NaN factors.
+    #[allow(clippy::needless_range_loop)]
+    fn factor_pairs(
+        g: &[Real; N_PAIRS],
+        pivot_min: Real,
+        k: &mut [[Real; N_VARS]; N_VARS],
+    ) {
+        let mut pair = 0usize;
+        for j in 0..N_VARS {
+            for i in j..N_VARS {
+                if let Some(v) = g.get(pair) {
+                    k[i][j] = if i == j { 1.0 + v } else { *v };
+                }
+                pair += 1;
+            }
+        }
+        for j in 0..N_VARS {
+            let mut dj = k[j][j];
+            for p in 0..j {
+                dj -= k[j][p] * (k[j][p] * k[p][p]);
+            }
+            if dj < pivot_min {
+                dj = pivot_min;
+            }
+            k[j][j] = dj;
+            let inv = 1.0 / dj;
+            for i in j + 1..N_VARS {
+                let mut c = k[i][j];
+                for p in 0..j {
+                    c -= k[i][p] * (k[j][p] * k[p][p]);
+                }
+                k[i][j] = c * inv;
+            }
+        }
+    }
+    /// Solves `L D L^T x = b` in place with the factors of `factor_pairs`.
+    #[allow(clippy::needless_range_loop)]
+    fn solve_factored(k: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
+        for i in 0..N_VARS {
+            let mut acc = x[i];
+            for p in 0..i {
+                acc -= k[i][p] * x[p];
+            }
+            x[i] = acc;
+        }
+        for i in 0..N_VARS {
+            x[i] /= k[i][i];
+        }
+        for i in (0..N_VARS).rev() {
+            let mut acc = x[i];
+            for p in i + 1..N_VARS {
+                acc -= k[p][i] * x[p];
+            }
+            x[i] = acc;
+        }
+    }
+    /// Largest step `a <= limit` with `s + a ds >= 0` and `l + a dl >= 0` (`s, l > 0`): the
+    /// smallest `-v / dv` over the entries with `v + limit dv < 0` (so `dv < 0`), else `limit`.
+    /// The two running minima are independent, so the divisions overlap.
+    fn max_step(limit: Real, rows: &[RowState]) -> Real {
+        let mut a_s = limit;
+        let mut a_l = limit;
+        for r in rows {
+            if r.s + limit * r.ds < 0.0 {
+                let t = -r.s / r.ds;
+                a_s = if t < a_s { t } else { a_s };
+            }
+            if r.l + limit * r.dl < 0.0 {
+                let t = -r.l / r.dl;
+                a_l = if t < a_l { t } else { a_l };
+            }
+        }
+        if a_l < a_s { a_l } else { a_s }
+    }
+    /// The steps `ds = -r_p - N dz` and `dl = -(rc + l ds) / s` of one Newton direction, with `rc`
+    /// given as `l + (rc - s l) / s`'s parts: `dl = -l - d ds - c`.
+    fn steps(normals: &[[Real; N_VARS]], rows: &mut [RowState], dz: &[Real; N_VARS]) {
+        for (normal, r) in normals.iter().zip(rows.iter_mut()) {
+            r.ds = -r.r_p - dot(normal, dz);
+            r.dl = -r.l - r.d * r.ds - r.c;
+        }
+    }
+    /// Mehrotra's predictor-corrector iterations for `min |z - q|^2 / 2` subject to
+    /// `N z + s = o`, `s >= 0` (`o` in `rows`), with a polish (see `polish`) before every step
+    /// after the first, at most `max_iterations` steps. Returns the status, the Newton steps
+    /// taken, `z` (the polished point or the iterate that met the stopping rule, with status
+    /// `Solved`) and, for the other statuses, the rows the crossover starts from.
+    #[allow(clippy::too_many_lines, clippy::similar_names)]
+    fn newton(
+        problem: &Problem<'_>,
+        ipm: &Ipm<'_>,
+        rows: &mut [RowState],
+        q: &[Real; N_VARS],
+    ) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize)) {
+        let normals = problem.normals;
+        let mut k = ipm.start_factors;
+        let mut z = [0.0; N_VARS];
+        for (normal, r) in normals.iter().zip(rows.iter()) {
+            for (zk, a) in z.iter_mut().zip(normal) {
+                *zk += a * r.o;
+            }
+        }
+        for (zk, qk) in z.iter_mut().zip(q) {
+            *zk += qk;
+        }
+        solve_factored(&k, &mut z);
+        for (normal, r) in normals.iter().zip(rows.iter_mut()) {
+            r.s = r.o - dot(normal, &z);
+        }
+        let mut lo = Real::INFINITY;
+        let mut hi = Real::NEG_INFINITY;
+        for r in &*rows {
+            lo = if r.s < lo { r.s } else { lo };
+            hi = if r.s > hi { r.s } else { hi };
+        }
+        let shift_s = if lo < 0.0 { -1.5 * lo } else { 0.0 };
+        let shift_l = if hi > 0.0 { 1.5 * hi } else { 0.0 };
+        for r in &mut *rows {
+            r.l = shift_l - r.s;
+            r.s += shift_s;
+        }
+        let mut sl: Real = 0.0;
+        let mut sum_s: Real = 0.0;
+        let mut sum_l: Real = 0.0;
+        for r in &*rows {
+            sl += r.s * r.l;
+            sum_s += r.s;
+            sum_l += r.l;
+        }
+        let grow_s = 0.5 * sl / sum_l;
+        let grow_l = 0.5 * sl / sum_s;
+        for r in &mut *rows {
+            r.s += grow_s;
+            r.l += grow_l;
+            if r.s.is_nan() || r.s < ipm.floor {
+                r.s = ipm.floor;
+            }
+            if r.l.is_nan() || r.l < ipm.floor {
+                r.l = ipm.floor;
+            }
+        }
+        let mut iterations: u32 = 0;
+        let mut skip_same = false;
+        loop {
+            if iterations >= ipm.max_iterations {
+                return (
+                    Status::MaxIterations,
+                    iterations,
+                    z,
+                    crossover_rows(rows, ipm.guess_ratio),
+                );
+            }
+            if iterations > 0 {
+                let count = guess(rows, ipm.guess_ratio);
+                if count <= ipm.polish_max_rows
+                    && !(skip_same && rows.iter().all(|r| r.guess == r.failed))
+                {
+                    if let Some(exact) = polish(problem, ipm, rows, q) {
+                        return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+                    }
+                    for r in &mut *rows {
+                        r.failed = r.guess;
+                    }
+                    skip_same = count <= N_VARS;
+                }
+            }
+            let mut gap: Real = 0.0;
+            let mut res_p: Real = 0.0;
+            let mut nl = [0.0; N_VARS];
+            let mut nt = [0.0; N_VARS];
+            let mut g = [0.0; N_PAIRS];
+            for ((normal, products), r) in normals
+                .iter()
+                .zip(ipm.products)
+                .zip(rows.iter_mut())
+            {
+                r.r_p = dot(normal, &z) + r.s - r.o;
+                gap += r.s * r.l;
+                res_p = res_p.max(abs(r.r_p));
+                r.inv_s = 1.0 / r.s;
+                r.d = r.l * r.inv_s;
+                let t = r.d * r.r_p - r.l;
+                for ((nlk, ntk), a) in nl.iter_mut().zip(&mut nt).zip(normal) {
+                    *nlk += a * r.l;
+                    *ntk += a * t;
+                }
+                for (gp, pp) in g.iter_mut().zip(products) {
+                    *gp += pp * r.d;
+                }
+            }
+            let mut r_d = [0.0; N_VARS];
+            let mut res_d: Real = 0.0;
+            for (((rd, zk), qk), nlk) in r_d.iter_mut().zip(&z).zip(q).zip(&nl) {
+                *rd = zk - qk + nlk;
+                res_d = res_d.max(abs(*rd));
+            }
+            if res_p <= ipm.tol_primal && res_d <= ipm.tol_dual && gap <= ipm.tol_gap {
+                return (Status::Solved, iterations, z, ([0; N_VARS], 0));
+            }
+            iterations += 1;
+            factor_pairs(&g, ipm.pivot_min, &mut k);
+            let mut dz = [0.0; N_VARS];
+            for ((v, rd), ntk) in dz.iter_mut().zip(&r_d).zip(&nt) {
+                *v = -rd - ntk;
+            }
+            solve_factored(&k, &mut dz);
+            for r in &mut *rows {
+                r.c = 0.0;
+            }
+            steps(normals, rows, &dz);
+            let a = max_step(1.0, rows);
+            let mut gap_aff: Real = 0.0;
+            for r in &*rows {
+                gap_aff += (r.s + a * r.ds) * (r.l + a * r.dl);
+            }
+            let mu = gap * ipm.inv_m;
+            let ratio = gap_aff / gap;
+            let sigma = ratio * ratio * ratio;
+            let target = sigma * mu;
+            let mut nc = [0.0; N_VARS];
+            for (normal, r) in normals.iter().zip(rows.iter_mut()) {
+                r.c = (r.ds * r.dl - target) * r.inv_s;
+                for (nck, a) in nc.iter_mut().zip(normal) {
+                    *nck += a * r.c;
+                }
+            }
+            for ((v, rd), (ntk, nck)) in dz.iter_mut().zip(&r_d).zip(nt.iter().zip(&nc))
+            {
+                *v = -rd - (ntk - nck);
+            }
+            solve_factored(&k, &mut dz);
+            steps(normals, rows, &dz);
+            let a = ipm.eta * max_step(ipm.step_limit, rows);
+            let step = if a < 1.0 { a } else { 1.0 };
+            if !dz.iter().all(|v| v.is_finite()) {
+                return (
+                    Status::NumericalError,
+                    iterations,
+                    z,
+                    crossover_rows(rows, ipm.guess_ratio),
+                );
+            }
+            axpy(&mut z, step, &dz);
+            for r in &mut *rows {
+                r.s += step * r.ds;
+                r.l += step * r.dl;
+            }
+        }
+    }
+    /// Marks the active set the iterate points at (`RowState::guess`) and returns its size: the
+    /// rows with `l > s` or, when there are none (every multiplier below its slack: the input is
+    /// barely outside `P`, near a face whose multipliers are all about zero), the rows whose
+    /// `l / s` is within `ratio` of the largest.
+    fn guess(rows: &mut [RowState], ratio: Real) -> usize {
+        let mut count = 0usize;
+        for r in &mut *rows {
+            r.guess = r.l > r.s;
+            count += usize::from(r.guess);
+        }
+        if count == 0 {
+            let mut d_max: Real = 0.0;
+            for r in &*rows {
+                let d = r.l / r.s;
+                d_max = if d > d_max { d } else { d_max };
+            }
+            let bar = ratio * d_max;
+            for r in &mut *rows {
+                r.guess = r.l >= bar * r.s;
+                count += usize::from(r.guess);
+            }
+        }
+        count
+    }
+    /// The working set the crossover starts from: the row of the `guess` with the largest
+    /// multiplier, if any (one row: the other rows guessed after a step are often wrong, and the
+    /// dual iterations would spend an iteration dropping each).
+    fn crossover_rows(rows: &mut [RowState], ratio: Real) -> ([usize; N_VARS], usize) {
+        guess(rows, ratio);
+        let mut top: Real = 0.0;
+        let mut pick = None;
+        for (i, r) in rows.iter().enumerate() {
+            if r.guess && r.l > top {
+                top = r.l;
+                pick = Some(i);
+            }
+        }
+        let mut active = [0usize; N_VARS];
+        match (pick, active.first_mut()) {
+            (Some(i), Some(first)) => {
+                *first = i;
+                (active, 1)
+            }
+            _ => (active, 0),
+        }
+    }
+    /// Tries to finish exactly from an iterate (a one-shot guess of the active set it points at;
+    /// the crossover after the last step is the full active-set iterations).
+    ///
+    /// `RowState::guess` marks the guessed active set `W` (the rows with `l > s`). An independent
+    /// subset `B` of them (largest `l` first) defines `z`, the projection of `q` onto the
+    /// intersection of their planes, with multipliers `mu`. `z` is returned when it is a KKT point
+    /// to `polish_tol` and `polish_dual_tol`: every row holds, the rows of `B` are tight, the
+    /// multipliers are non-negative and `z - q + N^T lambda` vanishes. When `mu` has a negative
+    /// entry and other rows of `W` are tight at `z` too (a degenerate vertex, where the
+    /// multipliers are not unique), the multipliers tried are the iterate's `l` on those rows and
+    /// the rest on `B`. Failing that, the row of the most negative multiplier is dropped and the
+    /// rest tried again, at most `N_VARS` times. `None` when nothing passes.
+    #[allow(clippy::needless_range_loop, clippy::too_many_lines)]
+    fn polish(
+        problem: &Problem<'_>,
+        ipm: &Ipm<'_>,
+        rows: &mut [RowState],
+        q: &[Real; N_VARS],
+    ) -> Option<[Real; N_VARS]> {
+        let normals = problem.normals;
+        let tol = ipm.polish_tol;
+        let dual_tol = ipm.polish_dual_tol;
+        for r in &mut *rows {
+            r.weight = if r.guess { r.l } else { 0.0 };
+        }
+        for _ in 0..N_VARS {
+            for r in &mut *rows {
+                r.key = r.weight;
+                r.in_b = false;
+            }
+            let mut taken = [0usize; N_VARS];
+            let mut face = [[0.0; N_VARS]; N_VARS];
+            let mut offsets = [0.0; N_VARS];
+            let mut v = [[0.0; N_VARS]; N_VARS];
+            let mut dd = [1.0; N_VARS];
+            let mut u = [[0.0; N_VARS]; N_VARS];
+            for (r, row) in u.iter_mut().enumerate() {
+                if let Some(x) = row.get_mut(r) {
+                    *x = 1.0;
+                }
+            }
+            let mut rank = 0usize;
+            while rank < N_VARS {
+                let mut pick = None;
+                let mut top: Real = 0.0;
+                for (i, r) in rows.iter().enumerate() {
+                    if r.key > top {
+                        top = r.key;
+                        pick = Some(i);
+                    }
+                }
+                let Some(i) = pick else { break };
+                let (Some(normal), Some(r)) = (normals.get(i), rows.get_mut(i)) else {
+                    break;
+                };
+                r.key = 0.0;
+                let mut w = *normal;
+                let mut coef = [0.0; N_VARS];
+                for ((cc, vc), dc) in coef.iter_mut().zip(&v).zip(&dd).take(rank) {
+                    *cc = dot(&w, vc) / dc;
+                    for (wk, vk) in w.iter_mut().zip(vc) {
+                        *wk -= *cc * vk;
+                    }
+                }
+                let norm = dot(&w, &w);
+                if norm <= problem.tol_dep_sq {
+                    continue;
+                }
+                r.in_b = true;
+                coef[rank] = 1.0;
+                u[rank] = coef;
+                v[rank] = w;
+                dd[rank] = norm;
+                face[rank] = *normal;
+                offsets[rank] = r.o;
+                taken[rank] = i;
+                rank += 1;
+            }
+            if rank == 0 {
+                return None;
+            }
+            let mut h = [0.0; N_VARS];
+            for r in 0..N_VARS {
+                let mut acc = dot(&face[r], q) - offsets[r];
+                for c in 0..r {
+                    acc -= u[r][c] * h[c];
+                }
+                h[r] = acc;
+            }
+            for r in 0..N_VARS {
+                h[r] /= dd[r];
+            }
+            let mut z = *q;
+            for r in 0..N_VARS {
+                for k in 0..N_VARS {
+                    z[k] -= h[r] * v[r][k];
+                }
+            }
+            if !z.iter().all(|x| x.is_finite()) {
+                return None;
+            }
+            let mut dh = [0.0; N_VARS];
+            for r in 0..N_VARS {
+                let mut acc = dot(&face[r], &z) - offsets[r];
+                for c in 0..r {
+                    acc -= u[r][c] * dh[c];
+                }
+                dh[r] = acc;
+            }
+            for r in 0..N_VARS {
+                dh[r] /= dd[r];
+                h[r] += dh[r];
+            }
+            for r in 0..N_VARS {
+                for k in 0..N_VARS {
+                    z[k] -= dh[r] * v[r][k];
+                }
+            }
+            let mut mu = h;
+            unit_back_substitute(&u, &mut mu);
+            let mut extra = [0.0; N_VARS];
+            if mu.iter().any(|m| *m < -dual_tol) {
+                let mut degenerate = false;
+                for (normal, r) in normals.iter().zip(rows.iter()) {
+                    if r.weight > 0.0 && !r.in_b {
+                        let violation = dot(normal, &z) - r.o;
+                        if abs(violation) <= tol {
+                            degenerate = true;
+                            for k in 0..N_VARS {
+                                extra[k] += r.weight * normal[k];
+                            }
+                        }
+                    }
+                }
+                let mut carried = mu;
+                if degenerate {
+                    let mut e = [0.0; N_VARS];
+                    for ((er, vr), dr) in e.iter_mut().zip(&v).zip(&dd).take(rank) {
+                        *er = dot(vr, &extra) / dr;
+                    }
+                    unit_back_substitute(&u, &mut e);
+                    for r in 0..N_VARS {
+                        carried[r] -= e[r];
+                    }
+                }
+                if !degenerate || carried.iter().any(|m| *m < -dual_tol) {
+                    let mut worst = 0;
+                    let mut lowest = mu[0];
+                    for (r, m) in mu.iter().enumerate().take(rank).skip(1) {
+                        if *m < lowest {
+                            lowest = *m;
+                            worst = r;
+                        }
+                    }
+                    if let Some(r) = taken.get(worst).and_then(|i| rows.get_mut(*i)) {
+                        r.weight = 0.0;
+                    }
+                    continue;
+                }
+                mu = carried;
+            }
+            for (normal, r) in normals.iter().zip(rows.iter()) {
+                if dot(normal, &z) - r.o > tol {
+                    return None;
+                }
+            }
+            let mut station = extra;
+            for r in 0..N_VARS {
+                if abs(dot(&face[r], &z) - offsets[r]) > tol {
+                    return None;
+                }
+                for k in 0..N_VARS {
+                    station[k] += mu[r] * face[r][k];
+                }
+            }
+            for k in 0..N_VARS {
+                if abs(z[k] - q[k] + station[k]) > dual_tol {
+                    return None;
+                }
+            }
+            return Some(z);
+        }
+        None
+    }
+    /// `x = U^-T x` for the unit lower triangular `u` of `polish`.
+    #[allow(clippy::needless_range_loop)]
+    fn unit_back_substitute(u: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
+        for r in (0..N_VARS).rev() {
+            let mut acc = x[r];
+            for c in r + 1..N_VARS {
+                acc -= u[c][r] * x[c];
+            }
+            x[r] = acc;
+        }
     }
 }
