@@ -399,8 +399,10 @@ mod ipm_tests {
                 offsets.push(0.9);
                 if N > 1 {
                     let mut row = [0.0; N];
-                    row[0] = core::f64::consts::FRAC_1_SQRT_2 as Real;
-                    row[1] = -core::f64::consts::FRAC_1_SQRT_2 as Real;
+                    if let [first, second, ..] = &mut row[..] {
+                        *first = core::f64::consts::FRAC_1_SQRT_2 as Real;
+                        *second = -core::f64::consts::FRAC_1_SQRT_2 as Real;
+                    }
                     normals.push(row);
                     offsets.push(0.85);
                 }
