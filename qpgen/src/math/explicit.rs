@@ -39,14 +39,13 @@
 
 use std::collections::BTreeSet;
 
+use crate::math::geometry;
 use crate::math::solver_data::SolverData;
 use crate::validate::Polytope;
 
 /// Default of the region limit (`--max-regions`).
 pub const DEFAULT_MAX_REGIONS: usize = 2000;
 
-/// Most `n`-subsets of rows the vertex enumeration tries.
-const SUBSET_LIMIT: u128 = 5_000_000;
 /// Feasibility, activity and merge tolerance of vertices, times `SCALE`.
 const VERTEX_TOL: f64 = 1e-11;
 /// A pivot below this makes an `n x n` system singular (rows have unit length).
@@ -449,7 +448,9 @@ fn too_many(n: usize, found: usize, limit: usize) -> String {
     )
 }
 
-/// Vertices with their tight rows, from all `n`-subsets of rows.
+/// Vertices with their tight rows (slack at most [`VERTEX_TOL`] times `scale`), sorted by
+/// rows; the vertices come from [`geometry::vertices_with_rows`] (output-sensitive, by polar
+/// duality), the origin of the solver coordinates being interior.
 fn enumerate_vertices(
     normals: &[Vec<f64>],
     offsets: &[f64],
@@ -457,50 +458,24 @@ fn enumerate_vertices(
 ) -> Result<Vec<Vertex>, String> {
     let n = normals[0].len();
     let m = normals.len();
-    let mut subsets: u128 = 1;
-    for k in 0..n {
-        subsets = subsets * (m - k) as u128 / (k + 1) as u128;
-    }
-    if subsets > SUBSET_LIMIT {
+    let Some(vertices) = geometry::vertices_with_rows(normals, offsets, &vec![0.0; n]) else {
         return Err(format!(
-            "the explicit method enumerates the vertices from all {n}-subsets of the {m} rows, {subsets} of them, \
-             more than {SUBSET_LIMIT}; use --method active-set"
+            "the explicit method could not enumerate the vertices of the {m} rows (the polytope \
+             is unbounded or flat, or its vertices take more than {:e} point-plane tests); use \
+             --method active-set",
+            geometry::HULL_WORK_LIMIT
         ));
-    }
+    };
     let tol = VERTEX_TOL * scale;
-    let mut found: Vec<Vertex> = Vec::new();
-    let mut idx: Vec<usize> = (0..n).collect();
-    loop {
-        let rows: Vec<(&[f64], f64)> = idx
-            .iter()
-            .map(|&i| (normals[i].as_slice(), offsets[i]))
-            .collect();
-        if let Some(x) = solve(&rows, n) {
-            let feasible = normals
-                .iter()
-                .zip(offsets)
-                .all(|(a, b)| dot(a, &x) - b <= tol);
-            if feasible {
-                let tight: Vec<usize> = (0..m)
-                    .filter(|&i| offsets[i] - dot(&normals[i], &x) <= tol)
-                    .collect();
-                match found.iter_mut().find(|(v, _)| dist_inf(v, &x) <= tol) {
-                    Some((_, rows)) => {
-                        for i in tight {
-                            if !rows.contains(&i) {
-                                rows.push(i);
-                            }
-                        }
-                        rows.sort_unstable();
-                    }
-                    None => found.push((x, tight)),
-                }
-            }
-        }
-        if !next_combination(&mut idx, m) {
-            break;
-        }
-    }
+    let mut found: Vec<Vertex> = vertices
+        .into_iter()
+        .map(|(x, _)| {
+            let tight: Vec<usize> = (0..m)
+                .filter(|&i| offsets[i] - dot(&normals[i], &x) <= tol)
+                .collect();
+            (x, tight)
+        })
+        .collect();
     found.sort_by(|a, b| a.1.cmp(&b.1));
     Ok(found)
 }

@@ -20,9 +20,6 @@ pub enum HullError {
 /// [`HullError::TooLarge`].
 pub const HULL_WORK_LIMIT: u64 = 200_000_000;
 
-/// Most `n`-subsets of rows [`vertices`] enumerates; beyond it, it returns `None`.
-pub const VERTEX_SUBSET_LIMIT: u64 = 5_000_000;
-
 /// Points closer than this (times the bounding-box diameter) are one point in the hull.
 const DEDUPE_REL: f64 = 1e-12;
 /// Rank and point-on-plane tolerance of the hull, times the bounding-box diameter.
@@ -72,60 +69,194 @@ pub fn hull_from_vertices(points: &[Vec<f64>]) -> Result<Vec<(Vec<f64>, f64)>, H
 /// Vertices of `{x : normals[i] . x <= offsets[i]}`.
 ///
 /// The rows are expected unit-normalised and the polytope bounded and full-dimensional, with
-/// `interior` a strictly interior point. Enumerates the `n`-subsets of rows, solves each
-/// `n x n` system by Gaussian elimination with partial pivoting (skipping near-singular ones),
-/// keeps the solutions feasible within `tol = 1e-9 * scale` (with
-/// `scale = 1 + max_i |offsets[i] - normals[i] . interior|`), merges points closer than `tol`
-/// and returns them sorted lexicographically.
+/// `interior` a strictly interior point. Points are feasible within `tol = 1e-9 * scale` (with
+/// `scale = 1 + max_i |offsets[i] - normals[i] . interior|`); the result has no two points
+/// closer than `tol` and is sorted lexicographically.
 ///
-/// Cost: `C(m, n)` solves of `O(n^3)` plus `O(m n)` feasibility tests each.
+/// The enumeration is output-sensitive, by polar duality: with the slacks
+/// `o_i = offsets[i] - normals[i] . c > 0` at an interior point `c`, the vertices of the
+/// polytope are in one-to-one correspondence with the facets of the hull of the dual points
+/// `normals[i] / o_i` (a facet `u . d <= h` is the vertex `c + u / h`; the rows on it are the
+/// rows tight there). That hull is computed by the gift wrapping of [`hull_from_vertices`],
+/// whose cost grows with the number of facets found, not with `C(m, n)`; duplicate and
+/// redundant rows are dual points on or inside the hull and cost nothing, and a degenerate
+/// vertex (more than `n` tight rows) is one non-simplicial dual facet. Each vertex is then
+/// computed from its tight rows: the first `n` of them (in row order) that form a regular
+/// system (LU with partial pivoting; pivot tolerance `1e-10` times the largest entry) and
+/// give a feasible point. When `interior` is not strictly interior, the Chebyshev centre (an
+/// LP) is used as `c` instead.
 ///
-/// Returns `None` when `C(m, n)` exceeds [`VERTEX_SUBSET_LIMIT`], or when the shapes are
-/// inconsistent (`interior` empty, `offsets.len() != normals.len()`, or a row whose length is
-/// not `interior.len()`).
+/// Returns `None` when the shapes are inconsistent (`interior` empty,
+/// `offsets.len() != normals.len()`, or a row whose length is not `interior.len()`), when the
+/// polytope is unbounded, empty or flat, or when the dual hull exceeds [`HULL_WORK_LIMIT`].
 #[must_use]
 pub fn vertices(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> Option<Vec<Vec<f64>>> {
+    Some(
+        vertices_with_rows(normals, offsets, interior)?
+            .into_iter()
+            .map(|(x, _)| x)
+            .collect(),
+    )
+}
+
+/// [`vertices`] together with the rows tight at each vertex (slack at most the tolerance of
+/// [`vertices`], increasing row indices); sorted lexicographically by vertex.
+#[must_use]
+pub fn vertices_with_rows(
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    interior: &[f64],
+) -> Option<Vec<(Vec<f64>, Vec<usize>)>> {
     if !shapes_ok(normals, offsets, interior) {
         return None;
     }
     let n = interior.len();
     let m = normals.len();
-    if binomial(m, n)? > u128::from(VERTEX_SUBSET_LIMIT) {
+    if m <= n || normals.iter().flatten().chain(offsets).any(|v| !v.is_finite()) {
+        // Fewer than n + 1 rows bound nothing; non-finite data has no vertices we can trust.
         return None;
     }
-    if m < n {
-        return Some(Vec::new());
-    }
     let tol = vertex_tol(normals, offsets, interior);
-    let mut idx: Vec<usize> = (0..n).collect();
-    let mut mat = vec![0.0; n * n];
-    let mut rhs = vec![0.0; n];
-    let mut found: Vec<Vec<f64>> = Vec::new();
-    loop {
-        let mut largest = 0.0_f64;
-        for (r, &i) in idx.iter().enumerate() {
-            mat[r * n..(r + 1) * n].copy_from_slice(&normals[i]);
-            rhs[r] = offsets[i];
-            largest = normals[i].iter().fold(largest, |acc, v| acc.max(v.abs()));
+    let slack = |c: &[f64]| -> Vec<f64> {
+        normals
+            .iter()
+            .zip(offsets)
+            .map(|(a, &b)| b - dot(a, c))
+            .collect()
+    };
+    let mut centre = interior.to_vec();
+    let mut slacks = slack(&centre);
+    if slacks.iter().any(|&o| !above(o, tol)) {
+        centre = chebyshev_centre(normals, offsets)?;
+        slacks = slack(&centre);
+        if slacks.iter().any(|&o| !above(o, 0.0)) {
+            return None;
         }
-        if largest > 0.0 {
-            if let Some(x) = solve(&mut mat, &mut rhs, n, PIVOT_REL * largest) {
-                let feasible = x.iter().all(|v| v.is_finite())
-                    && normals
-                        .iter()
-                        .zip(offsets)
-                        .all(|(a, &b)| dot(a, &x) - b <= tol);
-                if feasible && !found.iter().any(|y| dist(y, &x) < tol) {
-                    found.push(x);
-                }
+    }
+    let dual: Vec<Vec<f64>> = normals
+        .iter()
+        .zip(&slacks)
+        .map(|(a, &o)| a.iter().map(|v| v / o).collect())
+        .collect();
+    let facets = hull_with_limit(&dual, HULL_WORK_LIMIT).ok()?;
+    // The origin is strictly inside the dual hull exactly when the polytope is bounded.
+    let diam = dual.iter().map(|d| norm(d)).fold(0.0_f64, f64::max);
+    let on_facet = HULL_TOL_REL * 2.0 * diam;
+    if facets.iter().any(|(_, h)| !above(*h, on_facet)) {
+        return None;
+    }
+    let mut found: Vec<(Vec<f64>, Vec<usize>)> = Vec::with_capacity(facets.len());
+    for (u, h) in &facets {
+        // The rows on this dual facet are the rows tight at the vertex.
+        let rows: Vec<usize> = (0..m)
+            .filter(|&i| h - dot(u, &dual[i]) <= on_facet)
+            .collect();
+        let guess: Vec<f64> = centre.iter().zip(u).map(|(c, v)| c + v / h).collect();
+        let x = vertex_from_rows(normals, offsets, &rows, tol).unwrap_or(guess);
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let tight: Vec<usize> = (0..m)
+            .filter(|&i| offsets[i] - dot(&normals[i], &x) <= tol)
+            .collect();
+        found.push((x, tight));
+    }
+    found.sort_by(|a, b| lex_cmp(&a.0, &b.0));
+    // Facets found twice at the tolerance's edge would give the same vertex twice.
+    let mut kept: Vec<(Vec<f64>, Vec<usize>)> = Vec::with_capacity(found.len());
+    for v in found {
+        let duplicate = kept
+            .iter()
+            .rev()
+            .take_while(|k| v.0[0] - k.0[0] <= tol)
+            .any(|k| dist(&k.0, &v.0) < tol);
+        if !duplicate {
+            kept.push(v);
+        }
+    }
+    Some(kept)
+}
+
+/// Most `n`-subsets of a degenerate vertex's tight rows tried before falling back to the
+/// vertex read off the dual facet.
+const VERTEX_SUBSET_TRIES: usize = 64;
+
+/// The vertex where the rows `rows` (sorted) are tight: the solution of the first `n`-subset of
+/// them (in lexicographic order) that is regular and feasible within `tol`.
+fn vertex_from_rows(
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    rows: &[usize],
+    tol: f64,
+) -> Option<Vec<f64>> {
+    let n = normals.first().map_or(0, Vec::len);
+    if rows.len() < n || n == 0 {
+        return None;
+    }
+    let mut idx: Vec<usize> = (0..n).collect();
+    for _ in 0..VERTEX_SUBSET_TRIES {
+        let chosen: Vec<usize> = idx.iter().map(|&k| rows[k]).collect();
+        if let Some(x) = solve_rows(normals, offsets, &chosen) {
+            let feasible = x.iter().all(|v| v.is_finite())
+                && normals
+                    .iter()
+                    .zip(offsets)
+                    .all(|(a, &b)| dot(a, &x) - b <= tol);
+            if feasible {
+                return Some(x);
             }
         }
-        if !next_combination(&mut idx, m) {
+        if !next_combination(&mut idx, rows.len()) {
             break;
         }
     }
-    found.sort_by(|a, b| lex_cmp(a, b));
-    Some(found)
+    None
+}
+
+/// Solves `normals[i] . x = offsets[i]` for the `n` rows `chosen`; `None` when a pivot is at
+/// most `1e-10` times the largest entry.
+fn solve_rows(normals: &[Vec<f64>], offsets: &[f64], chosen: &[usize]) -> Option<Vec<f64>> {
+    let n = chosen.len();
+    let mut mat = vec![0.0; n * n];
+    let mut rhs = vec![0.0; n];
+    let mut largest = 0.0_f64;
+    for (r, &i) in chosen.iter().enumerate() {
+        mat[r * n..(r + 1) * n].copy_from_slice(&normals[i]);
+        rhs[r] = offsets[i];
+        largest = normals[i].iter().fold(largest, |acc, v| acc.max(v.abs()));
+    }
+    if !above(largest, 0.0) {
+        return None;
+    }
+    solve(&mut mat, &mut rhs, n, PIVOT_REL * largest)
+}
+
+/// The centre of the largest ball in `{x : normals[i] . x <= offsets[i]}` (radius at most 1 to
+/// keep the LP bounded), if the ball has a positive radius.
+fn chebyshev_centre(normals: &[Vec<f64>], offsets: &[f64]) -> Option<Vec<f64>> {
+    let n = normals.first()?.len();
+    let mut rows: Vec<Vec<f64>> = normals
+        .iter()
+        .map(|a| {
+            let mut r = a.clone();
+            r.push(norm(a));
+            r
+        })
+        .collect();
+    let mut rhs = offsets.to_vec();
+    let mut cap = vec![0.0; n + 1];
+    cap[n] = 1.0;
+    rows.push(cap);
+    rhs.push(1.0);
+    let mut c = vec![0.0; n + 1];
+    c[n] = 1.0;
+    match super::lp::maximize(&c, &rows, &rhs) {
+        super::lp::LpOutcome::Optimal { mut x, value } if value > 0.0 => {
+            x.truncate(n);
+            Some(x)
+        }
+        _ => None,
+    }
 }
 
 /// Volume (length for `n = 1`, area for `n = 2`) of `{x : normals[i] . x <= offsets[i]}` for
@@ -851,20 +982,6 @@ fn next_combination(idx: &mut [usize], m: usize) -> bool {
     false
 }
 
-/// `C(m, k)`, or `None` on overflow of `u128`.
-fn binomial(m: usize, k: usize) -> Option<u128> {
-    if k > m {
-        return Some(0);
-    }
-    let k = k.min(m - k);
-    let mut acc: u128 = 1;
-    for i in 0..k {
-        // acc * (m - i) is divisible by i + 1: it is (i + 1) * C(m, i + 1).
-        acc = acc.checked_mul((m - i) as u128)? / (i as u128 + 1);
-    }
-    Some(acc)
-}
-
 // ---------------------------------------------------------------------------------------------
 // Helpers of `vertices`, `volume`, `active_counts`
 // ---------------------------------------------------------------------------------------------
@@ -1478,7 +1595,7 @@ mod tests {
             other => panic!("expected TooLarge, got {other:?}"),
         }
         assert!(limit_message(HULL_WORK_LIMIT).starts_with("more than 2e8 point-plane tests"));
-        // C(60, 6) > 5e6 subsets.
+        // Sixty copies of one row: unbounded.
         let a = vec![vec![1.0; 6]; 60];
         let b = vec![1.0; 60];
         assert_eq!(vertices(&a, &b, &[0.0; 6]), None);
@@ -1501,6 +1618,164 @@ mod tests {
         let vs = vertices(&a, &b, &x0).unwrap();
         assert_eq!(vs.len(), 8);
         assert!(close(volume(&a, &b, &x0, &vs).unwrap(), 1.0));
+    }
+
+
+    // -----------------------------------------------------------------------------------------
+    // Vertex enumeration against the brute force it replaced
+    // -----------------------------------------------------------------------------------------
+
+    /// `C(m, k)`, or `None` on overflow of `u128`.
+fn binomial(m: usize, k: usize) -> Option<u128> {
+    if k > m {
+        return Some(0);
+    }
+    let k = k.min(m - k);
+    let mut acc: u128 = 1;
+    for i in 0..k {
+        // acc * (m - i) is divisible by i + 1: it is (i + 1) * C(m, i + 1).
+        acc = acc.checked_mul((m - i) as u128)? / (i as u128 + 1);
+    }
+    Some(acc)
+}
+
+
+    /// The former enumeration: every `n`-subset of rows, solved and kept when feasible.
+    fn brute_vertices(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> Vec<Vec<f64>> {
+        let n = interior.len();
+        let m = normals.len();
+        assert!(binomial(m, n).unwrap() <= 5_000_000);
+        let tol = vertex_tol(normals, offsets, interior);
+        let mut idx: Vec<usize> = (0..n).collect();
+        let mut found: Vec<Vec<f64>> = Vec::new();
+        loop {
+            if let Some(x) = solve_rows(normals, offsets, &idx) {
+                let feasible = x.iter().all(|v| v.is_finite())
+                    && normals
+                        .iter()
+                        .zip(offsets)
+                        .all(|(a, &b)| dot(a, &x) - b <= tol);
+                if feasible && !found.iter().any(|y| dist(y, &x) < tol) {
+                    found.push(x);
+                }
+            }
+            if !next_combination(&mut idx, m) {
+                break;
+            }
+        }
+        found.sort_by(|a, b| lex_cmp(a, b));
+        found
+    }
+
+    fn unit_rows(rows: Vec<(Vec<f64>, f64)>) -> (Vec<Vec<f64>>, Vec<f64>) {
+        rows.into_iter()
+            .map(|(a, b)| {
+                let l = norm(&a);
+                (a.iter().map(|v| v / l).collect(), b / l)
+            })
+            .unzip()
+    }
+
+    /// Random tangent planes to the unit sphere (plus the box `[-2, 2]^n` to keep it bounded),
+    /// each shifted outwards by a random amount, some repeated, in random order.
+    fn random_polytope(rng: &mut Lcg, n: usize, m: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        for k in 0..n {
+            for s in [-1.0, 1.0] {
+                let mut a = vec![0.0; n];
+                a[k] = s;
+                rows.push((a, 2.0));
+            }
+        }
+        for _ in 0..m {
+            let a: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+            let shift = if rng.next() < -0.6 { 0.0 } else { 0.25 * (rng.next() + 1.0) };
+            rows.push((a.clone(), norm(&a) * (1.0 + shift)));
+            if rng.next() < -0.8 {
+                rows.push((a.iter().map(|v| 3.0 * v).collect(), 3.0 * norm(&a) * (1.0 + shift)));
+            }
+        }
+        unit_rows(rows)
+    }
+
+    #[test]
+    fn vertices_match_the_brute_force_on_random_polytopes() {
+        let mut rng = Lcg(12345);
+        for case in 0..60 {
+            let n = 2 + case % 4;
+            let m = 3 + case % 9;
+            let (a, b) = random_polytope(&mut rng, n, m);
+            let x0 = vec![0.0; n];
+            let got = vertices(&a, &b, &x0).unwrap();
+            let want = brute_vertices(&a, &b, &x0);
+            assert_eq!(got.len(), want.len(), "case {case}: n {n}, m {}", a.len());
+            for (g, w) in got.iter().zip(&want) {
+                // Same subset of rows, same elimination: the same bits.
+                assert_eq!(g, w, "case {case}");
+            }
+            // The rows with each vertex are exactly those tight there.
+            let tol = vertex_tol(&a, &b, &x0);
+            for (v, rows) in vertices_with_rows(&a, &b, &x0).unwrap() {
+                let tight: Vec<usize> =
+                    (0..a.len()).filter(|&i| b[i] - dot(&a[i], &v) <= tol).collect();
+                assert_eq!(rows, tight);
+            }
+        }
+    }
+
+    #[test]
+    fn degenerate_and_boundary_interior_points() {
+        // The cube (three facets at each vertex, as in 3-D), the octahedron's four-row apexes,
+        // and an interior point on the boundary: the brute force's answer.
+        let (a, b) = split(&hull_from_vertices(&cube_points(3, 0.0, 1.0)).unwrap());
+        assert_eq!(vertices(&a, &b, &[0.0, 0.5, 0.5]), Some(brute_vertices(&a, &b, &[0.5; 3])));
+        let mut oct = Vec::new();
+        for k in 0..3 {
+            for s in [-1.0, 1.0] {
+                let mut p = vec![0.0; 3];
+                p[k] = s;
+                oct.push(p);
+            }
+        }
+        let (a, b) = split(&hull_from_vertices(&oct).unwrap());
+        assert_eq!(vertices(&a, &b, &[0.0; 3]), Some(brute_vertices(&a, &b, &[0.0; 3])));
+        // An unbounded set (a cone) and an empty one.
+        let cone = vec![vec![-1.0, 0.0], vec![0.0, -1.0], vec![-0.6, -0.8]];
+        assert_eq!(vertices(&cone, &[0.0, 0.0, 1.0], &[1.0, 1.0]), None);
+        let empty = vec![vec![1.0, 0.0], vec![-1.0, 0.0], vec![0.0, 1.0], vec![0.0, -1.0]];
+        assert_eq!(vertices(&empty, &[-1.0, -1.0, 1.0, 1.0], &[0.0, 0.0]), None);
+    }
+
+    #[test]
+    fn twelve_dimensions_and_118_rows_are_quick() {
+        // The cube [-1, 1]^12 with 94 of its corners cut off: 4096 - 94 + 94 * 12 vertices,
+        // C(118, 12) = 1.1e16 subsets for the brute force.
+        let n = 12;
+        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        for k in 0..n {
+            for s in [-1.0, 1.0] {
+                let mut a = vec![0.0; n];
+                a[k] = s;
+                rows.push((a, 1.0));
+            }
+        }
+        for corner in 0..94_u32 {
+            let mask = corner.wrapping_mul(2_654_435_761) >> 20;
+            let a: Vec<f64> = (0..n)
+                .map(|k| if mask >> k & 1 == 1 { 1.0 } else { -1.0 })
+                .collect();
+            rows.push((a, 11.5));
+        }
+        let corners: HashSet<Vec<u64>> = rows[24..]
+            .iter()
+            .map(|(a, _)| a.iter().map(|v| v.to_bits()).collect())
+            .collect();
+        let (a, b) = unit_rows(rows);
+        let start = std::time::Instant::now();
+        let vs = vertices(&a, &b, &[0.0; 12]).unwrap();
+        let took = start.elapsed();
+        assert_eq!(vs.len(), 4096 - corners.len() + corners.len() * 12);
+        assert!(took.as_secs_f64() < 20.0, "{took:?}");
     }
 
     #[test]
