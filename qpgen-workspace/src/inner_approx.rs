@@ -1528,7 +1528,7 @@ pub fn verify(
 }
 
 /// Volume of `{x : normals[i] . x <= offsets[i]}` for `n <= 3` from the vertices found by
-/// [`geometry::vertices`], when the row count allows it.
+/// [`geometry::vertices`] (`None` where that gives `None`: unbounded, flat, too large).
 #[must_use]
 pub fn polytope_volume(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> Option<f64> {
     let vs = geometry::vertices(normals, offsets, interior)?;

@@ -561,8 +561,8 @@ fn run_case(text: &[u8], options: &Options, parse_source: bool) -> Outcome {
         }
     }
     if options.method_kind() == Method::Explicit && poly.dim > EXPLICIT_MAX_DIM {
-        // Known: the explicit method's vertex enumeration takes over 10 s for some hulls of
-        // n = 6 (it visits every row subset before the region limit applies).
+        // The explicit method is meant for small n: its region tree (vertex enumeration of
+        // clipped regions over row subsets) grows quickly beyond n = 4.
         return Outcome::OptionsError;
     }
     let tokens = match qpgen::generate(&poly, options) {

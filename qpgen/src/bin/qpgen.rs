@@ -294,7 +294,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
                 println!("  {what}         {volume:.6e}{u}");
             }
         }
-        None => println!("  vertices        not enumerated (too many row subsets)"),
+        None => println!("  vertices        not enumerated (unbounded, flat, or more than 2e8 point-plane tests)"),
     }
     if poly.dim <= 3 {
         println!("  explicit        {}", explicit_worst_case(&poly));

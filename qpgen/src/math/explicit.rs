@@ -193,8 +193,8 @@ pub fn solver_rows(poly: &Polytope, data: &SolverData) -> (Vec<Vec<f64>>, Vec<f6
 /// strictly inside), for queries in the box `|z|_inf <= limit`.
 ///
 /// # Errors
-/// A message when there are more than `max_regions` regions, too many row subsets to
-/// enumerate the vertices, or no vertex.
+/// A message when there are more than `max_regions` regions, when the vertices cannot be
+/// enumerated (unbounded, flat, or beyond the hull's work limit), or no vertex.
 #[allow(clippy::too_many_lines)]
 pub fn build(
     normals: &[Vec<f64>],

@@ -112,7 +112,13 @@ pub fn vertices_with_rows(
     }
     let n = interior.len();
     let m = normals.len();
-    if m <= n || normals.iter().flatten().chain(offsets).any(|v| !v.is_finite()) {
+    if m <= n
+        || normals
+            .iter()
+            .flatten()
+            .chain(offsets)
+            .any(|v| !v.is_finite())
+    {
         // Fewer than n + 1 rows bound nothing; non-finite data has no vertices we can trust.
         return None;
     }
@@ -1620,31 +1626,29 @@ mod tests {
         assert!(close(volume(&a, &b, &x0, &vs).unwrap(), 1.0));
     }
 
-
     // -----------------------------------------------------------------------------------------
     // Vertex enumeration against the brute force it replaced
     // -----------------------------------------------------------------------------------------
 
     /// `C(m, k)`, or `None` on overflow of `u128`.
-fn binomial(m: usize, k: usize) -> Option<u128> {
-    if k > m {
-        return Some(0);
+    fn binomial(m: usize, k: usize) -> Option<u128> {
+        if k > m {
+            return Some(0);
+        }
+        let k = k.min(m - k);
+        let mut acc: u128 = 1;
+        for i in 0..k {
+            // acc * (m - i) is divisible by i + 1: it is (i + 1) * C(m, i + 1).
+            acc = acc.checked_mul((m - i) as u128)? / (i as u128 + 1);
+        }
+        Some(acc)
     }
-    let k = k.min(m - k);
-    let mut acc: u128 = 1;
-    for i in 0..k {
-        // acc * (m - i) is divisible by i + 1: it is (i + 1) * C(m, i + 1).
-        acc = acc.checked_mul((m - i) as u128)? / (i as u128 + 1);
-    }
-    Some(acc)
-}
-
 
     /// The former enumeration: every `n`-subset of rows, solved and kept when feasible.
     fn brute_vertices(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> Vec<Vec<f64>> {
         let n = interior.len();
         let m = normals.len();
-        assert!(binomial(m, n).unwrap() <= 5_000_000);
+        assert!(binomial(m, n).unwrap() <= 20_000_000);
         let tol = vertex_tol(normals, offsets, interior);
         let mut idx: Vec<usize> = (0..n).collect();
         let mut found: Vec<Vec<f64>> = Vec::new();
@@ -1689,10 +1693,17 @@ fn binomial(m: usize, k: usize) -> Option<u128> {
         }
         for _ in 0..m {
             let a: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-            let shift = if rng.next() < -0.6 { 0.0 } else { 0.25 * (rng.next() + 1.0) };
+            let shift = if rng.next() < -0.6 {
+                0.0
+            } else {
+                0.25 * (rng.next() + 1.0)
+            };
             rows.push((a.clone(), norm(&a) * (1.0 + shift)));
             if rng.next() < -0.8 {
-                rows.push((a.iter().map(|v| 3.0 * v).collect(), 3.0 * norm(&a) * (1.0 + shift)));
+                rows.push((
+                    a.iter().map(|v| 3.0 * v).collect(),
+                    3.0 * norm(&a) * (1.0 + shift),
+                ));
             }
         }
         unit_rows(rows)
@@ -1716,8 +1727,9 @@ fn binomial(m: usize, k: usize) -> Option<u128> {
             // The rows with each vertex are exactly those tight there.
             let tol = vertex_tol(&a, &b, &x0);
             for (v, rows) in vertices_with_rows(&a, &b, &x0).unwrap() {
-                let tight: Vec<usize> =
-                    (0..a.len()).filter(|&i| b[i] - dot(&a[i], &v) <= tol).collect();
+                let tight: Vec<usize> = (0..a.len())
+                    .filter(|&i| b[i] - dot(&a[i], &v) <= tol)
+                    .collect();
                 assert_eq!(rows, tight);
             }
         }
@@ -1728,7 +1740,10 @@ fn binomial(m: usize, k: usize) -> Option<u128> {
         // The cube (three facets at each vertex, as in 3-D), the octahedron's four-row apexes,
         // and an interior point on the boundary: the brute force's answer.
         let (a, b) = split(&hull_from_vertices(&cube_points(3, 0.0, 1.0)).unwrap());
-        assert_eq!(vertices(&a, &b, &[0.0, 0.5, 0.5]), Some(brute_vertices(&a, &b, &[0.5; 3])));
+        assert_eq!(
+            vertices(&a, &b, &[0.0, 0.5, 0.5]),
+            Some(brute_vertices(&a, &b, &[0.5; 3]))
+        );
         let mut oct = Vec::new();
         for k in 0..3 {
             for s in [-1.0, 1.0] {
@@ -1738,11 +1753,19 @@ fn binomial(m: usize, k: usize) -> Option<u128> {
             }
         }
         let (a, b) = split(&hull_from_vertices(&oct).unwrap());
-        assert_eq!(vertices(&a, &b, &[0.0; 3]), Some(brute_vertices(&a, &b, &[0.0; 3])));
+        assert_eq!(
+            vertices(&a, &b, &[0.0; 3]),
+            Some(brute_vertices(&a, &b, &[0.0; 3]))
+        );
         // An unbounded set (a cone) and an empty one.
         let cone = vec![vec![-1.0, 0.0], vec![0.0, -1.0], vec![-0.6, -0.8]];
         assert_eq!(vertices(&cone, &[0.0, 0.0, 1.0], &[1.0, 1.0]), None);
-        let empty = vec![vec![1.0, 0.0], vec![-1.0, 0.0], vec![0.0, 1.0], vec![0.0, -1.0]];
+        let empty = vec![
+            vec![1.0, 0.0],
+            vec![-1.0, 0.0],
+            vec![0.0, 1.0],
+            vec![0.0, -1.0],
+        ];
         assert_eq!(vertices(&empty, &[-1.0, -1.0, 1.0, 1.0], &[0.0, 0.0]), None);
     }
 
@@ -1776,6 +1799,28 @@ fn binomial(m: usize, k: usize) -> Option<u128> {
         let took = start.elapsed();
         assert_eq!(vs.len(), 4096 - corners.len() + corners.len() * 12);
         assert!(took.as_secs_f64() < 20.0, "{took:?}");
+    }
+
+    #[test]
+    fn six_dimensions_and_40_rows_agree_with_the_brute_force() {
+        // Like the fuzz's n = 6 hulls: random tangent planes to a sphere and a box. With 28
+        // planes (1035 vertices, 43 rows) this took 0.23 s against 35 s for the brute force's
+        // C(43, 6) = 6.1e6 systems; 16 planes keep the brute force's share of the test short.
+        let mut rng = Lcg(99);
+        let (a, b) = random_polytope(&mut rng, 6, 16);
+        let x0 = [0.0; 6];
+        let start = std::time::Instant::now();
+        let got = vertices(&a, &b, &x0).unwrap();
+        let fast = start.elapsed();
+        let start = std::time::Instant::now();
+        let want = brute_vertices(&a, &b, &x0);
+        let slow = start.elapsed();
+        eprintln!(
+            "{} vertices: dual hull {fast:?}, all 6-subsets {slow:?}",
+            got.len()
+        );
+        assert_eq!(got, want);
+        assert!(fast < slow, "{fast:?} vs {slow:?}");
     }
 
     #[test]
