@@ -197,6 +197,7 @@ pub mod hull28_explicit {
         pullback: PULLBACK,
     };
     /// The point-location tree; node 0 is the root.
+    #[allow(clippy::large_const_arrays)]
     const NODES: [Node; N_NODES] = [
         Node {
             normal: [
@@ -3710,6 +3711,7 @@ pub mod hull28_explicit {
         },
     ];
     /// The regions, one per face: 16, 42, 28, 1 (by face dimension 0 to n), region 0 the interior.
+    #[allow(clippy::large_const_arrays)]
     const REGIONS: [Region; N_REGIONS] = [
         Region {
             map: [

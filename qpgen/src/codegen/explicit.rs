@@ -122,8 +122,12 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         #problem
 
         /// The point-location tree; node 0 is the root.
+        // Used only as `&NODES` in `TREE`, which the compiler places in one static: never copied.
+        #[allow(clippy::large_const_arrays)]
         const NODES: [Node; N_NODES] = [#(#nodes),*];
         #[doc = #regions_doc]
+        // Used only as `&REGIONS` in `TREE`, as `NODES`.
+        #[allow(clippy::large_const_arrays)]
         const REGIONS: [Region; N_REGIONS] = [#(#regions),*];
         /// This module's piecewise-affine solution, as the algorithm takes it.
         const TREE: Tree<'static> = Tree {
