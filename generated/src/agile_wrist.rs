@@ -6,7 +6,7 @@
 ///
 /// 3 variables (deg) [theta1, theta2, theta3], 25 inequalities (25 in the file; 0 removed as zero, duplicate or redundant rows).
 /// Method: active-set, scalar `f64`, at most 112 iterations.
-/// Safe point: the file's interior point.
+/// Safe point [`SAFE_POINT`](agile_wrist::SAFE_POINT) = [135, 135, 135] deg: the file's `interior_point`. It is the point returned for invalid input and the anchor of every fallback.
 ///
 /// # Contract
 ///

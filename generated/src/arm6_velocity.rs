@@ -6,7 +6,7 @@
 ///
 /// 6 variables (deg/s) [qd1, qd2, qd3, qd4, qd5, qd6], 23 inequalities (23 in the file; 0 removed as zero, duplicate or redundant rows).
 /// Method: active-set, scalar `f64`, at most 116 iterations.
-/// Safe point: the file's interior point.
+/// Safe point [`SAFE_POINT`](arm6_velocity::SAFE_POINT) = [0, 0, 0, 0, 0, 0] deg/s: the file's `interior_point`. It is the point returned for invalid input and the anchor of every fallback.
 ///
 /// # Contract
 ///

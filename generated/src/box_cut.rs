@@ -6,7 +6,7 @@
 ///
 /// 3 variables (deg) [theta1, theta2, theta3], 22 inequalities (22 in the file; 0 removed as zero, duplicate or redundant rows).
 /// Method: active-set, scalar `f64`, at most 100 iterations.
-/// Safe point: the file's interior point.
+/// Safe point [`SAFE_POINT`](box_cut::SAFE_POINT) = [135, 135, 135] deg: the file's `interior_point`. It is the point returned for invalid input and the anchor of every fallback.
 ///
 /// # Contract
 ///

@@ -6,7 +6,7 @@
 ///
 /// 3 variables (deg) [theta1, theta2, theta3], 28 inequalities (28 in the file; 0 removed as zero, duplicate or redundant rows).
 /// Method: explicit (piecewise-affine), scalar `f64`, no iterations.
-/// Safe point: the file's interior point.
+/// Safe point [`SAFE_POINT`](hull28_explicit::SAFE_POINT) = [135, 135, 135] deg: the file's `interior_point`. It is the point returned for invalid input and the anchor of every fallback.
 ///
 /// Worst case (exact, computed at generation): 87 regions (the interior, 16 vertices, 42 edges, 28 facets; 15 degenerate vertices), tree of 394 nodes and 395 leaves, depth 11: at most 11 hyperplane tests per query.
 ///

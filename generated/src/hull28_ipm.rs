@@ -6,7 +6,7 @@
 ///
 /// 3 variables (deg) [theta1, theta2, theta3], 28 inequalities (28 in the file; 0 removed as zero, duplicate or redundant rows).
 /// Method: interior-point, scalar `f64`: at most 1 Newton steps, then an active-set crossover of at most 124 iterations.
-/// Safe point: the file's interior point.
+/// Safe point [`SAFE_POINT`](hull28_ipm::SAFE_POINT) = [135, 135, 135] deg: the file's `interior_point`. It is the point returned for invalid input and the anchor of every fallback.
 ///
 /// # Contract
 ///

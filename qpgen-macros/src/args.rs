@@ -9,7 +9,14 @@ use syn::{Expr, ExprLit, Ident, Lit, LitStr, Token};
 use qpgen::{Method, Options, Scalar};
 
 /// The option names, in the order the documentation lists them.
-const KEYS: &[&str] = &["path", "scalar", "method", "module", "max_iterations"];
+const KEYS: &[&str] = &[
+    "path",
+    "scalar",
+    "method",
+    "module",
+    "max_iterations",
+    "safe_point",
+];
 
 /// The parsed arguments of one `projector!` call.
 pub(crate) struct Args {
@@ -23,6 +30,8 @@ pub(crate) struct Args {
     pub module: Option<Ident>,
     /// `max_iterations = 200`.
     pub max_iterations: Option<u32>,
+    /// `safe_point = [0.0, 0.0]`, with the span of the value.
+    pub safe_point: Option<(Vec<f64>, Span)>,
 }
 
 impl Args {
@@ -40,6 +49,9 @@ impl Args {
         }
         if let Some(limit) = self.max_iterations {
             options = options.max_iterations(limit);
+        }
+        if let Some((point, _)) = &self.safe_point {
+            options = options.safe_point(point.clone());
         }
         options
     }
@@ -94,6 +106,7 @@ pub(crate) fn parse(input: TokenStream) -> syn::Result<Args> {
     let mut method = None;
     let mut module = None;
     let mut max_iterations = None;
+    let mut safe_point = None;
     for Arg { key, value } in pairs {
         let name = key.unraw().to_string();
         if !KEYS.contains(&name.as_str()) {
@@ -120,6 +133,7 @@ pub(crate) fn parse(input: TokenStream) -> syn::Result<Args> {
             "scalar" => parse_scalar(&value).map(|s| scalar = Some((s, span_of(&value)))),
             "method" => parse_method(&value).map(|m| method = Some(m)),
             "module" => parse_module(&value).map(|m| module = Some(m)),
+            "safe_point" => parse_point(&value).map(|p| safe_point = Some((p, span_of(&value)))),
             _ => parse_limit(&value).map(|n| max_iterations = Some(n)),
         };
         if let Err(e) = result {
@@ -142,6 +156,7 @@ pub(crate) fn parse(input: TokenStream) -> syn::Result<Args> {
             method,
             module,
             max_iterations,
+            safe_point,
         }),
         // A `path` that was seen but rejected has already given an error.
         (None, None) => Err(syn::Error::new(Span::call_site(), "missing option `path`")),
@@ -227,4 +242,38 @@ fn parse_limit(value: &Expr) -> syn::Result<u32> {
             "expected an integer literal, e.g. `max_iterations = 200`",
         )),
     }
+}
+
+/// An array of number literals, each optionally negated: `[0, -1.5, 2e-3]`.
+fn parse_point(value: &Expr) -> syn::Result<Vec<f64>> {
+    let error = || {
+        syn::Error::new_spanned(
+            value,
+            "expected an array of number literals, e.g. `safe_point = [0.0, -1.5, 2.0]`",
+        )
+    };
+    let Expr::Array(array) = value else {
+        return Err(error());
+    };
+    array
+        .elems
+        .iter()
+        .map(|e| {
+            let (negative, e) = match e {
+                Expr::Unary(u) if matches!(u.op, syn::UnOp::Neg(_)) => (true, &*u.expr),
+                e => (false, e),
+            };
+            let v = match e {
+                Expr::Lit(ExprLit {
+                    lit: Lit::Float(lit),
+                    ..
+                }) => lit.base10_parse::<f64>()?,
+                Expr::Lit(ExprLit {
+                    lit: Lit::Int(lit), ..
+                }) => lit.base10_parse::<f64>()?,
+                _ => return Err(error()),
+            };
+            Ok(if negative { -v } else { v })
+        })
+        .collect()
 }

@@ -22,6 +22,7 @@
 //! | `method` | string literal: `"active-set"`, `"explicit"`, `"interior-point"` | `"active-set"` | `--method` |
 //! | `module` | identifier: the module name | the polytope's name | `--module` |
 //! | `max_iterations` | integer literal | `4 (m + n)`, at least 20 | `--max-iterations` |
+//! | `safe_point` | array of number literals: the point returned for invalid input and the anchor of every fallback | the file's `interior_point`, else the origin or the Chebyshev centre, with a warning | `--safe-point` |
 //!
 //! # Rebuilds
 //!
@@ -79,12 +80,36 @@ fn expand(input: TokenStream, manifest_dir: Option<&Path>) -> syn::Result<TokenS
         };
         let error = qpgen::Error::Io {
             path: shown.to_path_buf(),
-            source,
+            error: source,
         };
         on_path(format!("{error}{hint}"))
     })?;
-    let file = qpgen::parse_str(&text, shown).map_err(|e| on_path(e.to_string()))?;
-    let poly = qpgen::validate(&file, shown).map_err(|e| on_path(e.to_string()))?;
+    let mut file = qpgen::parse_str(&text, shown).map_err(|e| on_path(e.to_string()))?;
+    if let Some((point, _)) = &args.safe_point {
+        file.interior_point = Some(point.clone());
+    }
+    let poly = qpgen::validate(&file, shown).map_err(|e| {
+        // A safe point that is not inside is an error about `safe_point`, if one was given.
+        let not_inside = matches!(&e, qpgen::Error::Invalid { errors, .. }
+            if errors.iter().any(|e| matches!(e, qpgen::ValidationError::NotInterior { .. })));
+        let span = match &args.safe_point {
+            Some((_, span)) if not_inside => *span,
+            _ => args.path.span(),
+        };
+        syn::Error::new(span, e.to_string())
+    })?;
+    // A proc macro cannot print a warning on stable Rust; the use of a deprecated constant
+    // makes the compiler print the note, on the call.
+    let warning = poly.safe_point_warning().map(|w| {
+        let note = format!("{}: {w}", shown.display());
+        quote! {
+            const _: () = {
+                #[deprecated(note = #note)]
+                const NO_SAFE_POINT_NAMED: () = ();
+                NO_SAFE_POINT_NAMED
+            };
+        }
+    });
     let solver = qpgen::generate(&poly, &args.options()).map_err(|e| {
         // Option errors left after argument parsing concern the scalar type (a polytope that
         // does not fit in f32) or the polytope itself.
@@ -102,6 +127,7 @@ fn expand(input: TokenStream, manifest_dir: Option<&Path>) -> syn::Result<TokenS
     let bytes = LitStr::new(full, args.path.span());
     Ok(quote! {
         const _: &[u8] = include_bytes!(#bytes);
+        #warning
         #solver
     })
 }

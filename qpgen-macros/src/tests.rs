@@ -293,6 +293,59 @@ fn file_errors() {
     assert!(expand(quote!(path = #lit), None).is_ok());
 }
 
+/// `safe_point = [..]` replaces the file's point (an error on the argument if it is not
+/// inside); a file that names none expands with a deprecated constant whose note is the
+/// warning the CLI prints.
+#[test]
+fn safe_point_argument_and_warning() {
+    let messy = "../qpgen/tests/fixtures/valid/messy_square.json";
+    let text = expand(quote!(path = #messy), Some(&manifest_dir()))
+        .unwrap()
+        .to_string();
+    assert!(text.contains("deprecated"), "{text}");
+    assert!(
+        text.contains("the safe point is [0.5, 0.5]: the Chebyshev centre"),
+        "{text}"
+    );
+    let chosen = expand(
+        quote!(path = #messy, safe_point = [0.25, 0.75]),
+        Some(&manifest_dir()),
+    )
+    .unwrap()
+    .to_string();
+    assert!(!chosen.contains("deprecated"));
+    assert!(
+        chosen.contains("[0.25f64 , 0.75f64]") || chosen.contains("[0.25f64, 0.75f64]"),
+        "{chosen}"
+    );
+    let negative = expand(
+        quote!(path = #messy, safe_point = [-0.0, 0.5]),
+        Some(&manifest_dir()),
+    );
+    assert!(
+        negative.is_err(),
+        "the origin's corner is not strictly inside"
+    );
+    let message = negative.unwrap_err().to_string();
+    assert!(
+        message.contains("interior_point: is not strictly inside"),
+        "{message}"
+    );
+    for bad in [
+        quote!(safe_point = 1),
+        quote!(safe_point = [a, 1]),
+        quote!(safe_point = ["1"]),
+    ] {
+        let message = expand(quote!(path = #messy, #bad), Some(&manifest_dir()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.starts_with("expected an array of number literals"),
+            "{message}"
+        );
+    }
+}
+
 /// The fuzzing campaign's file (weights `1e-300` to `1e300`) once panicked in
 /// `Literal::f64_suffixed`: now a compile error naming the weights, for every option.
 #[test]
@@ -341,6 +394,7 @@ fn fuzzed_arguments_never_panic() {
         "method",
         "module",
         "max_iterations",
+        "safe_point",
         "r#path",
         "r#scalar",
         "Path",

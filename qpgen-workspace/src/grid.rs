@@ -280,12 +280,13 @@ pub struct ReadOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The file could not be read.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
+        /// What the operating system said (not an error `source`, so that a chain of causes
+        /// does not print it twice).
+        error: std::io::Error,
     },
     /// The file is not valid JSON, or its JSON does not fit the grid schema.
     #[error("{}:{line}:{column}: {message}", path.display())]
@@ -529,7 +530,7 @@ pub fn read(path: &Path) -> Result<Grid, Error> {
 pub fn read_with(path: &Path, options: &ReadOptions) -> Result<Grid, Error> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     parse_str_with(&text, path, options)
 }

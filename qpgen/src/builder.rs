@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::Error;
 use crate::options::{Method, Options, Scalar};
+use crate::validate::SafePointWarning;
 
 /// Generates one solver from a build script.
 ///
@@ -103,6 +104,16 @@ impl Builder {
         self
     }
 
+    /// Sets the safe point in place of the file's `interior_point`: the point the solver returns
+    /// for invalid input and the anchor of every fallback (it must be strictly inside). Without
+    /// either, the origin (if well inside) or the Chebyshev centre is used and
+    /// [`Builder::compile`] prints a `cargo:warning` naming it.
+    #[must_use]
+    pub fn safe_point(mut self, point: impl Into<Vec<f64>>) -> Self {
+        self.options = self.options.safe_point(point);
+        self
+    }
+
     /// Replaces all generator options at once.
     #[must_use]
     pub fn options(mut self, options: Options) -> Self {
@@ -147,6 +158,12 @@ impl Builder {
     /// JSON does not parse (with line and column), the polytope is invalid, or the options
     /// do not fit it.
     pub fn generate(&self) -> Result<String, Error> {
+        self.generate_with_warning().map(|(code, _)| code)
+    }
+
+    /// The text [`Builder::generate`] returns, and the polytope's safe-point warning if the
+    /// file names no safe point.
+    fn generate_with_warning(&self) -> Result<(String, Option<SafePointWarning>), Error> {
         let source = self
             .source_name
             .clone()
@@ -155,7 +172,9 @@ impl Builder {
             .out_file
             .as_ref()
             .map(|p| p.to_string_lossy().into_owned());
-        crate::generate_file(&self.polytope, &source, output.as_deref(), &self.options)
+        let poly = crate::read_and_validate(&self.polytope, &self.options)?;
+        let code = crate::generate_source(&poly, &source, output.as_deref(), &self.options)?;
+        Ok((code, poly.safe_point_warning()))
     }
 
     /// Generates the solver, writes it (only if its content changed, so an unchanged solver
@@ -171,11 +190,14 @@ impl Builder {
             println!("{}", rerun_directive(&self.polytope));
         }
         let path = self.out_path()?;
-        let code = self.generate()?;
+        let (code, warning) = self.generate_with_warning()?;
+        if let Some(warning) = warning {
+            println!("cargo:warning={}: {warning}", self.polytope.display());
+        }
         if std::fs::read(&path).ok().as_deref() != Some(code.as_bytes()) {
             std::fs::write(&path, code).map_err(|source| Error::Io {
                 path: path.clone(),
-                source,
+                error: source,
             })?;
         }
         Ok(path)

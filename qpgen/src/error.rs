@@ -8,12 +8,13 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
+        /// What the operating system said (not an error `source`, so that a chain of causes
+        /// does not print it twice).
+        error: std::io::Error,
     },
     /// The file is not valid JSON, or its JSON does not fit the polytope schema.
     #[error("{}:{line}:{column}: {message}", path.display())]
@@ -43,17 +44,71 @@ pub enum Error {
     Render(String),
 }
 
-/// Formats a number for a message: plain for ordinary magnitudes, scientific otherwise.
-pub(crate) struct Num(pub f64);
+/// Formats a number for a message with up to six significant digits: plain for ordinary
+/// magnitudes (`0.25`, `135`), scientific otherwise (`1e-7`, `2.5e12`). One format for every
+/// number qpgen prints to a person (errors, warnings, `qpgen check`).
+#[derive(Clone, Copy, Debug)]
+pub struct Num(pub f64);
 
 impl fmt::Display for Num {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let v = self.0;
+        // `+ 0.0` turns -0 into 0.
+        let v = self.0 + 0.0;
         let a = v.abs();
-        if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&a) {
-            write!(f, "{}", (v * 1e6).round() / 1e6)
+        if v == 0.0 || !v.is_finite() {
+            write!(f, "{v}")
+        } else if (1e-3..1e6).contains(&a) {
+            // Digits after the point that give six significant ones; `a < 1e6` keeps it >= 0.
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let decimals = (5 - a.log10().floor() as i32).max(0) as usize;
+            let text = format!("{v:.decimals$}");
+            let text = if text.contains('.') {
+                text.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                &text
+            };
+            f.write_str(text)
         } else {
-            write!(f, "{v:.3e}")
+            let text = format!("{v:.5e}");
+            let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+            let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+            write!(f, "{mantissa}e{exponent}")
+        }
+    }
+}
+
+/// A vector of [`Num`]s, `[1, 0.5, -2e-9]`.
+#[derive(Clone, Copy, Debug)]
+pub struct NumVec<'a>(pub &'a [f64]);
+
+impl fmt::Display for NumVec<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("[")?;
+        for (k, &v) in self.0.iter().enumerate() {
+            if k > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{}", Num(v))?;
+        }
+        f.write_str("]")
+    }
+}
+
+/// `rows A[0], A[3] and A[5]`, or `the rows` when the list is empty.
+struct RowList<'a>(&'a [usize]);
+
+impl fmt::Display for RowList<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            [] => f.write_str("the rows"),
+            [only] => write!(f, "row A[{only}] alone"),
+            [init @ .., last] => {
+                f.write_str("rows ")?;
+                for (k, i) in init.iter().enumerate() {
+                    write!(f, "{}A[{i}]", if k > 0 { ", " } else { "" })?;
+                }
+                write!(f, " and A[{last}]")
+            }
         }
     }
 }
@@ -136,10 +191,14 @@ pub enum ValidationError {
         b: f64,
     },
     /// No point satisfies all the inequalities.
-    #[error("the polytope is empty: no point satisfies all {rows} inequalities")]
+    #[error("the polytope is empty: {} cannot hold together (no point satisfies all {rows} inequalities)", RowList(conflict))]
     Empty {
         /// How many rows were checked.
         rows: usize,
+        /// File indices of a small set of rows that no point satisfies together (an
+        /// irreducible infeasible subset when it could be computed, else the support of the
+        /// LP's infeasibility certificate), in file order.
+        conflict: Vec<usize>,
     },
     /// The polytope is flat: it contains no ball of positive radius.
     #[error("the polytope has an empty interior (largest inscribed ball radius {}); it must be full-dimensional", Num(*radius))]
@@ -208,4 +267,32 @@ pub enum ValidationError {
         /// Solver status.
         status: String,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Num, NumVec};
+
+    #[test]
+    fn numbers_print_with_six_significant_digits() {
+        let cases = [
+            (0.0, "0"),
+            (-0.0, "0"),
+            (135.0, "135"),
+            (0.5, "0.5"),
+            (-2.0 / 3.0, "-0.666667"),
+            (84.692_358_1, "84.6924"),
+            (123_456.7, "123457"),
+            (1e-7, "1e-7"),
+            (2.828_427_1e-9, "2.82843e-9"),
+            (2.5e12, "2.5e12"),
+            (0.001, "0.001"),
+            (f64::INFINITY, "inf"),
+        ];
+        for (v, text) in cases {
+            assert_eq!(Num(v).to_string(), text, "{v:e}");
+        }
+        assert_eq!(NumVec(&[1.0, -0.25, 1e-9]).to_string(), "[1, -0.25, 1e-9]");
+        assert_eq!(NumVec(&[]).to_string(), "[]");
+    }
 }

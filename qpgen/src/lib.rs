@@ -32,7 +32,7 @@ use std::path::Path;
 
 pub use builder::Builder;
 pub use codegen::{generate, worst_case};
-pub use error::{Error, ValidationError};
+pub use error::{Error, Num, NumVec, ValidationError};
 pub use math::worst_case::WorstCase;
 pub use model::PolytopeFile;
 pub use options::{
@@ -85,9 +85,22 @@ fn first_char(text: &str) -> Option<(usize, usize, char)> {
 pub fn read(path: &Path) -> Result<PolytopeFile, Error> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     parse_str(&text, path)
+}
+
+/// Reads and validates a polytope file, with [`Options::safe_point`] in place of the file's
+/// `interior_point` when it is set.
+///
+/// # Errors
+/// Any error of [`read`] or [`validate()`].
+pub fn read_and_validate(path: &Path, options: &Options) -> Result<Polytope, Error> {
+    let mut file = read(path)?;
+    if let Some(point) = options.safe_point_override() {
+        file.interior_point = Some(point.to_vec());
+    }
+    validate(&file, path)
 }
 
 /// Reads, validates, generates and renders in one call: what the CLI and build scripts do.
@@ -103,11 +116,24 @@ pub fn generate_file(
     output: Option<&str>,
     options: &Options,
 ) -> Result<String, Error> {
-    let file = read(path)?;
-    let poly = validate(&file, path)?;
-    let tokens = generate(&poly, options)?;
+    let poly = read_and_validate(path, options)?;
+    generate_source(&poly, source, output, options)
+}
+
+/// Generates and renders the solver of a validated polytope, with the header of
+/// [`generate_file`].
+///
+/// # Errors
+/// Any error of [`generate()`] or [`render()`].
+pub fn generate_source(
+    poly: &Polytope,
+    source: &str,
+    output: Option<&str>,
+    options: &Options,
+) -> Result<String, Error> {
+    let tokens = generate(poly, options)?;
     let command = regenerate_command(source, output, options);
-    let report = worst_case(&poly, options)?.lines();
+    let report = worst_case(poly, options)?.lines();
     render(
         &tokens,
         &Header {
@@ -137,6 +163,10 @@ pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options)
     }
     if let Some(points) = options.worst_case_points_override() {
         args.extend(["--worst-case-points".into(), points.to_string()]);
+    }
+    if let Some(point) = options.safe_point_override() {
+        let items: Vec<String> = point.iter().map(|v| format!("{v:?}")).collect();
+        args.extend(["--safe-point".into(), items.join(",")]);
     }
     if let Some(out) = output {
         args.extend(["-o".into(), out.replace('\\', "/")]);

@@ -85,7 +85,7 @@ pub const RECOMMENDED_WORST_CASE_POINTS: u64 = 1_000_000;
 /// let opts = Options::default().scalar(Scalar::F32).module_name("wrist");
 /// assert_eq!(opts.scalar_type(), Scalar::F32);
 /// ```
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Options {
     scalar: Scalar,
     method: Method,
@@ -93,6 +93,7 @@ pub struct Options {
     max_iterations: Option<u32>,
     max_regions: Option<usize>,
     worst_case_points: Option<u64>,
+    safe_point: Option<Vec<f64>>,
 }
 
 impl Options {
@@ -123,6 +124,20 @@ impl Options {
     pub fn worst_case_points(mut self, points: u64) -> Self {
         self.worst_case_points = Some(points);
         self
+    }
+
+    /// Sets the safe point, in place of the file's `interior_point`: the point the solver
+    /// returns for invalid input and the anchor of every fallback. It must be strictly inside.
+    #[must_use]
+    pub fn safe_point(mut self, point: impl Into<Vec<f64>>) -> Self {
+        self.safe_point = Some(point.into());
+        self
+    }
+
+    /// The safe point, if set.
+    #[must_use]
+    pub fn safe_point_override(&self) -> Option<&[f64]> {
+        self.safe_point.as_deref()
     }
 
     /// The number of points of the worst-case search.

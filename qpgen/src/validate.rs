@@ -2,9 +2,10 @@
 //! [`Polytope`] whose rows are unit-normalised, free of zero, duplicate and redundant rows,
 //! and which is known to be non-empty, bounded and full-dimensional.
 
+use std::fmt;
 use std::path::Path;
 
-use crate::error::{Error, ValidationError};
+use crate::error::{Error, NumVec, ValidationError};
 use crate::math::geometry;
 use crate::math::lp::{maximize, LpOutcome};
 use crate::model::{PolytopeFile, FORMAT_VERSION};
@@ -19,6 +20,10 @@ pub const REDUNDANCY_TOL: f64 = 1e-10;
 pub const FLAT_TOL: f64 = 1e-7;
 /// The interior point must have at least this slack (times the scale) on every row.
 pub const INTERIOR_TOL: f64 = 1e-9;
+/// Without an `interior_point` in the file, the origin becomes the safe point when it is at
+/// least this fraction of the Chebyshev radius away from every facet (else the Chebyshev
+/// centre does).
+pub const ORIGIN_MARGIN: f64 = 0.1;
 /// The largest weight may be at most this many times the smallest. The solvers work in
 /// coordinates `z = sqrt(W) (x - c)`, whose rows are the file's rows scaled by `1 / sqrt(W)`:
 /// beyond a range of `1e12` (`1e6` in `sqrt(W)`) the rows lose more than six of `f64`'s sixteen
@@ -78,13 +83,62 @@ impl std::fmt::Display for RemovedRow {
     }
 }
 
-/// Where the solver's safe point comes from.
+/// Where the solver's safe point comes from. The safe point is the point a generated solver
+/// returns for invalid input (NaN or infinite coordinates) and the anchor of every fallback,
+/// so it should be a decision: the file's `interior_point` (or [`Options::safe_point`]).
+///
+/// [`Options::safe_point`]: crate::Options::safe_point
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CenterSource {
     /// The file's `interior_point`.
     InteriorPoint,
-    /// The Chebyshev centre (centre of the largest inscribed ball).
+    /// The origin: the file names no point, and the origin is inside with a margin of
+    /// [`ORIGIN_MARGIN`] times the Chebyshev radius.
+    Origin,
+    /// The Chebyshev centre (centre of the largest inscribed ball): the file names no point
+    /// and the origin is not inside with that margin.
     Chebyshev,
+}
+
+impl CenterSource {
+    /// Why this point, in words: "the file's `interior_point`", "the origin, ...".
+    #[must_use]
+    pub fn describe(self) -> &'static str {
+        match self {
+            CenterSource::InteriorPoint => "the file's `interior_point`",
+            CenterSource::Origin => "the origin, chosen because the file names no `interior_point`",
+            CenterSource::Chebyshev => {
+                "the Chebyshev centre, chosen because the file names no `interior_point` and the origin is not well inside"
+            }
+        }
+    }
+}
+
+/// The warning for a safe point the file did not name (see [`Polytope::safe_point_warning`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SafePointWarning {
+    /// The chosen point.
+    pub point: Vec<f64>,
+    /// Why it was chosen.
+    pub source: CenterSource,
+    /// Unit of the variables, if any.
+    pub unit: Option<String>,
+}
+
+impl fmt::Display for SafePointWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let unit = self
+            .unit
+            .as_deref()
+            .map(|u| format!(" {u}"))
+            .unwrap_or_default();
+        write!(
+            f,
+            "the safe point is {}{unit}: {}. A generated solver returns it for invalid input (NaN or infinite coordinates) and anchors every fallback on it; name it with `interior_point` in the file (or --safe-point) to make it a decision",
+            NumVec(&self.point),
+            self.source.describe()
+        )
+    }
 }
 
 /// A validated polytope `{x : normal_i . x <= offset_i}`: non-empty, bounded, full-dimensional,
@@ -122,6 +176,16 @@ pub struct Polytope {
 }
 
 impl Polytope {
+    /// The warning to print when the file did not name the safe point (`None` when it did).
+    #[must_use]
+    pub fn safe_point_warning(&self) -> Option<SafePointWarning> {
+        (self.center_source != CenterSource::InteriorPoint).then(|| SafePointWarning {
+            point: self.center.clone(),
+            source: self.center_source,
+            unit: self.unit.clone(),
+        })
+    }
+
     /// Number of kept rows `m`.
     #[must_use]
     pub fn num_rows(&self) -> usize {
@@ -447,9 +511,7 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
                         direction: format!("{s}{}", variables[k]),
                     });
                 }
-                LpOutcome::Infeasible => {
-                    return Err(vec![ValidationError::Empty { rows: rows.len() }])
-                }
+                LpOutcome::Infeasible => return Err(vec![empty(&rows)]),
                 LpOutcome::Failed(s) => unreachable_lp("bounding box", &s)?,
             }
         }
@@ -478,7 +540,7 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
     lp_rhs.push(0.0);
     let (chebyshev_center, chebyshev_radius) = match maximize(&e_r, &lp_rows, &lp_rhs) {
         LpOutcome::Optimal { x, value } => (x[..dim].to_vec(), value),
-        LpOutcome::Infeasible => return Err(vec![ValidationError::Empty { rows: rows.len() }]),
+        LpOutcome::Infeasible => return Err(vec![empty(&rows)]),
         LpOutcome::Unbounded => unreachable_lp("Chebyshev centre", "unbounded")?,
         LpOutcome::Failed(s) => unreachable_lp("Chebyshev centre", &s)?,
     };
@@ -535,22 +597,26 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
     removed.sort_by_key(|r| r.index);
 
     // Safe point.
-    let (center, center_source) = match &file.interior_point {
-        Some(p) => {
-            let min_slack = INTERIOR_TOL * scale;
-            for r in &rows {
-                let slack = r.offset - dot(&r.normal, p);
-                if slack <= min_slack {
-                    return Err(vec![ValidationError::NotInterior {
-                        row: r.source,
-                        slack,
-                        min_slack,
-                    }]);
-                }
+    let (center, center_source) = if let Some(p) = &file.interior_point {
+        let min_slack = INTERIOR_TOL * scale;
+        for r in &rows {
+            let slack = r.offset - dot(&r.normal, p);
+            if slack <= min_slack {
+                return Err(vec![ValidationError::NotInterior {
+                    row: r.source,
+                    slack,
+                    min_slack,
+                }]);
             }
-            (p.clone(), CenterSource::InteriorPoint)
         }
-        None => (chebyshev_center.clone(), CenterSource::Chebyshev),
+        (p.clone(), CenterSource::InteriorPoint)
+    } else if rows
+        .iter()
+        .all(|r| r.offset > ORIGIN_MARGIN * chebyshev_radius)
+    {
+        (vec![0.0; dim], CenterSource::Origin)
+    } else {
+        (chebyshev_center.clone(), CenterSource::Chebyshev)
     };
 
     let name = file.name.clone().unwrap_or_else(|| {
@@ -575,6 +641,69 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         bounds,
         weights: file.weights.clone(),
     })
+}
+
+/// The error for an empty polytope, naming rows that cannot hold together.
+fn empty(rows: &[Row]) -> ValidationError {
+    ValidationError::Empty {
+        rows: rows.len(),
+        conflict: conflicting_rows(rows),
+    }
+}
+
+/// Most feasibility LPs spent shrinking a conflicting set to an irreducible one.
+const CONFLICT_PRUNING_LPS: usize = 200;
+
+/// File indices of rows that no point satisfies together, for an empty polytope. A Farkas
+/// certificate `y >= 0, y' A = 0, y' b = -1` (of least `sum y`) gives a conflicting set, its
+/// support; dropping each row whose removal leaves the rest still empty (a deletion filter)
+/// then leaves an irreducible one, at most `n + 1` rows. Empty if no certificate is found.
+fn conflicting_rows(rows: &[Row]) -> Vec<usize> {
+    let m = rows.len();
+    let Some(dim) = rows.first().map(|r| r.normal.len()) else {
+        return Vec::new();
+    };
+    // max -sum y  s.t.  -y <= 0,  A' y <= 0,  -A' y <= 0,  b' y <= -1.
+    let mut lp_rows: Vec<Vec<f64>> = (0..m)
+        .map(|i| {
+            let mut e = vec![0.0; m];
+            e[i] = -1.0;
+            e
+        })
+        .collect();
+    for k in 0..dim {
+        let column: Vec<f64> = rows.iter().map(|r| r.normal[k]).collect();
+        lp_rows.push(column.iter().map(|v| -v).collect());
+        lp_rows.push(column);
+    }
+    lp_rows.push(rows.iter().map(|r| r.offset).collect());
+    let mut rhs = vec![0.0; m + 2 * dim];
+    rhs.push(-1.0);
+    let LpOutcome::Optimal { x: y, .. } = maximize(&vec![-1.0; m], &lp_rows, &rhs) else {
+        return Vec::new();
+    };
+    let largest = y.iter().copied().fold(0.0_f64, f64::max);
+    let mut set: Vec<usize> = (0..m).filter(|&i| y[i] > 1e-6 * largest).collect();
+    let infeasible = |set: &[usize]| {
+        let normals: Vec<Vec<f64>> = set.iter().map(|&i| rows[i].normal.clone()).collect();
+        let offsets: Vec<f64> = set.iter().map(|&i| rows[i].offset).collect();
+        maximize(&vec![0.0; dim], &normals, &offsets) == LpOutcome::Infeasible
+    };
+    if set.len() <= CONFLICT_PRUNING_LPS && infeasible(&set) {
+        let mut k = 0;
+        while k < set.len() {
+            let mut rest = set.clone();
+            rest.remove(k);
+            if infeasible(&rest) {
+                set = rest;
+            } else {
+                k += 1;
+            }
+        }
+    }
+    let mut conflict: Vec<usize> = set.iter().map(|&i| rows[i].source).collect();
+    conflict.sort_unstable();
+    conflict
 }
 
 /// The error for weights (all positive and finite, else `None`: those are reported one by one)

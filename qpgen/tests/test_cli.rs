@@ -338,3 +338,112 @@ fn committed_header_command_reproduces_the_file() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A file without `interior_point` generates, with one warning on stderr that names the chosen
+/// safe point; the header states it. A file that names it gets no warning.
+#[test]
+fn an_unnamed_safe_point_is_a_warning() {
+    let out = qpgen(&["tests/fixtures/valid/messy_square.json"]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("warning: tests/fixtures/valid/messy_square.json: the safe point is [0.5, 0.5]: the Chebyshev centre"),
+        "{stderr}"
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(stdout.contains("/// Safe point [`SAFE_POINT`](messy_square::SAFE_POINT) = [0.5, 0.5]: the Chebyshev centre"));
+    let named = qpgen(&["../polytopes/box_cut.json"]);
+    assert!(named.status.success());
+    assert!(
+        named.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&named.stderr)
+    );
+    // --safe-point makes it a decision.
+    let chosen = qpgen(&[
+        "tests/fixtures/valid/messy_square.json",
+        "--safe-point",
+        "0.25,0.75",
+    ]);
+    assert!(chosen.status.success());
+    assert!(chosen.stderr.is_empty());
+    assert!(String::from_utf8(chosen.stdout)
+        .unwrap()
+        .contains("= [0.25, 0.75]: the file's `interior_point`"));
+}
+
+/// `qpgen check FILE | head -1`: a reader that stops reading ends qpgen quietly with status 0.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    for args in [
+        &["check", "../polytopes/hull28.json"][..],
+        &["../polytopes/hull28.json"][..],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_qpgen"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the read end before qpgen writes anything.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            out.stderr.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+/// A missing file is one line that says so once.
+#[test]
+fn a_missing_file_is_one_clear_line() {
+    let out = qpgen(&["check", "no/such/file.json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.starts_with("error: no/such/file.json: "), "{stderr}");
+    assert_eq!(stderr.matches("os error").count(), 1, "{stderr}");
+}
+
+/// Many removed rows are summarised as index ranges; `--verbose` lists each.
+#[test]
+fn many_removed_rows_are_summarised() {
+    let dir = temp_dir("removed");
+    // The unit square, then 30 rows x1 + 0.001 (k + 1) x2 <= 2 + k (redundant) and 5 zero rows.
+    let mut a = ["[1, 0]", "[-1, 0]", "[0, 1]", "[0, -1]"].join(", ");
+    let mut b = "1, 0, 1, 0".to_string();
+    for k in 0..30 {
+        a.push_str(&format!(", [1, {}]", 0.001 * f64::from(k + 1)));
+        b.push_str(&format!(", {}", 2 + k));
+    }
+    for _ in 0..5 {
+        a.push_str(", [0, 0]");
+        b.push_str(", 1");
+    }
+    let path = dir.join("many.json");
+    std::fs::write(
+        &path,
+        format!(r#"{{"A": [{a}], "b": [{b}], "interior_point": [0.5, 0.5]}}"#),
+    )
+    .unwrap();
+    let path = path.to_str().unwrap();
+    let out = String::from_utf8(qpgen(&["check", path]).stdout).unwrap();
+    assert!(out.contains("  rows removed    35\n    5 all-zero: A[34..=38]\n    30 redundant: A[4..=33]\n    (--verbose lists every row and why)\n"), "{out}");
+    let verbose = String::from_utf8(qpgen(&["check", "--verbose", path]).stdout).unwrap();
+    assert!(
+        verbose.contains("    A[33]: redundant (implied by the other rows)\n"),
+        "{verbose}"
+    );
+    assert_eq!(verbose.matches(": redundant").count(), 30);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

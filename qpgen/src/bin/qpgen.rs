@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use qpgen::math::geometry;
-use qpgen::validate::CenterSource;
-use qpgen::{Method, Options, Scalar};
+use qpgen::validate::{Removal, RemovedRow};
+use qpgen::{Method, Num, NumVec, Options, Scalar};
 
 /// Generate an exact, allocation-free, `no_std` projection solver for a convex polytope.
 ///
@@ -61,6 +61,16 @@ struct GenerateArgs {
     /// header then says that no search ran) [default: 0].
     #[arg(long, value_name = "N")]
     worst_case_points: Option<u64>,
+    /// The safe point, e.g. `0,0,0`: the point returned for invalid input and the anchor of
+    /// every fallback, in place of the file's `interior_point` [default: the file's, else the
+    /// origin if well inside, else the Chebyshev centre, with a warning].
+    #[arg(
+        long,
+        value_name = "X1,X2,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    safe_point: Option<Vec<f64>>,
     /// Do not write: exit with status 1 if FILE (from -o) differs from what would be written.
     #[arg(long, requires = "output")]
     check: bool,
@@ -79,6 +89,9 @@ struct CheckArgs {
     /// Points of the worst-case search, e.g. 1000000 (opt-in) [default: 0].
     #[arg(long, value_name = "N")]
     worst_case_points: Option<u64>,
+    /// List every removed row (by default more than ten are summarised as index ranges).
+    #[arg(short, long)]
+    verbose: bool,
 }
 
 impl CheckArgs {
@@ -165,15 +178,18 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     if let Some(points) = args.worst_case_points {
         options = options.worst_case_points(points);
     }
+    if let Some(point) = &args.safe_point {
+        options = options.safe_point(point.clone());
+    }
     let source = display_path(&args.polytope);
+    let poly = qpgen::read_and_validate(&args.polytope, &options)?;
+    if let Some(warning) = poly.safe_point_warning() {
+        eprintln!("warning: {}: {warning}", args.polytope.display());
+    }
     let output = args.output.as_deref().map(display_path);
-    let code = qpgen::generate_file(&args.polytope, &source, output.as_deref(), &options)?;
+    let code = qpgen::generate_source(&poly, &source, output.as_deref(), &options)?;
     match &args.output {
-        None => {
-            std::io::stdout()
-                .write_all(code.as_bytes())
-                .context("writing to stdout")?;
-        }
+        None => write_stdout(&code),
         Some(path) if args.check => {
             let old = std::fs::read_to_string(path).unwrap_or_default();
             if old.replace("\r\n", "\n") != code {
@@ -207,22 +223,101 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     result.with_context(|| format!("{}: cannot write", path.display()))
 }
 
-fn fmt_vec(v: &[f64]) -> String {
-    // `+ 0.0` turns -0 into 0.
-    let items: Vec<String> = v.iter().map(|x| format!("{:.6}", x + 0.0)).collect();
-    format!("[{}]", items.join(", "))
+/// Prints one line to stdout: `out!("{x}")`. See [`write_stdout`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        write_stdout(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// Writes to stdout. A closed pipe (`qpgen check f.json | head -1`) ends the program quietly
+/// with status 0, as `head` asked for no more; any other write error ends it with status 1.
+fn write_stdout(text: &str) {
+    let mut stdout = std::io::stdout().lock();
+    if let Err(e) = stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// More removed rows than this are summarised as index ranges unless `--verbose` is given.
+const LISTED_REMOVALS: usize = 10;
+
+/// The `rows removed` count of `qpgen check` and the lines below it: every row, or counts and
+/// index ranges per reason.
+fn removed_rows(removed: &[RemovedRow], verbose: bool) -> (String, Vec<String>) {
+    if removed.is_empty() {
+        return ("none".into(), Vec::new());
+    }
+    let count = removed.len().to_string();
+    if verbose || removed.len() <= LISTED_REMOVALS {
+        return (count, removed.iter().map(ToString::to_string).collect());
+    }
+    let kind = |r: &Removal| match r {
+        Removal::ZeroRow => "all-zero",
+        Removal::Duplicate { .. } => "duplicate",
+        Removal::Redundant => "redundant",
+    };
+    let mut lines = Vec::new();
+    for name in ["all-zero", "duplicate", "redundant"] {
+        let rows: Vec<usize> = removed
+            .iter()
+            .filter(|r| kind(&r.reason) == name)
+            .map(|r| r.index)
+            .collect();
+        if !rows.is_empty() {
+            lines.push(format!("{} {name}: {}", rows.len(), index_ranges(&rows, 8)));
+        }
+    }
+    lines.push("(--verbose lists every row and why)".into());
+    (count, lines)
+}
+
+/// `A[0..=4], A[7], ...`: sorted indices as runs, at most `most` of them, then how many more.
+fn index_ranges(rows: &[usize], most: usize) -> String {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for &i in rows {
+        match runs.last_mut() {
+            Some((_, end)) if *end + 1 == i => *end = i,
+            _ => runs.push((i, i)),
+        }
+    }
+    let mut items: Vec<String> = runs
+        .iter()
+        .take(most)
+        .map(|&(a, b)| {
+            if a == b {
+                format!("A[{a}]")
+            } else {
+                format!("A[{a}..={b}]")
+            }
+        })
+        .collect();
+    if runs.len() > most {
+        items.push(format!("and {} more runs", runs.len() - most));
+    }
+    items.join(", ")
 }
 
 fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     let file = qpgen::read(&args.polytope)?;
     let poly = qpgen::validate(&file, &args.polytope)?;
+    if let Some(warning) = poly.safe_point_warning() {
+        eprintln!("warning: {}: {warning}", args.polytope.display());
+    }
     let unit = poly.unit.clone().unwrap_or_default();
-    println!(
+    out!(
         "{}: polytope `{}` is valid",
         args.polytope.display(),
         poly.name
     );
-    println!(
+    out!(
         "  variables       n = {} [{}]{}",
         poly.dim,
         poly.variables.join(", "),
@@ -232,7 +327,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             format!(" in {unit}")
         }
     );
-    println!(
+    out!(
         "  inequalities    m = {} kept of {} {}",
         poly.num_rows(),
         poly.input_rows,
@@ -242,36 +337,32 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             "rows"
         }
     );
-    if poly.removed.is_empty() {
-        println!("  rows removed    none");
-    } else {
-        println!("  rows removed    {}", poly.removed.len());
-        for r in &poly.removed {
-            println!("    {r}");
-        }
+    let (count, details) = removed_rows(&poly.removed, args.verbose);
+    out!("  rows removed    {count}");
+    for line in details {
+        out!("    {line}");
     }
-    println!(
-        "  Chebyshev ball  centre {} radius {:.6}",
-        fmt_vec(&poly.chebyshev_center),
-        poly.chebyshev_radius
+    out!(
+        "  Chebyshev ball  centre {} radius {}",
+        NumVec(&poly.chebyshev_center),
+        Num(poly.chebyshev_radius)
     );
-    println!(
+    out!(
         "  safe point      {} ({})",
-        fmt_vec(&poly.center),
-        match poly.center_source {
-            CenterSource::InteriorPoint => "interior_point of the file",
-            CenterSource::Chebyshev => "Chebyshev centre",
-        }
+        NumVec(&poly.center),
+        poly.center_source.describe()
     );
-    for (name, (lo, hi)) in poly.variables.iter().zip(&poly.bounds) {
-        println!(
-            "  bounds          {name} in [{:.6}, {:.6}]",
-            lo + 0.0,
-            hi + 0.0
+    for (name, &(lo, hi)) in poly.variables.iter().zip(&poly.bounds) {
+        // The bounds come from LPs solved to about 1e-11: a bound that close to zero is zero.
+        let snap = |v: f64| if v.abs() <= 1e-9 * (hi - lo) { 0.0 } else { v };
+        out!(
+            "  bounds          {name} in [{}, {}]",
+            Num(snap(lo)),
+            Num(snap(hi))
         );
     }
     if let Some(w) = &poly.weights {
-        println!("  weights         {}", fmt_vec(w));
+        out!("  weights         {}", NumVec(w));
     }
     let normals: Vec<Vec<f64>> = poly.rows.iter().map(|r| r.normal.clone()).collect();
     let offsets: Vec<f64> = poly.rows.iter().map(|r| r.offset).collect();
@@ -280,7 +371,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
             let counts = geometry::active_counts(&normals, &offsets, &poly.center, &vertices);
             let degenerate = counts.iter().filter(|&&c| c > poly.dim).count();
             let most = counts.iter().copied().max().unwrap_or(0);
-            println!(
+            out!(
                 "  vertices        {} ({degenerate} degenerate: more than {} rows active; at most {most})",
                 vertices.len(),
                 poly.dim
@@ -292,13 +383,13 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
                     format!(" {unit}^{}", poly.dim)
                 };
                 let what = ["length ", "area   ", "volume "][poly.dim.clamp(1, 3) - 1];
-                println!("  {what}         {volume:.6e}{u}");
+                out!("  {what}         {}{u}", Num(volume));
             }
         }
-        None => println!("  vertices        not enumerated (unbounded, flat, or more than 2e8 point-plane tests)"),
+        None => out!("  vertices        not enumerated (unbounded, flat, or more than 2e8 point-plane tests)"),
     }
     if poly.dim <= 3 {
-        println!("  explicit        {}", explicit_worst_case(&poly));
+        out!("  explicit        {}", explicit_worst_case(&poly));
     }
     print_worst_cases(args, &poly)?;
     Ok(ExitCode::SUCCESS)
@@ -328,7 +419,7 @@ fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result
         }
         let report = qpgen::worst_case(poly, &options)?;
         for line in report.lines() {
-            println!(
+            out!(
                 "  worst case      {} {}: {line}",
                 m.name(),
                 args.scalar_name()

@@ -8,10 +8,11 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote, ToTokens};
 
 use crate::error::Error;
+use crate::error::NumVec;
 use crate::math::solver_data::{solver_data, SolverData};
 use crate::math::worst_case::WorstCase;
 use crate::options::{Method, Options, Scalar};
-use crate::validate::{CenterSource, Polytope};
+use crate::validate::Polytope;
 
 /// Generates the solver module for `poly`.
 ///
@@ -43,7 +44,7 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
             )
         }
     };
-    let doc = module_doc(poly, &data, method_doc);
+    let doc = module_doc(poly, &data, &module, method_doc);
     let common = common_items(poly, &data);
     let ident = format_ident!("{}", module);
     if NON_FINITE_LITERAL.with(std::cell::Cell::get) {
@@ -252,7 +253,12 @@ pub(crate) fn matrix(scalar: Scalar, rows: &[Vec<f64>]) -> TokenStream {
 
 /// The module's doc lines: what it projects onto, then `method` (its first line names the
 /// method, the rest states the contract) around the safe point's line.
-fn module_doc(poly: &Polytope, data: &SolverData, method: Vec<String>) -> Vec<String> {
+fn module_doc(
+    poly: &Polytope,
+    data: &SolverData,
+    module: &str,
+    method: Vec<String>,
+) -> Vec<String> {
     let unit = poly
         .unit
         .as_deref()
@@ -276,11 +282,11 @@ fn module_doc(poly: &Polytope, data: &SolverData, method: Vec<String>) -> Vec<St
     ];
     doc.extend(method.next());
     doc.push(format!(
-        " Safe point: the {}.",
-        match poly.center_source {
-            CenterSource::InteriorPoint => "file's interior point",
-            CenterSource::Chebyshev => "Chebyshev centre",
-        }
+        " Safe point [`SAFE_POINT`]({}::SAFE_POINT) = {}{}: {}. It is the point returned for invalid input and the anchor of every fallback.",
+        module,
+        NumVec(&poly.center),
+        poly.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default(),
+        poly.center_source.describe()
     ));
     doc.extend(method);
     doc
