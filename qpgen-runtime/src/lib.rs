@@ -25,6 +25,19 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+#[cfg(feature = "engine")]
+extern crate alloc;
+
+#[cfg(feature = "engine")]
+#[macro_use]
+pub mod engine;
+
+/// Without the `engine` feature the instances have no engine.
+#[cfg(not(feature = "engine"))]
+macro_rules! instance_engine {
+    () => {};
+}
+
 /// The algorithm source files, as the generator embeds them.
 pub mod source {
     /// The result types `Status` and `Solution`: every method uses these.
@@ -51,6 +64,8 @@ macro_rules! instance {
         $(#[$doc])*
         #[allow(dead_code, clippy::trivially_copy_pass_by_ref, clippy::many_single_char_names)]
         pub mod $name {
+            instance_engine!();
+
             /// The scalar type.
             pub type Real = $real;
             /// The number of variables.

@@ -563,37 +563,20 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         }]);
     }
 
-    // Redundancy, one LP per row against the rows still kept.
+    // Redundancy: row k goes when the other rows still kept imply
+    // `a_k x <= b_k + REDUNDANCY_TOL * scale`, tested in file order.
+    let keep = redundancy(&rows, &chebyshev_center, scale);
     let mut k = 0;
-    while k < rows.len() {
-        let others: Vec<Vec<f64>> = rows
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != k)
-            .map(|(_, r)| r.normal.clone())
-            .chain(std::iter::once(rows[k].normal.clone()))
-            .collect();
-        let mut rhs: Vec<f64> = rows
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != k)
-            .map(|(_, r)| r.offset)
-            .collect();
-        rhs.push(rows[k].offset + scale);
-        let redundant = match maximize(&rows[k].normal, &others, &rhs) {
-            LpOutcome::Optimal { value, .. } => value <= rows[k].offset + REDUNDANCY_TOL * scale,
-            _ => false,
-        };
-        if redundant {
-            let r = rows.remove(k);
+    rows.retain(|r| {
+        k += 1;
+        if !keep[k - 1] {
             removed.push(RemovedRow {
                 index: r.source,
                 reason: Removal::Redundant,
             });
-        } else {
-            k += 1;
         }
-    }
+        keep[k - 1]
+    });
     removed.sort_by_key(|r| r.index);
 
     // Safe point.
@@ -641,6 +624,103 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         bounds,
         weights: file.weights.clone(),
     })
+}
+
+/// Which rows to keep: row `k` is redundant when the rows still kept (the later ones and the
+/// earlier ones not removed) without it imply `a_k x <= b_k + REDUNDANCY_TOL * scale`, decided
+/// in file order. `center` is strictly inside.
+///
+/// The decision is that of one LP per row over all the rows still kept (`max a_k x`), but
+/// it is reached with far less work, so that thousands of rows take seconds:
+/// - a row is kept when a point violating it by more than the tolerance satisfies every other
+///   kept row: the point where a ray from `center` leaves the other rows, along `a_k` first;
+/// - otherwise the LP runs over a working set of rows known to bound the polytope (Clarkson's
+///   method): if the working set already implies the row, so do all rows; if not, the ray from
+///   `center` to the LP's maximiser either gives a point as above or first meets a row outside
+///   the working set, which joins it, and the LP runs again.
+///
+/// Only when that stalls (the ray meets no new row) does the LP run over all rows.
+fn redundancy(rows: &[Row], center: &[f64], scale: f64) -> Vec<bool> {
+    let m = rows.len();
+    let tol = REDUNDANCY_TOL * scale;
+    let mut keep = vec![true; m];
+    let mut working: Vec<usize> = Vec::new();
+    // The first row each ray from `center` meets (among kept rows other than `k`), with its
+    // step: `center + t d` is on that row.
+    let first_hit = |keep: &[bool], k: usize, d: &[f64]| -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64)> = None;
+        for (j, r) in rows.iter().enumerate() {
+            let rate = dot(&r.normal, d);
+            if j == k || !keep[j] || rate <= 0.0 {
+                continue;
+            }
+            let t = (r.offset - dot(&r.normal, center)) / rate;
+            if best.is_none_or(|(_, s)| t < s) {
+                best = Some((j, t));
+            }
+        }
+        best
+    };
+    // Whether `center + t d`, with `t` clipped to the first other row met, violates row `k` by
+    // more than the tolerance (so the row is needed).
+    let certified = |keep: &[bool], k: usize, d: &[f64], t_max: f64| {
+        let t = first_hit(keep, k, d).map_or(t_max, |(_, t)| t.min(t_max));
+        let p: Vec<f64> = center.iter().zip(d).map(|(c, v)| c + t * v).collect();
+        t.is_finite() && dot(&rows[k].normal, &p) > rows[k].offset + tol
+    };
+    let lp = |set: &[usize], k: usize| {
+        let mut normals: Vec<Vec<f64>> = set.iter().map(|&j| rows[j].normal.clone()).collect();
+        let mut rhs: Vec<f64> = set.iter().map(|&j| rows[j].offset).collect();
+        normals.push(rows[k].normal.clone());
+        rhs.push(rows[k].offset + scale);
+        maximize(&rows[k].normal, &normals, &rhs)
+    };
+    // Rows met by rays along the axes bound the polytope: the first working set.
+    for axis in 0..center.len() {
+        for sign in [1.0, -1.0] {
+            let mut d = vec![0.0; center.len()];
+            d[axis] = sign;
+            if let Some((j, _)) = first_hit(&keep, usize::MAX, &d) {
+                if !working.contains(&j) {
+                    working.push(j);
+                }
+            }
+        }
+    }
+    let needed_by_all = |keep: &[bool], k: usize| {
+        let all: Vec<usize> = (0..m).filter(|&j| j != k && keep[j]).collect();
+        !matches!(lp(&all, k), LpOutcome::Optimal { value, .. } if value <= rows[k].offset + tol)
+    };
+    for k in 0..m {
+        keep[k] = certified(&keep, k, &rows[k].normal, f64::INFINITY)
+            || loop {
+                let set: Vec<usize> = working
+                    .iter()
+                    .copied()
+                    .filter(|&j| j != k && keep[j])
+                    .collect();
+                match lp(&set, k) {
+                    LpOutcome::Optimal { value, .. } if value <= rows[k].offset + tol => {
+                        break false
+                    }
+                    LpOutcome::Optimal { x, .. } => {
+                        let d: Vec<f64> = x.iter().zip(center).map(|(a, c)| a - c).collect();
+                        if certified(&keep, k, &d, 1.0) {
+                            break true;
+                        }
+                        match first_hit(&keep, k, &d) {
+                            Some((j, t)) if t < 1.0 && !set.contains(&j) => working.push(j),
+                            _ => break needed_by_all(&keep, k),
+                        }
+                    }
+                    _ => break needed_by_all(&keep, k),
+                }
+            };
+        if keep[k] && !working.contains(&k) {
+            working.push(k);
+        }
+    }
+    keep
 }
 
 /// The error for an empty polytope, naming rows that cannot hold together.
@@ -800,4 +880,54 @@ fn unreachable_lp<T>(what: &str, status: &str) -> Result<T, Vec<ValidationError>
         what: what.into(),
         status: status.into(),
     }])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The decision of [`redundancy`] is that of one LP per row over all the rows still kept,
+    /// in file order: compared on random polytopes with many redundant and many needed rows.
+    #[test]
+    fn redundancy_matches_one_lp_per_row() {
+        let mut state = 0x1234_5678_u64;
+        let mut unit = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            #[allow(clippy::cast_precision_loss)]
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            u
+        };
+        for (dim, m) in [(2, 60), (3, 120), (5, 80)] {
+            let rows: Vec<Row> = (0..m)
+                .map(|source| {
+                    let v: Vec<f64> = (0..dim).map(|_| unit() - 0.5).collect();
+                    let len = dot(&v, &v).sqrt();
+                    Row {
+                        normal: v.iter().map(|x| x / len).collect(),
+                        offset: 1.0 + 2.0 * unit(),
+                        source,
+                    }
+                })
+                .collect();
+            let center = vec![0.0; dim];
+            let scale = 6.0;
+            let fast = redundancy(&rows, &center, scale);
+            let mut keep = vec![true; m];
+            for k in 0..m {
+                let others: Vec<usize> = (0..m).filter(|&j| j != k && keep[j]).collect();
+                let mut normals: Vec<Vec<f64>> =
+                    others.iter().map(|&j| rows[j].normal.clone()).collect();
+                let mut rhs: Vec<f64> = others.iter().map(|&j| rows[j].offset).collect();
+                normals.push(rows[k].normal.clone());
+                rhs.push(rows[k].offset + scale);
+                keep[k] = !matches!(maximize(&rows[k].normal, &normals, &rhs),
+                    LpOutcome::Optimal { value, .. } if value <= rows[k].offset + REDUNDANCY_TOL * scale);
+            }
+            assert_eq!(fast, keep, "n = {dim}, m = {m}");
+            let kept = keep.iter().filter(|&&k| k).count();
+            assert!(kept > dim && kept < m, "n = {dim}: {kept} of {m} kept");
+        }
+    }
 }
