@@ -499,12 +499,18 @@ fn wrap(points: &[Vec<f64>], ids: &[usize], ctx: &mut Ctx) -> Result<Vec<Facet>,
     let mut seen: HashSet<Vec<usize>> = HashSet::new();
     seen.insert(first.contact.clone());
     let mut facets = vec![first];
+    // Every ridge lies in exactly two facets: crossing it from the second one finds the
+    // first again, so a ridge (named by the ids of its points) is crossed once.
+    let mut crossed: HashSet<Vec<usize>> = HashSet::new();
     let mut next = 0;
     while let Some(facet) = facets.get(next) {
         let normal = facet.normal.clone();
         let contact = facet.contact.clone();
         next += 1;
-        for (v, base) in facet_ridges(points, ids, &normal, &contact, ctx)? {
+        for (v, base, ridge) in facet_ridges(points, ids, &normal, &contact, ctx)? {
+            if !crossed.insert(ridge) {
+                continue;
+            }
             let candidate = rotate(points, &normal, &v, &points[base], ctx)?;
             let facet = support(points, candidate, ctx)?;
             // A facet is determined by the points on it (they span its plane).
@@ -586,8 +592,8 @@ fn initial_facet(points: &[Vec<f64>], ctx: &mut Ctx) -> Result<Facet, HullError>
 }
 
 /// The ridges of the facet with unit normal `normal` whose points are `contact`: for each, the
-/// outward unit normal of the ridge inside the facet's plane (orthogonal to `normal`) and the
-/// index of one point of the ridge.
+/// outward unit normal of the ridge inside the facet's plane (orthogonal to `normal`), the
+/// index of one point of the ridge and the ids of its points.
 ///
 /// The ridges' point sets are the facets of the facet's points in coordinates of its plane,
 /// one dimension lower (memoised in `ctx` by point ids; for a simplex, its subsets of `n - 1`
@@ -599,7 +605,7 @@ fn facet_ridges(
     normal: &[f64],
     contact: &[usize],
     ctx: &mut Ctx,
-) -> Result<Vec<(Vec<f64>, usize)>, HullError> {
+) -> Result<Vec<(Vec<f64>, usize, Vec<usize>)>, HullError> {
     let n = normal.len();
     let centre = centroid(contact.iter().map(|&j| points[j].as_slice()), n);
     let key: Vec<usize> = contact.iter().map(|&j| ids[j]).collect();
@@ -660,7 +666,7 @@ fn facet_ridges(
         for x in &mut v {
             *x /= len;
         }
-        ridges.push((v, first));
+        ridges.push((v, first, set));
     }
     Ok(ridges)
 }
