@@ -244,11 +244,11 @@ fn file_errors() {
         ),
         (
             format!("{invalid}/bad_json.json"),
-            format!("{invalid}/bad_json.json:2:13: expected `,` or `]`"),
+            format!("{invalid}/bad_json.json:2:13: b: expected `,` or `]`"),
         ),
         (
             format!("{invalid}/nan_token.json"),
-            format!("{invalid}/nan_token.json:2:11: expected value: non-finite number \"NaN\"; JSON has no NaN or Infinity and every number must be finite"),
+            format!("{invalid}/nan_token.json:2:11: b[1]: expected value: non-finite number \"NaN\"; JSON has no NaN or Infinity and every number must be finite"),
         ),
         (
             format!("{invalid}/ragged_row.json"),

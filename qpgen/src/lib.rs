@@ -59,7 +59,21 @@ pub fn parse_str(text: &str, path: &Path) -> Result<PolytopeFile, Error> {
             });
         }
     }
-    serde_json::from_str(start).map_err(|e| json_error(start, path, &e))
+    // Deserialised through serde_path_to_error so that a type error names its field.
+    let mut de = serde_json::Deserializer::from_str(start);
+    let file: PolytopeFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = e.path().to_string();
+        let mut error = json_error(start, path, e.inner());
+        if let Error::Json { message, .. } = &mut error {
+            // An unknown field's message names it already.
+            if field != "." && field != "?" && !message.contains(&format!("`{field}`")) {
+                *message = format!("{field}: {message}");
+            }
+        }
+        error
+    })?;
+    de.end().map_err(|e| json_error(start, path, &e))?;
+    Ok(file)
 }
 
 /// The first non-whitespace character with its 1-based line and column.

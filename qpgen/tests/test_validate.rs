@@ -251,3 +251,28 @@ fn an_empty_polytope_names_its_conflicting_rows() {
     let message = errors[0].to_string();
     assert!(message.contains("cannot hold together"), "{message}");
 }
+
+/// A JSON type error names the field it is in.
+#[test]
+fn type_errors_name_their_field() {
+    let path = Path::new("t.json");
+    for (text, start) in [
+        (
+            r#"{"A": [1, 0, 0, 1], "b": [1, 1]}"#,
+            "A[0]: invalid type: integer `1`, expected a sequence",
+        ),
+        (
+            r#"{"A": [[1, 0], [0, 1], [-1, -1]], "b": [1, "x", 0]}"#,
+            "b[1]: invalid type: string \"x\"",
+        ),
+        (
+            r#"{"A": [[1, 0]], "b": [1], "weights": 2}"#,
+            "weights: invalid type: integer `2`",
+        ),
+    ] {
+        let Err(qpgen::Error::Json { message, .. }) = qpgen::parse_str(text, path) else {
+            panic!("{text} parsed")
+        };
+        assert!(message.starts_with(start), "{message}");
+    }
+}

@@ -591,6 +591,10 @@ fn initial_facet(points: &[Vec<f64>], ctx: &mut Ctx) -> Result<Facet, HullError>
     Err(HullError::Flat)
 }
 
+/// A ridge of a facet: its outward unit normal inside the facet's plane, the index of one of
+/// its points and the ids of its points.
+type Ridge = (Vec<f64>, usize, Vec<usize>);
+
 /// The ridges of the facet with unit normal `normal` whose points are `contact`: for each, the
 /// outward unit normal of the ridge inside the facet's plane (orthogonal to `normal`), the
 /// index of one point of the ridge and the ids of its points.
@@ -605,7 +609,7 @@ fn facet_ridges(
     normal: &[f64],
     contact: &[usize],
     ctx: &mut Ctx,
-) -> Result<Vec<(Vec<f64>, usize, Vec<usize>)>, HullError> {
+) -> Result<Vec<Ridge>, HullError> {
     let n = normal.len();
     let centre = centroid(contact.iter().map(|&j| points[j].as_slice()), n);
     let key: Vec<usize> = contact.iter().map(|&j| ids[j]).collect();
