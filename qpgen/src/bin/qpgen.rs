@@ -3,9 +3,11 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
 use qpgen::math::geometry;
 use qpgen::validate::{Removal, RemovedRow};
 use qpgen::{Method, Num, NumVec, Options, Scalar};
@@ -162,6 +164,19 @@ fn scalar(arg: ScalarArg) -> Scalar {
     }
 }
 
+/// Runs `work` under a spinner on stderr naming the step and its elapsed time, drawn only when
+/// stderr is a terminal (and only after the first tick, so quick steps show nothing).
+fn step<T>(name: &str, work: impl FnOnce() -> T) -> T {
+    let spinner = ProgressBar::new_spinner().with_message(name.to_string());
+    if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} ({elapsed})") {
+        spinner.set_style(style);
+    }
+    spinner.enable_steady_tick(Duration::from_millis(250));
+    let out = work();
+    spinner.finish_and_clear();
+    out
+}
+
 fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let mut options = Options::default()
         .scalar(scalar(args.scalar))
@@ -182,12 +197,16 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
         options = options.safe_point(point.clone());
     }
     let source = display_path(&args.polytope);
-    let poly = qpgen::read_and_validate(&args.polytope, &options)?;
+    let poly = step("validating", || {
+        qpgen::read_and_validate(&args.polytope, &options)
+    })?;
     if let Some(warning) = poly.safe_point_warning() {
         eprintln!("warning: {}: {warning}", args.polytope.display());
     }
     let output = args.output.as_deref().map(display_path);
-    let code = qpgen::generate_source(&poly, &source, output.as_deref(), &options)?;
+    let code = step("generating", || {
+        qpgen::generate_source(&poly, &source, output.as_deref(), &options)
+    })?;
     match &args.output {
         None => write_stdout(&code),
         Some(path) if args.check => {
@@ -306,8 +325,9 @@ fn index_ranges(rows: &[usize], most: usize) -> String {
 }
 
 fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
-    let file = qpgen::read(&args.polytope)?;
-    let poly = qpgen::validate(&file, &args.polytope)?;
+    let poly = step("validating", || {
+        qpgen::read_and_validate(&args.polytope, &Options::default())
+    })?;
     if let Some(warning) = poly.safe_point_warning() {
         eprintln!("warning: {}: {warning}", args.polytope.display());
     }
@@ -366,7 +386,9 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     }
     let normals: Vec<Vec<f64>> = poly.rows.iter().map(|r| r.normal.clone()).collect();
     let offsets: Vec<f64> = poly.rows.iter().map(|r| r.offset).collect();
-    match geometry::vertices(&normals, &offsets, &poly.center) {
+    match step("enumerating vertices", || {
+        geometry::vertices(&normals, &offsets, &poly.center)
+    }) {
         Some(vertices) => {
             let counts = geometry::active_counts(&normals, &offsets, &poly.center, &vertices);
             let degenerate = counts.iter().filter(|&&c| c > poly.dim).count();
@@ -389,7 +411,10 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         None => out!("  vertices        not enumerated (unbounded, flat, or more than 2e8 point-plane tests)"),
     }
     if poly.dim <= 3 {
-        out!("  explicit        {}", explicit_worst_case(&poly));
+        let explicit = step("building the explicit solution", || {
+            explicit_worst_case(&poly)
+        });
+        out!("  explicit        {explicit}");
     }
     print_worst_cases(args, &poly)?;
     Ok(ExitCode::SUCCESS)
@@ -417,7 +442,9 @@ fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result
         if let Some(points) = args.worst_case_points {
             options = options.worst_case_points(points);
         }
-        let report = qpgen::worst_case(poly, &options)?;
+        let report = step(&format!("worst case of {}", m.name()), || {
+            qpgen::worst_case(poly, &options)
+        })?;
         for line in report.lines() {
             out!(
                 "  worst case      {} {}: {line}",
