@@ -327,7 +327,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("{}:2:13: expected `,` or `]`", bad.display())
+            format!("{}:2:13: b: expected `,` or `]`", bad.display())
         );
         let err = Builder::new(root().join("polytopes/box_cut.json"))
             .module_name("not an identifier")
