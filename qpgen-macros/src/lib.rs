@@ -84,11 +84,9 @@ fn expand(input: TokenStream, manifest_dir: Option<&Path>) -> syn::Result<TokenS
         };
         on_path(format!("{error}{hint}"))
     })?;
-    let mut file = qpgen::parse_str(&text, shown).map_err(|e| on_path(e.to_string()))?;
-    if let Some((point, _)) = &args.safe_point {
-        file.interior_point = Some(point.clone());
-    }
-    let poly = qpgen::validate(&file, shown).map_err(|e| {
+    let file = qpgen::parse_str(&text, shown).map_err(|e| on_path(e.to_string()))?;
+    let options = args.options();
+    let poly = qpgen::validate_with(&file, shown, &options).map_err(|e| {
         // A safe point that is not inside is an error about `safe_point`, if one was given.
         let not_inside = matches!(&e, qpgen::Error::Invalid { errors, .. }
             if errors.iter().any(|e| matches!(e, qpgen::ValidationError::NotInterior { .. })));
@@ -110,7 +108,7 @@ fn expand(input: TokenStream, manifest_dir: Option<&Path>) -> syn::Result<TokenS
             };
         }
     });
-    let solver = qpgen::generate(&poly, &args.options()).map_err(|e| {
+    let solver = qpgen::generate(&poly, &options).map_err(|e| {
         // Option errors left after argument parsing concern the scalar type (a polytope that
         // does not fit in f32) or the polytope itself.
         let span = args

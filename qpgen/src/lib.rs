@@ -110,11 +110,29 @@ pub fn read(path: &Path) -> Result<PolytopeFile, Error> {
 /// # Errors
 /// Any error of [`read`] or [`validate()`].
 pub fn read_and_validate(path: &Path, options: &Options) -> Result<Polytope, Error> {
-    let mut file = read(path)?;
-    if let Some(point) = options.safe_point_override() {
-        file.interior_point = Some(point.to_vec());
+    validate_with(&read(path)?, path, options)
+}
+
+/// Validates a parsed polytope file, with [`Options::safe_point`] in place of the file's
+/// `interior_point` when it is set: the one place where options reach validation.
+///
+/// # Errors
+/// Any error of [`validate()`].
+pub fn validate_with(
+    file: &PolytopeFile,
+    path: &Path,
+    options: &Options,
+) -> Result<Polytope, Error> {
+    match options.safe_point_override() {
+        Some(point) => validate(
+            &PolytopeFile {
+                interior_point: Some(point.to_vec()),
+                ..file.clone()
+            },
+            path,
+        ),
+        None => validate(file, path),
     }
-    validate(&file, path)
 }
 
 /// Reads, validates, generates and renders in one call: what the CLI and build scripts do.

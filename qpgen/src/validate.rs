@@ -687,9 +687,11 @@ fn redundancy(rows: &[Row], center: &[f64], scale: f64) -> Vec<bool> {
             }
         }
     }
+    // Whether an LP's outcome shows row `k` implied by the rows it ran over.
+    let implied = |outcome: &LpOutcome, k: usize| matches!(outcome, LpOutcome::Optimal { value, .. } if *value <= rows[k].offset + tol);
     let needed_by_all = |keep: &[bool], k: usize| {
         let all: Vec<usize> = (0..m).filter(|&j| j != k && keep[j]).collect();
-        !matches!(lp(&all, k), LpOutcome::Optimal { value, .. } if value <= rows[k].offset + tol)
+        !implied(&lp(&all, k), k)
     };
     for k in 0..m {
         keep[k] = certified(&keep, k, &rows[k].normal, f64::INFINITY)
@@ -700,9 +702,7 @@ fn redundancy(rows: &[Row], center: &[f64], scale: f64) -> Vec<bool> {
                     .filter(|&j| j != k && keep[j])
                     .collect();
                 match lp(&set, k) {
-                    LpOutcome::Optimal { value, .. } if value <= rows[k].offset + tol => {
-                        break false
-                    }
+                    outcome if implied(&outcome, k) => break false,
                     LpOutcome::Optimal { x, .. } => {
                         let d: Vec<f64> = x.iter().zip(center).map(|(a, c)| a - c).collect();
                         if certified(&keep, k, &d, 1.0) {
