@@ -18,6 +18,10 @@
 /// the input from [`SAFE_POINT`](arm6_velocity::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 176.7766952966369; inputs farther than 1.1785113019775794e16
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
+///
+/// Accuracy: with status `Solved`, the 2-norm distance in solver coordinates from `x` to the exact projection of the input onto the validated rows (`f64`)
+/// is at most [`ACCURACY`](arm6_velocity::ACCURACY) `(SCALE + |z0|)` = 3e-13 `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.
+/// It is `sqrt(n) K (NOISE_REL + 4 n eps)`: the result is the exact projection onto the rows loosened by at most `NOISE_REL (SCALE + |z0|)` (the stopping test) and rounded to `Real`, and `K` = 6 bounds how far that moves the projection (the largest `|N_T^-1|_F` over the regular sets `T` of `n` rows tight at a vertex).
 #[allow(
     clippy::excessive_precision,
     clippy::unreadable_literal,
@@ -113,6 +117,10 @@ pub mod arm6_velocity {
     /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
     /// (`OFFSETS`) within this, as the module doc states.
     pub const FEAS_TOL: Real = 1.7677669529663688e-9f64;
+    /// Accuracy guarantee: with status `Solved`, the returned point is within this times
+    /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
+    /// could be computed).
+    pub const ACCURACY: Option<Real> = Some(3e-13f64);
     /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {

@@ -20,6 +20,10 @@
 /// `TOL_REL (SCALE + |z0|)` (`TOL_REL` = 1e-9, `SCALE` = 37.985493055997885, `|z0|` the max-norm distance of the input from the safe point in
 /// solver coordinates) plus rounding; inputs farther than 2532366203733192.5 are first moved towards the safe point to that distance.
 /// `Solution::iterations` is the number of hyperplane tests made (0 for `Inside` and `InvalidInput`).
+///
+/// Accuracy: with status `Solved`, the 2-norm distance in solver coordinates from `x` to the exact projection of the input onto the validated rows (`f64`)
+/// is at most [`ACCURACY`](hull28_explicit::ACCURACY) `(SCALE + |z0|)` = 2.1e-9 `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.
+/// It is twice the point location's tolerance plus rounding: each region's affine map is computed in `f64` and moves no point farther than the point moved.
 #[allow(
     clippy::excessive_precision,
     clippy::unreadable_literal,
@@ -104,6 +108,10 @@ pub mod hull28_explicit {
     /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
     /// (`OFFSETS`) within this, as the module doc states.
     pub const FEAS_TOL: Real = 3.798549305599788e-10f64;
+    /// Accuracy guarantee: with status `Solved`, the returned point is within this times
+    /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
+    /// could be computed).
+    pub const ACCURACY: Option<Real> = Some(2.1e-9f64);
     /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {

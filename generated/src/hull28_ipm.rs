@@ -19,6 +19,10 @@
 /// `1 / (SCALE + |z0|)` (primal residual at most 1e-13, dual residual at most 0.0001, gap at most 1e-18);
 /// or the crossover's point, which violates no row by more than 1e-15 (SCALE + |z0|), as the active-set
 /// solver's. Inputs farther than 2532366203733192.5 are first moved towards the safe point to that distance.
+///
+/// Accuracy: with status `Solved`, the 2-norm distance in solver coordinates from `x` to the exact projection of the input onto the validated rows (`f64`)
+/// is at most [`ACCURACY`](hull28_ipm::ACCURACY) `(SCALE + |z0|)` = 2.1e-11 `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.
+/// It is `sqrt(n) K (NOISE_REL + 4 n eps)`: the result is the exact projection onto the rows loosened by at most `NOISE_REL (SCALE + |z0|)` (the stopping test) and rounded to `Real`, and `K` = 668.02 bounds how far that moves the projection (the largest `|N_T^-1|_F` over the regular sets `T` of `n` rows tight at a vertex).
 #[allow(
     clippy::excessive_precision,
     clippy::unreadable_literal,
@@ -103,6 +107,10 @@ pub mod hull28_ipm {
     /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
     /// (`OFFSETS`) within this, as the module doc states.
     pub const FEAS_TOL: Real = 3.798549305599788e-10f64;
+    /// Accuracy guarantee: with status `Solved`, the returned point is within this times
+    /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
+    /// could be computed).
+    pub const ACCURACY: Option<Real> = Some(2.1e-11f64);
     /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {
@@ -1176,9 +1184,14 @@ pub mod hull28_ipm {
             *row = RowState::ZERO;
             row.o = bi * inv;
         }
-        let (status, steps, mut z, (active, len)) = newton(problem, ipm, rows, &q);
+        let (status, steps, mut z, (active, len), loose) = newton(
+            problem,
+            ipm,
+            rows,
+            &q,
+        );
         let (status, iterations, last) = match ipm.crossover_iterations {
-            Some(limit) if status != Status::Solved => {
+            Some(limit) if status != Status::Solved || loose => {
                 let mut ws = WorkingSet::EMPTY;
                 z = z0;
                 let active = active.get(..len).unwrap_or(&[]);
@@ -1295,14 +1308,15 @@ pub mod hull28_ipm {
     /// `N z + s = o`, `s >= 0` (`o` in `rows`), with a polish (see `polish`) before every step
     /// after the first, at most `max_iterations` steps. Returns the status, the Newton steps
     /// taken, `z` (the polished point or the iterate that met the stopping rule, with status
-    /// `Solved`) and, for the other statuses, the rows the crossover starts from.
+    /// `Solved`), the rows the crossover starts from (for an iterate), and whether `z` is an
+    /// iterate that met the stopping rule (which the crossover then finishes).
     #[allow(clippy::too_many_lines, clippy::similar_names)]
     fn newton(
         problem: &Problem<'_>,
         ipm: &Ipm<'_>,
         rows: &mut [RowState],
         q: &[Real; N_VARS],
-    ) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize)) {
+    ) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize), bool) {
         let normals = problem.normals;
         let mut k = ipm.start_factors;
         let mut z = [0.0; N_VARS];
@@ -1359,6 +1373,7 @@ pub mod hull28_ipm {
                     iterations,
                     z,
                     crossover_rows(rows, ipm.guess_ratio),
+                    false,
                 );
             }
             if iterations > 0 {
@@ -1367,7 +1382,13 @@ pub mod hull28_ipm {
                     && !(skip_same && rows.iter().all(|r| r.guess == r.failed))
                 {
                     if let Some(exact) = polish(problem, ipm, rows, q) {
-                        return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+                        return (
+                            Status::Solved,
+                            iterations,
+                            exact,
+                            ([0; N_VARS], 0),
+                            false,
+                        );
                     }
                     for r in &mut *rows {
                         r.failed = r.guess;
@@ -1406,7 +1427,13 @@ pub mod hull28_ipm {
                 res_d = res_d.max(abs(*rd));
             }
             if res_p <= ipm.tol_primal && res_d <= ipm.tol_dual && gap <= ipm.tol_gap {
-                return (Status::Solved, iterations, z, ([0; N_VARS], 0));
+                return (
+                    Status::Solved,
+                    iterations,
+                    z,
+                    crossover_rows(rows, ipm.guess_ratio),
+                    true,
+                );
             }
             iterations += 1;
             factor_pairs(&g, ipm.pivot_min, &mut k);
@@ -1449,6 +1476,7 @@ pub mod hull28_ipm {
                     iterations,
                     z,
                     crossover_rows(rows, ipm.guess_ratio),
+                    false,
                 );
             }
             axpy(&mut z, step, &dz);

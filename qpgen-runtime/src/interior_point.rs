@@ -169,9 +169,9 @@ fn solve(
         *row = RowState::ZERO;
         row.o = bi * inv;
     }
-    let (status, steps, mut z, (active, len)) = newton(problem, ipm, rows, &q);
+    let (status, steps, mut z, (active, len), loose) = newton(problem, ipm, rows, &q);
     let (status, iterations, last) = match ipm.crossover_iterations {
-        Some(limit) if status != Status::Solved => {
+        Some(limit) if status != Status::Solved || loose => {
             // Crossover: the active-set solver, warm-started from the rows the last iterate
             // points at, on the unscaled problem.
             let mut ws = WorkingSet::EMPTY;
@@ -289,14 +289,15 @@ fn steps(normals: &[[Real; N_VARS]], rows: &mut [RowState], dz: &[Real; N_VARS])
 /// `N z + s = o`, `s >= 0` (`o` in `rows`), with a polish (see `polish`) before every step
 /// after the first, at most `max_iterations` steps. Returns the status, the Newton steps
 /// taken, `z` (the polished point or the iterate that met the stopping rule, with status
-/// `Solved`) and, for the other statuses, the rows the crossover starts from.
+/// `Solved`), the rows the crossover starts from (for an iterate), and whether `z` is an
+/// iterate that met the stopping rule (which the crossover then finishes).
 #[allow(clippy::too_many_lines, clippy::similar_names)]
 fn newton(
     problem: &Problem<'_>,
     ipm: &Ipm<'_>,
     rows: &mut [RowState],
     q: &[Real; N_VARS],
-) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize)) {
+) -> (Status, u32, [Real; N_VARS], ([usize; N_VARS], usize), bool) {
     let normals = problem.normals;
     let mut k = ipm.start_factors;
     // Start: the least-squares point of |z - q|^2 + |N z - o|^2, then slacks and multipliers
@@ -360,6 +361,7 @@ fn newton(
                 iterations,
                 z,
                 crossover_rows(rows, ipm.guess_ratio),
+                false,
             );
         }
         // The polish runs after the first step: at the start the guess is rarely right.
@@ -369,7 +371,7 @@ fn newton(
                 && !(skip_same && rows.iter().all(|r| r.guess == r.failed))
             {
                 if let Some(exact) = polish(problem, ipm, rows, q) {
-                    return (Status::Solved, iterations, exact, ([0; N_VARS], 0));
+                    return (Status::Solved, iterations, exact, ([0; N_VARS], 0), false);
                 }
                 for r in &mut *rows {
                     r.failed = r.guess;
@@ -407,7 +409,15 @@ fn newton(
             res_d = res_d.max(abs(*rd));
         }
         if res_p <= ipm.tol_primal && res_d <= ipm.tol_dual && gap <= ipm.tol_gap {
-            return (Status::Solved, iterations, z, ([0; N_VARS], 0));
+            // Converged, but the dual tolerance is loose: the crossover (when there is one)
+            // finishes from the rows the iterate points at, as accurate as the active set.
+            return (
+                Status::Solved,
+                iterations,
+                z,
+                crossover_rows(rows, ipm.guess_ratio),
+                true,
+            );
         }
         iterations += 1;
         factor_pairs(&g, ipm.pivot_min, &mut k);
@@ -451,6 +461,7 @@ fn newton(
                 iterations,
                 z,
                 crossover_rows(rows, ipm.guess_ratio),
+                false,
             );
         }
         axpy(&mut z, step, &dz);

@@ -134,7 +134,7 @@ impl fmt::Display for SafePointWarning {
             .unwrap_or_default();
         write!(
             f,
-            "the safe point is {}{unit}: {}. A generated solver returns it for invalid input (NaN or infinite coordinates) and anchors every fallback on it; name it with `interior_point` in the file (or --safe-point) to make it a decision",
+            "the safe point is {}{unit}: {}. A generated solver returns it for invalid input (NaN or infinite coordinates) and anchors every fallback on it; name it with `interior_point` in the file, `--safe-point`, `Builder::safe_point` or `projector!(safe_point = [..])` to make it a decision",
             NumVec(&self.point),
             self.source.describe()
         )

@@ -111,8 +111,9 @@ pub struct Constants {
     pub safe_point: Vec<f64>,
     /// `FEAS_TOL` (solver coordinates).
     pub feas_tol: f64,
-    /// `TOL_REL` (active set; 0 for the interior-point method, which has none).
-    pub tol_rel: f64,
+    /// `ACCURACY`: the contract's bound on the distance to the exact projection (2-norm,
+    /// solver coordinates, relative to `SCALE + |z0|`), if the module states one.
+    pub accuracy: Option<f64>,
     /// `SCALE` (solver coordinates).
     pub scale: f64,
     /// `INPUT_LIMIT` (max norm, solver coordinates).

@@ -696,6 +696,11 @@ struct Stats {
     kkt: [Worst; VARIANTS],
     /// Largest violation of a file row, as a fraction of the allowance.
     feasibility: [Worst; VARIANTS],
+    /// Distance to the exact projection (enumeration, or Clarabel for n > 3) against the
+    /// module's `ACCURACY` (2-norm, relative to `SCALE + |z0|`).
+    accuracy: [Worst; VARIANTS],
+    /// Queries checked against `ACCURACY`.
+    accuracy_checked: [usize; VARIANTS],
     /// Clarabel vs enumeration (Clarabel's own error), n <= 3.
     clarabel_own: Worst,
     clarabel_compared: [usize; VARIANTS],
@@ -775,6 +780,12 @@ impl Stats {
                 "  feasibility (violation / SCALE): {}",
                 self.feasibility[i].show()
             );
+            let _ = writeln!(
+                s,
+                "  the contract's ACCURACY ({}; 2-norm): {}",
+                self.accuracy_checked[i],
+                self.accuracy[i].show()
+            );
         }
         let _ = writeln!(
             s,
@@ -839,6 +850,38 @@ fn check_feasible(
                 p.problem.source[i]
             ));
         }
+    }
+    Ok(())
+}
+
+/// The contract's accuracy bound: `|z - z_ref|_2 <= ACCURACY (SCALE + |z0|)` plus the
+/// rounding of the output (`allow`, per coordinate) and the reference's own error (`ref_tol`
+/// relative). Modules without a stated bound are counted but not checked.
+#[allow(clippy::too_many_arguments)]
+fn check_accuracy(
+    k: &Constants,
+    z: &[f64],
+    z_ref: &[f64],
+    mag: f64,
+    allow: f64,
+    ref_tol: f64,
+    st: &mut Stats,
+    si: usize,
+) -> Result<(), String> {
+    let Some(acc) = k.accuracy else {
+        return Ok(());
+    };
+    let diff: Vec<f64> = z.iter().zip(z_ref).map(|(a, b)| a - b).collect();
+    let err = norm2(&diff);
+    #[allow(clippy::cast_precision_loss)]
+    let allowed = (acc + ref_tol) * mag + allow * (z.len() as f64).sqrt();
+    st.accuracy_checked[si] += 1;
+    st.accuracy[si].update(err, mag, allowed, || format!("z = {z:?}"));
+    if err > allowed {
+        return Err(format!(
+            "the contract's accuracy: {err:e} from the exact projection {z_ref:?}, more than \
+             ACCURACY = {acc:e} times SCALE + |z0| = {mag:e} (allowed {allowed:e})"
+        ));
     }
     Ok(())
 }
@@ -1032,6 +1075,7 @@ fn check_query(
                 t.enumeration * mag + allow
             )));
         }
+        check_accuracy(k, &z, &e.z, mag, allow, 0.0, st, si).map_err(&fail)?;
         exact = Some(e.z);
     }
 
@@ -1061,6 +1105,10 @@ fn check_query(
                             .update(dist_inf(ez, &zr), mag, TOL_F64 * mag, || {
                                 format!("{} y = {y:?}", variant.module)
                             });
+                    }
+                    if exact.is_none() {
+                        // Clarabel's own error (up to `TOL_F64` relative) is allowed on top.
+                        check_accuracy(k, &z, &zr, mag, allow, TOL_F64, st, si).map_err(&fail)?;
                     }
                     if err > t.clarabel * mag + allow {
                         return Err(fail(format!(

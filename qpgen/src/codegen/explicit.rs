@@ -6,8 +6,7 @@ use quote::quote;
 
 use super::{lit, matrix, show, vector};
 use crate::math::explicit::{Child, Explicit};
-use crate::math::solver_data::SolverData;
-use crate::options::Scalar;
+use crate::math::solver_data::{location_tol, SolverData};
 
 /// Doc lines: the method, the worst case and the contract.
 pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> {
@@ -28,7 +27,7 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
         format!(" [`MAX_ITERATIONS`]({module}::MAX_ITERATIONS) hyperplane tests and its affine map applied: the result is the projection up to"),
         format!(
             " `TOL_REL (SCALE + |z0|)` (`TOL_REL` = {}, `SCALE` = {}, `|z0|` the max-norm distance of the input from the safe point in",
-            show(data.scalar, tol_rel(data.scalar)),
+            show(data.scalar, location_tol(data.scalar)),
             show(data.scalar, data.scale)
         ),
         format!(
@@ -37,15 +36,6 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
         ),
         " `Solution::iterations` is the number of hyperplane tests made (0 for `Inside` and `InvalidInput`).".into(),
     ]
-}
-
-/// Accuracy of the point location, relative to `SCALE + |z0|`: the tree's side tolerance
-/// (f64) or the rounding of the hyperplane tests (f32).
-fn tol_rel(scalar: Scalar) -> f64 {
-    match scalar {
-        Scalar::F64 => 1e-9,
-        Scalar::F32 => 2e-6,
-    }
 }
 
 fn index(v: usize) -> Literal {
@@ -59,7 +49,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
     let (normals_item, normals_ident) = super::active_set::normals_table(data);
     let offsets = vector(s, &data.offsets);
     let scale = lit(s, data.scale);
-    let tol_rel = lit(s, tol_rel(s));
+    let tol_rel = lit(s, location_tol(s));
     let input_limit = lit(s, data.input_limit);
     let depth = u32::try_from(e.depth).unwrap_or(u32::MAX);
     let n_nodes = e.nodes.len();

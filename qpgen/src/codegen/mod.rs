@@ -8,7 +8,7 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote, ToTokens};
 
 use crate::error::Error;
-use crate::error::NumVec;
+use crate::error::{Num, NumVec};
 use crate::math::solver_data::{solver_data, SolverData};
 use crate::math::worst_case::WorstCase;
 use crate::options::{Method, Options, Scalar};
@@ -44,8 +44,10 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
             )
         }
     };
+    let mut method_doc = method_doc;
+    method_doc.extend(accuracy_doc(&data, options.method_kind(), &module));
     let doc = module_doc(poly, &data, &module, method_doc);
-    let common = common_items(poly, &data);
+    let common = common_items(poly, &data, options.method_kind());
     let ident = format_ident!("{}", module);
     if NON_FINITE_LITERAL.with(std::cell::Cell::get) {
         return Err(Error::Options(format!(
@@ -293,7 +295,7 @@ fn module_doc(
 }
 
 /// Items every method shares: sizes, data, status and solution types.
-fn common_items(poly: &Polytope, data: &SolverData) -> TokenStream {
+fn common_items(poly: &Polytope, data: &SolverData, method: Method) -> TokenStream {
     let scalar = data.scalar;
     let real = format_ident!("{}", scalar.name());
     let n = Literal::usize_unsuffixed(data.n);
@@ -303,6 +305,13 @@ fn common_items(poly: &Polytope, data: &SolverData) -> TokenStream {
     let center = vector(scalar, &data.center);
     let names = &poly.variables;
     let feas_tol = lit(scalar, data.feas_tol);
+    let accuracy = data.accuracy(method).map_or_else(
+        || quote! { None },
+        |v| {
+            let bound = lit(scalar, v);
+            quote! { Some(#bound) }
+        },
+    );
     let types = embed(qpgen_runtime::source::TYPES);
     let rows_doc = format!(
         " Row `i` of the file's `A` for each row here: {:?}.",
@@ -328,6 +337,10 @@ fn common_items(poly: &Polytope, data: &SolverData) -> TokenStream {
         /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
         /// (`OFFSETS`) within this, as the module doc states.
         pub const FEAS_TOL: Real = #feas_tol;
+        /// Accuracy guarantee: with status `Solved`, the returned point is within this times
+        /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
+        /// could be computed).
+        pub const ACCURACY: Option<Real> = #accuracy;
 
         #types
     }
@@ -389,6 +402,42 @@ pub(crate) fn problem_const(
             pullback: PULLBACK,
         };
     }
+}
+
+/// The accuracy half of the contract, for every method: the bound of
+/// [`SolverData::accuracy`] and what it is relative to.
+fn accuracy_doc(data: &SolverData, method: Method, module: &str) -> Vec<String> {
+    let s = data.scalar;
+    let head = " Accuracy: with status `Solved`, the 2-norm distance in solver coordinates from `x` to the exact projection of the input onto the validated rows (`f64`)".to_string();
+    let bound = match data.accuracy(method) {
+        Some(v) => vec![
+            head,
+            format!(
+                " is at most [`ACCURACY`]({module}::ACCURACY) `(SCALE + |z0|)` = {} `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.",
+                show(s, v)
+            ),
+        ],
+        None => vec![
+            head,
+            format!(
+                " has no stated bound ([`ACCURACY`]({module}::ACCURACY) is `None`): the polytope's vertices, which the bound is computed from, could not be enumerated."
+            ),
+        ],
+    };
+    let why = match (method, data.conditioning) {
+        (Method::Explicit, _) => " It is twice the point location's tolerance plus rounding: each region's affine map is computed in `f64` and moves no point farther than the point moved.".to_string(),
+        (_, Some(k)) => format!(
+            " It is `sqrt(n) K (NOISE_REL + 4 n eps)`: the result is the exact projection onto the rows loosened by at most `NOISE_REL (SCALE + |z0|)` (the stopping test) and rounded to `Real`, and `K` = {} bounds how far that moves the projection (the largest `|N_T^-1|_F` over the regular sets `T` of `n` rows tight at a vertex).",
+            Num(k)
+        ),
+        (_, None) => String::new(),
+    };
+    let mut doc = vec![String::new()];
+    doc.extend(bound);
+    if !why.is_empty() {
+        doc.push(why);
+    }
+    doc
 }
 
 /// The feasibility half of the contract of the methods that share `qpgen-runtime`'s final

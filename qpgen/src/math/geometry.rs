@@ -358,6 +358,68 @@ pub fn active_counts(
         .collect()
 }
 
+/// Most `n`-subsets of one vertex's tight rows that [`conditioning`] examines; a vertex with
+/// more (a highly degenerate one) makes it give up.
+const CONDITIONING_SUBSETS: usize = 4096;
+
+/// How much a perturbation of the right-hand sides can move the projection onto
+/// `{x : normals[i] . x <= offsets[i]}` (unit rows, `interior` strictly inside): the largest
+/// Frobenius norm of `N_T^-1` over the vertices and the regular `n`-subsets `T` of the rows
+/// tight at each (the pivot tolerance of [`vertices`]).
+///
+/// The projection of a fixed point is a continuous, piecewise-affine function of the offsets
+/// whose pieces are `b_W -> (proj. onto the span's complement) + N_W^+ b_W` for sets `W` of
+/// linearly independent rows tight at a face. Every face contains a vertex, `W` extends to a
+/// regular subset `T` of that vertex's tight rows, and `|N_W^+|_2 <= |N_T^-1|_2 <=
+/// |N_T^-1|_F` (removing rows cannot shrink the smallest singular value). So offsets moved by
+/// at most `v` each move the projection by at most `sqrt(n) v` times the result, as long as
+/// they do not change which faces the polytope has.
+///
+/// `None` when the vertices cannot be enumerated (see [`vertices`]) or a vertex has more than
+/// [`CONDITIONING_SUBSETS`] subsets of tight rows.
+#[must_use]
+pub fn conditioning(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> Option<f64> {
+    let n = interior.len();
+    let found = vertices_with_rows(normals, offsets, interior)?;
+    let mut worst = 0.0_f64;
+    for (_, tight) in &found {
+        if tight.len() < n {
+            return None;
+        }
+        let mut idx: Vec<usize> = (0..n).collect();
+        let mut tried = 0;
+        loop {
+            tried += 1;
+            if tried > CONDITIONING_SUBSETS {
+                return None;
+            }
+            let chosen: Vec<usize> = idx.iter().map(|&k| tight[k]).collect();
+            if let Some(norm) = inverse_frobenius(normals, &chosen) {
+                worst = worst.max(norm);
+            }
+            if !next_combination(&mut idx, tight.len()) {
+                break;
+            }
+        }
+    }
+    (worst > 0.0 && worst.is_finite()).then_some(worst)
+}
+
+/// The Frobenius norm of the inverse of the `n x n` matrix of rows `chosen`, column by column
+/// (`N x = e_k`); `None` when it is singular to the pivot tolerance of [`solve_rows`].
+fn inverse_frobenius(normals: &[Vec<f64>], chosen: &[usize]) -> Option<f64> {
+    let n = chosen.len();
+    let mut sum = 0.0;
+    for k in 0..n {
+        let unit: Vec<f64> = (0..normals.len())
+            .map(|i| if chosen.get(k) == Some(&i) { 1.0 } else { 0.0 })
+            .collect();
+        let column = solve_rows(normals, &unit, chosen)?;
+        sum += column.iter().map(|v| v * v).sum::<f64>();
+    }
+    Some(sum.sqrt())
+}
+
 // ---------------------------------------------------------------------------------------------
 // Hull (gift wrapping)
 // ---------------------------------------------------------------------------------------------
@@ -1860,5 +1922,46 @@ mod tests {
         assert!(dist(&x, &[1.0, 2.0]) < 1e-12);
         let mut m = vec![1.0, 2.0, 2.0, 4.0];
         assert_eq!(solve(&mut m, &mut [1.0, 2.0], 2, 1e-10), None);
+    }
+}
+
+#[cfg(test)]
+mod conditioning_tests {
+    use super::conditioning;
+
+    #[test]
+    fn a_box_is_as_well_conditioned_as_a_basis() {
+        // Each vertex of a square is tight on two orthogonal unit rows: |I^-1|_F = sqrt(2).
+        let normals = vec![
+            vec![1.0, 0.0],
+            vec![-1.0, 0.0],
+            vec![0.0, 1.0],
+            vec![0.0, -1.0],
+        ];
+        let k = conditioning(&normals, &[1.0, 1.0, 2.0, 2.0], &[0.0, 0.0]).unwrap();
+        assert!((k - 2_f64.sqrt()).abs() < 1e-12, "{k}");
+    }
+
+    #[test]
+    fn a_sharp_vertex_is_ill_conditioned() {
+        // A triangle whose apex lies between rows at an angle of 2 t: moving one of them by v
+        // moves the apex by about v / sin(2 t).
+        let t: f64 = 1e-3;
+        let normals = vec![
+            vec![t.sin(), t.cos()],
+            vec![t.sin(), -t.cos()],
+            vec![-1.0, 0.0],
+        ];
+        let k = conditioning(&normals, &[1.0, 1.0, 1.0], &[0.0, 0.0]).unwrap();
+        let expected = 1.0 / (2.0 * t).sin();
+        assert!(k >= expected && k <= 2.0 * expected, "{k} vs {expected}");
+    }
+
+    #[test]
+    fn an_unbounded_set_has_none() {
+        let normals = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![-1.0, -1.0]];
+        assert!(conditioning(&normals, &[1.0, 1.0, 1.0], &[0.0, 0.0]).is_some());
+        let open = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![-1.0, 0.0]];
+        assert!(conditioning(&open, &[1.0, 1.0, 1.0], &[0.0, 0.0]).is_none());
     }
 }

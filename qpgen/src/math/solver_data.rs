@@ -1,7 +1,8 @@
 //! The numbers a generated solver is built from: rows in the solver's coordinates, the safe
 //! point, tolerances and limits, all rounded to the target scalar type (held as `f64`).
 
-use crate::options::Scalar;
+use super::geometry;
+use crate::options::{Method, Scalar};
 use crate::validate::Polytope;
 
 /// Constants of one generated solver. Every `f64` here is exactly representable in `scalar`.
@@ -47,6 +48,68 @@ pub struct SolverData {
     pub input_limit: f64,
     /// Iteration limit.
     pub max_iterations: u32,
+    /// How far right-hand-side errors can move the projection (see
+    /// [`geometry::conditioning`]), computed from `normals` and `offsets`; `None` when the
+    /// vertices could not be enumerated.
+    pub conditioning: Option<f64>,
+}
+
+/// Accuracy of the explicit method's point location, relative to `scale + |z0|`: the tree's
+/// side tolerance (f64) or the rounding of the hyperplane tests (f32).
+#[must_use]
+pub fn location_tol(scalar: Scalar) -> f64 {
+    match scalar {
+        Scalar::F64 => 1e-9,
+        Scalar::F32 => 2e-6,
+    }
+}
+
+impl SolverData {
+    /// The accuracy bound of the contract: with status `Solved`, the distance (2-norm, solver
+    /// coordinates) from the returned point to the exact projection onto the rows as computed
+    /// in `f64` is at most this times `scale + |z0|_inf`, plus the rounding of the output.
+    ///
+    /// * Active set and interior point (whose crossover is the active set's iterations): the
+    ///   point returned is the exact projection onto the polytope with offsets loosened by at
+    ///   most `noise_rel (scale + |z0|)` (the stopping test), computed from rows rounded to
+    ///   the scalar type (about `n eps` relative). [`geometry::conditioning`] turns offset
+    ///   errors into distance: `sqrt(n) conditioning (noise_rel + 4 n eps)`. `None` without
+    ///   the conditioning.
+    ///   The interior-point method's polished points (from its second Newton step on) are the
+    ///   exact projection of a point within `(sqrt(n) + n) polish_dual` of the input onto the
+    ///   polytope loosened by `polish_primal`; an iterate that meets the stopping rule goes to
+    ///   the crossover.
+    /// * Explicit: every region's affine map is computed in `f64` and is 1-Lipschitz, so a
+    ///   point placed in a neighbouring region within the location tolerance moves by at most
+    ///   twice that: `2 location_tol + 4 n eps`, whatever the conditioning.
+    #[must_use]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn accuracy(&self, method: Method) -> Option<f64> {
+        let n = self.n as f64;
+        let eps = match self.scalar {
+            Scalar::F64 => f64::EPSILON,
+            Scalar::F32 => f64::from(f32::EPSILON),
+        };
+        let loosened = |k: f64, v: f64| n.sqrt() * k * (v + 4.0 * n * eps);
+        let bound = match method {
+            Method::Explicit => Some(2.0 * location_tol(self.scalar) + 4.0 * n * eps),
+            Method::ActiveSet => self.conditioning.map(|k| loosened(k, self.noise_rel)),
+            Method::InteriorPoint => self.conditioning.map(|k| {
+                let crossover = loosened(k, self.noise_rel);
+                if self.max_iterations < 2 {
+                    // The polish runs before the second Newton step: never here.
+                    return crossover;
+                }
+                let p = IpmParams::for_scalar(self.scalar);
+                let polished = (n.sqrt() + n) * p.polish_dual + loosened(k, p.polish_primal);
+                crossover.max(polished)
+            }),
+        }?;
+        // Rounded up to two significant digits (a decimal literal): the constant is a bound.
+        let exponent = bound.log10().floor() - 1.0;
+        let mantissa = (bound / 10_f64.powf(exponent)).ceil();
+        format!("{mantissa}e{exponent}").parse().ok()
+    }
 }
 
 /// Rounds `v` to the nearest value of `scalar`.
@@ -321,6 +384,11 @@ pub fn solver_data(
         feas_tol,
         input_limit: r(scale / noise_rel),
         max_iterations: max_iterations.unwrap_or(default_iterations),
+        conditioning: None,
+    };
+    let data = SolverData {
+        conditioning: geometry::conditioning(&data.normals, &data.offsets, &vec![0.0; n]),
+        ..data
     };
     check_constants(&data)?;
     Ok(data)
