@@ -423,10 +423,11 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 /// The worst case of `--method explicit` (f64, default region limit), or why there is none.
 fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
     let options = Options::default().method(Method::Explicit);
-    match qpgen::codegen::method_data(poly, &options)
-        .and_then(|data| qpgen::codegen::explicit_regions(poly, &data, &options))
-    {
-        Ok(e) => e.summary(),
+    match qpgen::codegen::method_data(poly, &options).and_then(|data| {
+        qpgen::codegen::explicit_regions(poly, &data, &options)
+            .map(|e| format!("{}; f64 {}", e.summary(), accuracy_line(&data, Method::Explicit)))
+    }) {
+        Ok(line) => line,
         Err(e) => format!("not available: {e}"),
     }
 }
@@ -452,6 +453,29 @@ fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result
                 args.scalar_name()
             );
         }
+        let data = qpgen::codegen::method_data(poly, &options)?;
+        out!(
+            "  accuracy        {} {}: {}",
+            m.name(),
+            args.scalar_name(),
+            accuracy_line(&data, m)
+        );
     }
     Ok(())
+}
+
+/// The contract's accuracy bound of one solver, as `check` prints it.
+fn accuracy_line(data: &qpgen::math::solver_data::SolverData, m: Method) -> String {
+    match (data.accuracy(m), data.conditioning) {
+        (Some(a), Some(k)) if m != Method::Explicit => format!(
+            "ACCURACY = {} (distance to the exact projection / (SCALE + |z0|)); conditioning K = {}",
+            Num(a),
+            Num(k)
+        ),
+        (Some(a), _) => format!(
+            "ACCURACY = {} (distance to the exact projection / (SCALE + |z0|))",
+            Num(a)
+        ),
+        (None, _) => "no bound: the vertices could not be enumerated".into(),
+    }
 }
