@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# Memory of every committed solver on thumbv7em-none-eabihf (Cortex-M4F): .text, .rodata and
+# worst-case stack at opt-level 3 and "s" (fat LTO, one codegen unit), printed as the markdown
+# table of firmware/README.md ("Memory of the solvers"). Sizes are those of the image of
+# firmware/examples/memory.rs with the solver minus the same image with a stub in its place;
+# the stack is measured under QEMU by that image. Progress goes to stderr, the table to stdout.
+#
+# Needs the target, qemu-system-arm and an llvm-size (`rustup component add llvm-tools`, or
+# LLVM's or binutils' own). Not part of CI: it builds 33 images and runs 17 of them under QEMU
+# (a few minutes).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+target=thumbv7em-none-eabihf
+qemu=(qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic
+  -semihosting-config enable=on,target=native -kernel)
+command -v qemu-system-arm >/dev/null || { echo "qemu-system-arm not found" >&2; exit 1; }
+
+host=$(rustc -vV | sed -n 's/^host: //p')
+size="$(rustc --print sysroot)/lib/rustlib/$host/bin/llvm-size"
+if [ ! -x "$size" ]; then
+  size=$(command -v llvm-size || command -v arm-none-eabi-size) ||
+    { echo "no llvm-size: rustup component add llvm-tools" >&2; exit 1; }
+fi
+
+scratch=$(mktemp -d)
+trap 'rm -rf "$scratch"' EXIT
+
+# build <profile> <opt-level> <solver or ""> <stub 0|1>: builds the image, prints its copy's path.
+build() {
+  local profile=$1 opt=$2 solver=$3 stub=$4
+  SPM_MEMORY_SOLVER=$solver SPM_MEMORY_STUB=$stub cargo build --quiet -p spm-firmware \
+    --example memory --target "$target" --profile "$profile" \
+    --config "profile.$profile.inherits=\"release\"" --config "profile.$profile.opt-level=$opt" \
+    --config "profile.$profile.lto=\"fat\"" --config "profile.$profile.codegen-units=1" >&2
+  local elf="$scratch/${solver:-list}-$profile-$stub.elf"
+  cp "target/$target/$profile/examples/memory" "$elf"
+  echo "$elf"
+}
+
+# run <elf>: the image's output under QEMU; fails on a failure exit.
+run() { timeout 900 "${qemu[@]}" "$1"; }
+
+# sections <elf>: the sizes of .text .rodata .data .bss.
+sections() {
+  "$size" -A "$1" | awk '{ s[$1] = $2 } END { print s[".text"]+0, s[".rodata"]+0, s[".data"]+0, s[".bss"]+0 }'
+}
+
+# Thousands separators: 12345 -> 12,345.
+commas() { echo "$1" | sed -e ':a' -e 's/\([0-9]\)\([0-9]\{3\}\)\($\|,\)/\1,\2\3/' -e 'ta'; }
+
+# The solver list, from the image itself.
+mapfile -t solvers < <(run "$(build memory-o3 3 "" 0)" | awk '$1 == "solver" { print $2, $3, $4, $5, $6 }')
+[ "${#solvers[@]}" -gt 0 ] || { echo "the list image printed no solver" >&2; exit 1; }
+
+declare -A cell
+for opt in 3 s; do
+  profile="memory-o$opt"
+  [ "$opt" = s ] && level='"s"' || level=3
+  for line in "${solvers[@]}"; do
+    read -r name _ <<<"$line"
+    echo "== $name, opt-level $opt ($SECONDS s)" >&2
+    stub_elf=$(build "$profile" "$level" "$name" 1)
+    elf=$(build "$profile" "$level" "$name" 0)
+    read -r t0 r0 d0 b0 < <(sections "$stub_elf")
+    read -r t1 r1 d1 b1 < <(sections "$elf")
+    if [ "$d0 $b0" != "$d1 $b1" ]; then
+      echo "warning: $name has static RAM: .data $d0 -> $d1, .bss $b0 -> $b1" >&2
+    fi
+    out=$(run "$elf")
+    echo "$out" >&2
+    measured=$(echo "$out" | awk -v n="$name" '$1 == "measured" && $2 == n')
+    cold=$(echo "$measured" | sed -n 's/.* stack_cold=\([0-9]*\).*/\1/p')
+    warm=$(echo "$measured" | sed -n 's/.* stack_warm=\([0-9]*\).*/\1/p')
+    [ -n "$cold" ] && [ -n "$warm" ] || { echo "$name: no stack figures" >&2; exit 1; }
+    cell[$name,$opt]="$(commas $((t1 - t0))) | $(commas $((r1 - r0))) | $(commas $((cold > warm ? cold : warm)))"
+  done
+done
+
+echo '| solver | method | scalar | n x m | .text (3) | .rodata (3) | stack (3) | .text (s) | .rodata (s) | stack (s) |'
+echo '|---|---|---|---|---:|---:|---:|---:|---:|---:|'
+for line in "${solvers[@]}"; do
+  read -r name method scalar n m <<<"$line"
+  echo "| \`$name\` | $method | $scalar | $n x $m | ${cell[$name,3]} | ${cell[$name,s]} |"
+done
