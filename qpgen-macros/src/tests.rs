@@ -481,3 +481,85 @@ fn fuzzed_arguments_never_panic() {
     }
     assert!(expanded >= 20, "only {expanded} argument lists were valid");
 }
+
+/// Each error points at the argument it concerns: the span of the first error covers exactly
+/// the text rustc underlines in a real expansion (`proc-macro2`'s `span-locations` gives line
+/// and column to tokens parsed from a string; the macro's `to_compile_error` emits each error
+/// at its span). Cases: (macro input, start of the message, the underlined text; `None` would
+/// be a span without a location, which no error may have).
+#[test]
+fn errors_point_at_their_argument() {
+    let cases: &[(&str, &str, Option<&str>)] = &[
+        (
+            r#"path = "tests/fixtures/bad_json.json", scalar = f32"#,
+            "tests/fixtures/bad_json.json:2:13: b: expected `,` or `]`",
+            Some(r#""tests/fixtures/bad_json.json""#),
+        ),
+        (
+            r#"path = "tests/fixtures/nan.json""#,
+            "tests/fixtures/nan.json:2:11: b[1]: expected value: non-finite number \"NaN\"; JSON has no NaN or Infinity",
+            Some(r#""tests/fixtures/nan.json""#),
+        ),
+        (
+            r#"path = "tests/fixtures/ragged_row.json", module = ragged"#,
+            "tests/fixtures/ragged_row.json: invalid polytope: A[1]: has 3 entries, expected 2 (the length of A[0])",
+            Some(r#""tests/fixtures/ragged_row.json""#),
+        ),
+        (
+            r#"path = "tests/fixtures/does_not_exist.json""#,
+            "tests/fixtures/does_not_exist.json: No such file or directory (os error 2) (a relative path starts at the directory of the crate's Cargo.toml)",
+            Some(r#""tests/fixtures/does_not_exist.json""#),
+        ),
+        (
+            r#"path = "polytope.json", method = "simplex""#,
+            "unknown method \"simplex\": expected",
+            Some(r#""simplex""#),
+        ),
+        (
+            r#"path = "polytope.json", scalar = f16"#,
+            "unknown scalar type `f16`",
+            Some("f16"),
+        ),
+        (
+            r#"path = "polytope.json", scalar = f32, scalar = f64"#,
+            "duplicate option `scalar`",
+            Some("scalar"),
+        ),
+        (
+            r#"path = "polytope.json", scalr = f32"#,
+            "unknown option `scalr`; the options are `path`, `scalar`, `method`, `module`, `max_iterations`, `safe_point`",
+            Some("scalr"),
+        ),
+        (
+            r#"path = concat!("polytopes/", "box_cut.json")"#,
+            "expected a string literal, e.g. `path = \"polytopes/hull28.json\"`; macros and constants are not expanded here",
+            Some(r#"concat!("polytopes/", "box_cut.json")"#),
+        ),
+        (
+            "scalar = f32, module = wrist",
+            "missing option `path`: the polytope file",
+            Some("scalar = f32, module = wrist"),
+        ),
+    ];
+    for &(input, message, underlined) in cases {
+        let tokens: TokenStream = input.parse().expect("the case is valid tokens");
+        let errors = expand(tokens, Some(&manifest_dir()))
+            .map(|_| ())
+            .expect_err(input);
+        let first = errors.into_iter().next().expect("at least one error");
+        let text = first.to_string();
+        assert!(
+            text.starts_with(message),
+            "{input}: expected {message:?}, got {text:?}"
+        );
+        let span = first.span();
+        let (start, end) = (span.start(), span.end());
+        let got = if start.line == 0 {
+            None
+        } else {
+            assert_eq!((start.line, end.line), (1, 1), "{input}");
+            Some(&input[start.column..end.column])
+        };
+        assert_eq!(got, underlined, "{input}: the error's span");
+    }
+}

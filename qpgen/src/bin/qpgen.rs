@@ -424,8 +424,13 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
 fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
     let options = Options::default().method(Method::Explicit);
     match qpgen::codegen::method_data(poly, &options).and_then(|data| {
-        qpgen::codegen::explicit_regions(poly, &data, &options)
-            .map(|e| format!("{}; f64 {}", e.summary(), accuracy_line(&data, Method::Explicit)))
+        qpgen::codegen::explicit_regions(poly, &data, &options).map(|e| {
+            format!(
+                "{}; f64 {}",
+                e.summary(),
+                accuracy_line(&data, Method::Explicit)
+            )
+        })
     }) {
         Ok(line) => line,
         Err(e) => format!("not available: {e}"),

@@ -1,3 +1,0 @@
-qpgen_macros::projector!(path = "polytope.json", method = "simplex");
-
-fn main() {}

@@ -1,3 +1,0 @@
-qpgen_macros::projector!(path = "tests/ui/fixtures/ragged_row.json", module = ragged);
-
-fn main() {}

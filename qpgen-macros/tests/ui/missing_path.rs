@@ -1,3 +1,0 @@
-qpgen_macros::projector!(scalar = f32, module = wrist);
-
-fn main() {}

@@ -1,3 +1,0 @@
-qpgen_macros::projector!(path = "tests/ui/fixtures/nan.json");
-
-fn main() {}

@@ -1,3 +1,0 @@
-qpgen_macros::projector!(path = "polytope.json", scalr = f32);
-
-fn main() {}
