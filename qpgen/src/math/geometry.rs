@@ -376,7 +376,7 @@ const CONDITIONING_SUBSETS: usize = 4096;
 /// they do not change which faces the polytope has.
 ///
 /// `None` when the vertices cannot be enumerated (see [`vertices`]) or a vertex has more than
-/// [`CONDITIONING_SUBSETS`] subsets of tight rows.
+/// `CONDITIONING_SUBSETS` subsets of tight rows.
 #[must_use]
 pub fn conditioning(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> Option<f64> {
     let n = interior.len();
