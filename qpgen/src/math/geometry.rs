@@ -153,18 +153,29 @@ pub fn vertices_with_rows(
     }
     let mut found: Vec<(Vec<f64>, Vec<usize>)> = Vec::with_capacity(facets.len());
     for (u, h) in &facets {
-        // The rows on this dual facet are the rows tight at the vertex.
-        let rows: Vec<usize> = (0..m)
-            .filter(|&i| h - dot(u, &dual[i]) <= on_facet)
-            .collect();
+        // The rows on this dual facet are the rows tight at the vertex (an indexed loop: this
+        // runs over every row for every vertex).
+        let mut rows: Vec<usize> = Vec::new();
+        let mut i = 0;
+        while i < m {
+            if h - dot(u, &dual[i]) <= on_facet {
+                rows.push(i);
+            }
+            i += 1;
+        }
         let guess: Vec<f64> = centre.iter().zip(u).map(|(c, v)| c + v / h).collect();
         let x = vertex_from_rows(normals, offsets, &rows, tol).unwrap_or(guess);
         if !x.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let tight: Vec<usize> = (0..m)
-            .filter(|&i| offsets[i] - dot(&normals[i], &x) <= tol)
-            .collect();
+        let mut tight: Vec<usize> = Vec::new();
+        let mut i = 0;
+        while i < m {
+            if offsets[i] - dot(&normals[i], &x) <= tol {
+                tight.push(i);
+            }
+            i += 1;
+        }
         found.push((x, tight));
     }
     found.sort_by(|a, b| lex_cmp(&a.0, &b.0));
@@ -616,9 +627,14 @@ fn interval_facets(points: &[Vec<f64>], ctx: &mut Ctx) -> Result<Vec<Facet>, Hul
 fn support(points: &[Vec<f64>], normal: Vec<f64>, ctx: &mut Ctx) -> Result<Facet, HullError> {
     ctx.spend(2 * points.len())?;
     let offset = max_dot(points, &normal);
-    let contact: Vec<usize> = (0..points.len())
-        .filter(|&j| offset - dot(&normal, &points[j]) <= ctx.tol)
-        .collect();
+    let mut contact: Vec<usize> = Vec::new();
+    let mut j = 0;
+    while j < points.len() {
+        if offset - dot(&normal, &points[j]) <= ctx.tol {
+            contact.push(j);
+        }
+        j += 1;
+    }
     if contact.is_empty() {
         return Err(HullError::Flat);
     }
@@ -813,7 +829,7 @@ fn dedupe(points: &[Vec<f64>], tol: f64) -> Vec<Vec<f64>> {
 
 /// `a . b` over the common length.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let len = a.len().min(b.len());
+    let len = if a.len() < b.len() { a.len() } else { b.len() };
     let (a, b) = (&a[..len], &b[..len]);
     let mut sum = 0.0;
     let mut i = 0;
@@ -870,10 +886,14 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 
 /// `max_j a . points[j]` (`-inf` for no points).
 fn max_dot(points: &[Vec<f64>], a: &[f64]) -> f64 {
-    points
-        .iter()
-        .map(|p| dot(a, p))
-        .fold(f64::NEG_INFINITY, f64::max)
+    let mut best = f64::NEG_INFINITY;
+    for p in points {
+        let d = dot(a, p);
+        if d > best {
+            best = d;
+        }
+    }
+    best
 }
 
 /// Lexicographic order with `f64::total_cmp`, then by length.

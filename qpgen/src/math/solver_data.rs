@@ -54,6 +54,34 @@ pub struct SolverData {
     pub conditioning: Option<f64>,
 }
 
+/// [`geometry::conditioning`] of rows in solver coordinates (the safe point at the origin),
+/// remembered for the last rows asked about on this thread: `qpgen check` and generation ask
+/// for the same solver's data several times (the module, its worst case, each method), and for
+/// thousands of rows the vertex enumeration behind it takes seconds in a debug build.
+fn conditioning(normals: &[Vec<f64>], offsets: &[f64]) -> Option<f64> {
+    type Memo = Option<(Vec<u64>, Option<f64>)>;
+    thread_local! {
+        static LAST: std::cell::RefCell<Memo> = const { std::cell::RefCell::new(None) };
+    }
+    let key: Vec<u64> = normals
+        .iter()
+        .flatten()
+        .chain(offsets)
+        .map(|v| v.to_bits())
+        .chain([normals.len() as u64])
+        .collect();
+    if let Some(known) = LAST.with_borrow(|last| {
+        last.as_ref()
+            .and_then(|(k, value)| (*k == key).then_some(*value))
+    }) {
+        return known;
+    }
+    let n = normals.first().map_or(0, Vec::len);
+    let value = geometry::conditioning(normals, offsets, &vec![0.0; n]);
+    LAST.set(Some((key, value)));
+    value
+}
+
 /// Accuracy of the explicit method's point location, relative to `scale + |z0|`: the tree's
 /// side tolerance (f64) or the rounding of the hyperplane tests (f32).
 #[must_use]
@@ -387,7 +415,7 @@ pub fn solver_data(
         conditioning: None,
     };
     let data = SolverData {
-        conditioning: geometry::conditioning(&data.normals, &data.offsets, &vec![0.0; n]),
+        conditioning: conditioning(&data.normals, &data.offsets),
         ..data
     };
     check_constants(&data)?;
