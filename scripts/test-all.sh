@@ -12,9 +12,9 @@ cargo fmt --all -- --check
 # The runtime's algorithm files are `include!`d, which `cargo fmt` does not follow.
 rustfmt --edition 2021 --check qpgen-runtime/src/*.rs
 
-step "clippy (warnings denied; pedantic on qpgen, qpgen-runtime, qpgen-workspace and the generated solvers)"
+step "clippy (warnings denied; the [lints] tables of qpgen, qpgen-runtime, qpgen-workspace and generated add pedantic)"
 cargo clippy --workspace --all-targets -- -D warnings
-cargo clippy -p qpgen -p qpgen-runtime -p qpgen-workspace -p generated --lib --bins -- -D warnings -W clippy::pedantic
+# The firmware's target code, which the host pass does not see.
 cargo clippy -p spm-firmware --lib --bins --examples --target thumbv7em-none-eabihf -- -D warnings
 
 step "tests (unit, CLI goldens, freshness, property tests against Clarabel, full-grid SPM classification, firmware under QEMU vs host)"

@@ -384,6 +384,7 @@ mod tests {
 
 // The interior-point method against the active-set method on a few small polytopes.
 #[cfg(test)]
+#[allow(clippy::too_many_lines, clippy::cast_possible_truncation)] // one macro-generated test per instance; f64 constants rounded to f32
 mod ipm_tests {
     extern crate std;
     use std::{vec, vec::Vec};

@@ -3,6 +3,7 @@
 //!
 //! The golden file is overwritten with `QPGEN_BLESS=1` (never when `CI` is set).
 
+use std::fmt::Write as _;
 use std::path::Path;
 use std::process::Command;
 
@@ -23,7 +24,7 @@ fn help_text_is_pinned() {
             .output()
             .expect("run qpgen-workspace");
         assert!(out.status.success(), "{args:?}");
-        text.push_str(&format!("$ qpgen-workspace {}\n", args.join(" ")));
+        let _ = writeln!(text, "$ qpgen-workspace {}", args.join(" "));
         text.push_str(&String::from_utf8(out.stdout).unwrap());
         text.push('\n');
     }

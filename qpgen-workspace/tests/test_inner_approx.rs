@@ -1,6 +1,13 @@
 //! `qpgen-workspace inner-approx` (the paper's Algorithm 1), the labelled-grid formats, the
 //! verification (`qpgen-workspace verify`) and `--max-facets`, on small synthetic grids and a coarse grid
 //! of the Agile Wrist from `spm-grid`, in `tests/fixtures/grids/`.
+// Test code: grid coordinates are named as in the paper (x, y, z, i, j, k), counts become
+// volumes, and a grid's own coordinates are compared exactly.
+#![allow(
+    clippy::many_single_char_names,
+    clippy::cast_precision_loss,
+    clippy::float_cmp
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -3,6 +3,7 @@
 //!
 //! Golden files are overwritten with `QPGEN_BLESS=1` (never when `CI` is set).
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -68,7 +69,7 @@ fn help_text_is_pinned() {
     ] {
         let out = qpgen(args);
         assert!(out.status.success(), "{args:?}");
-        text.push_str(&format!("$ qpgen {}\n", args.join(" ")));
+        let _ = writeln!(text, "$ qpgen {}", args.join(" "));
         text.push_str(&String::from_utf8(out.stdout).unwrap());
         text.push('\n');
     }
@@ -423,8 +424,8 @@ fn many_removed_rows_are_summarised() {
     let mut a = ["[1, 0]", "[-1, 0]", "[0, 1]", "[0, -1]"].join(", ");
     let mut b = "1, 0, 1, 0".to_string();
     for k in 0..30 {
-        a.push_str(&format!(", [1, {}]", 0.001 * f64::from(k + 1)));
-        b.push_str(&format!(", {}", 2 + k));
+        let _ = write!(a, ", [1, {}]", 0.001 * f64::from(k + 1));
+        let _ = write!(b, ", {}", 2 + k);
     }
     for _ in 0..5 {
         a.push_str(", [0, 0]");

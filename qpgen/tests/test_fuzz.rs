@@ -13,6 +13,16 @@
 //! `QPGEN_FUZZ_CASE_LIMIT_S` the seconds after which a case counts as a hang.
 //! A failing input is printed and written to `<target>/tmp/fuzz-failures/`; once fixed, add it
 //! to `tests/fuzz_corpus/`, whose files are replayed (all methods and scalars) on every run.
+// Test code: the generator of random inputs converts counts to floats and exponents to i32
+// on purpose, and the main loop is one long list of cases.
+#![allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_possible_wrap,
+    clippy::too_many_lines,
+    clippy::unreadable_literal,
+    clippy::single_match_else
+)]
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -203,7 +213,9 @@ fn mutate(rng: &mut Rng, file: &mut Value) {
             if let Some(rows) = rows_mut(file, "A") {
                 let i = rng.below(rows.len());
                 if let Some(row) = rows[i].as_array_mut() {
-                    row.iter_mut().for_each(|v| *v = num(0.0));
+                    for v in row.iter_mut() {
+                        *v = num(0.0);
+                    }
                 }
             }
         }
@@ -396,7 +408,7 @@ fn mutate(rng: &mut Rng, file: &mut Value) {
         }
         _ => {
             // Many random entries at once.
-            for _ in 0..1 + rng.below(5) {
+            for _ in 0..=rng.below(5) {
                 let v = rng.number();
                 if let Some(e) = entry_mut(rng, file, "A") {
                     *e = num(v);
@@ -420,7 +432,7 @@ fn damage(rng: &mut Rng, text: &mut Vec<u8>) {
         b"\"\\u0000\"",
         b"4.9e-324",
     ];
-    for _ in 0..1 + rng.below(3) {
+    for _ in 0..=rng.below(3) {
         let at = rng.below(text.len() + 1);
         match rng.below(5) {
             0 => text.truncate(at),

@@ -1059,6 +1059,7 @@ mod tests {
 }
 
 #[cfg(test)]
+#[allow(clippy::unreadable_literal, clippy::cast_precision_loss)] // a seeded LCG's constants
 mod hull28 {
     use super::tests_support::*;
     use super::*;
@@ -1156,6 +1157,7 @@ mod tests_support {
 }
 
 #[cfg(test)]
+#[allow(clippy::unreadable_literal)] // the reproducer's coordinates, every digit
 mod ridge {
     use super::tests_support::*;
     use super::*;
