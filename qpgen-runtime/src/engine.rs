@@ -9,20 +9,7 @@
 use alloc::boxed::Box;
 use alloc::vec::Vec;
 
-/// Status of a call, as the generated `Status`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Status {
-    /// The input was inside.
-    Inside,
-    /// Converged.
-    Solved,
-    /// The iteration limit was reached.
-    MaxIterations,
-    /// A numerical problem stopped the solver.
-    NumericalError,
-    /// NaN or infinite input.
-    InvalidInput,
-}
+pub use crate::status::Status;
 
 /// What one call returns.
 #[derive(Clone, Debug, PartialEq)]
@@ -145,7 +132,7 @@ macro_rules! instance_engine {
         pub mod engine {
             #[allow(clippy::wildcard_imports)]
             use super::*;
-            use crate::engine::{Run, Status as S, Tables};
+            use crate::engine::{Run, Tables};
             use alloc::vec::Vec;
 
             #[allow(clippy::cast_possible_truncation, clippy::unnecessary_cast)]
@@ -163,26 +150,6 @@ macro_rules! instance_engine {
 
             fn widen(x: &[Real]) -> Vec<f64> {
                 x.iter().map(|&v| f64::from(v)).collect()
-            }
-
-            fn status(s: Status) -> S {
-                match s {
-                    Status::Inside => S::Inside,
-                    Status::Solved => S::Solved,
-                    Status::MaxIterations => S::MaxIterations,
-                    Status::NumericalError => S::NumericalError,
-                    Status::InvalidInput => S::InvalidInput,
-                }
-            }
-
-            fn runtime_status(s: S) -> Status {
-                match s {
-                    S::Inside => Status::Inside,
-                    S::Solved => Status::Solved,
-                    S::MaxIterations => Status::MaxIterations,
-                    S::NumericalError => Status::NumericalError,
-                    S::InvalidInput => Status::InvalidInput,
-                }
             }
 
             /// A polytope's constants in this instance's type.
@@ -285,7 +252,7 @@ macro_rules! instance_engine {
                     let sol = super::active_set(&self.problem(), limit, &array(y));
                     Run {
                         x: widen(&sol.x),
-                        status: status(sol.status),
+                        status: sol.status,
                         iterations: sol.iterations,
                     }
                 }
@@ -295,18 +262,18 @@ macro_rules! instance_engine {
                     (index, f64::from(v))
                 }
 
-                fn make_feasible(&self, z: &mut [f64], s: S, violation: Option<f64>) -> S {
+                fn make_feasible(&self, z: &mut [f64], s: Status, violation: Option<f64>) -> Status {
                     let mut typed = array(z);
                     let result = super::make_feasible(
                         &self.problem(),
                         &mut typed,
-                        runtime_status(s),
+                        s,
                         violation.map(real),
                     );
                     for (o, v) in z.iter_mut().zip(typed) {
                         *o = f64::from(v);
                     }
-                    status(result)
+                    result
                 }
 
                 fn crossover(
@@ -315,7 +282,7 @@ macro_rules! instance_engine {
                     (mag, first): (f64, (usize, f64)),
                     active: &[usize],
                     limit: u32,
-                ) -> (S, u32, Option<f64>) {
+                ) -> (Status, u32, Option<f64>) {
                     let mut typed = array(z);
                     let (s, iterations, last) = super::crossover(
                         &self.problem(),
@@ -327,7 +294,7 @@ macro_rules! instance_engine {
                     for (o, v) in z.iter_mut().zip(typed) {
                         *o = f64::from(v);
                     }
-                    (status(s), iterations, last.map(f64::from))
+                    (s, iterations, last.map(f64::from))
                 }
 
                 fn interior_point(&self, limit: u32, crossover: Option<u32>, y: &[f64]) -> Run {
@@ -340,7 +307,7 @@ macro_rules! instance_engine {
                     );
                     Run {
                         x: widen(&sol.x),
-                        status: status(sol.status),
+                        status: sol.status,
                         iterations: sol.iterations,
                     }
                 }

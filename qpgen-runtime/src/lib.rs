@@ -28,6 +28,9 @@
 #[cfg(feature = "engine")]
 extern crate alloc;
 
+/// The status of a call (embedded in every generated module as `Status`).
+pub mod status;
+
 #[cfg(feature = "engine")]
 #[macro_use]
 pub mod engine;
@@ -40,7 +43,9 @@ macro_rules! instance_engine {
 
 /// The algorithm source files, as the generator embeds them.
 pub mod source {
-    /// The result types `Status` and `Solution`: every method uses these.
+    /// The status of a call, `Status`: every method uses it.
+    pub const STATUS: &str = include_str!("status.rs");
+    /// The result type `Solution`: every method uses it.
     pub const TYPES: &str = include_str!("types.rs");
     /// The polytope in solver coordinates, the row scan and the feasibility guarantee: the
     /// active-set and interior-point methods use these.
@@ -70,6 +75,7 @@ macro_rules! instance {
             pub type Real = $real;
             /// The number of variables.
             pub const N_VARS: usize = $n;
+            pub use crate::status::Status;
             include!("types.rs");
             include!("common.rs");
             include!("dual.rs");

@@ -1,32 +1,7 @@
-// The result types of every generated solver.
+// The result type of every generated solver (its `Status` is in `status.rs`).
 //
 // Part of the algorithm source that qpgen embeds in every generated module (see the crate
 // docs). It names the module's `Real` and `N_VARS`.
-
-/// What happened in a call to `Solver::project`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Status {
-    /// The input was already inside the polytope; it is returned unchanged.
-    Inside,
-    /// The input was outside; the result is its projection.
-    Solved,
-    /// The iteration limit was reached; the result is a feasible point on the segment
-    /// from the safe point towards the last iterate, not the projection.
-    MaxIterations,
-    /// A numerical problem stopped the solver; the result is a feasible point on the
-    /// segment from the safe point towards the last iterate, or the safe point itself.
-    NumericalError,
-    /// The input had a NaN or infinite entry; the result is the safe point.
-    InvalidInput,
-}
-
-impl Status {
-    /// True when the result is the exact projection (statuses `Inside` and `Solved`).
-    #[must_use]
-    pub const fn is_optimal(self) -> bool {
-        matches!(self, Status::Inside | Status::Solved)
-    }
-}
 
 /// Result of a projection: always a point of the polytope (within the feasibility tolerance).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -68,20 +68,9 @@ pub fn round_to(scalar: &str, y: &[f64]) -> Vec<f64> {
     }
 }
 
-/// The status of a generated solver, without its module.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Status {
-    /// The input was inside and is returned unchanged.
-    Inside,
-    /// The projection was computed.
-    Solved,
-    /// The iteration limit was reached.
-    MaxIterations,
-    /// A numerical problem stopped the solver.
-    NumericalError,
-    /// The input was not finite; the safe point is returned.
-    InvalidInput,
-}
+/// The status of a generated solver, without its module: the runtime's `Status`, which every
+/// generated module embeds as its own.
+pub use qpgen::math::run::Status;
 
 /// What one call of a generated solver returned, in `f64` (exact for `f32` solvers).
 #[derive(Clone, Debug, PartialEq)]

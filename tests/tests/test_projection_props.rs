@@ -37,7 +37,7 @@ use std::fmt::Write as _;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
-use qpgen::math::run::{Runner, Status as RunStatus};
+use qpgen::math::run::Runner;
 use qpgen_tests::reference::{
     dist_inf, dot, enumerate_projection, kkt_residual, norm2, norm_inf, round_to, smallest_sine,
     solve_dd, violation_dd, Case, ClarabelProjector, Constants, EnumTolerances, Outcome, Problem,
@@ -807,16 +807,6 @@ impl Stats {
     }
 }
 
-fn run_status(s: RunStatus) -> Status {
-    match s {
-        RunStatus::Inside => Status::Inside,
-        RunStatus::Solved => Status::Solved,
-        RunStatus::MaxIterations => Status::MaxIterations,
-        RunStatus::NumericalError => Status::NumericalError,
-        RunStatus::InvalidInput => Status::InvalidInput,
-    }
-}
-
 fn bits_equal(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
@@ -921,7 +911,7 @@ fn check_query(
         if let Some(run) = runner.run(method, &y) {
             st.compared_runs[si] += 1;
             if run.iterations != out.iterations
-                || run_status(run.status) != out.status
+                || run.status != out.status
                 || !bits_equal(&run.x, &out.x)
             {
                 return Err(fail(format!(

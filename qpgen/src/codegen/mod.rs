@@ -312,6 +312,7 @@ fn common_items(poly: &Polytope, data: &SolverData, method: Method) -> TokenStre
             quote! { Some(#bound) }
         },
     );
+    let status = embed(qpgen_runtime::source::STATUS);
     let types = embed(qpgen_runtime::source::TYPES);
     let rows_doc = format!(
         " Row `i` of the file's `A` for each row here: {:?}.",
@@ -342,6 +343,7 @@ fn common_items(poly: &Polytope, data: &SolverData, method: Method) -> TokenStre
         /// could be computed).
         pub const ACCURACY: Option<Real> = #accuracy;
 
+        #status
         #types
     }
 }
