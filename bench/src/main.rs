@@ -1,5 +1,5 @@
 //! `qpgen-bench`: per-solve timing of the committed generated projection solvers against
-//! Clarabel, on fixed seeded query sets.
+//! Clarabel and DAQP, on fixed seeded query sets.
 //!
 //! Run with `cargo run --release -p qpgen-bench` (about 25 s on the 2-core development
 //! machine, after the build) or `cargo run --release -p qpgen-bench -- --quick` (about 2 s,
@@ -22,7 +22,8 @@
 //!   safe point is 0.8 radii. Consecutive queries are close, which is what warm start exploits.
 //!
 //! Solvers: the generated `project` (cold start), the generated `Solver::project` (warm start
-//! from the previous query of the trajectory), Clarabel 0.11.1 and, for `hull28`, clamping
+//! from the previous query of the trajectory), DAQP 0.11 (f64 modules; see below),
+//! Clarabel 0.11.1 and, for `hull28`, clamping
 //! each coordinate to `[110, 150]` (the box-saturation reference, not a projection onto
 //! `hull28`; it is the floor of what any per-tick safety filter can cost).
 //!
@@ -59,14 +60,27 @@
 //! generated ones: `max |x_generated - x_clarabel|_inf`, also relative to `1 + |y - c|_inf`
 //! (the reference doc notes Clarabel's own error of up to ~1e-3 far away, so this bound is
 //! dominated by Clarabel).
+//!
+//! DAQP 0.11 (C, built by `build.rs` when its sources can be had, see [`daqp`]) is set up once
+//! per f64 polytope with `H = W`, `f = -W c`, the rows `A`, `bupper = b`, `blower = -inf`,
+//! default settings but `primal_tol = 1e-10` (its default, 1e-6, accepts points a few 1e-6
+//! from the projection; the method comparison has a row with it).
+//! A cold solve writes `f = -W y`, resets the working set and solves; it is timed exactly like
+//! the generated cold solver (batches of `K`, best of 3, streaming, unbatched). A warm solve
+//! keeps DAQP's working set from the previous trajectory tick; its workspace cannot be copied
+//! like a generated `Solver`, so it is timed with one live workspace: one call per timer pair
+//! in trajectory order (and streaming). Every DAQP exit flag is counted, and its points are
+//! compared with the generated solver's.
 
-#![forbid(unsafe_code)]
+// Unsafe code is denied everywhere but in the FFI of `daqp`, which allows it item by item.
+#![deny(unsafe_code)]
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Instant;
 
+mod daqp;
 mod methods;
 
 use clarabel::algebra::CscMatrix;
@@ -516,6 +530,8 @@ trait Subject {
     const LABEL: &'static str;
     /// Box of the saturation reference, when it makes sense for this polytope.
     const CLAMP_BOX: Option<(f64, f64)>;
+    /// The module computes in f64 (DAQP is built in f64, so it runs on these only).
+    const IS_F64: bool;
     /// `[Real; N_VARS]`.
     type Point: Copy;
     /// The module's `Solver`.
@@ -552,6 +568,7 @@ macro_rules! subject {
         impl Subject for $ty {
             const LABEL: &'static str = $label;
             const CLAMP_BOX: Option<(f64, f64)> = $clamp;
+            const IS_F64: bool = core::mem::size_of::<generated::$m::Real>() == 8;
             type Point = [generated::$m::Real; generated::$m::N_VARS];
             type Solver = generated::$m::Solver;
             type Output = generated::$m::Solution;
@@ -748,6 +765,25 @@ fn time_streaming<Q, R>(queries: &[Q], oh: Overhead, mut f: impl FnMut(&Q) -> R)
         .collect()
 }
 
+/// Mean time per call (ns) of one pass of `f` over all `queries` in order: a sweep, in which
+/// no query is repeated back to back, so the branch predictor and the caches are not trained
+/// on any one of them. One untimed warm-up pass, then [`REPS`] timed passes; the median of
+/// their means, less the loop overhead per call (`oh.batch / K`).
+fn time_sweep<Q, R>(queries: &[Q], oh: Overhead, mut f: impl FnMut(&Q) -> R) -> f64 {
+    let mut pass = || {
+        let t0 = Instant::now();
+        for q in queries {
+            black_box(f(black_box(q)));
+        }
+        let dt = t0.elapsed().as_nanos() as f64;
+        let n = queries.len().max(1) as f64;
+        ((dt - oh.batch * n / K as f64) / n).max(0.0)
+    };
+    black_box(pass());
+    let mut means: Vec<f64> = (0..REPS).map(|_| pass()).collect();
+    summarize(&mut means).median
+}
+
 /// Raw times of the first pass and the per-query best of [`REPS`] passes.
 struct Timed {
     /// First timed pass.
@@ -883,6 +919,92 @@ impl Clarabel {
 }
 
 // ---------------------------------------------------------------------------------------
+// DAQP
+
+/// One DAQP solve: the point, the exit flag and the iterations.
+type DaqpOut = (Vec<f64>, i32, u32);
+
+/// Everything DAQP did on one polytope's two query sets.
+struct DaqpRun {
+    /// Cold, random set: outputs of the untimed pass and batched times.
+    cold_random: (Vec<DaqpOut>, Timed),
+    /// Cold, trajectory.
+    cold_traj: (Vec<DaqpOut>, Timed),
+    /// Warm from the previous tick, trajectory, one live workspace: one call per timer pair.
+    warm_traj: (Vec<DaqpOut>, Timed),
+    /// Cold, random set, one call per timer pair (raw).
+    unbatched: Vec<f64>,
+    /// Cold, random set, per-chunk mean of `K` consecutive queries (raw).
+    stream_cold: Vec<f64>,
+    /// Cold, trajectory, streaming (raw).
+    stream_cold_traj: Vec<f64>,
+    /// Warm, trajectory, streaming with the live workspace (raw).
+    stream_warm: Vec<f64>,
+}
+
+/// Runs DAQP on both sets of a polytope (queries in f64); `Err` says why it cannot.
+fn run_daqp(
+    poly: &Polytope,
+    random: &[Vec<f64>],
+    traj: &[Vec<f64>],
+    oh: Overhead,
+) -> Result<DaqpRun, String> {
+    use daqp::{Daqp, Start};
+    let mut solver = Daqp::new(poly, Some(daqp::TIGHT_PRIMAL_TOL))?;
+    let mut x = vec![0.0; poly.n];
+    let mut outputs = |solver: &mut Daqp, queries: &[Vec<f64>], start: Start| -> Vec<DaqpOut> {
+        queries
+            .iter()
+            .map(|y| {
+                let (flag, iterations) = solver.project(y, &mut x, start);
+                (x.clone(), flag, iterations)
+            })
+            .collect()
+    };
+    let out_random = outputs(&mut solver, random, Start::Cold);
+    let out_cold_traj = outputs(&mut solver, traj, Start::Cold);
+    // The warm pass starts from a cold solve of the first tick.
+    let mut out_warm_traj = outputs(&mut solver, &traj[..1], Start::Cold);
+    out_warm_traj.extend(outputs(&mut solver, &traj[1..], Start::Warm));
+
+    let mut x = vec![0.0; poly.n];
+    let mut cold = |y: &Vec<f64>| solver.project(y, &mut x, Start::Cold);
+    let t_cold_random = repeat(|| time_batched(random, oh, &mut cold));
+    let t_cold_traj = repeat(|| time_batched(traj, oh, &mut cold));
+    let unbatched = repeat(|| time_unbatched(random, oh, &mut cold)).raw;
+    let stream_cold = repeat(|| time_streaming(random, oh, &mut cold)).raw;
+    let stream_cold_traj = repeat(|| time_streaming(traj, oh, &mut cold)).raw;
+    // Warm: every pass goes through the trajectory in order with the live workspace, so that
+    // each call starts from the working set of the tick before (the first from the last
+    // tick of the pass before, once per pass).
+    let mut warm = |y: &Vec<f64>| solver.project(y, &mut x, Start::Warm);
+    let t_warm_traj = repeat(|| time_unbatched(traj, oh, &mut warm));
+    let stream_warm = repeat(|| time_streaming(traj, oh, &mut warm)).raw;
+    Ok(DaqpRun {
+        cold_random: (out_random, t_cold_random),
+        cold_traj: (out_cold_traj, t_cold_traj),
+        warm_traj: (out_warm_traj, t_warm_traj),
+        unbatched,
+        stream_cold,
+        stream_cold_traj,
+        stream_warm,
+    })
+}
+
+/// Exit-flag counts of DAQP solves, e.g. `optimal 19998, optimal inexact 2`.
+fn daqp_flag_counts(outs: &[DaqpOut]) -> String {
+    let mut counts: BTreeMap<std::cmp::Reverse<i32>, usize> = BTreeMap::new();
+    for o in outs {
+        *counts.entry(std::cmp::Reverse(o.1)).or_default() += 1;
+    }
+    counts
+        .iter()
+        .map(|(f, c)| format!("{} {c}", daqp::flag_name(f.0)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+// ---------------------------------------------------------------------------------------
 // Results
 
 /// One row of the timing tables.
@@ -937,8 +1059,28 @@ struct ClassRow {
     iters: (f64, u32),
 }
 
+/// DAQP against the generated solver on one query set.
+struct DaqpCheckRow {
+    /// Polytope label.
+    polytope: &'static str,
+    /// Query set label (and start).
+    set: &'static str,
+    /// Queries solved.
+    queries: usize,
+    /// Exit-flag counts, in words.
+    flags: String,
+    /// Exits other than optimal.
+    non_optimal: usize,
+    /// `max |x_daqp - x_gen|_inf` (generated cold solver, same query).
+    max_abs: f64,
+    /// Largest row violation of a DAQP output.
+    max_violation: f64,
+}
+
 /// Everything measured on one polytope.
 struct Report {
+    /// DAQP against the generated solver (f64 modules, when DAQP was built).
+    daqp: Vec<DaqpCheckRow>,
     /// Timing rows, main table.
     main: Vec<Row>,
     /// Timing rows, method cross-checks.
@@ -1043,9 +1185,39 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
     let (clar_r, clar_r_status, clar_r_iters) = clar_summary(&clar_random);
     let (clar_t, clar_t_status, clar_t_iters) = clar_summary(&clar_traj);
 
+    // DAQP, on the same queries (f64 modules only; the reason it is missing is printed once,
+    // in the header of the output).
+    let mut daqp_error = None;
+    let daqp_run = if S::IS_F64 && cfg!(daqp) {
+        let random64: Vec<Vec<f64>> = random.iter().map(S::point_f64).collect();
+        let traj64: Vec<Vec<f64>> = traj.iter().map(S::point_f64).collect();
+        match run_daqp(&poly, &random64, &traj64, oh) {
+            Ok(d) => Some(d),
+            Err(e) => {
+                daqp_error = Some(e);
+                None
+            }
+        }
+    } else {
+        None
+    };
+
     let label = S::LABEL;
     let mut main = Vec::new();
     let mut checks = Vec::new();
+    let daqp_row = |set, solver: &str, (outs, timed): &(Vec<DaqpOut>, Timed), clar: f64| {
+        let time = summarize(&mut timed.raw.clone());
+        Row {
+            polytope: label,
+            set,
+            solver: solver.to_owned(),
+            time,
+            best_max: Some(summarize(&mut timed.best.clone()).max),
+            iters: Some(iteration_stats(outs.iter().map(|o| &o.2))),
+            statuses: daqp_flag_counts(outs),
+            ratio: Some(clar / time.median),
+        }
+    };
     let generated_row =
         |set, solver: &str, timed: &Timed, outs: &[(Vec<f64>, Status, u32)], clar: f64| {
             let time = summarize(&mut timed.raw.clone());
@@ -1082,6 +1254,14 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
             ratio: (time.median >= 1.0).then(|| clar_r.median / time.median),
         });
     }
+    if let Some(d) = &daqp_run {
+        main.push(daqp_row(
+            "random",
+            "DAQP 0.11, cold (working set reset)",
+            &d.cold_random,
+            clar_r.median,
+        ));
+    }
     main.push(Row {
         polytope: label,
         set: "random",
@@ -1106,6 +1286,20 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
         &warm_traj,
         clar_t.median,
     ));
+    if let Some(d) = &daqp_run {
+        main.push(daqp_row(
+            "trajectory",
+            "DAQP 0.11, cold (working set reset)",
+            &d.cold_traj,
+            clar_t.median,
+        ));
+        main.push(daqp_row(
+            "trajectory",
+            "DAQP 0.11, warm (live workspace, 1 call per timer pair)",
+            &d.warm_traj,
+            clar_t.median,
+        ));
+    }
     main.push(Row {
         polytope: label,
         set: "trajectory",
@@ -1154,6 +1348,36 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
         stream_warm,
         clar_t.median,
     ));
+    if let Some(d) = &daqp_run {
+        for (set, method, t, clar) in [
+            (
+                "random",
+                "DAQP cold, unbatched (1 call per timer pair)",
+                &d.unbatched,
+                clar_r.median,
+            ),
+            (
+                "random",
+                "DAQP cold, streaming (per-chunk mean of 32 consecutive queries)",
+                &d.stream_cold,
+                clar_r.median,
+            ),
+            (
+                "trajectory",
+                "DAQP cold, streaming (per-chunk mean of 32 consecutive ticks)",
+                &d.stream_cold_traj,
+                clar_t.median,
+            ),
+            (
+                "trajectory",
+                "DAQP warm, streaming (live workspace, per-chunk mean of 32 consecutive ticks)",
+                &d.stream_warm,
+                clar_t.median,
+            ),
+        ] {
+            checks.push(check_row(set, method, t.clone(), clar));
+        }
+    }
 
     // Accuracy against Clarabel, feasibility, warm versus cold.
     let compare =
@@ -1207,6 +1431,42 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
         })
         .collect();
 
+    // DAQP against the generated cold solver, query by query.
+    let daqp_check = |set, outs: &[DaqpOut], reference: &[(Vec<f64>, Status, u32)]| DaqpCheckRow {
+        polytope: label,
+        set,
+        queries: outs.len(),
+        flags: daqp_flag_counts(outs),
+        non_optimal: outs.iter().filter(|o| o.1 != daqp::EXIT_OPTIMAL).count(),
+        max_abs: outs
+            .iter()
+            .zip(reference)
+            .map(|(d, g)| dist_inf(&d.0, &g.0))
+            .fold(0.0, f64::max),
+        max_violation: outs
+            .iter()
+            .map(|o| poly.violation(&o.0))
+            .fold(f64::NEG_INFINITY, f64::max),
+    };
+    let mut daqp_checks = daqp_run.as_ref().map_or_else(Vec::new, |d| {
+        vec![
+            daqp_check("random, cold", &d.cold_random.0, &cold_random),
+            daqp_check("trajectory, cold", &d.cold_traj.0, &cold_traj),
+            daqp_check("trajectory, warm", &d.warm_traj.0, &cold_traj),
+        ]
+    });
+    if let Some(e) = daqp_error {
+        daqp_checks.push(DaqpCheckRow {
+            polytope: label,
+            set: "-",
+            queries: 0,
+            flags: format!("not run: {e}"),
+            non_optimal: 0,
+            max_abs: f64::NAN,
+            max_violation: f64::NAN,
+        });
+    }
+
     let inside_traj = cold_traj.iter().filter(|o| o.1 == Status::Inside).count();
     let description = format!(
         "- {label}: n = {}, m = {}, {} vertices, radius {:.4} (largest vertex distance from the safe point){}; \
@@ -1229,6 +1489,7 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
         oh.pair,
     );
     Report {
+        daqp: daqp_checks,
         main,
         checks,
         accuracy,
@@ -1371,7 +1632,10 @@ fn main() {
     let methods_table = methods::run(&cfg);
 
     let mut out = String::new();
-    let _ = writeln!(out, "## qpgen-bench: generated solvers vs Clarabel\n");
+    let _ = writeln!(
+        out,
+        "## qpgen-bench: generated solvers vs DAQP and Clarabel\n"
+    );
     let _ = writeln!(out, "- Command: `{command}`");
     let _ = writeln!(out, "- Machine: {}", machine_line());
     if cfg!(debug_assertions) {
@@ -1397,6 +1661,21 @@ fn main() {
          one untimed warm-up pass, then {REPS} timed passes: median/p99/max are from the first (raw), \
          \"max of per-query best of 3\" takes each query's fastest pass. Warm: each call starts from the solver state \
          left by the previous tick. Clarabel: one `update_q` + `solve` per timer pair (pair overhead subtracted)."
+    );
+    let _ = writeln!(
+        out,
+        "- DAQP: {}",
+        if cfg!(daqp) {
+            format!(
+                "0.11 ({}); f64 modules; primal_tol {:e} (the method comparison also has the default, 1e-6); \
+                 cold: batched like the generated cold solver; \
+                 warm: one live workspace, one call per timer pair in trajectory order",
+                daqp::BUILD_NOTE,
+                daqp::TIGHT_PRIMAL_TOL
+            )
+        } else {
+            format!("skipped ({})", daqp::BUILD_NOTE)
+        }
     );
     for r in &reports {
         let _ = writeln!(out, "{}", r.description);
@@ -1476,6 +1755,27 @@ fn main() {
          (see `TOL_REL` and `FEAS_TOL` in generated/src/hull28_f32.rs); where two facets are nearly parallel, \
          a row tolerance allows a much larger error in x along their common edge, hence also the warm/cold difference."
     );
+    if cfg!(daqp) {
+        let _ = writeln!(
+            out,
+            "\n### DAQP against the generated solvers (same queries, f64)\n"
+        );
+        out.push_str(
+            "| polytope | query set, DAQP start | queries | DAQP exit flags | non-optimal exits | max abs(x_daqp - x_gen)_inf | max row violation of x_daqp |\n\
+             |---|---|---:|---|---:|---:|---:|\n",
+        );
+        for d in reports.iter().flat_map(|r| &r.daqp) {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {} | {} | {:.2e} | {:.2e} |",
+                d.polytope, d.set, d.queries, d.flags, d.non_optimal, d.max_abs, d.max_violation
+            );
+        }
+        let _ = writeln!(
+            out,
+            "\nx_gen is the generated cold solver's point for the same query (for the trajectory too)."
+        );
+    }
     out.push_str(&methods_table);
     let _ = writeln!(
         out,

@@ -1,5 +1,6 @@
 //! Every method on hull28 (f64), same queries, one run: the generated solvers of each method,
-//! OSQP (feature `osqp`), Clarabel and the box-saturation floor.
+//! DAQP (when `build.rs` could build it), OSQP (feature `osqp`), Clarabel and the
+//! box-saturation floor.
 //!
 //! The generated methods are a list ([`METHODS`]); a new solver of the `generated` crate is one
 //! more entry. OSQP (the `osqp` crate 0.6, OSQP 0.6 C code) is set up once with `P = I`, the rows
@@ -7,14 +8,21 @@
 //! query `update_lin_cost(-y)` and `solve()` are timed, one call per timer pair, like Clarabel.
 //! The box floor clamps each coordinate into the polytope's bounding box (from its vertices):
 //! no optimisation at all, and not a projection; the table says how often it leaves `P`.
+//! DAQP is set up once (see [`super::daqp`]) and solves cold: `f = -y`, working set reset.
+//! It is timed like the generated methods, and its exit flags are counted.
 //! Accuracy is measured against the generated active-set solver (exact to about 1e-12 here).
+//!
+//! Besides the batched per-query times, every method that is batched is also timed in a
+//! sweep ([`super::time_sweep`]): one pass over all the distinct queries, so that no query
+//! is repeated back to back (repetition trains the branch predictor on that query).
 
 use std::fmt::Write as _;
 use std::hint::black_box;
 
+use super::daqp::{self, Daqp, Start};
 use super::{
-    calibrate, dist_inf, fmt_ns, make_queries, repeat, summarize, time_batched, Clarabel,
-    ClarabelSolve, Config, Overhead, Subject, Summary,
+    calibrate, daqp_flag_counts, dist_inf, fmt_ns, make_queries, repeat, summarize, time_batched,
+    time_sweep, Clarabel, ClarabelSolve, Config, DaqpOut, Overhead, Subject, Summary,
 };
 
 /// Number of variables of hull28.
@@ -55,6 +63,9 @@ const METHODS: &[Method] = &[
     },
 ];
 
+/// Largest `|x - x_active_set|_inf` and largest row violation of a method's points.
+type AccuracyOf<'a> = dyn Fn(&[[f64; N]]) -> (f64, f64) + 'a;
+
 /// One row of the methods table.
 struct Line {
     label: String,
@@ -63,6 +74,8 @@ struct Line {
     iters: Option<(f64, u32)>,
     /// Largest `|x - x_active_set|_inf` and largest row violation.
     accuracy: Option<(f64, f64)>,
+    /// Mean time per query of a sweep over all queries ([`time_sweep`]).
+    sweep: Option<f64>,
     note: String,
 }
 
@@ -137,6 +150,7 @@ pub(super) fn run(cfg: &Config) -> String {
     for m in METHODS {
         let outs: Vec<([f64; N], u32)> = queries.iter().map(|y| (m.project)(y)).collect();
         let timed = repeat(|| time_batched(&queries, oh, |y| (m.project)(y)));
+        let sweep = time_sweep(&queries, oh, |y| (m.project)(y));
         let xs: Vec<[f64; N]> = outs.iter().map(|o| o.0).collect();
         lines.push(Line {
             label: m.label.to_owned(),
@@ -144,10 +158,22 @@ pub(super) fn run(cfg: &Config) -> String {
             best_max: Some(summarize(&mut timed.best.clone()).max),
             iters: Some(super::iteration_stats(outs.iter().map(|o| &o.1))),
             accuracy: Some(accuracy(&xs)),
+            sweep: Some(sweep),
             note: String::new(),
         });
     }
 
+    lines.push(daqp_line(&poly, &queries, &accuracy, &lines[0], None, oh));
+    if cfg!(daqp) {
+        lines.push(daqp_line(
+            &poly,
+            &queries,
+            &accuracy,
+            &lines[0],
+            Some(daqp::TIGHT_PRIMAL_TOL),
+            oh,
+        ));
+    }
     lines.extend(osqp_line(&poly, &queries[..nc], &reference[..nc], oh));
 
     lines.push(Line {
@@ -156,6 +182,7 @@ pub(super) fn run(cfg: &Config) -> String {
         best_max: None,
         iters: Some(clar_iters),
         accuracy: Some(err),
+        sweep: None,
         note: "tolerances 1e-10".into(),
     });
 
@@ -163,6 +190,7 @@ pub(super) fn run(cfg: &Config) -> String {
     let (lo, hi) = bounding_box(&poly);
     let clamp = |y: &[f64; N]| -> [f64; N] { core::array::from_fn(|k| y[k].clamp(lo[k], hi[k])) };
     let timed = repeat(|| time_batched(&queries, oh, |y| clamp(black_box(y))));
+    let sweep = time_sweep(&queries, oh, |y| clamp(black_box(y)));
     let outs: Vec<[f64; N]> = queries.iter().map(clamp).collect();
     let tol = 1e-9 * (1.0 + poly.b.iter().fold(0.0_f64, |a, b| a.max(b.abs())));
     let outside = outs.iter().filter(|x| poly.violation(*x) > tol).count();
@@ -188,6 +216,7 @@ pub(super) fn run(cfg: &Config) -> String {
         best_max: Some(summarize(&mut timed.best.clone()).max),
         iters: None,
         accuracy: Some(accuracy(&outs)),
+        sweep: Some(sweep),
         note: format!(
             "leaves P on {outside} of {} queries ({:.1} %; {outside_of_outside} of the {n_outside_queries} queries outside P)",
             outs.len(),
@@ -199,11 +228,17 @@ pub(super) fn run(cfg: &Config) -> String {
     let _ = writeln!(
         out,
         "\n### Methods on hull28 (f64), random set, one run\n\n\
-         Same {} queries for every row (Clarabel and OSQP: the first {nc}). Generated methods and the box floor: batched \
-         timing as above; Clarabel and OSQP: one solve per timer pair. Accuracy: largest `|x - x_active_set|_inf` \
+         Same {} queries for every row (Clarabel and OSQP: the first {nc}). Generated methods, DAQP and the box floor: batched \
+         timing as above; Clarabel and OSQP: one solve per timer pair. Sweep: one pass over all {} queries in order, \
+         each call on a different query (no back-to-back repetition to train the branch predictor), loop overhead \
+         subtracted; mean per query (and the pass's total), median of {} passes after a warm-up. \
+         Clarabel and OSQP are timed one distinct query per call already. \
+         Accuracy: largest `|x - x_active_set|_inf` \
          (the active-set solver is exact to ~1e-12 here) and the largest row violation `max(A x - b)`. \
          Ratios: Clarabel's median over this row's median, and over this row's raw max.\n",
-        queries.len()
+        queries.len(),
+        queries.len(),
+        super::REPS
     );
     let explicit = lines.iter().find(|l| l.label.starts_with("explicit"));
     if let Some(e) = explicit {
@@ -216,8 +251,8 @@ pub(super) fn run(cfg: &Config) -> String {
         );
     }
     out.push_str(
-        "| method | median | p99 | max (raw) | max of per-query best of 3 | mean iter | max iter | max abs(x - x_as) | max violation | Clarabel median / median | Clarabel median / max | notes |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+        "| method | median | p99 | max (raw) | max of per-query best of 3 | sweep: mean (total) | mean iter | max iter | max abs(x - x_as) | max violation | Clarabel median / median | Clarabel median / max | notes |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     for l in &lines {
         let (mean_it, max_it) = l.iters.map_or(("-".to_owned(), "-".to_owned()), |(a, m)| {
@@ -233,9 +268,12 @@ pub(super) fn run(cfg: &Config) -> String {
                 "-".into()
             }
         };
+        let sweep = l.sweep.map_or("-".into(), |s| {
+            format!("{} ({})", fmt_ns(s), fmt_ns(s * queries.len() as f64))
+        });
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {mean_it} | {max_it} | {acc} | {viol} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {sweep} | {mean_it} | {max_it} | {acc} | {viol} | {} | {} | {} |",
             l.label,
             fmt_ns(l.time.median),
             fmt_ns(l.time.p99),
@@ -325,6 +363,7 @@ fn osqp_line(
         best_max: None,
         iters: Some(super::iteration_stats(iters.iter())),
         accuracy: Some((err, viol)),
+        sweep: None,
         note: format!(
             "eps_abs = eps_rel = 1e-9, polish on; median error {med_err:.1e}; {failed} without a solution"
         ),
@@ -349,6 +388,79 @@ fn osqp_line(
         best_max: None,
         iters: None,
         accuracy: None,
+        sweep: None,
         note: String::new(),
     })
+}
+
+/// DAQP, cold, on the queries (default settings, or `primal_tol`): timed like the generated
+/// methods; the note gives its exit flags and its times over those of `ours` (the active-set
+/// row).
+fn daqp_line(
+    poly: &super::Polytope,
+    queries: &[[f64; N]],
+    accuracy: &AccuracyOf<'_>,
+    ours: &Line,
+    primal_tol: Option<f64>,
+    oh: Overhead,
+) -> Line {
+    let mut solver = match Daqp::new(poly, primal_tol) {
+        Ok(s) => s,
+        Err(why) => {
+            return Line {
+                label: format!("DAQP: skipped ({why})"),
+                time: Summary {
+                    median: f64::NAN,
+                    p99: f64::NAN,
+                    max: f64::NAN,
+                },
+                best_max: None,
+                iters: None,
+                accuracy: None,
+                sweep: None,
+                note: String::new(),
+            }
+        }
+    };
+    let mut x = [0.0; N];
+    let outs: Vec<DaqpOut> = queries
+        .iter()
+        .map(|y| {
+            let (flag, iterations) = solver.project(y, &mut x, Start::Cold);
+            (x.to_vec(), flag, iterations)
+        })
+        .collect();
+    let mut cold = |y: &[f64; N]| solver.project(y, &mut x, Start::Cold);
+    let timed = repeat(|| time_batched(queries, oh, &mut cold));
+    let sweep = time_sweep(queries, oh, &mut cold);
+    let xs: Vec<[f64; N]> = outs
+        .iter()
+        .map(|o| core::array::from_fn(|k| o.0[k]))
+        .collect();
+    let time = summarize(&mut timed.raw.clone());
+    let best_max = summarize(&mut timed.best.clone()).max;
+    let non_optimal = outs.iter().filter(|o| o.1 != daqp::EXIT_OPTIMAL).count();
+    let times = |a: f64, b: f64| format!("{:.1}x", a / b);
+    let note = format!(
+        "cold, f = -y; exit flags: {} ({non_optimal} not optimal); DAQP's time over the active \
+         set's: median {}, p99 {}, max {}, best-of-3 max {}, sweep {}",
+        daqp_flag_counts(&outs),
+        times(time.median, ours.time.median),
+        times(time.p99, ours.time.p99),
+        times(time.max, ours.time.max),
+        times(best_max, ours.best_max.unwrap_or(f64::NAN)),
+        times(sweep, ours.sweep.unwrap_or(f64::NAN)),
+    );
+    Line {
+        label: match primal_tol {
+            None => "DAQP 0.11 (C, -O3), cold, default settings (primal_tol 1e-6)".into(),
+            Some(t) => format!("DAQP 0.11 (C, -O3), cold, primal_tol {t:e}"),
+        },
+        time,
+        best_max: Some(best_max),
+        iters: Some(super::iteration_stats(outs.iter().map(|o| &o.2))),
+        accuracy: Some(accuracy(&xs)),
+        sweep: Some(sweep),
+        note,
+    }
 }
