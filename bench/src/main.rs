@@ -1,9 +1,9 @@
 //! `qpgen-bench`: per-solve timing of the committed generated projection solvers against
 //! Clarabel and DAQP, on fixed seeded query sets.
 //!
-//! Run with `cargo run --release -p qpgen-bench` (about 25 s on the 2-core development
-//! machine, after the build) or `cargo run --release -p qpgen-bench -- --quick` (about 2 s,
-//! 2,000 queries per set and 500 of them for Clarabel).
+//! Run with `cargo run --release -p qpgen-bench` (about 65 s on the 2-core development
+//! machine with DAQP, after the build) or `cargo run --release -p qpgen-bench -- --quick`
+//! (about 5 s, 2,000 queries per set and 500 of them for Clarabel).
 //! `--seed N` changes the query sets. Everything is printed as Markdown to stdout.
 //!
 //! # What is measured

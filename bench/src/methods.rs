@@ -74,8 +74,9 @@ struct Line {
     iters: Option<(f64, u32)>,
     /// Largest `|x - x_active_set|_inf` and largest row violation.
     accuracy: Option<(f64, f64)>,
-    /// Mean time per query of a sweep over all queries ([`time_sweep`]).
-    sweep: Option<f64>,
+    /// Mean time per query of a sweep over all queries ([`time_sweep`]), and the mean of the
+    /// batched per-query times (first timed pass), to compare like with like.
+    sweep: Option<(f64, f64)>,
     note: String,
 }
 
@@ -158,7 +159,7 @@ pub(super) fn run(cfg: &Config) -> String {
             best_max: Some(summarize(&mut timed.best.clone()).max),
             iters: Some(super::iteration_stats(outs.iter().map(|o| &o.1))),
             accuracy: Some(accuracy(&xs)),
-            sweep: Some(sweep),
+            sweep: Some((sweep, mean(&timed.raw))),
             note: String::new(),
         });
     }
@@ -216,7 +217,7 @@ pub(super) fn run(cfg: &Config) -> String {
         best_max: Some(summarize(&mut timed.best.clone()).max),
         iters: None,
         accuracy: Some(accuracy(&outs)),
-        sweep: Some(sweep),
+        sweep: Some((sweep, mean(&timed.raw))),
         note: format!(
             "leaves P on {outside} of {} queries ({:.1} %; {outside_of_outside} of the {n_outside_queries} queries outside P)",
             outs.len(),
@@ -231,7 +232,8 @@ pub(super) fn run(cfg: &Config) -> String {
          Same {} queries for every row (Clarabel and OSQP: the first {nc}). Generated methods, DAQP and the box floor: batched \
          timing as above; Clarabel and OSQP: one solve per timer pair. Sweep: one pass over all {} queries in order, \
          each call on a different query (no back-to-back repetition to train the branch predictor), loop overhead \
-         subtracted; mean per query (and the pass's total), median of {} passes after a warm-up. \
+         subtracted; mean per query (and the pass's total), median of {} passes after a warm-up; \
+         next to it the mean of the batched per-query times (the median hides the tail). \
          Clarabel and OSQP are timed one distinct query per call already. \
          Accuracy: largest `|x - x_active_set|_inf` \
          (the active-set solver is exact to ~1e-12 here) and the largest row violation `max(A x - b)`. \
@@ -251,7 +253,7 @@ pub(super) fn run(cfg: &Config) -> String {
         );
     }
     out.push_str(
-        "| method | median | p99 | max (raw) | max of per-query best of 3 | sweep: mean (total) | mean iter | max iter | max abs(x - x_as) | max violation | Clarabel median / median | Clarabel median / max | notes |\n\
+        "| method | median | p99 | max (raw) | max of per-query best of 3 | mean: sweep (its total) / batched | mean iter | max iter | max abs(x - x_as) | max violation | Clarabel median / median | Clarabel median / max | notes |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     for l in &lines {
@@ -268,8 +270,13 @@ pub(super) fn run(cfg: &Config) -> String {
                 "-".into()
             }
         };
-        let sweep = l.sweep.map_or("-".into(), |s| {
-            format!("{} ({})", fmt_ns(s), fmt_ns(s * queries.len() as f64))
+        let sweep = l.sweep.map_or("-".into(), |(s, b)| {
+            format!(
+                "{} ({}) / {}",
+                fmt_ns(s),
+                fmt_ns(s * queries.len() as f64),
+                fmt_ns(b)
+            )
         });
         let _ = writeln!(
             out,
@@ -449,7 +456,7 @@ fn daqp_line(
         times(time.p99, ours.time.p99),
         times(time.max, ours.time.max),
         times(best_max, ours.best_max.unwrap_or(f64::NAN)),
-        times(sweep, ours.sweep.unwrap_or(f64::NAN)),
+        times(sweep, ours.sweep.map_or(f64::NAN, |s| s.0)),
     );
     Line {
         label: match primal_tol {
@@ -460,7 +467,12 @@ fn daqp_line(
         best_max: Some(best_max),
         iters: Some(super::iteration_stats(outs.iter().map(|o| &o.2))),
         accuracy: Some(accuracy(&xs)),
-        sweep: Some(sweep),
+        sweep: Some((sweep, mean(&timed.raw))),
         note,
     }
+}
+
+/// Arithmetic mean (NaN for an empty sample).
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
 }
