@@ -17,24 +17,8 @@ cargo clippy --workspace --all-targets -- -D warnings
 # The firmware's target code, which the host pass does not see.
 cargo clippy -p spm-firmware --lib --bins --examples --target thumbv7em-none-eabihf -- -D warnings
 
-step "tests (unit, CLI goldens, freshness, property tests against Clarabel, full-grid SPM classification, firmware under QEMU vs host)"
+step "tests (unit, CLI goldens, freshness of the committed solvers, grid and workspace polytopes, property tests against Clarabel, full-grid SPM classification, firmware under QEMU vs host)"
 cargo test --workspace
-
-step "the committed grid and workspace polytope are what their commands produce"
-cargo build -q -p qpgen-workspace --bin qpgen-workspace -p spm-sim --bin spm-grid
-root=$(pwd)
-scratch=$(mktemp -d)
-mkdir -p "$scratch/grids" "$scratch/polytopes"
-(
-  cd "$scratch"
-  "$root/target/debug/spm-grid" -o grids/agile_wrist_grid.json
-  "$root/target/debug/qpgen-workspace" inner-approx grids/agile_wrist_grid.json --max-facets 28 \
-    --full-output polytopes/agile_wrist_full.json -o polytopes/agile_wrist.json -q
-)
-for f in grids/agile_wrist_grid.json polytopes/agile_wrist.json polytopes/agile_wrist_full.json; do
-  cmp "$scratch/$f" "$f" || { echo "$f is stale: regenerate it with the command in its provenance" >&2; exit 1; }
-done
-rm -rf "$scratch"
 
 step "docs"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet

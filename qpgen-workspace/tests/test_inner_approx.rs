@@ -881,3 +881,48 @@ fn committed_agile_wrist_polytope_is_verified() {
     let picture = std::fs::read_to_string(&svg).unwrap();
     assert!(picture.starts_with("<svg") && picture.contains(&format!("P ({rows} facets)")));
 }
+
+/// The committed workspace polytopes are what the command in their provenance writes from the
+/// committed grid (whose own freshness `spm-sim`'s `test_spm_grid` checks): run from a scratch
+/// directory with the same relative paths, byte for byte.
+#[test]
+fn committed_polytopes_are_what_their_command_writes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = temp_dir("committed_polytopes");
+    std::fs::create_dir_all(dir.join("grids")).unwrap();
+    std::fs::create_dir_all(dir.join("polytopes")).unwrap();
+    let grid = "grids/agile_wrist_grid.json";
+    std::fs::copy(root.join(grid), dir.join(grid)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_qpgen-workspace"))
+        .args([
+            "inner-approx",
+            grid,
+            "--max-facets",
+            "28",
+            "--full-output",
+            "polytopes/agile_wrist_full.json",
+            "-o",
+            "polytopes/agile_wrist.json",
+            "-q",
+        ])
+        .current_dir(&dir)
+        .output()
+        .expect("run qpgen-workspace");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in [
+        "polytopes/agile_wrist.json",
+        "polytopes/agile_wrist_full.json",
+    ] {
+        let fresh = std::fs::read(dir.join(file)).unwrap();
+        let committed = std::fs::read(root.join(file)).unwrap();
+        assert!(
+            fresh == committed,
+            "{file} is stale: regenerate it with the command in its provenance (from the \
+             repository's root)"
+        );
+    }
+}

@@ -203,3 +203,29 @@ fn rejects_bad_arguments_and_writes_nothing() {
         "{stderr}"
     );
 }
+
+/// The committed labelled grid of the Agile Wrist is what the command in its provenance
+/// writes, byte for byte (run from a scratch directory with the same relative path).
+#[test]
+fn committed_grid_is_what_its_command_writes() {
+    let dir = scratch("spm_grid_committed");
+    let file = "grids/agile_wrist_grid.json";
+    let out = Command::new(env!("CARGO_BIN_EXE_spm-grid"))
+        .args(["-o", file])
+        .current_dir(&dir)
+        .output()
+        .expect("run spm-grid");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let fresh = std::fs::read(dir.join(file)).unwrap();
+    let committed = std::fs::read(root.join(file)).unwrap();
+    assert!(
+        fresh == committed,
+        "{file} is stale: regenerate it with the command in its provenance (from the \
+         repository's root)"
+    );
+}

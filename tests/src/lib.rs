@@ -1,6 +1,6 @@
 //! Shared helpers for the integration tests: the list of committed solvers and paths.
 
-pub mod reference;
+pub use qpgen_reference as reference;
 
 use std::path::{Path, PathBuf};
 
