@@ -13,55 +13,13 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use qpgen::math::rng::SplitMix64;
+
 /// Explicit solvers are generated (and tested) for polytopes with at most this many variables.
 const EXPLICIT_MAX_DIM: usize = 3;
 
 /// Seed used when `QPGEN_TEST_SEED` is not set.
 const DEFAULT_SEED: u64 = 0x5EED_2024_0001;
-
-/// splitmix64: small, deterministic, good enough to place random polytopes.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    #[allow(clippy::cast_precision_loss)]
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    /// `10^u` with `u` uniform in `[lo, hi]`.
-    fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        10f64.powf(self.uniform(lo, hi))
-    }
-
-    fn normal(&mut self) -> f64 {
-        let u = self.unit().max(1e-300);
-        let v = self.unit();
-        (-2.0 * u.ln()).sqrt() * (2.0 * PI * v).cos()
-    }
-
-    fn unit_vector(&mut self, n: usize) -> Vec<f64> {
-        loop {
-            let v: Vec<f64> = (0..n).map(|_| self.normal()).collect();
-            let norm = norm(&v);
-            if norm > 1e-3 {
-                return v.iter().map(|x| x / norm).collect();
-            }
-        }
-    }
-}
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -90,9 +48,9 @@ fn unit(n: usize, k: usize, sign: f64) -> Vec<f64> {
 }
 
 /// A unit vector orthogonal to the unit vector `a` (and to `avoid`, if given and possible).
-fn orthogonal(rng: &mut Rng, a: &[f64], avoid: Option<&[f64]>) -> Vec<f64> {
+fn orthogonal(rng: &mut SplitMix64, a: &[f64], avoid: Option<&[f64]>) -> Vec<f64> {
     loop {
-        let mut v = rng.unit_vector(a.len());
+        let mut v = rng.direction(a.len());
         for w in std::iter::once(a).chain(avoid) {
             let c = dot(&v, w) / dot(w, w);
             v = sub(&v, &scaled(w, c));
@@ -140,9 +98,9 @@ impl Spec {
     }
 
     /// Planes tangent to the ellipsoid `c + diag(radii) u`, `|u| = 1`, at random points.
-    fn tangent_rows(&mut self, rng: &mut Rng, count: usize, radii: &[f64]) {
+    fn tangent_rows(&mut self, rng: &mut SplitMix64, count: usize, radii: &[f64]) {
         for _ in 0..count {
-            let u = rng.unit_vector(self.n);
+            let u = rng.direction(self.n);
             let p: Vec<f64> = self
                 .center
                 .iter()
@@ -177,7 +135,7 @@ impl Spec {
 }
 
 /// Convex polygon through random points on an ellipse, in angular order.
-fn hull_2d(rng: &mut Rng, spec: &mut Spec, k: usize, radii: &[f64]) {
+fn hull_2d(rng: &mut SplitMix64, spec: &mut Spec, k: usize, radii: &[f64]) {
     let c = spec.center.clone();
     #[allow(clippy::cast_precision_loss)]
     let points: Vec<Vec<f64>> = (0..k)
@@ -205,11 +163,11 @@ fn cross(u: &[f64], v: &[f64]) -> Vec<f64> {
 }
 
 /// Facets of the hull of random points on an ellipsoid in 3-D, by brute force over triples.
-fn hull_3d(rng: &mut Rng, spec: &mut Spec, k: usize, radii: &[f64]) {
+fn hull_3d(rng: &mut SplitMix64, spec: &mut Spec, k: usize, radii: &[f64]) {
     let c = spec.center.clone();
     let points: Vec<Vec<f64>> = (0..k)
         .map(|_| {
-            let u = rng.unit_vector(3);
+            let u = rng.direction(3);
             (0..3).map(|j| c[j] + radii[j] * u[j]).collect()
         })
         .collect();
@@ -244,7 +202,13 @@ fn hull_3d(rng: &mut Rng, spec: &mut Spec, k: usize, radii: &[f64]) {
 }
 
 /// Hull of points on an ellipsoid: exact facets for n = 2, 3; tangent planes plus a box above.
-fn ellipsoid_hull(rng: &mut Rng, n: usize, k: usize, center: Vec<f64>, radii: &[f64]) -> Spec {
+fn ellipsoid_hull(
+    rng: &mut SplitMix64,
+    n: usize,
+    k: usize,
+    center: Vec<f64>,
+    radii: &[f64],
+) -> Spec {
     let mut spec = Spec::new(
         "ellipsoid-hull",
         format!("hull of {k} random points on an ellipsoid with semi-axes {radii:?}"),
@@ -266,7 +230,7 @@ fn ellipsoid_hull(rng: &mut Rng, n: usize, k: usize, center: Vec<f64>, radii: &[
 }
 
 /// Random planes tangent to a sphere of radius `r`, plus the box `|x - c| <= 1.3 r`.
-fn tangent_sphere(rng: &mut Rng, n: usize, count: usize, r: f64) -> Spec {
+fn tangent_sphere(rng: &mut SplitMix64, n: usize, count: usize, r: f64) -> Spec {
     let mut spec = Spec::new(
         "tangent-sphere",
         format!("{count} random planes tangent to a sphere of radius {r:.3}, box-bounded"),
@@ -345,14 +309,14 @@ fn cone(n: usize, dirs: &[Vec<f64>], h: f64, slope: f64) -> Spec {
 }
 
 /// Directions in `R^k` that positively span it: `+-e_j`, plus `extra` random ones.
-fn spanning_dirs(rng: &mut Rng, k: usize, extra: usize) -> Vec<Vec<f64>> {
+fn spanning_dirs(rng: &mut SplitMix64, k: usize, extra: usize) -> Vec<Vec<f64>> {
     let mut dirs = Vec::new();
     for j in 0..k {
         dirs.push(unit(k, j, 1.0));
         dirs.push(unit(k, j, -1.0));
     }
     for _ in 0..extra {
-        dirs.push(rng.unit_vector(k));
+        dirs.push(rng.direction(k));
     }
     dirs
 }
@@ -394,7 +358,7 @@ fn fan_2d() -> Spec {
 }
 
 /// Adds an exact duplicate, scaled copies, zero rows and redundant rows to `spec`.
-fn add_duplicates(rng: &mut Rng, spec: &mut Spec) {
+fn add_duplicates(rng: &mut SplitMix64, spec: &mut Spec) {
     let m = spec.a.len();
     let r0 = rng.next_u64() as usize % m;
     spec.row(spec.a[r0].clone(), spec.b[r0]);
@@ -411,7 +375,7 @@ fn add_duplicates(rng: &mut Rng, spec: &mut Spec) {
     spec.row(vec![0.0; spec.n], 0.0);
     spec.row(vec![0.0; spec.n], 1.0);
     for _ in 0..2 {
-        let u = rng.unit_vector(spec.n);
+        let u = rng.direction(spec.n);
         let b = dot(&u, &spec.center) + 3.0 * scale;
         spec.row(u, b);
     }
@@ -424,8 +388,8 @@ fn add_duplicates(rng: &mut Rng, spec: &mut Spec) {
 
 /// Adds rows nearly parallel to a row of `spec` through a point `p` of its facet: one
 /// rotated by `angle` (and a second one in an orthogonal direction when n >= 3).
-fn add_nearly_parallel(rng: &mut Rng, spec: &mut Spec, angle: f64, r: f64) {
-    let u = rng.unit_vector(spec.n);
+fn add_nearly_parallel(rng: &mut SplitMix64, spec: &mut Spec, angle: f64, r: f64) {
+    let u = rng.direction(spec.n);
     let p = add(&spec.center, &scaled(&u, r));
     let a = u.clone();
     spec.row(a.clone(), dot(&a, &p));
@@ -443,8 +407,8 @@ fn add_nearly_parallel(rng: &mut Rng, spec: &mut Spec, angle: f64, r: f64) {
 }
 
 /// Adds a slab `|a . (x - c)| <= half` in a random direction.
-fn add_slab(rng: &mut Rng, spec: &mut Spec, half: f64) {
-    let a = rng.unit_vector(spec.n);
+fn add_slab(rng: &mut SplitMix64, spec: &mut Spec, half: f64) {
+    let a = rng.direction(spec.n);
     let ac = dot(&a, &spec.center);
     spec.row(a.clone(), ac + half);
     spec.row(scaled(&a, -1.0), -ac + half);
@@ -453,7 +417,7 @@ fn add_slab(rng: &mut Rng, spec: &mut Spec, half: f64) {
 }
 
 /// Multiplies every row (and its `b`) by a random factor in `[1e-6, 1e6]`.
-fn scale_rows(rng: &mut Rng, spec: &mut Spec) {
+fn scale_rows(rng: &mut SplitMix64, spec: &mut Spec) {
     for (a, b) in spec.a.iter_mut().zip(&mut spec.b) {
         let f = rng.log_uniform(-6.0, 6.0);
         *a = scaled(a, f);
@@ -464,7 +428,7 @@ fn scale_rows(rng: &mut Rng, spec: &mut Spec) {
         .push_str("; every row scaled by a random factor in [1e-6, 1e6]");
 }
 
-fn weights(rng: &mut Rng, spec: &mut Spec) {
+fn weights(rng: &mut SplitMix64, spec: &mut Spec) {
     spec.weights = Some((0..spec.n).map(|_| rng.log_uniform(-1.0, 1.0)).collect());
     spec.family = "weighted";
     spec.notes.push_str("; diagonal weights in [0.1, 10]");
@@ -472,7 +436,7 @@ fn weights(rng: &mut Rng, spec: &mut Spec) {
 
 /// Every polytope of the test set, in a fixed order.
 #[allow(clippy::too_many_lines)]
-fn specs(rng: &mut Rng) -> Vec<Spec> {
+fn specs(rng: &mut SplitMix64) -> Vec<Spec> {
     // (1) Hulls of points on an ellipsoid.
     let mut out = vec![
         ellipsoid_hull(rng, 2, 9, vec![0.0, 0.0], &[3.0, 1.5]),
@@ -828,7 +792,7 @@ fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-env-changed=QPGEN_TEST_SEED");
     let seed = seed();
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64::new(seed);
     let specs = specs(&mut rng);
 
     let mut modules = String::from(PREAMBLE);

@@ -85,6 +85,7 @@ mod methods;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
+use qpgen::math::rng::SplitMix64;
 
 /// Calls per timed batch.
 const K: usize = 32;
@@ -150,63 +151,6 @@ impl Config {
             clarabel_queries,
             seed,
         })
-    }
-}
-
-// ---------------------------------------------------------------------------------------
-// Random numbers
-
-/// SplitMix64: small, seedable and good enough for query sets.
-struct Rng(u64);
-
-impl Rng {
-    /// Next 64 random bits.
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in `[lo, hi)`.
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
-    }
-
-    /// Uniform integer in `0..n` (n > 0).
-    fn below(&mut self, n: usize) -> usize {
-        (self.uniform() * n as f64) as usize % n
-    }
-
-    /// Standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let u1 = 1.0 - self.uniform();
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-
-    /// Uniform random unit vector in `n` dimensions.
-    fn direction(&mut self, n: usize) -> Vec<f64> {
-        loop {
-            let v: Vec<f64> = (0..n).map(|_| self.normal()).collect();
-            let norm = norm2(&v);
-            if norm > 1e-9 {
-                return v.iter().map(|x| x / norm).collect();
-            }
-        }
-    }
-
-    /// Fisher-Yates shuffle.
-    fn shuffle<T>(&mut self, v: &mut [T]) {
-        for i in (1..v.len()).rev() {
-            v.swap(i, self.below(i + 1));
-        }
     }
 }
 
@@ -398,7 +342,7 @@ fn make_queries(p: &Polytope, count: usize, seed: u64) -> QuerySets {
         .iter()
         .map(|v| norm2(&sub(&v.x, &p.centre)))
         .fold(0.0, f64::max);
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut random = Vec::with_capacity(count);
     for (class, share) in Class::ALL.iter().zip(CLASS_SHARE) {
         let k = if *class == Class::Far {
@@ -410,19 +354,19 @@ fn make_queries(p: &Polytope, count: usize, seed: u64) -> QuerySets {
             let y = match class {
                 Class::Inside => {
                     let d = rng.direction(n);
-                    let t = p.ray_exit(&d) * 0.999 * rng.uniform().powf(1.0 / n as f64);
+                    let t = p.ray_exit(&d) * 0.999 * rng.unit().powf(1.0 / n as f64);
                     axpy(&p.centre, t, &d)
                 }
                 Class::Boundary => {
                     let d = rng.direction(n);
-                    let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
-                    let rel = 10f64.powf(rng.range(-9.0, -2.0));
+                    let sign = if rng.unit() < 0.5 { -1.0 } else { 1.0 };
+                    let rel = 10f64.powf(rng.uniform(-9.0, -2.0));
                     axpy(&p.centre, p.ray_exit(&d) * (1.0 + sign * rel), &d)
                 }
                 Class::Vertex => vertex_query(p, &verts, radius, &mut rng),
                 Class::Far => {
                     let d = rng.direction(n);
-                    axpy(&p.centre, radius * rng.range(1.0, 10.0), &d)
+                    axpy(&p.centre, radius * rng.uniform(1.0, 10.0), &d)
                 }
             };
             random.push((y, *class));
@@ -446,14 +390,14 @@ fn make_queries(p: &Polytope, count: usize, seed: u64) -> QuerySets {
 /// A query whose projection is (or is close to) a vertex: the vertex itself (10 %), or the
 /// vertex moved by 1e-6..3 radii along a random direction of its normal cone (in the metric
 /// `W`, so that the projection is the vertex), half of them perturbed by up to 1e-3 radii.
-fn vertex_query(p: &Polytope, verts: &[Vertex], radius: f64, rng: &mut Rng) -> Vec<f64> {
+fn vertex_query(p: &Polytope, verts: &[Vertex], radius: f64, rng: &mut SplitMix64) -> Vec<f64> {
     let v = &verts[rng.below(verts.len())];
-    if rng.uniform() < 0.1 {
+    if rng.unit() < 0.1 {
         return v.x.clone();
     }
     let mut g = vec![0.0; p.n];
     for &i in &v.active {
-        let e = -(1.0 - rng.uniform()).ln();
+        let e = -(1.0 - rng.unit()).ln();
         for (gj, aj) in g.iter_mut().zip(&p.a[i]) {
             *gj += e * aj;
         }
@@ -462,11 +406,11 @@ fn vertex_query(p: &Polytope, verts: &[Vertex], radius: f64, rng: &mut Rng) -> V
         *gj /= w;
     }
     let norm = norm2(&g);
-    let dist = radius * 10f64.powf(rng.range(-6.0, 0.5));
+    let dist = radius * 10f64.powf(rng.uniform(-6.0, 0.5));
     let mut y = axpy(&v.x, dist / norm, &g);
-    if rng.uniform() < 0.5 {
+    if rng.unit() < 0.5 {
         let d = rng.direction(p.n);
-        y = axpy(&y, radius * 10f64.powf(rng.range(-9.0, -3.0)), &d);
+        y = axpy(&y, radius * 10f64.powf(rng.uniform(-9.0, -3.0)), &d);
     }
     y
 }
@@ -474,7 +418,7 @@ fn vertex_query(p: &Polytope, verts: &[Vertex], radius: f64, rng: &mut Rng) -> V
 /// Smooth random walk: per coordinate a damped oscillator (natural period 4 s, damping
 /// ratio 0.4) driven by white noise, sampled every [`TICK`], after a burn-in; then scaled
 /// about the centre to an RMS distance of [`TRAJ_RMS_RADII`] radii.
-fn make_trajectory(p: &Polytope, count: usize, radius: f64, rng: &mut Rng) -> Vec<Vec<f64>> {
+fn make_trajectory(p: &Polytope, count: usize, radius: f64, rng: &mut SplitMix64) -> Vec<Vec<f64>> {
     let omega = std::f64::consts::TAU / 4.0;
     let zeta = 0.4;
     let mut x = vec![0.0; p.n];

@@ -9,7 +9,7 @@ use syn::{Expr, ExprLit, Ident, Lit, LitStr, Token};
 use qpgen::{Method, Options, Scalar};
 
 /// The option names, in the order the documentation lists them.
-const KEYS: &[&str] = &[
+pub(crate) const KEYS: &[&str] = &[
     "path",
     "scalar",
     "method",

@@ -6,6 +6,8 @@ use proc_macro2::{Span, TokenStream};
 use quote::{format_ident, quote, ToTokens};
 use syn::{LitInt, LitStr};
 
+use qpgen::math::rng::SplitMix64;
+
 use super::expand;
 
 fn manifest_dir() -> PathBuf {
@@ -367,41 +369,16 @@ fn extreme_weights_are_an_error_not_a_panic() {
     }
 }
 
-/// splitmix64, for the argument fuzzing below.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    fn pick<'a>(&mut self, items: &[&'a str]) -> &'a str {
-        items[usize::try_from(self.next() % items.len() as u64).unwrap()]
-    }
-}
-
 /// Random argument lists (keys, values of every kind, broken punctuation) parse into options
 /// or into errors, and expand into a solver or an error: never a panic.
 #[test]
 fn fuzzed_arguments_never_panic() {
-    const KEYS: &[&str] = &[
-        "path",
-        "scalar",
-        "method",
-        "module",
-        "max_iterations",
-        "safe_point",
-        "r#path",
-        "r#scalar",
-        "Path",
-        "colour",
-        "_",
-        "self",
-    ];
+    // The macro's own keys, then misspelt, raw and reserved ones.
+    let keys: Vec<&str> = crate::args::KEYS
+        .iter()
+        .copied()
+        .chain(["r#path", "r#scalar", "Path", "colour", "_", "self"])
+        .collect();
     const VALUES: &[&str] = &[
         "\"../qpgen/tests/fixtures/valid/triangle_weighted.json\"",
         "\"../qpgen/tests/fuzz_corpus/pyramid_apex.json\"",
@@ -445,22 +422,22 @@ fn fuzzed_arguments_never_panic() {
         "true",
     ];
     const GLUE: &[&str] = &[",", ",", ",", ", ,", ";", "", "=", "==", "=>"];
-    let mut rng = Rng(0x6d61_6372_6f73);
+    let mut rng = SplitMix64::new(0x6d61_6372_6f73);
     let mut expanded = 0;
     for case in 0..3000 {
         // Half the lists start with a valid `path`, so that many of them expand.
         let mut text = String::new();
-        if rng.next() % 2 == 0 {
+        if rng.next_u64() % 2 == 0 {
             text.push_str("path = \"../qpgen/tests/fixtures/valid/triangle_weighted.json\", ");
         }
-        for _ in 0..rng.next() % 4 {
-            text.push_str(rng.pick(KEYS));
+        for _ in 0..rng.next_u64() % 4 {
+            text.push_str(keys[rng.below(keys.len())]);
             text.push(' ');
-            if rng.next() % 10 != 0 {
+            if rng.next_u64() % 10 != 0 {
                 text.push_str("= ");
             }
-            text.push_str(rng.pick(VALUES));
-            text.push_str(rng.pick(GLUE));
+            text.push_str(VALUES[rng.below(VALUES.len())]);
+            text.push_str(GLUE[rng.below(GLUE.len())]);
             text.push(' ');
         }
         let Ok(input) = text.parse::<TokenStream>() else {

@@ -12,6 +12,7 @@
 use std::path::Path;
 
 use generated::{hull28, hull28_ipm};
+use qpgen::math::rng::SplitMix64;
 use qpgen::math::run::{Runner, Status};
 use qpgen::{Method, Options};
 
@@ -29,27 +30,10 @@ const ALONE_LIMIT: u32 = 50;
 /// The accuracy of every call with the crossover: the active-set solver's level.
 const EXACT_TOL_F64: f64 = 1e-12;
 
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    #[allow(clippy::cast_precision_loss)]
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// Queries outside hull28: just outside (1e-9 to 1e-2 of the scale), 1 to 10 radii away, and
 /// 10 to 1e6 radii away, in random directions from the safe point.
 fn queries() -> Vec<[f64; 3]> {
-    let mut rng = SplitMix(0x1B28);
+    let mut rng = SplitMix64::new(0x1B28);
     let mut out = Vec::new();
     while out.len() < QUERIES {
         let mut d = [0.0; 3];

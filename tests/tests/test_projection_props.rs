@@ -37,6 +37,7 @@ use std::fmt::Write as _;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+use qpgen::math::rng::SplitMix64;
 use qpgen::math::run::Runner;
 use qpgen_tests::reference::{
     dist_inf, dot, enumerate_projection, kkt_residual, norm2, norm_inf, round_to, smallest_sine,
@@ -368,19 +369,6 @@ fn prepare() -> Vec<Prepared> {
         .collect()
 }
 
-/// Tiny deterministic generator for the vertex sampling.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
-
 /// Vertices of `{x : a x <= b}` (unit rows) from `n`-subsets of rows: all of them when there
 /// are at most 20,000 subsets, else 20,000 random ones. The systems are solved and the rows
 /// checked in double-double, with a tight tolerance: at rows meeting at an angle of 1e-6 a
@@ -452,12 +440,12 @@ fn vertices(a: &[Vec<f64>], b: &[f64], c: &[f64], n: usize, seed: u64) -> Vec<Ve
             }
         }
     } else {
-        let mut rng = SplitMix(seed ^ (m as u64) << 8 ^ n as u64);
+        let mut rng = SplitMix64::new(seed ^ (m as u64) << 8 ^ n as u64);
         for _ in 0..20_000 {
             let mut set: Vec<usize> = Vec::with_capacity(n);
             while set.len() < n {
                 #[allow(clippy::cast_possible_truncation)]
-                let i = (rng.next() % m as u64) as usize;
+                let i = (rng.next_u64() % m as u64) as usize;
                 if !set.contains(&i) {
                     set.push(i);
                 }
@@ -1114,10 +1102,10 @@ fn check_query(
 }
 
 fn seed_bytes(salt: u64) -> [u8; 32] {
-    let mut rng = SplitMix(solvers::SEED ^ salt);
+    let mut rng = SplitMix64::new(solvers::SEED ^ salt);
     let mut bytes = [0u8; 32];
     for chunk in bytes.chunks_mut(8) {
-        chunk.copy_from_slice(&rng.next().to_le_bytes());
+        chunk.copy_from_slice(&rng.next_u64().to_le_bytes());
     }
     bytes
 }
@@ -1279,7 +1267,7 @@ fn vertex_cones_project_onto_vertices() {
     // exactly: the most degenerate solutions. Every failure is collected, then reported.
     let prepared = prepare();
     let mut st = Stats::default();
-    let mut rng = SplitMix(solvers::SEED ^ 7);
+    let mut rng = SplitMix64::new(solvers::SEED ^ 7);
     let mut worst: [Worst; VARIANTS] = Default::default();
     let mut failures: Vec<(String, String)> = Vec::new();
     for p in &prepared {
@@ -1290,7 +1278,7 @@ fn vertex_cones_project_onto_vertices() {
                 let mut dir = vec![0.0; n];
                 for &i in &v.active {
                     #[allow(clippy::cast_precision_loss)]
-                    let l = 0.05 + (rng.next() % 1000) as f64 / 1000.0;
+                    let l = 0.05 + (rng.next_u64() % 1000) as f64 / 1000.0;
                     for (dj, aj) in dir.iter_mut().zip(&p.c64.a[i]) {
                         *dj += l * aj;
                     }

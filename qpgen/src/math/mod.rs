@@ -4,6 +4,7 @@
 pub mod explicit;
 pub mod geometry;
 pub mod lp;
+pub mod rng;
 pub mod run;
 pub mod solver_data;
 pub mod worst_case;

@@ -9,6 +9,7 @@
 //! every machine and with any number of threads.
 
 use super::geometry;
+use super::rng::SplitMix64;
 use super::run::{Runner, Status};
 use super::solver_data::SolverData;
 use crate::options::Method;
@@ -74,53 +75,6 @@ impl WorstCase {
     }
 }
 
-/// splitmix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    #[allow(clippy::cast_precision_loss)]
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        10f64.powf(self.uniform(lo, hi))
-    }
-
-    #[allow(clippy::cast_possible_truncation)]
-    fn below(&mut self, k: usize) -> usize {
-        (self.next_u64() % k as u64) as usize
-    }
-
-    /// A random direction (uniform on the sphere).
-    fn direction(&mut self, n: usize) -> Vec<f64> {
-        loop {
-            let v: Vec<f64> = (0..n)
-                .map(|_| {
-                    let u = self.unit().max(1e-300);
-                    (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * self.unit()).cos()
-                })
-                .collect();
-            let len = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if len > 1e-6 {
-                return v.iter().map(|x| x / len).collect();
-            }
-        }
-    }
-}
-
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -168,7 +122,7 @@ impl<'a> Sampler<'a> {
     }
 
     /// One point in solver coordinates.
-    fn point(&self, rng: &mut Rng) -> Vec<f64> {
+    fn point(&self, rng: &mut SplitMix64) -> Vec<f64> {
         let (n, scale) = (self.data.n, self.data.scale);
         let kind = rng.below(100);
         let have_vertices = !self.vertices.is_empty();
@@ -275,7 +229,7 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
     let chunks = points.div_ceil(CHUNK);
     let threads = u64::try_from(threads.max(1)).unwrap_or(1).min(chunks);
     let run_chunk = |c: u64| -> (u32, u64) {
-        let mut rng = Rng(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mut rng = SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03));
         let mut most = 0;
         let mut bad = 0;
         let count = CHUNK.min(points - c * CHUNK);
