@@ -334,7 +334,25 @@ pub mod arm6_velocity {
         }
         acc
     }
+    impl Solution {
+        /// The answer to an input already inside the polytope: the input itself, bit for bit.
+        const fn inside(y: &[Real; N_VARS]) -> Self {
+            Solution {
+                x: *y,
+                status: Status::Inside,
+                iterations: 0,
+            }
+        }
+    }
     impl Problem<'_> {
+        /// The answer to an input with a NaN or infinite entry: the safe point.
+        const fn invalid_input(&self) -> Solution {
+            Solution {
+                x: self.safe_point,
+                status: Status::InvalidInput,
+                iterations: 0,
+            }
+        }
         /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
         /// farther, and its max norm; `None` when an entry is NaN or infinite.
         fn solver_coordinates(
@@ -472,7 +490,28 @@ pub mod arm6_velocity {
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
+    /// How a call of an iterative method starts.
+    enum Start {
+        /// The answer, without iterations: the safe point for an invalid input, the input itself
+        /// when it is inside.
+        Done(Solution),
+        /// The input in solver coordinates, its max norm and the most violated row there.
+        Iterate([Real; N_VARS], Real, Violation),
+    }
     impl Problem<'_> {
+        /// The start of the iterative methods (see [`Start`]).
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
+        fn start(&self, y: &[Real; N_VARS]) -> Start {
+            let Some((z0, norm)) = self.solver_coordinates(y) else {
+                return Start::Done(self.invalid_input());
+            };
+            let first = self.most_violated(&z0);
+            if first.violation <= 0.0 {
+                return Start::Done(Solution::inside(y));
+            }
+            Start::Iterate(z0, norm, first)
+        }
         /// Finds the most violated row at `z`. Inlined, so that in a generated module, where the
         /// problem is a constant, the loop over the rows is fully unrolled.
         #[allow(clippy::inline_always)]
@@ -788,10 +827,11 @@ pub mod arm6_velocity {
         }
         (Status::MaxIterations, iterations, None)
     }
-    /// Projection solver with warm start: it remembers the active rows of its last call.
+    /// Projection solver with the rows active at its last `Solved` result: the active-set method
+    /// warm-starts from them, the explicit method only reports them ([`Solver::active_set`]).
     #[derive(Clone, Copy, Debug, PartialEq, Eq)]
     pub struct Solver {
-        /// Active rows of the last optimal solution.
+        /// Independent rows active at the last `Solved` result (the first `n_active` entries).
         active: [usize; N_VARS],
         /// How many entries of `active` are in use.
         n_active: usize,
@@ -802,7 +842,7 @@ pub mod arm6_velocity {
         }
     }
     impl Solver {
-        /// A solver with no warm-start information.
+        /// A solver with no active rows remembered.
         #[must_use]
         pub const fn new() -> Self {
             Solver {
@@ -810,15 +850,17 @@ pub mod arm6_velocity {
                 n_active: 0,
             }
         }
-        /// Forgets the warm-start information.
+        /// Forgets the active rows (and with them the warm start).
         pub fn reset(&mut self) {
             self.n_active = 0;
         }
-        /// Indices of the rows active at the last optimal solution (empty after `Inside`).
+        /// Indices of the rows active at the last `Solved` result (empty after any other status).
         #[must_use]
         pub fn active_set(&self) -> &[usize] {
             self.active.get(..self.n_active).unwrap_or(&[])
         }
+    }
+    impl Solver {
         /// Projects `y` onto `problem` with at most `limit` iterations, warm-started from the
         /// previous call.
         fn solve(
@@ -827,23 +869,13 @@ pub mod arm6_velocity {
             limit: u32,
             y: &[Real; N_VARS],
         ) -> Solution {
-            let Some((z0, norm)) = problem.solver_coordinates(y) else {
-                self.reset();
-                return Solution {
-                    x: problem.safe_point,
-                    status: Status::InvalidInput,
-                    iterations: 0,
-                };
+            let (z0, norm, first) = match problem.start(y) {
+                Start::Iterate(z0, norm, first) => (z0, norm, first),
+                Start::Done(done) => {
+                    self.reset();
+                    return done;
+                }
             };
-            let first = problem.most_violated(&z0);
-            if first.violation <= 0.0 {
-                self.reset();
-                return Solution {
-                    x: *y,
-                    status: Status::Inside,
-                    iterations: 0,
-                };
-            }
             let mut ws = WorkingSet::EMPTY;
             let mut z = z0;
             let (status, iterations, last) = solve_from(

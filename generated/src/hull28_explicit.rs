@@ -5101,7 +5101,25 @@ pub mod hull28_explicit {
         }
         acc
     }
+    impl Solution {
+        /// The answer to an input already inside the polytope: the input itself, bit for bit.
+        const fn inside(y: &[Real; N_VARS]) -> Self {
+            Solution {
+                x: *y,
+                status: Status::Inside,
+                iterations: 0,
+            }
+        }
+    }
     impl Problem<'_> {
+        /// The answer to an input with a NaN or infinite entry: the safe point.
+        const fn invalid_input(&self) -> Solution {
+            Solution {
+                x: self.safe_point,
+                status: Status::InvalidInput,
+                iterations: 0,
+            }
+        }
         /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
         /// farther, and its max norm; `None` when an entry is NaN or infinite.
         fn solver_coordinates(
@@ -5231,6 +5249,39 @@ pub mod hull28_explicit {
             }
         }
     }
+    /// Projection solver with the rows active at its last `Solved` result: the active-set method
+    /// warm-starts from them, the explicit method only reports them ([`Solver::active_set`]).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Solver {
+        /// Independent rows active at the last `Solved` result (the first `n_active` entries).
+        active: [usize; N_VARS],
+        /// How many entries of `active` are in use.
+        n_active: usize,
+    }
+    impl Default for Solver {
+        fn default() -> Self {
+            Self::new()
+        }
+    }
+    impl Solver {
+        /// A solver with no active rows remembered.
+        #[must_use]
+        pub const fn new() -> Self {
+            Solver {
+                active: [0; N_VARS],
+                n_active: 0,
+            }
+        }
+        /// Forgets the active rows (and with them the warm start).
+        pub fn reset(&mut self) {
+            self.n_active = 0;
+        }
+        /// Indices of the rows active at the last `Solved` result (empty after any other status).
+        #[must_use]
+        pub fn active_set(&self) -> &[usize] {
+            self.active.get(..self.n_active).unwrap_or(&[])
+        }
+    }
     /// A node of the point-location tree.
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct Node {
@@ -5297,38 +5348,7 @@ pub mod hull28_explicit {
             out
         }
     }
-    /// Explicit projection solver. It keeps no warm-start state (the worst case does not depend
-    /// on history), only the active rows of its last call for [`Solver::active_set`].
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub struct Solver {
-        /// Independent rows active at the last `Solved` result (the first `n_active` entries).
-        active: [usize; N_VARS],
-        /// How many entries of `active` are in use.
-        n_active: usize,
-    }
-    impl Default for Solver {
-        fn default() -> Self {
-            Self::new()
-        }
-    }
     impl Solver {
-        /// A solver.
-        #[must_use]
-        pub const fn new() -> Self {
-            Solver {
-                active: [0; N_VARS],
-                n_active: 0,
-            }
-        }
-        /// Forgets the last active rows.
-        pub fn reset(&mut self) {
-            self.n_active = 0;
-        }
-        /// Independent rows active at the last `Solved` result (empty otherwise).
-        #[must_use]
-        pub fn active_set(&self) -> &[usize] {
-            self.active.get(..self.n_active).unwrap_or(&[])
-        }
         /// Projects `y` onto `problem`, whose piecewise-affine solution is `tree`.
         fn solve(
             &mut self,
@@ -5338,18 +5358,10 @@ pub mod hull28_explicit {
         ) -> Solution {
             self.reset();
             let Some((z0, _)) = problem.solver_coordinates(y) else {
-                return Solution {
-                    x: problem.safe_point,
-                    status: Status::InvalidInput,
-                    iterations: 0,
-                };
+                return problem.invalid_input();
             };
             if problem.within(&z0, 0.0) {
-                return Solution {
-                    x: *y,
-                    status: Status::Inside,
-                    iterations: 0,
-                };
+                return Solution::inside(y);
             }
             let (region, iterations) = tree.locate(&z0);
             let Some(region) = region else {

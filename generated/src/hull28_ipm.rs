@@ -589,7 +589,25 @@ pub mod hull28_ipm {
         }
         acc
     }
+    impl Solution {
+        /// The answer to an input already inside the polytope: the input itself, bit for bit.
+        const fn inside(y: &[Real; N_VARS]) -> Self {
+            Solution {
+                x: *y,
+                status: Status::Inside,
+                iterations: 0,
+            }
+        }
+    }
     impl Problem<'_> {
+        /// The answer to an input with a NaN or infinite entry: the safe point.
+        const fn invalid_input(&self) -> Solution {
+            Solution {
+                x: self.safe_point,
+                status: Status::InvalidInput,
+                iterations: 0,
+            }
+        }
         /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
         /// farther, and its max norm; `None` when an entry is NaN or infinite.
         fn solver_coordinates(
@@ -727,7 +745,28 @@ pub mod hull28_ipm {
         /// `normal . z - offset` (negative infinity when no row compares, e.g. NaN).
         violation: Real,
     }
+    /// How a call of an iterative method starts.
+    enum Start {
+        /// The answer, without iterations: the safe point for an invalid input, the input itself
+        /// when it is inside.
+        Done(Solution),
+        /// The input in solver coordinates, its max norm and the most violated row there.
+        Iterate([Real; N_VARS], Real, Violation),
+    }
     impl Problem<'_> {
+        /// The start of the iterative methods (see [`Start`]).
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
+        fn start(&self, y: &[Real; N_VARS]) -> Start {
+            let Some((z0, norm)) = self.solver_coordinates(y) else {
+                return Start::Done(self.invalid_input());
+            };
+            let first = self.most_violated(&z0);
+            if first.violation <= 0.0 {
+                return Start::Done(Solution::inside(y));
+            }
+            Start::Iterate(z0, norm, first)
+        }
         /// Finds the most violated row at `z`. Inlined, so that in a generated module, where the
         /// problem is a constant, the loop over the rows is fully unrolled.
         #[allow(clippy::inline_always)]
@@ -1159,21 +1198,10 @@ pub mod hull28_ipm {
         rows: &mut [RowState],
         y: &[Real; N_VARS],
     ) -> Solution {
-        let Some((z0, norm)) = problem.solver_coordinates(y) else {
-            return Solution {
-                x: problem.safe_point,
-                status: Status::InvalidInput,
-                iterations: 0,
-            };
+        let (z0, norm, first) = match problem.start(y) {
+            Start::Iterate(z0, norm, first) => (z0, norm, first),
+            Start::Done(done) => return done,
         };
-        let first = problem.most_violated(&z0);
-        if first.violation <= 0.0 {
-            return Solution {
-                x: *y,
-                status: Status::Inside,
-                iterations: 0,
-            };
-        }
         let mag = problem.scale + norm;
         let inv = 1.0 / mag;
         let mut q = [0.0; N_VARS];

@@ -64,7 +64,27 @@ fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
     acc
 }
 
+impl Solution {
+    /// The answer to an input already inside the polytope: the input itself, bit for bit.
+    const fn inside(y: &[Real; N_VARS]) -> Self {
+        Solution {
+            x: *y,
+            status: Status::Inside,
+            iterations: 0,
+        }
+    }
+}
+
 impl Problem<'_> {
+    /// The answer to an input with a NaN or infinite entry: the safe point.
+    const fn invalid_input(&self) -> Solution {
+        Solution {
+            x: self.safe_point,
+            status: Status::InvalidInput,
+            iterations: 0,
+        }
+    }
+
     /// The input in solver coordinates, moved towards the safe point to `input_limit` if it is
     /// farther, and its max norm; `None` when an entry is NaN or infinite.
     fn solver_coordinates(&self, y: &[Real; N_VARS]) -> Option<([Real; N_VARS], Real)> {

@@ -19,7 +19,30 @@ struct Violation {
     violation: Real,
 }
 
+/// How a call of an iterative method starts.
+enum Start {
+    /// The answer, without iterations: the safe point for an invalid input, the input itself
+    /// when it is inside.
+    Done(Solution),
+    /// The input in solver coordinates, its max norm and the most violated row there.
+    Iterate([Real; N_VARS], Real, Violation),
+}
+
 impl Problem<'_> {
+    /// The start of the iterative methods (see [`Start`]).
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn start(&self, y: &[Real; N_VARS]) -> Start {
+        let Some((z0, norm)) = self.solver_coordinates(y) else {
+            return Start::Done(self.invalid_input());
+        };
+        let first = self.most_violated(&z0);
+        if first.violation <= 0.0 {
+            return Start::Done(Solution::inside(y));
+        }
+        Start::Iterate(z0, norm, first)
+    }
+
     /// Finds the most violated row at `z`. Inlined, so that in a generated module, where the
     /// problem is a constant, the loop over the rows is fully unrolled.
     #[allow(clippy::inline_always)]

@@ -3,7 +3,8 @@
 // region's map gives the projection, and the feasibility guarantee of `common.rs` absorbs the
 // rounding of the map.
 //
-// Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs`.
+// Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs` and
+// the `Solver` of `active_rows.rs`.
 // The generator builds the regions and the tree (`qpgen::codegen::explicit_regions`) and
 // passes them as data in a `Tree`.
 
@@ -78,59 +79,15 @@ impl Region {
     }
 }
 
-/// Explicit projection solver. It keeps no warm-start state (the worst case does not depend
-/// on history), only the active rows of its last call for [`Solver::active_set`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Solver {
-    /// Independent rows active at the last `Solved` result (the first `n_active` entries).
-    active: [usize; N_VARS],
-    /// How many entries of `active` are in use.
-    n_active: usize,
-}
-
-impl Default for Solver {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl Solver {
-    /// A solver.
-    #[must_use]
-    pub const fn new() -> Self {
-        Solver {
-            active: [0; N_VARS],
-            n_active: 0,
-        }
-    }
-
-    /// Forgets the last active rows.
-    pub fn reset(&mut self) {
-        self.n_active = 0;
-    }
-
-    /// Independent rows active at the last `Solved` result (empty otherwise).
-    #[must_use]
-    pub fn active_set(&self) -> &[usize] {
-        self.active.get(..self.n_active).unwrap_or(&[])
-    }
-
     /// Projects `y` onto `problem`, whose piecewise-affine solution is `tree`.
     fn solve(&mut self, problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
         self.reset();
         let Some((z0, _)) = problem.solver_coordinates(y) else {
-            return Solution {
-                x: problem.safe_point,
-                status: Status::InvalidInput,
-                iterations: 0,
-            };
+            return problem.invalid_input();
         };
         if problem.within(&z0, 0.0) {
-            return Solution {
-                x: *y,
-                status: Status::Inside,
-                iterations: 0,
-            };
+            return Solution::inside(y);
         }
         let (region, iterations) = tree.locate(&z0);
         let Some(region) = region else {

@@ -143,21 +143,10 @@ fn solve(
     rows: &mut [RowState],
     y: &[Real; N_VARS],
 ) -> Solution {
-    let Some((z0, norm)) = problem.solver_coordinates(y) else {
-        return Solution {
-            x: problem.safe_point,
-            status: Status::InvalidInput,
-            iterations: 0,
-        };
+    let (z0, norm, first) = match problem.start(y) {
+        Start::Iterate(z0, norm, first) => (z0, norm, first),
+        Start::Done(done) => return done,
     };
-    let first = problem.most_violated(&z0);
-    if first.violation <= 0.0 {
-        return Solution {
-            x: *y,
-            status: Status::Inside,
-            iterations: 0,
-        };
-    }
     // Scale the problem so that every quantity is at most about 1.
     let mag = problem.scale + norm;
     let inv = 1.0 / mag;

@@ -52,7 +52,9 @@ pub mod source {
     pub const COMMON: &str = include_str!("common.rs");
     /// The dual active-set iterations (the active-set method and the interior-point crossover).
     pub const DUAL: &str = include_str!("dual.rs");
-    /// The active-set method's `Solver`.
+    /// The `Solver` of the active-set and explicit methods: the rows active at its last result.
+    pub const ACTIVE_ROWS: &str = include_str!("active_rows.rs");
+    /// The active-set method (`Solver::solve`).
     pub const ACTIVE_SET: &str = include_str!("active_set.rs");
     /// The explicit method: the point-location tree, the regions' affine maps and its `Solver`.
     pub const EXPLICIT: &str = include_str!("explicit.rs");
@@ -79,6 +81,7 @@ macro_rules! instance {
             include!("types.rs");
             include!("common.rs");
             include!("dual.rs");
+            include!("active_rows.rs");
             include!("active_set.rs");
 
             /// The explicit method, in a module of its own: its `Solver` is not the
@@ -86,6 +89,7 @@ macro_rules! instance {
             pub mod explicit {
                 #[allow(clippy::wildcard_imports)]
                 use super::*;
+                include!("active_rows.rs");
                 include!("explicit.rs");
 
                 /// One call of the explicit method on the data `problem` and `tree`.

@@ -62,6 +62,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let problem = super::problem_const(data, &normals_ident, true);
     let common = super::embed(qpgen_runtime::source::COMMON);
     let dual = super::embed(qpgen_runtime::source::DUAL);
+    let active_rows = super::embed(qpgen_runtime::source::ACTIVE_ROWS);
     let solver = super::embed(qpgen_runtime::source::ACTIVE_SET);
     quote! {
         #normals_item
@@ -100,6 +101,7 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
 
         #common
         #dual
+        #active_rows
         #solver
     }
 }

@@ -88,6 +88,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
     let weights = super::active_set::weight_consts(data);
     let problem = super::problem_const(data, &normals_ident, false);
     let common = super::embed(qpgen_runtime::source::COMMON);
+    let active_rows = super::embed(qpgen_runtime::source::ACTIVE_ROWS);
     let explicit = super::embed(qpgen_runtime::source::EXPLICIT);
 
     quote! {
@@ -140,6 +141,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         }
 
         #common
+        #active_rows
         #explicit
     }
 }
