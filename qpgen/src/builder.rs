@@ -195,10 +195,7 @@ impl Builder {
             println!("cargo:warning={}: {warning}", self.polytope.display());
         }
         if std::fs::read(&path).ok().as_deref() != Some(code.as_bytes()) {
-            std::fs::write(&path, code).map_err(|source| Error::Io {
-                path: path.clone(),
-                error: source,
-            })?;
+            crate::write_atomically(&path, code.as_bytes())?;
         }
         Ok(path)
     }

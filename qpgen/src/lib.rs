@@ -104,6 +104,51 @@ pub fn read(path: &Path) -> Result<PolytopeFile, Error> {
     parse_str(&text, path)
 }
 
+/// Writes `bytes` to `path` through a temporary file beside it and a rename, so that `path`
+/// holds the old contents or the new ones, never part of them; a failed write removes the
+/// temporary file and leaves `path` as it was. Used for every file the tools write.
+///
+/// # Errors
+/// [`Error::Io`] naming `path` when it has no file name or the write or rename fails.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    let io = |error| Error::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a file path",
+        ))
+    })?;
+    // The process id keeps two programs writing the same file from sharing a temporary file.
+    let tmp = dir.join(format!(
+        ".{}.{}.qpgen-tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(io)
+}
+
+/// `path` as headers and provenance record it: relative to the current directory when it lies
+/// below it, with `/` separators on every platform.
+#[must_use]
+pub fn display_path(path: &Path) -> String {
+    let rel = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf());
+    rel.to_string_lossy().replace('\\', "/")
+}
+
 /// Reads and validates a polytope file, with [`Options::safe_point`] in place of the file's
 /// `interior_point` when it is set.
 ///
@@ -242,4 +287,33 @@ pub fn json_diagnostic(text: &str, e: &serde_json::Error) -> (usize, usize, Stri
         );
     }
     (line, column, message)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{write_atomically, Error};
+
+    #[test]
+    fn atomic_writes_replace_the_file_or_leave_it_alone() {
+        let dir = std::env::temp_dir().join(format!("qpgen-atomic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("out.rs");
+        write_atomically(&file, b"old").unwrap();
+        write_atomically(&file, b"new").unwrap();
+        assert_eq!(std::fs::read(&file).unwrap(), b"new");
+        // Only the file itself is left: no temporary file.
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        // A directory in the way of the rename: an error naming the path, the old file kept
+        // apart, and no temporary file left.
+        let blocked = dir.join("blocked");
+        std::fs::create_dir_all(blocked.join("inner")).unwrap();
+        let err = write_atomically(&blocked, b"x").unwrap_err();
+        assert!(matches!(err, Error::Io { .. }), "{err}");
+        assert!(err.to_string().starts_with(&blocked.display().to_string()));
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
+        let missing = write_atomically(&dir.join("no/such/dir/out.rs"), b"x").unwrap_err();
+        assert!(matches!(missing, Error::Io { .. }), "{missing}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -122,32 +122,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// The path as written into headers: relative to the current directory when possible, `/`-separated.
-fn display_path(path: &Path) -> String {
-    let rel = std::env::current_dir()
-        .ok()
-        .and_then(|cwd| path.strip_prefix(cwd).ok().map(Path::to_path_buf))
-        .unwrap_or_else(|| path.to_path_buf());
-    rel.to_string_lossy().replace('\\', "/")
-}
-
-/// Writes to a temporary file beside `path`, then renames it: never a partial output file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let Some(name) = path.file_name() else {
-        bail!("{}: not a file path", path.display());
-    };
-    let tmp = dir.join(format!(".{}.qpgen-tmp", name.to_string_lossy()));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("{}: cannot write", path.display()))
-}
-
 /// `qpgen-workspace verify`: a one-line summary of the polytope, the verification against the
 /// grid and the optional plot; status 1 when the verification fails.
 fn verify(args: &VerifyArgs) -> anyhow::Result<ExitCode> {
@@ -210,10 +184,14 @@ fn verify_against(
     if let Some(svg_path) = plot {
         let vertices = geometry::vertices(normals, offsets, &poly.center)
             .context("--plot: the vertices of the polytope")?;
-        let title = format!("{} and the grid {}", poly.name, display_path(grid_path));
+        let title = format!(
+            "{} and the grid {}",
+            poly.name,
+            qpgen::display_path(grid_path)
+        );
         let svg = plot::grid_polytope_svg(&grid, normals, offsets, &vertices, &title)
             .context("--plot supports grids of 3 variables")?;
-        write_atomically(svg_path, svg.as_bytes())?;
+        qpgen::write_atomically(svg_path, svg.as_bytes())?;
         println!("  plot            {}", svg_path.display());
     }
     println!("verification against {}", grid_path.display());
@@ -273,7 +251,7 @@ fn inner_approx_command(args: &InnerApproxArgs) -> String {
     let mut command = vec![
         "qpgen-workspace".to_string(),
         "inner-approx".into(),
-        display_path(&args.grid),
+        qpgen::display_path(&args.grid),
     ];
     if let Some(h) = &args.home {
         command.extend(["--home".into(), list(h)]);
@@ -291,10 +269,10 @@ fn inner_approx_command(args: &InnerApproxArgs) -> String {
         }
     }
     if let Some(f) = &args.full_output {
-        command.extend(["--full-output".into(), display_path(f)]);
+        command.extend(["--full-output".into(), qpgen::display_path(f)]);
     }
     if let Some(o) = &args.output {
-        command.extend(["-o".into(), display_path(o)]);
+        command.extend(["-o".into(), qpgen::display_path(o)]);
     }
     command.join(" ")
 }
@@ -392,7 +370,7 @@ fn inner_approx(args: &InnerApproxArgs) -> anyhow::Result<ExitCode> {
             .to_string()
     });
     let command = inner_approx_command(args);
-    let mut provenance = result.provenance(&grid, &display_path(&args.grid), &command);
+    let mut provenance = result.provenance(&grid, &qpgen::display_path(&args.grid), &command);
     if args.record_runtime {
         provenance["runtime_s"] = serde_json::json!({
             "read": t_read,
@@ -416,10 +394,10 @@ fn inner_approx(args: &InnerApproxArgs) -> anyhow::Result<ExitCode> {
     let (poly, verification) = check_output(&text, &out_path, &grid)?;
     let t_verify = t0.elapsed().as_secs_f64();
     if let Some(path) = &args.full_output {
-        write_atomically(path, full_text.as_bytes())?;
+        qpgen::write_atomically(path, full_text.as_bytes())?;
     }
     match &args.output {
-        Some(path) => write_atomically(path, text.as_bytes())?,
+        Some(path) => qpgen::write_atomically(path, text.as_bytes())?,
         None => std::io::stdout()
             .write_all(text.as_bytes())
             .context("writing to stdout")?,
@@ -523,14 +501,14 @@ impl Summary<'_> {
         let written = args
             .output
             .as_deref()
-            .map_or_else(|| "stdout".to_string(), display_path);
+            .map_or_else(|| "stdout".to_string(), qpgen::display_path);
         writeln!(
             out,
             "  written         {written}: {} facets ({} kept by validation)",
             self.written_rows, self.kept_rows
         )?;
         if let Some(f) = &args.full_output {
-            writeln!(out, "  full polytope   {}", display_path(f))?;
+            writeln!(out, "  full polytope   {}", qpgen::display_path(f))?;
         }
         Ok(())
     }

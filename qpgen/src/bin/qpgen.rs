@@ -1,11 +1,10 @@
 //! `qpgen`: generate a projection solver from a polytope file, or check the file.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::{bail, Context};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use qpgen::math::geometry;
@@ -140,15 +139,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// The path as written into headers: relative to the current directory when possible, `/`-separated.
-fn display_path(path: &Path) -> String {
-    let rel = std::env::current_dir()
-        .ok()
-        .and_then(|cwd| path.strip_prefix(cwd).ok().map(Path::to_path_buf))
-        .unwrap_or_else(|| path.to_path_buf());
-    rel.to_string_lossy().replace('\\', "/")
-}
-
 fn method(arg: MethodArg) -> Method {
     match arg {
         MethodArg::ActiveSet => Method::ActiveSet,
@@ -196,14 +186,14 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     if let Some(point) = &args.safe_point {
         options = options.safe_point(point.clone());
     }
-    let source = display_path(&args.polytope);
+    let source = qpgen::display_path(&args.polytope);
     let poly = step("validating", || {
         qpgen::read_and_validate(&args.polytope, &options)
     })?;
     if let Some(warning) = poly.safe_point_warning() {
         eprintln!("warning: {}: {warning}", args.polytope.display());
     }
-    let output = args.output.as_deref().map(display_path);
+    let output = args.output.as_deref().map(qpgen::display_path);
     let code = step("generating", || {
         qpgen::generate_source(&poly, &source, output.as_deref(), &options)
     })?;
@@ -220,26 +210,9 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
                 return Ok(ExitCode::FAILURE);
             }
         }
-        Some(path) => write_atomically(path, code.as_bytes())?,
+        Some(path) => qpgen::write_atomically(path, code.as_bytes())?,
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Writes to a temporary file beside `path`, then renames it: never a partial output file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let Some(name) = path.file_name() else {
-        bail!("{}: not a file path", path.display());
-    };
-    let tmp = dir.join(format!(".{}.qpgen-tmp", name.to_string_lossy()));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// Prints one line to stdout: `out!("{x}")`. See [`write_stdout`].
