@@ -2,10 +2,11 @@
 
 /// Floating-point type of the generated solver.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Scalar {
-    /// `f32`: single precision, for MCUs with a single-precision FPU (Cortex-M4F).
+    /// Single precision, for MCUs with a single-precision FPU (Cortex-M4F).
     F32,
-    /// `f64`: double precision.
+    /// Double precision.
     #[default]
     F64,
 }
@@ -31,10 +32,13 @@ impl Scalar {
     }
 }
 
-/// Solution method of the generated solver.
+/// Solution method of the generated solver. With the `cli` feature it is also the values of
+/// `qpgen --method` (the variants' first doc lines are their help).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Method {
-    /// Dual active-set method (Goldfarb-Idnani, specialised to the identity Hessian).
+    /// Dual active-set method (Goldfarb-Idnani, specialised to the identity Hessian): exact,
+    /// warm-started.
     #[default]
     ActiveSet,
     /// Explicit (piecewise-affine) solution with a point-location tree, for small `n`.

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use qpgen::math::geometry;
 use qpgen::validate::{Removal, RemovedRow};
@@ -43,14 +43,14 @@ struct GenerateArgs {
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Floating-point type of the solver.
-    #[arg(long, value_enum, default_value_t = ScalarArg::F64)]
-    scalar: ScalarArg,
+    #[arg(long, value_enum, default_value_t = Scalar::F64)]
+    scalar: Scalar,
     /// Name of the generated module [default: the polytope's name].
     #[arg(long, value_name = "NAME")]
     module: Option<String>,
     /// Solution method.
-    #[arg(long, value_enum, default_value_t = MethodArg::ActiveSet)]
-    method: MethodArg,
+    #[arg(long, value_enum, default_value_t = Method::ActiveSet)]
+    method: Method,
     /// Iteration limit [default: 4 (m + n), at least 20, for active-set; for interior-point, the Newton steps before the crossover, default 1].
     #[arg(long, value_name = "N")]
     max_iterations: Option<u32>,
@@ -83,10 +83,10 @@ struct CheckArgs {
     polytope: PathBuf,
     /// Report the worst case of this method only [default: every method].
     #[arg(long, value_enum)]
-    method: Option<MethodArg>,
+    method: Option<Method>,
     /// Floating-point type of the solvers whose worst case is reported.
-    #[arg(long, value_enum, default_value_t = ScalarArg::F64)]
-    scalar: ScalarArg,
+    #[arg(long, value_enum, default_value_t = Scalar::F64)]
+    scalar: Scalar,
     /// Points of the worst-case search, e.g. 1000000 (opt-in) [default: 0].
     #[arg(long, value_name = "N")]
     worst_case_points: Option<u64>,
@@ -97,25 +97,8 @@ struct CheckArgs {
 
 impl CheckArgs {
     fn scalar_name(&self) -> &'static str {
-        scalar(self.scalar).name()
+        self.scalar.name()
     }
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum ScalarArg {
-    F32,
-    F64,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum MethodArg {
-    /// Dual active-set method (Goldfarb-Idnani), exact, warm-started.
-    ActiveSet,
-    /// Explicit piecewise-affine solution: a point-location tree with an exact worst case, for
-    /// small n.
-    Explicit,
-    /// Primal-dual interior-point method (Mehrotra predictor-corrector): a fixed number of Newton steps, then an active-set crossover.
-    InteriorPoint,
 }
 
 fn main() -> ExitCode {
@@ -139,21 +122,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn method(arg: MethodArg) -> Method {
-    match arg {
-        MethodArg::ActiveSet => Method::ActiveSet,
-        MethodArg::Explicit => Method::Explicit,
-        MethodArg::InteriorPoint => Method::InteriorPoint,
-    }
-}
-
-fn scalar(arg: ScalarArg) -> Scalar {
-    match arg {
-        ScalarArg::F32 => Scalar::F32,
-        ScalarArg::F64 => Scalar::F64,
-    }
-}
-
 /// Runs `work` under a spinner on stderr naming the step and its elapsed time, drawn only when
 /// stderr is a terminal (and only after the first tick, so quick steps show nothing).
 fn step<T>(name: &str, work: impl FnOnce() -> T) -> T {
@@ -169,8 +137,8 @@ fn step<T>(name: &str, work: impl FnOnce() -> T) -> T {
 
 fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let mut options = Options::default()
-        .scalar(scalar(args.scalar))
-        .method(method(args.method));
+        .scalar(args.scalar)
+        .method(args.method);
     if let Some(name) = &args.module {
         options = options.module_name(name.clone());
     }
@@ -413,11 +381,11 @@ fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
 /// The worst-case report of each method (or of `--method`) for `qpgen check`.
 fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result<()> {
     let methods = match args.method {
-        Some(m) => vec![method(m)],
+        Some(m) => vec![m],
         None => vec![Method::ActiveSet, Method::InteriorPoint],
     };
     for m in methods {
-        let mut options = Options::default().scalar(scalar(args.scalar)).method(m);
+        let mut options = Options::default().scalar(args.scalar).method(m);
         if let Some(points) = args.worst_case_points {
             options = options.worst_case_points(points);
         }
