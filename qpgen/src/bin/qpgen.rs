@@ -136,9 +136,7 @@ fn step<T>(name: &str, work: impl FnOnce() -> T) -> T {
 }
 
 fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
-    let mut options = Options::default()
-        .scalar(args.scalar)
-        .method(args.method);
+    let mut options = Options::default().scalar(args.scalar).method(args.method);
     if let Some(name) = &args.module {
         options = options.module_name(name.clone());
     }
