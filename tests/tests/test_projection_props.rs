@@ -27,9 +27,20 @@
 //! `--nocapture` to see the statistics.
 
 // Generated code and data (random numbers may look like constants to clippy).
+#[cfg(not(clippy))]
 #[allow(dead_code, clippy::pedantic, clippy::approx_constant)]
 mod solvers {
     include!(concat!(env!("OUT_DIR"), "/solvers.rs"));
+}
+
+// Under clippy the tests are linted against an empty registry: the generated solvers are
+// linted, pedantic included, where they are committed (the `generated` crate), and checking
+// the 12 MB of them here again took a third of CI's clippy step.
+#[cfg(clippy)]
+mod solvers {
+    pub const SEED: u64 = 0;
+    pub static CASES: &[::qpgen_tests::reference::Case] = &[];
+    pub const MODULES: usize = 0;
 }
 
 use std::cell::RefCell;
