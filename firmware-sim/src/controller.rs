@@ -26,6 +26,23 @@
 //! | orientation out of reach (IK fails) | previous command | previous command | [`StepStatus::Unreachable`] |
 //! | result fails the membership check (never observed) | previous command | `Theta*` | [`StepStatus::Held`] |
 //!
+//! # The rate limit
+//!
+//! With [`ControllerConfig::max_rate`] set, the command moves at most `step = max_rate * ts`
+//! per call (Euclidean norm over the joints, radians), and it stays in `P`. Before the
+//! projection, `Theta*` is moved onto the ball of radius `step` around the previous command
+//! `c` if it lies outside it ([`toward`]); then it is projected onto `P` as without the limit.
+//! Why both hold: `c` is in `P`, so it is its own projection, and the Euclidean projection
+//! onto a convex set is nonexpansive, so the projected point is at most `step` from `c`. The
+//! solver's accuracy (its `ACCURACY`) may add a little; a last [`toward`] shortens the step to
+//! `step` exactly, along the segment from `c` to the projected point, and that segment lies in
+//! `P` because both ends do. The result is a point of `P` within `step` of `c` (up to the
+//! rounding of the angles), though not always the nearest such point to `Theta*`: that would
+//! be the projection onto `P` intersected with the ball, which needs constraints that change
+//! every step. This way the projection runs on the fixed polytope, so the solver's worst case
+//! is unchanged and the limit adds a constant cost (a few multiplications and at most two
+//! square roots). [`StepOutput::rate_limited`] reports a step the limit changed.
+//!
 //! Before the first step the command is the home configuration (or the workspace's safe point
 //! if home were outside `P`). The collision flags are reported, not acted on: the paper's
 //! reaction (reverse and return home) is the application's decision.
@@ -126,6 +143,9 @@ pub struct StepOutput {
     pub ik_error: Option<IkError>,
     /// The orientation error of an `InvalidInput` step.
     pub input_error: Option<OrientationError>,
+    /// The rate limit moved `Theta*` (it was farther than `max_rate * ts` from the previous
+    /// command) or shortened the projected step.
+    pub rate_limited: bool,
 }
 
 /// Settings of the controller.
@@ -135,8 +155,13 @@ pub struct ControllerConfig {
     pub spm: Spm<f32>,
     /// The collision detector.
     pub detector: DetectorParams,
-    /// The control period, seconds (for the speed and acceleration estimates).
+    /// The control period, seconds (for the speed and acceleration estimates and the rate
+    /// limit).
     pub ts: f32,
+    /// Slew-rate limit of the command, rad/s (Euclidean norm over the three joints, so that
+    /// every joint also moves at most this fast); `None` for no limit. See
+    /// [the rate limit](self#the-rate-limit).
+    pub max_rate: Option<f32>,
 }
 
 impl ControllerConfig {
@@ -146,6 +171,7 @@ impl ControllerConfig {
             spm: Spm::agile_wrist(),
             detector: DetectorParams::DEFAULT,
             ts: TS,
+            max_rate: None,
         }
     }
 }
@@ -194,6 +220,28 @@ pub fn to_deg(x: &[f32; 3]) -> [f32; 3] {
 /// Degrees to radians, element-wise.
 pub fn to_rad(x: &[f32; 3]) -> [f32; 3] {
     x.map(Real::deg)
+}
+
+/// The point of the segment from `from` to `to` at distance at most `step` (Euclidean) from
+/// `from`: `to` itself when it is that close, else the point at distance `step` (a few units
+/// of rounding less, and up to the rounding of its coordinates); and whether `to` was moved.
+/// A `to` with a NaN is not moved (the caller's checks catch it).
+pub fn toward(from: &[f32; 3], to: &[f32; 3], step: f32) -> ([f32; 3], bool) {
+    let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
+    let squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    // Squared lengths compared: the square root (a libm call) only when clamping.
+    if !(squared > step * step) {
+        return (*to, false);
+    }
+    let scale = step / nalgebra::ComplexField::sqrt(squared) * (1.0 - 4.0 * f32::EPSILON);
+    (
+        [
+            from[0] + d[0] * scale,
+            from[1] + d[1] * scale,
+            from[2] + d[2] * scale,
+        ],
+        true,
+    )
 }
 
 impl Controller {
@@ -250,6 +298,7 @@ impl Controller {
             detection,
             ik_error: None,
             input_error: None,
+            rate_limited: false,
         };
         let out = match orientation::platform_orientation(&input.base_attitude, &input.reference) {
             Err(e) => StepOutput {
@@ -269,10 +318,15 @@ impl Controller {
         out
     }
 
-    /// Projection of `Theta*` (radians) and the membership check; `held` is the output that
-    /// keeps the previous command.
+    /// Projection of `Theta*` (radians), the rate limit and the membership check; `held` is
+    /// the output that keeps the previous command.
     fn constrain(&mut self, ideal: [f32; 3], held: StepOutput) -> StepOutput {
-        let solution = crate::constrain(&mut self.solver, &to_deg(&ideal));
+        let step = self.config.max_rate.map(|rate| rate * self.config.ts);
+        let (target, clamped) = match step {
+            Some(step) => toward(&self.command, &ideal, step),
+            None => (ideal, false),
+        };
+        let solution = crate::constrain(&mut self.solver, &to_deg(&target));
         let status = match solution.status {
             workspace::Status::Inside => StepStatus::Ok,
             workspace::Status::Solved => StepStatus::Projected,
@@ -289,11 +343,18 @@ impl Controller {
                 }
             }
         };
-        let command = if status == StepStatus::Ok {
-            ideal
+        let mut command = if status == StepStatus::Ok {
+            target
         } else {
             to_rad(&solution.x)
         };
+        let mut shortened = false;
+        if let Some(step) = step {
+            // The projection is nonexpansive and the previous command is in `P`, so the step
+            // is at most `step` up to the solver's accuracy; this makes it exact, on the
+            // segment between two points of `P`.
+            (command, shortened) = toward(&self.command, &command, step);
+        }
         let command_deg = to_deg(&command);
         if !in_workspace(&command_deg) {
             return StepOutput {
@@ -311,6 +372,7 @@ impl Controller {
             projection: solution.status,
             command_deg,
             iterations: solution.iterations,
+            rate_limited: clamped || shortened,
             ..held
         }
     }
@@ -450,9 +512,10 @@ mod tests {
         assert_eq!(out.ideal, first.command);
     }
 
-    #[test]
-    fn command_is_always_inside_for_random_and_adversarial_input() {
-        // Deterministic pseudo-random quaternions (xorshift), mixed with special values.
+    /// Deterministic pseudo-random inputs (xorshift): tilts up to large angles, the level
+    /// pose, an orientation IK cannot reach, and every 7th step a NaN, infinite, zero, huge or
+    /// tiny component in the attitude and the currents.
+    fn adversarial_inputs(count: usize) -> Vec<StepInput> {
         let mut state = 0x2545_f491_u32;
         let mut next = move || {
             state ^= state << 13;
@@ -470,34 +533,42 @@ mod tests {
             f32::MIN_POSITIVE,
             1e-30,
         ];
+        (0..count)
+            .map(|k| {
+                let mut q = |scale: f32| {
+                    let v = [next(), next(), next(), next()];
+                    let n = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+                    v.map(|x| x / n * scale)
+                };
+                let mut att = q(1.0);
+                let reference = match k % 11 {
+                    0 => degenerate(),
+                    1 | 4 | 7 => LEVEL,
+                    _ => q(1.0),
+                };
+                if k % 11 == 0 {
+                    att = LEVEL;
+                }
+                if k % 7 == 0 {
+                    att[k % 4] = specials[k % specials.len()];
+                }
+                StepInput {
+                    base_attitude: att,
+                    reference,
+                    currents_ma: [next() * 1e3, specials[k % specials.len()], next()],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn command_is_always_inside_for_random_and_adversarial_input() {
         let mut c = Controller::new();
         let mut counts = [0usize; 6];
-        for k in 0..3000 {
-            let mut q = |scale: f32| {
-                let v = [next(), next(), next(), next()];
-                let n = v.iter().map(|x| x * x).sum::<f32>().sqrt();
-                v.map(|x| x / n * scale)
-            };
-            // Mostly tilts up to large angles; every 7th step an adversarial component.
-            let mut att = q(1.0);
-            let reference = match k % 11 {
-                0 => degenerate(),
-                1 | 4 | 7 => LEVEL,
-                _ => q(1.0),
-            };
-            if k % 11 == 0 {
-                att = LEVEL;
-            }
-            if k % 7 == 0 {
-                att[k % 4] = specials[k % specials.len()];
-            }
-            let currents = [next() * 1e3, specials[k % specials.len()], next()];
-            let out = c.step(&StepInput {
-                base_attitude: att,
-                reference,
-                currents_ma: currents,
-            });
+        for input in adversarial_inputs(3000) {
+            let out = c.step(&input);
             assert_inside(&out);
+            assert!(!out.rate_limited);
             counts[out.status as usize] += 1;
         }
         // Every path was exercised except the (never expected) fallback ones.
@@ -506,6 +577,60 @@ mod tests {
             "{counts:?}"
         );
         assert_eq!(counts[5], 0, "{counts:?}");
+    }
+
+    /// The distance between two commands (radians, Euclidean), in `f64`.
+    fn distance(a: &[f32; 3], b: &[f32; 3]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (f64::from(*x) - f64::from(*y)).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    #[test]
+    fn rate_limit_keeps_every_step_short_and_the_command_inside() {
+        // 60 deg/s: 1.5 deg per 25 ms step, far less than the random inputs' jumps.
+        let rate = 60f32.to_radians();
+        let config = ControllerConfig {
+            max_rate: Some(rate),
+            ..ControllerConfig::agile_wrist()
+        };
+        let step = f64::from(rate * config.ts);
+        // The rounding of the angles (about 2.4 rad: an ulp is 2.4e-7) on top of the step.
+        let slack = 4.0 * 3f64.sqrt() * 2.4e-7;
+        let mut limited = Controller::with_config(config);
+        let mut free = Controller::new();
+        let (mut longest_free, mut steps_limited) = (0.0_f64, 0);
+        for input in adversarial_inputs(3000) {
+            let before = limited.command();
+            let out = limited.step(&input);
+            assert_inside(&out);
+            let moved = distance(&out.command, &before);
+            assert!(moved <= step + slack, "{moved} > {step}: {out:?}");
+            steps_limited += usize::from(out.rate_limited);
+            let before = free.command();
+            let out = free.step(&input);
+            longest_free = longest_free.max(distance(&out.command, &before));
+        }
+        // The inputs would make the unlimited command jump, and the limit acted.
+        assert!(longest_free > 10.0 * step, "{longest_free}");
+        assert!(steps_limited > 1000, "{steps_limited}");
+    }
+
+    #[test]
+    fn toward_moves_only_points_farther_than_the_step() {
+        let from = [2.0, 2.5, 2.2];
+        assert_eq!(
+            toward(&from, &[2.1, 2.5, 2.2], 0.2),
+            ([2.1, 2.5, 2.2], false)
+        );
+        let (p, moved) = toward(&from, &[3.0, 2.5, 2.2], 0.2);
+        assert!(moved);
+        assert!((distance(&p, &from) - 0.2).abs() < 1e-6, "{p:?}");
+        assert!(p[1] == 2.5 && p[2] == 2.2 && p[0] > 2.0);
+        let nan = [f32::NAN, 0.0, 0.0];
+        assert!(!toward(&from, &nan, 0.2).1);
     }
 
     #[test]
