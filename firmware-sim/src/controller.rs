@@ -80,6 +80,10 @@ use crate::workspace;
 /// The paper's control period, seconds.
 pub const TS: f32 = 0.025;
 
+/// The speed limit of the Agile Wrist's servos as the closed-loop simulator models them, rad/s:
+/// the slew-rate limit a controller with [`ControllerConfig::max_rate`] would use.
+pub const MAX_RATE: f32 = 3.0;
+
 /// Inputs of one control step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepInput {
@@ -220,6 +224,12 @@ pub fn to_deg(x: &[f32; 3]) -> [f32; 3] {
 /// Degrees to radians, element-wise.
 pub fn to_rad(x: &[f32; 3]) -> [f32; 3] {
     x.map(Real::deg)
+}
+
+/// The Euclidean distance between two joint configurations (the norm of the rate limit).
+pub fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    nalgebra::ComplexField::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
 }
 
 /// The point of the segment from `from` to `to` at distance at most `step` (Euclidean) from
@@ -580,7 +590,7 @@ mod tests {
     }
 
     /// The distance between two commands (radians, Euclidean), in `f64`.
-    fn distance(a: &[f32; 3], b: &[f32; 3]) -> f64 {
+    fn distance_f64(a: &[f32; 3], b: &[f32; 3]) -> f64 {
         a.iter()
             .zip(b)
             .map(|(x, y)| (f64::from(*x) - f64::from(*y)).powi(2))
@@ -606,12 +616,12 @@ mod tests {
             let before = limited.command();
             let out = limited.step(&input);
             assert_inside(&out);
-            let moved = distance(&out.command, &before);
+            let moved = distance_f64(&out.command, &before);
             assert!(moved <= step + slack, "{moved} > {step}: {out:?}");
             steps_limited += usize::from(out.rate_limited);
             let before = free.command();
             let out = free.step(&input);
-            longest_free = longest_free.max(distance(&out.command, &before));
+            longest_free = longest_free.max(distance_f64(&out.command, &before));
         }
         // The inputs would make the unlimited command jump, and the limit acted.
         assert!(longest_free > 10.0 * step, "{longest_free}");
@@ -627,7 +637,7 @@ mod tests {
         );
         let (p, moved) = toward(&from, &[3.0, 2.5, 2.2], 0.2);
         assert!(moved);
-        assert!((distance(&p, &from) - 0.2).abs() < 1e-6, "{p:?}");
+        assert!((distance_f64(&p, &from) - 0.2).abs() < 1e-6, "{p:?}");
         assert!(p[1] == 2.5 && p[2] == 2.2 && p[0] > 2.0);
         let nan = [f32::NAN, 0.0, 0.0];
         assert!(!toward(&from, &nan, 0.2).1);

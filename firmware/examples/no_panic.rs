@@ -25,7 +25,7 @@ mod target {
     use core::hint::black_box;
 
     use cortex_m_rt::entry;
-    use firmware_sim::controller::{Controller, StepInput};
+    use firmware_sim::controller::{Controller, ControllerConfig, StepInput, MAX_RATE};
     use generated::{
         agile_wrist, agile_wrist_f32, arm6_velocity, box_cut, hull28, hull28_explicit, hull28_f32,
         hull28_ipm,
@@ -45,7 +45,12 @@ mod target {
 
     #[entry]
     fn main() -> ! {
-        let mut controller = Controller::new();
+        // The settings hidden from the optimiser: the step with and without the rate limit.
+        let config = black_box(ControllerConfig {
+            max_rate: Some(MAX_RATE),
+            ..ControllerConfig::agile_wrist()
+        });
+        let mut controller = Controller::with_config(config);
         loop {
             solve_all!(
                 agile_wrist,

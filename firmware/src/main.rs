@@ -153,7 +153,8 @@ mod target {
             overhead_ticks,
         };
         let verdict = report::run(&mut out, &mut watch)?;
-        let passed = verdict.outside == 0;
+        let rate = report::run_rate_limited(&mut out, &mut watch)?;
+        let passed = verdict.outside == 0 && rate.outside == 0 && rate.over == 0;
         writeln!(out, "result {}", if passed { "pass" } else { "FAIL" })?;
         Ok(passed)
     }
@@ -180,11 +181,14 @@ mod target {
 /// The host build: the same scenario and report, natively, with zero instruction counts.
 #[cfg(not(all(target_arch = "arm", target_os = "none")))]
 fn main() -> std::process::ExitCode {
+    use spm_firmware::report::{run, run_rate_limited, NoStopwatch};
     let mut text = String::new();
-    match spm_firmware::report::run(&mut text, &mut spm_firmware::report::NoStopwatch) {
-        Ok(verdict) => {
+    let verdicts = run(&mut text, &mut NoStopwatch)
+        .and_then(|v| run_rate_limited(&mut text, &mut NoStopwatch).map(|r| (v, r)));
+    match verdicts {
+        Ok((verdict, rate)) => {
             print!("{text}");
-            if verdict.outside == 0 {
+            if verdict.outside == 0 && rate.outside == 0 && rate.over == 0 {
                 std::process::ExitCode::SUCCESS
             } else {
                 std::process::ExitCode::FAILURE

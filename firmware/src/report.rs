@@ -15,7 +15,9 @@
 use core::fmt::{self, Write};
 use core::hint::black_box;
 
-use firmware_sim::controller::{to_deg, to_rad, Controller, StepOutput};
+use firmware_sim::controller::{
+    distance, to_deg, to_rad, Controller, ControllerConfig, StepOutput, MAX_RATE,
+};
 use firmware_sim::real::Real;
 use firmware_sim::workspace;
 
@@ -180,6 +182,75 @@ pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict
         out,
         "summary outside={} mismatched={}",
         verdict.outside, verdict.mismatched
+    )?;
+    Ok(verdict)
+}
+
+/// What the rate-limited pass found: every command in the workspace and no step longer than
+/// the limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RateVerdict {
+    /// Steps whose command is outside the workspace polytope (or not finite); must be 0.
+    pub outside: usize,
+    /// Steps that moved the command farther than the limit (plus the rounding of the angles);
+    /// must be 0.
+    pub over: usize,
+    /// Steps the limit changed.
+    pub limited: usize,
+    /// The longest step, radians (Euclidean).
+    pub longest: f32,
+    /// The limit per step, radians: [`MAX_RATE`] times the control period.
+    pub limit: f32,
+    /// Instructions per control step.
+    pub step: Figures,
+}
+
+/// Runs the scenario again through a controller with the slew-rate limit
+/// ([`ControllerConfig::max_rate`] = [`MAX_RATE`]), timing each step, and writes its summary
+/// lines (`summary rate-limited ...`).
+pub fn run_rate_limited<W: Write, S: Stopwatch>(
+    out: &mut W,
+    watch: &mut S,
+) -> Result<RateVerdict, fmt::Error> {
+    let config = ControllerConfig {
+        max_rate: Some(MAX_RATE),
+        ..ControllerConfig::agile_wrist()
+    };
+    let limit = MAX_RATE * config.ts;
+    // The rounding of angles near 2.4 rad (an ulp is 2.4e-7), a few times over.
+    let slack = 2e-6;
+    let mut controller = Controller::with_config(config);
+    let mut step_counts = [0u32; scenario::STEPS];
+    let (mut outside, mut over, mut limited, mut longest) = (0, 0, 0, 0.0_f32);
+    for (input, step_count) in scenario::inputs().zip(&mut step_counts) {
+        let before = controller.command();
+        let t0 = watch.start();
+        let output = black_box(&mut controller).step(black_box(&input));
+        black_box(&output);
+        *step_count = watch.instructions_since(t0);
+        if !in_workspace(&output.command) {
+            outside += 1;
+        }
+        let moved = distance(&before, &output.command);
+        if moved.is_nan() || moved > limit + slack {
+            over += 1;
+        }
+        longest = longest.max(moved);
+        limited += usize::from(output.rate_limited);
+    }
+    let verdict = RateVerdict {
+        outside,
+        over,
+        limited,
+        longest,
+        limit,
+        step: Figures::of(&mut step_counts),
+    };
+    writeln!(out, "summary rate-limited step {}", verdict.step)?;
+    writeln!(
+        out,
+        "summary rate-limited limit={:.4} rad/step longest={:.4} limited={} outside={} over={}",
+        verdict.limit, verdict.longest, verdict.limited, verdict.outside, verdict.over
     )?;
     Ok(verdict)
 }

@@ -216,6 +216,24 @@ fn firmware_under_qemu_matches_the_host() {
         );
         assert!(line.step_instructions > 0, "step {k}: no instruction count");
     }
+    // The rate-limited pass: every command inside, no step over the limit, and the limit
+    // acting on the same steps as in the host build.
+    let rate_line = |text: &str| {
+        text.lines()
+            .find(|l| l.starts_with("summary rate-limited limit="))
+            .map(|l| l.split(" longest=").nth(1).unwrap_or_default().to_string())
+    };
+    let mut host_text = String::new();
+    spm_firmware::report::run_rate_limited(&mut host_text, &mut spm_firmware::report::NoStopwatch)
+        .expect("host rate-limited run");
+    let (fw_rate, host_rate) = (rate_line(&text), rate_line(&host_text));
+    assert!(
+        fw_rate
+            .as_deref()
+            .is_some_and(|l| l.ends_with(" outside=0 over=0")),
+        "rate-limited pass: {fw_rate:?}\n{text}"
+    );
+    assert_eq!(fw_rate, host_rate, "rate-limited pass, firmware vs host");
     for summary in text.lines().filter(|l| l.starts_with("summary ")) {
         println!("{summary}");
     }

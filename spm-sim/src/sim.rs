@@ -227,7 +227,7 @@ impl ServoParams {
     /// `tau = 50 ms`, `v_max = 3 rad/s`, `a_max = 30 rad/s^2`, 1 ms integration.
     pub const DEFAULT: Self = Self {
         tau: 0.05,
-        v_max: 3.0,
+        v_max: firmware_sim::controller::MAX_RATE as f64,
         a_max: 30.0,
         dt: 0.001,
     };
