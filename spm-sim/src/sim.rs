@@ -39,7 +39,9 @@ use std::time::Instant;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use firmware_sim::collision_model;
-use firmware_sim::controller::{Controller, StepInput, StepOutput, StepStatus, TS};
+use firmware_sim::controller::{
+    Controller, ControllerConfig, StepInput, StepOutput, StepStatus, MAX_RATE, TS,
+};
 use firmware_sim::feasibility::{self, FeasibilityOptions};
 use firmware_sim::kinematics::{fk, ConditionNorm, FkError, Jacobian, Spm};
 use firmware_sim::real::Real;
@@ -168,11 +170,19 @@ pub enum Strategy {
     BoxS,
     /// The controller's `theta*`, the projection onto `P`.
     ProjectionP,
+    /// The controller's `theta*` with its slew-rate limit at the servos' speed
+    /// ([`MAX_RATE`]): inside `P`, at most `MAX_RATE * Ts` per step.
+    RateLimitedP,
 }
 
 impl Strategy {
-    /// All three, in the order of the summary.
-    pub const ALL: [Self; 3] = [Self::Unconstrained, Self::BoxS, Self::ProjectionP];
+    /// All of them, in the order of the summary.
+    pub const ALL: [Self; 4] = [
+        Self::Unconstrained,
+        Self::BoxS,
+        Self::ProjectionP,
+        Self::RateLimitedP,
+    ];
 
     /// A short name (CSV column prefix).
     pub fn name(self) -> &'static str {
@@ -180,6 +190,7 @@ impl Strategy {
             Self::Unconstrained => "theta_ideal",
             Self::BoxS => "box_s",
             Self::ProjectionP => "proj_p",
+            Self::RateLimitedP => "proj_p_rate",
         }
     }
 
@@ -189,6 +200,7 @@ impl Strategy {
             Self::Unconstrained => "Theta* (unconstrained)",
             Self::BoxS => "S (box [110,150]^3)",
             Self::ProjectionP => "theta* (projection onto P)",
+            Self::RateLimitedP => "theta*, rate-limited 3 rad/s",
         }
     }
 
@@ -200,7 +212,7 @@ impl Strategy {
             StepStatus::Unreachable | StepStatus::InvalidInput
         );
         match self {
-            Self::ProjectionP => out.command.map(f64::from),
+            Self::ProjectionP | Self::RateLimitedP => out.command.map(f64::from),
             Self::Unconstrained if fresh => out.ideal.map(f64::from),
             Self::BoxS if fresh => out
                 .ideal
@@ -227,7 +239,7 @@ impl ServoParams {
     /// `tau = 50 ms`, `v_max = 3 rad/s`, `a_max = 30 rad/s^2`, 1 ms integration.
     pub const DEFAULT: Self = Self {
         tau: 0.05,
-        v_max: firmware_sim::controller::MAX_RATE as f64,
+        v_max: MAX_RATE as f64,
         a_max: 30.0,
         dt: 0.001,
     };
@@ -344,7 +356,7 @@ pub struct StepRecord {
     /// `Theta*`, degrees.
     pub ideal_deg: [f64; 3],
     /// Per strategy, in the order of [`Strategy::ALL`].
-    pub strategies: [StrategyStep; 3],
+    pub strategies: [StrategyStep; 4],
 }
 
 /// A finished run.
@@ -386,6 +398,10 @@ pub struct StrategySummary {
     pub constrained_steps: usize,
     /// Smallest `zeta_F` at the actual configuration (NaN steps without FK skipped).
     pub min_zeta: f64,
+    /// Largest speed of the command, rad/s (Euclidean over the joints, backward difference).
+    pub max_speed: f64,
+    /// Largest acceleration of the command, rad/s^2 (second backward difference).
+    pub max_acceleration: f64,
 }
 
 /// A command farther than this from `Theta*` (degrees) counts as constrained.
@@ -393,7 +409,7 @@ const CONSTRAINED_DEG: f64 = 0.01;
 
 impl SimRun {
     /// Totals per strategy, in the order of [`Strategy::ALL`].
-    pub fn summary(&self) -> [StrategySummary; 3] {
+    pub fn summary(&self) -> [StrategySummary; 4] {
         std::array::from_fn(|k| {
             let steps = self.steps.iter().map(|r| (&r.strategies[k], &r.ideal_deg));
             let count =
@@ -423,8 +439,34 @@ impl SimRun {
                     .map(|(s, _)| s.zeta)
                     .filter(|z| !z.is_nan())
                     .fold(f64::INFINITY, f64::min),
+                max_speed: self.command_rates(k).0,
+                max_acceleration: self.command_rates(k).1,
             }
         })
+    }
+
+    /// The largest speed (rad/s) and acceleration (rad/s^2) of strategy `k`'s command, by
+    /// backward differences over `Ts` (Euclidean over the joints).
+    fn command_rates(&self, k: usize) -> (f64, f64) {
+        let ts = f64::from(TS);
+        let velocities: Vec<[f64; 3]> = self
+            .steps
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (
+                    &w[0].strategies[k].command_deg,
+                    &w[1].strategies[k].command_deg,
+                );
+                std::array::from_fn(|j| (b[j] - a[j]).to_radians() / ts)
+            })
+            .collect();
+        let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let speed = velocities.iter().map(norm).fold(0.0, f64::max);
+        let acceleration = velocities
+            .windows(2)
+            .map(|w| norm(&std::array::from_fn(|j| (w[1][j] - w[0][j]) / ts)))
+            .fold(0.0, f64::max);
+        (speed, acceleration)
     }
 
     /// Median, 99th percentile and maximum of the host step times, ns.
@@ -586,9 +628,16 @@ pub fn run(options: &SimOptions) -> SimRun {
     let spm = Spm::<f64>::agile_wrist();
     let feas = FeasibilityOptions::<f64>::default();
     let home = spm.theta_home();
+    let rate_limited = ControllerConfig {
+        max_rate: Some(MAX_RATE),
+        ..ControllerConfig::agile_wrist()
+    };
     let mut lanes = Strategy::ALL.map(|strategy| Lane {
         strategy,
-        controller: Controller::new(),
+        controller: match strategy {
+            Strategy::RateLimitedP => Controller::with_config(rate_limited),
+            _ => Controller::new(),
+        },
         servos: home.map(Servo::new),
         command: home,
         noise: [Lcg(11), Lcg(23), Lcg(37)],

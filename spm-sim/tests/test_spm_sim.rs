@@ -49,17 +49,26 @@ fn check_scenario(scenario: Scenario) {
         err_p < err_s,
         "{name}: P ({err_p}) not better than S ({err_s})"
     );
-    // Every P command lies in P. The records hold the f32 command converted to degrees in f64;
-    // 1e-3 deg covers the difference from the controller's own f32 conversion.
+    // The rate-limited P is as safe, and its command never faster than the limit (backward
+    // differences of the f32 commands, so a few ulps over).
+    let rate = &summary[index(Strategy::RateLimitedP)];
+    assert_eq!(rate.infeasible_steps, 0, "{name}: {rate:?}");
+    let limit = f64::from(firmware_sim::controller::MAX_RATE);
+    assert!(rate.max_speed <= limit * (1.0 + 1e-4), "{name}: {rate:?}");
+    // Every P command lies in P, with and without the rate limit. The records hold the f32
+    // command converted to degrees in f64; 1e-3 deg covers the difference from the
+    // controller's own f32 conversion.
     for r in &result.steps {
-        let x = r.strategies[index(Strategy::ProjectionP)].command_deg;
-        for (row, b) in workspace::A.iter().zip(workspace::B) {
-            let ax: f64 = row.iter().zip(&x).map(|(a, x)| f64::from(*a) * x).sum();
-            assert!(
-                ax <= f64::from(b) + f64::from(workspace::FEAS_TOL) + 1e-3,
-                "t {}: {x:?}",
-                r.t
-            );
+        for strategy in [Strategy::ProjectionP, Strategy::RateLimitedP] {
+            let x = r.strategies[index(strategy)].command_deg;
+            for (row, b) in workspace::A.iter().zip(workspace::B) {
+                let ax: f64 = row.iter().zip(&x).map(|(a, x)| f64::from(*a) * x).sum();
+                assert!(
+                    ax <= f64::from(b) + f64::from(workspace::FEAS_TOL) + 1e-3,
+                    "{strategy:?} t {}: {x:?}",
+                    r.t
+                );
+            }
         }
     }
     // The detector saw each collision episode of Theta* (synthetic stall currents).
@@ -78,6 +87,16 @@ fn stabilisation_projection_avoids_collisions_and_singularities() {
 #[test]
 fn tracking_projection_avoids_collisions_and_singularities() {
     check_scenario(Scenario::Tracking);
+    // The joystick's jumps are faster than the servos: there the limit acts.
+    let summary = run(Scenario::Tracking).summary();
+    let (p, rate) = (
+        &summary[index(Strategy::ProjectionP)],
+        &summary[index(Strategy::RateLimitedP)],
+    );
+    assert!(
+        p.max_speed > 1.2 * rate.max_speed,
+        "the limit did not act: {p:?} {rate:?}"
+    );
 }
 
 #[test]

@@ -120,7 +120,7 @@ fn report(run: &SimRun) -> String {
     );
     let _ = writeln!(
         s,
-        "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>8} {:>9} {:>8} {:>11} {:>16}",
+        "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>8} {:>9} {:>8} {:>11} {:>16} {:>9} {:>10}",
         "strategy",
         "collision",
         "singular",
@@ -130,13 +130,15 @@ fn report(run: &SimRun) -> String {
         "mean err",
         "max err",
         "constrained",
-        "det. ep/hit/false"
+        "det. ep/hit/false",
+        "max rad/s",
+        "max rad/s2"
     );
     for (k, st) in run.summary().iter().enumerate() {
         let d = run.detector_summary(k);
         let _ = writeln!(
             s,
-            "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>8.3} {:>9.2} {:>8.2} {:>11} {:>16}",
+            "  {:<28} {:>9} {:>8} {:>6} {:>10} {:>8.3} {:>9.2} {:>8.2} {:>11} {:>16} {:>9.2} {:>10.1}",
             st.strategy.label(),
             st.collision_steps,
             st.singular_steps,
@@ -147,6 +149,8 @@ fn report(run: &SimRun) -> String {
             st.max_error_deg,
             st.constrained_steps,
             format!("{}/{}/{}", d.episodes, d.detected, d.false_alarms),
+            st.max_speed,
+            st.max_acceleration,
         );
     }
     let (err_s, err_p, rows) = run.error_where_constrained();
