@@ -105,10 +105,10 @@ mod target {
         }};
     }
 
-    /// The solvers, each with its method (the `--method` of its regenerate command). The only
-    /// list: `scripts/memory.sh` reads it from the image built without `SPM_MEMORY_SOLVER`.
+    /// The committed solvers (`generated::for_each_solver`), each with its method:
+    /// `scripts/memory.sh` reads the list from the image built without `SPM_MEMORY_SOLVER`.
     macro_rules! solvers {
-        ($($module:ident: $method:literal),* $(,)?) => {
+        ($($module:ident: $polytope:literal, $scalar:literal, $method:literal;)*) => {
             const _: () = assert!(
                 SELECTED.is_empty() $(|| same(SELECTED, stringify!($module)))*,
                 "SPM_MEMORY_SOLVER is not a solver of the list in firmware/examples/memory.rs"
@@ -134,16 +134,7 @@ mod target {
         };
     }
 
-    solvers!(
-        agile_wrist: "active-set",
-        agile_wrist_f32: "active-set",
-        hull28: "active-set",
-        hull28_f32: "active-set",
-        hull28_explicit: "explicit",
-        hull28_ipm: "interior-point",
-        box_cut: "active-set",
-        arm6_velocity: "active-set",
-    );
+    generated::for_each_solver!(solvers);
 
     /// Whether two names are equal (`==` on `str` is not `const`).
     const fn same(a: &str, b: &str) -> bool {

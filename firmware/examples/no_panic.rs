@@ -26,15 +26,12 @@ mod target {
 
     use cortex_m_rt::entry;
     use firmware_sim::controller::{Controller, ControllerConfig, StepInput, MAX_RATE};
-    use generated::{
-        agile_wrist, agile_wrist_f32, arm6_velocity, box_cut, hull28, hull28_explicit, hull28_f32,
-        hull28_ipm,
-    };
-
-    /// Calls `project` and `Solver::project` of each module on an input the optimiser cannot
-    /// see, and keeps the results alive.
+    /// Calls `project` and `Solver::project` of each committed solver
+    /// (`generated::for_each_solver`) on an input the optimiser cannot see, and keeps the
+    /// results alive.
     macro_rules! solve_all {
-        ($($module:ident),* $(,)?) => {$({
+        ($($module:ident: $polytope:literal, $scalar:literal, $method:literal;)*) => {$({
+            use generated::$module;
             let y: [$module::Real; $module::N_VARS] = black_box([0.0; $module::N_VARS]);
             black_box($module::project(&y));
             let mut solver = black_box($module::Solver::new());
@@ -52,16 +49,7 @@ mod target {
         });
         let mut controller = Controller::with_config(config);
         loop {
-            solve_all!(
-                agile_wrist,
-                agile_wrist_f32,
-                hull28,
-                hull28_f32,
-                box_cut,
-                arm6_velocity,
-                hull28_explicit,
-                hull28_ipm,
-            );
+            generated::for_each_solver!(solve_all);
             let input: StepInput = black_box(StepInput {
                 base_attitude: [1.0, 0.0, 0.0, 0.0],
                 reference: [1.0, 0.0, 0.0, 0.0],

@@ -17,11 +17,33 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-include!("agile_wrist.rs");
-include!("agile_wrist_f32.rs");
-include!("hull28.rs");
-include!("hull28_f32.rs");
-include!("box_cut.rs");
-include!("arm6_velocity.rs");
-include!("hull28_explicit.rs");
-include!("hull28_ipm.rs");
+/// Calls `$callback!` with the committed solvers, the one list of them: one
+/// `module: "polytope file", "scalar", "method";` entry per solver, the scalar and the method
+/// as `qpgen --scalar` and `--method` take them. This crate includes its modules from the list
+/// (`src/<module>.rs`), the freshness test (`tests/tests/test_generated_fresh.rs`) regenerates
+/// them from it, and the firmware's no-panic proof and memory measurement call every solver
+/// through it.
+#[macro_export]
+macro_rules! for_each_solver {
+    ($callback:ident) => {
+        $callback! {
+            agile_wrist: "polytopes/agile_wrist.json", "f64", "active-set";
+            agile_wrist_f32: "polytopes/agile_wrist.json", "f32", "active-set";
+            hull28: "polytopes/hull28.json", "f64", "active-set";
+            hull28_f32: "polytopes/hull28.json", "f32", "active-set";
+            box_cut: "polytopes/box_cut.json", "f64", "active-set";
+            arm6_velocity: "polytopes/arm6_velocity.json", "f64", "active-set";
+            hull28_explicit: "polytopes/hull28.json", "f64", "explicit";
+            hull28_ipm: "polytopes/hull28.json", "f64", "interior-point";
+        }
+    };
+}
+
+/// Includes every solver of [`for_each_solver`].
+macro_rules! include_solvers {
+    ($($module:ident: $polytope:literal, $scalar:literal, $method:literal;)*) => {
+        $(include!(concat!(stringify!($module), ".rs"));)*
+    };
+}
+
+for_each_solver!(include_solvers);

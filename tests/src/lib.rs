@@ -43,65 +43,28 @@ impl Committed {
     }
 }
 
-/// Every solver committed in `generated/src/`, with the options it was generated with.
-pub const COMMITTED: &[Committed] = &[
-    Committed {
-        polytope: "polytopes/agile_wrist.json",
-        module: "agile_wrist",
-        scalar: Scalar::F64,
-        method: Method::ActiveSet,
-        output: "generated/src/agile_wrist.rs",
-    },
-    Committed {
-        polytope: "polytopes/agile_wrist.json",
-        module: "agile_wrist_f32",
-        scalar: Scalar::F32,
-        method: Method::ActiveSet,
-        output: "generated/src/agile_wrist_f32.rs",
-    },
-    Committed {
-        polytope: "polytopes/hull28.json",
-        module: "hull28",
-        scalar: Scalar::F64,
-        method: Method::ActiveSet,
-        output: "generated/src/hull28.rs",
-    },
-    Committed {
-        polytope: "polytopes/hull28.json",
-        module: "hull28_f32",
-        scalar: Scalar::F32,
-        method: Method::ActiveSet,
-        output: "generated/src/hull28_f32.rs",
-    },
-    Committed {
-        polytope: "polytopes/box_cut.json",
-        module: "box_cut",
-        scalar: Scalar::F64,
-        method: Method::ActiveSet,
-        output: "generated/src/box_cut.rs",
-    },
-    Committed {
-        polytope: "polytopes/arm6_velocity.json",
-        module: "arm6_velocity",
-        scalar: Scalar::F64,
-        method: Method::ActiveSet,
-        output: "generated/src/arm6_velocity.rs",
-    },
-    Committed {
-        polytope: "polytopes/hull28.json",
-        module: "hull28_ipm",
-        scalar: Scalar::F64,
-        output: "generated/src/hull28_ipm.rs",
-        method: Method::InteriorPoint,
-    },
-    Committed {
-        polytope: "polytopes/hull28.json",
-        module: "hull28_explicit",
-        scalar: Scalar::F64,
-        method: Method::Explicit,
-        output: "generated/src/hull28_explicit.rs",
-    },
-];
+/// Builds [`committed`] from the list of `generated::for_each_solver`.
+macro_rules! committed_list {
+    ($($module:ident: $polytope:literal, $scalar:literal, $method:literal;)*) => {
+        /// Every solver committed in `generated/src/`, with the options it was generated with,
+        /// from the one list of them (`generated::for_each_solver`).
+        ///
+        /// # Panics
+        /// If the list names a scalar or a method the generator does not know.
+        #[must_use]
+        pub fn committed() -> Vec<Committed> {
+            vec![$(Committed {
+                polytope: $polytope,
+                module: stringify!($module),
+                scalar: Scalar::from_name($scalar).expect("a scalar of the generator"),
+                method: Method::from_name($method).expect("a method of the generator"),
+                output: concat!("generated/src/", stringify!($module), ".rs"),
+            }),*]
+        }
+    };
+}
+
+generated::for_each_solver!(committed_list);
 
 /// The workspace root.
 #[must_use]

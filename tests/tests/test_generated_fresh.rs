@@ -1,13 +1,13 @@
 //! Freshness: regenerating every committed solver gives the committed bytes.
 //! Overwrite with `QPGEN_BLESS=1 cargo test -p qpgen-tests --test test_generated_fresh` (never under CI).
 
-use qpgen_tests::{bless, diff, workspace_root, COMMITTED};
+use qpgen_tests::{bless, committed, diff, workspace_root};
 
 #[test]
 fn committed_solvers_are_fresh() {
     let root = workspace_root();
     let mut stale = Vec::new();
-    for c in COMMITTED {
+    for c in committed() {
         let fresh = qpgen::generate_file(
             &root.join(c.polytope),
             c.polytope,
@@ -48,7 +48,7 @@ fn every_generated_file_is_listed() {
         .filter(|p| p != "generated/src/lib.rs")
         .collect();
     files.sort();
-    let mut listed: Vec<String> = COMMITTED.iter().map(|c| c.output.to_string()).collect();
+    let mut listed: Vec<String> = committed().iter().map(|c| c.output.to_string()).collect();
     listed.sort();
     assert_eq!(files, listed);
 }
@@ -56,7 +56,7 @@ fn every_generated_file_is_listed() {
 #[test]
 fn header_names_source_and_command() {
     let root = workspace_root();
-    for c in COMMITTED {
+    for c in committed() {
         let text = std::fs::read_to_string(root.join(c.output)).unwrap();
         let mut lines = text.lines();
         let first = lines.next().unwrap();
