@@ -1,5 +1,10 @@
-//! SVG figures without dependencies: 2-D line and scatter charts (one chart or a grid of
-//! subplots) and 3-D scenes (points, convex polytopes and paths) in orthographic projection.
+//! SVG figures: 2-D line and scatter charts (one chart or a grid of subplots) drawn with
+//! [`plotters`], and 3-D scenes (points, convex polytopes and paths) in orthographic projection.
+//!
+//! The 3-D scene stays hand-written: plotters' 3-D charts project and draw polygons, but they
+//! neither sort faces, points and paths by depth nor tell a polytope's back faces from its front
+//! ones, and they have no polytope-from-facets step, so the picture of points inside and outside
+//! a workspace polytope could not be drawn with them.
 //!
 //! ```
 //! use qpgen_workspace::plot::{chart_svg, Chart, Series, Style};
@@ -39,17 +44,32 @@
 //! assert!(svg.contains(r#"xmlns="http://www.w3.org/2000/svg""#));
 //! ```
 //!
-//! The output is a complete SVG 1.1 document, deterministic for equal inputs (coordinates are
-//! written with at most 2 decimals, no timestamps, no random ids) and readable in browsers and
-//! by `rsvg-convert`. Text and every user-supplied attribute (colours, dash patterns) are
-//! escaped. Nothing here panics: NaN and infinite values are skipped (a line is broken there),
-//! empty inputs give an empty frame, and nonsensical sizes fall back to defaults.
+//! The output is a complete SVG document, deterministic for equal inputs (no timestamps, no
+//! random ids; charts in whole pixels, scenes with at most 2 decimals) and readable in browsers
+//! and by `rsvg-convert`. Charts need no fonts to be drawn: plotters estimates text widths and
+//! writes `<text>` elements. Text and every user-supplied attribute are escaped (charts take
+//! colours as `#rgb`, `#rrggbb` or a few names, and draw unknown ones black). Nothing here
+//! panics: NaN and infinite values are skipped (a line is broken there), empty inputs give an
+//! empty frame, and nonsensical sizes fall back to defaults.
 //!
 //! Large point clouds stay small on disk: the points of one set that are adjacent in drawing
 //! order share one `<path>` of tiny (0.01 pixel) round-capped segments (about 17 bytes a point), and
 //! [`PointSet3::max_points`] thins a set deterministically.
 
 use std::fmt::{self, Write as _};
+
+use plotters::backend::{DrawingBackend, SVGBackend};
+use plotters::chart::{ChartBuilder, ChartContext, SeriesLabelPosition};
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::drawing::{DrawingArea, DrawingAreaErrorKind, IntoDrawingArea};
+use plotters::element::{
+    Circle, Cross, DashedPathElement, EmptyElement, IntoDynElement, Rectangle, Text,
+};
+use plotters::series::{DashedLineSeries, LineSeries};
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{Color, FontDesc, FontStyle, IntoFont, RGBColor, ShapeStyle, WHITE};
 
 /// A categorical colour palette (matplotlib's "tab10"); [`Style::palette`] cycles through it.
 pub const PALETTE: [&str; 10] = [
@@ -93,7 +113,8 @@ pub struct Style {
     pub color: String,
     /// Line width in pixels; `0` draws no line (markers only).
     pub width: f64,
-    /// An SVG `stroke-dasharray`, e.g. `"6 4"`; `None` draws a solid line.
+    /// An SVG `stroke-dasharray`, e.g. `"6 4"`; `None` draws a solid line. Charts draw even
+    /// dashes, of the pattern's first dash and gap.
     pub dash: Option<String>,
     /// The marker drawn at every point, if any.
     pub marker: Option<Marker>,
@@ -250,22 +271,19 @@ impl Chart {
 /// One chart as an SVG document of `width` x `height` pixels.
 #[must_use]
 pub fn chart_svg(chart: &Chart, width: f64, height: f64) -> String {
-    let w = sanitize_size(width, DEFAULT_SIZE.0);
-    let h = sanitize_size(height, DEFAULT_SIZE.1);
-    let mut out = String::new();
-    open_svg(&mut out, w, h);
-    render_chart(
-        &mut out,
-        chart,
-        Rect {
-            x: 0.0,
-            y: 0.0,
-            w,
-            h,
-        },
-        0,
+    let size = (
+        pixels(width, DEFAULT_SIZE.0),
+        pixels(height, DEFAULT_SIZE.1),
     );
-    close_svg(&mut out);
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
+        // The string backend cannot fail to write; a layout error (an area too small for its
+        // labels) leaves the chart unfinished in a still complete document.
+        let _ = root.fill(&WHITE);
+        let _ = draw_chart(&root, chart);
+        let _ = root.present();
+    }
     out
 }
 
@@ -279,19 +297,421 @@ pub fn charts_svg(
     cell_height: f64,
     title: &str,
 ) -> String {
-    grid_svg(
-        charts.len(),
-        columns,
-        cell_width,
-        cell_height,
-        title,
-        |out, i, cell| {
-            if let Some(chart) = charts.get(i) {
-                render_chart(out, chart, cell, i);
-            }
-        },
-    )
+    let cell = (
+        pixels(cell_width, DEFAULT_SIZE.0),
+        pixels(cell_height, DEFAULT_SIZE.1),
+    );
+    let cols = columns.max(1).min(charts.len().max(1));
+    let rows = charts.len().div_ceil(cols).max(1);
+    let band = if title.is_empty() { 0 } else { 32 };
+    let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+    let size = (
+        cell.0.saturating_mul(count(cols)),
+        cell.1.saturating_mul(count(rows)).saturating_add(band),
+    );
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
+        let _ = root.fill(&WHITE);
+        if !title.is_empty() {
+            let style = font(FONT_TITLE + 2.0)
+                .style(FontStyle::Bold)
+                .color(&RGBColor(0x11, 0x11, 0x11))
+                .pos(Pos::new(HPos::Center, VPos::Top));
+            let at = (i32::try_from(size.0 / 2).unwrap_or(i32::MAX), 8);
+            let _ = root.draw(&Text::new(clean(title), at, style));
+        }
+        let (_, body) = root.split_vertically(band);
+        let cells = body.split_evenly((rows, cols));
+        for (chart, area) in charts.iter().zip(&cells) {
+            let _ = draw_chart(area, chart);
+        }
+        let _ = root.present();
+    }
+    out
 }
+
+/// The result of drawing with plotters on `DB`.
+type Drawn<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Draws `chart` into `area` with plotters: frame, mesh, tick and axis labels, reference lines,
+/// series and legend.
+fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, chart: &Chart) -> Drawn<DB> {
+    let bounds = chart_bounds(chart);
+    let (xlo, xhi, ylo, yhi) = (bounds.x, bounds.x + bounds.w, bounds.y, bounds.y + bounds.h);
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(10)
+        .margin_right(24)
+        .x_label_area_size(if chart.x_label.is_empty() { 24 } else { 42 })
+        .y_label_area_size(if chart.y_label.is_empty() { 48 } else { 66 });
+    if !chart.title.is_empty() {
+        let style = font(FONT_TITLE)
+            .style(FontStyle::Bold)
+            .color(&RGBColor(0x11, 0x11, 0x11));
+        builder.caption(clean(&chart.title), style);
+    }
+    let mut ctx = builder.build_cartesian_2d(xlo..xhi, ylo..yhi)?;
+    let (width, height) = ctx.plotting_area().dim_in_pixel();
+    let mut mesh = ctx.configure_mesh();
+    mesh.max_light_lines(0)
+        .bold_line_style(RGBColor(0xe6, 0xe6, 0xe6))
+        .axis_style(RGBColor(0x55, 0x55, 0x55))
+        .label_style(font(FONT_SMALL).color(&RGBColor(0x33, 0x33, 0x33)))
+        .axis_desc_style(font(FONT_LABEL).color(&RGBColor(0x22, 0x22, 0x22)))
+        // Plotters takes the most ticks it may draw: twice the number aimed at.
+        .x_labels(2 * tick_target(f64::from(width), 90.0))
+        .y_labels(2 * tick_target(f64::from(height), 45.0));
+    let (x_desc, y_desc) = (clean(&chart.x_label), clean(&chart.y_label));
+    if !x_desc.is_empty() {
+        mesh.x_desc(x_desc);
+    }
+    if !y_desc.is_empty() {
+        mesh.y_desc(y_desc);
+    }
+    mesh.draw()?;
+
+    draw_hlines(&mut ctx, chart, bounds)?;
+
+    let mut named = false;
+    for series in &chart.series {
+        let name = clean(&series.name);
+        if !name.is_empty() {
+            // An empty element that carries the legend entry, drawn or not drawn data alike.
+            let style = series.style.clone();
+            ctx.draw_series(std::iter::empty::<EmptyElement<(f64, f64), DB>>())?
+                .label(name)
+                .legend(move |(x, y)| legend_sample(&style, x, y));
+            named = true;
+        }
+        if series.style.line_width() > 0.0 {
+            for run in visible_runs(series, bounds) {
+                draw_line(&mut ctx, &series.style, run)?;
+            }
+        }
+        if let Some(marker) = series.style.marker {
+            let inside: Vec<(f64, f64)> = finite_points(series)
+                .filter(|&p| bounds.contains(p, 0.0))
+                .collect();
+            draw_markers(&mut ctx, &series.style, marker, &inside)?;
+        }
+    }
+    if named {
+        ctx.configure_series_labels()
+            .position(legend_position(chart, bounds))
+            .margin(8)
+            .legend_area_size(30)
+            .label_font(font(FONT_SMALL).color(&RGBColor(0x22, 0x22, 0x22)))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(0xbb, 0xbb, 0xbb))
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// The data range a chart shows, `x` to `x + w` by `y` to `y + h`: the fixed ranges, or the
+/// data's (with a 5 % margin in y, where the reference lines count too).
+fn chart_bounds(chart: &Chart) -> Rect {
+    let (xlo, xhi) = finite_span(axis_range(
+        chart.x_range,
+        min_max(
+            chart
+                .series
+                .iter()
+                .flat_map(|s| finite_points(s).map(|p| p.0)),
+        ),
+        0.0,
+    ));
+    let (ylo, yhi) = finite_span(axis_range(
+        chart.y_range,
+        min_max(
+            chart
+                .series
+                .iter()
+                .flat_map(|s| finite_points(s).map(|p| p.1))
+                .chain(chart.hlines.iter().map(|l| l.0)),
+        ),
+        0.05,
+    ));
+    Rect {
+        x: xlo,
+        y: ylo,
+        w: xhi - xlo,
+        h: yhi - ylo,
+    }
+}
+
+/// The chart's reference lines inside the y range, across the plot area, each with its label
+/// above its right end.
+fn draw_hlines<DB: DrawingBackend>(
+    ctx: &mut Ctx<'_, DB>,
+    chart: &Chart,
+    bounds: Rect,
+) -> Drawn<DB> {
+    let (xlo, xhi) = (bounds.x, bounds.x + bounds.w);
+    for (v, style, label) in &chart.hlines {
+        if !(v.is_finite() && (bounds.y..=bounds.y + bounds.h).contains(v)) {
+            continue;
+        }
+        let line = Style {
+            width: style.line_width().max(1.0),
+            marker: None,
+            ..style.clone()
+        };
+        draw_line(ctx, &line, vec![(xlo, *v), (xhi, *v)])?;
+        let label = clean(label);
+        if !label.is_empty() {
+            let text = font(10.0)
+                .color(&rgb(&style.color))
+                .pos(Pos::new(HPos::Right, VPos::Bottom));
+            ctx.plotting_area()
+                .draw(&(EmptyElement::at((xhi, *v)) + Text::new(label, (-4, -4), text)))?;
+        }
+    }
+    Ok(())
+}
+
+/// The 2-D chart context [`draw_chart`] draws into.
+type Ctx<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One polyline of `points` in `style`: solid, or dashed with the first dash and gap of the
+/// style's pattern (plotters draws even dashes only, so `8 3 2 3` becomes `8 3`).
+fn draw_line<DB: DrawingBackend>(
+    ctx: &mut Ctx<'_, DB>,
+    style: &Style,
+    points: Vec<(f64, f64)>,
+) -> Drawn<DB> {
+    let shape = stroke(style);
+    match dash_pattern(style) {
+        Some((dash, gap)) => ctx.draw_series(DashedLineSeries::new(points, dash, gap, shape))?,
+        None => ctx.draw_series(LineSeries::new(points, shape))?,
+    };
+    Ok(())
+}
+
+/// A marker of `style` at each of `points`.
+fn draw_markers<DB: DrawingBackend>(
+    ctx: &mut Ctx<'_, DB>,
+    style: &Style,
+    marker: Marker,
+    points: &[(f64, f64)],
+) -> Drawn<DB> {
+    let color = rgb(&style.color);
+    let r = marker_radius(style);
+    match marker {
+        Marker::Circle => {
+            ctx.draw_series(points.iter().map(|&p| Circle::new(p, r, color.filled())))?;
+        }
+        Marker::Cross => {
+            let line = color.stroke_width(stroke_pixels(style.line_width().max(1.5)));
+            ctx.draw_series(points.iter().map(|&p| Cross::new(p, r, line)))?;
+        }
+        Marker::Square => {
+            ctx.draw_series(points.iter().map(|&p| {
+                EmptyElement::at(p) + Rectangle::new([(-r, -r), (r, r)], color.filled())
+            }))?;
+        }
+    }
+    Ok(())
+}
+
+/// The legend's sample of `style` at `(x, y)`: a 20-pixel line, dashed like the series, and the
+/// marker, if any. The
+/// parts a style does not have are drawn transparent, which plotters leaves out of the SVG (so
+/// that every sample has one type, as a legend needs).
+fn legend_sample<'a, DB: DrawingBackend + 'a>(
+    style: &Style,
+    x: i32,
+    y: i32,
+) -> impl IntoDynElement<'a, DB, (i32, i32)> {
+    let color = rgb(&style.color);
+    let hidden: ShapeStyle = color.mix(0.0).into();
+    let shown = |visible: bool, shape: ShapeStyle| if visible { shape } else { hidden };
+    let r = marker_radius(style);
+    let line = shown(style.line_width() > 0.0, stroke(style));
+    let (dash, gap) = dash_pattern(style).unwrap_or((20, 0));
+    let marker = |m: Marker, shape: ShapeStyle| shown(style.marker == Some(m), shape);
+    EmptyElement::at((x, y))
+        + DashedPathElement::new(vec![(0, 0), (20, 0)], dash, gap, line)
+        + Circle::new((10, 0), r, marker(Marker::Circle, color.filled()))
+        + Cross::new((10, 0), r, marker(Marker::Cross, stroke(style)))
+        + Rectangle::new(
+            [(10 - r, -r), (10 + r, r)],
+            marker(Marker::Square, color.filled()),
+        )
+}
+
+/// The corner of the plot area whose quarter holds the fewest data points, a reference line's
+/// label counting as 1000 (ties in the order upper right, upper left, lower right, lower left).
+fn legend_position(chart: &Chart, bounds: Rect) -> SeriesLabelPosition {
+    let (mx, my) = (bounds.x + bounds.w / 2.0, bounds.y + bounds.h / 2.0);
+    let labels = chart
+        .hlines
+        .iter()
+        .filter(|(_, _, label)| !label.trim().is_empty())
+        .map(|&(v, _, _)| ((bounds.x + bounds.w, v), 1000));
+    let points = chart.series.iter().flat_map(finite_points).map(|p| (p, 1));
+    let mut counts = [0usize; 4];
+    for (p, weight) in points.chain(labels) {
+        if bounds.contains(p, 0.0) {
+            counts[usize::from(p.0 < mx) + 2 * usize::from(p.1 < my)] += weight;
+        }
+    }
+    match (0..4).min_by_key(|&k| counts[k]) {
+        Some(1) => SeriesLabelPosition::UpperLeft,
+        Some(2) => SeriesLabelPosition::LowerRight,
+        Some(3) => SeriesLabelPosition::LowerLeft,
+        _ => SeriesLabelPosition::UpperRight,
+    }
+}
+
+/// The finite points `(x[i], y[i])` of a series.
+fn finite_points(series: &Series) -> impl Iterator<Item = (f64, f64)> + '_ {
+    series
+        .x
+        .iter()
+        .zip(&series.y)
+        .map(|(&x, &y)| (x, y))
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+}
+
+/// The pieces of a series' line inside `bounds` (data coordinates), each with at least two
+/// points: plotters does not clip, so a segment is cut where it leaves the plot area and a
+/// non-finite point ends a piece.
+fn visible_runs(series: &Series, bounds: Rect) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = Vec::new();
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut prev: Option<(f64, f64)> = None;
+    let mut flush = |run: &mut Vec<(f64, f64)>| {
+        if run.len() >= 2 {
+            runs.push(std::mem::take(run));
+        } else {
+            run.clear();
+        }
+    };
+    for (&x, &y) in series.x.iter().zip(&series.y) {
+        if !(x.is_finite() && y.is_finite()) {
+            flush(&mut run);
+            prev = None;
+            continue;
+        }
+        if let Some(a) = prev {
+            match clip_segment(a, (x, y), bounds) {
+                Some(c) => {
+                    if run.is_empty() || c.start_moved {
+                        flush(&mut run);
+                        run.push(c.start);
+                    }
+                    run.push(c.end);
+                    if c.end_moved {
+                        flush(&mut run);
+                    }
+                }
+                None => flush(&mut run),
+            }
+        }
+        prev = Some((x, y));
+    }
+    flush(&mut run);
+    runs
+}
+
+/// `(lo, hi)` with finite ends and a finite length: plotters' tick search does not end on an
+/// infinite one.
+fn finite_span((lo, hi): (f64, f64)) -> (f64, f64) {
+    let limit = f64::MAX / 4.0;
+    (lo.clamp(-limit, limit), hi.clamp(-limit, limit))
+}
+
+/// The sans-serif font of `size` pixels. Plotters writes `size / 1.24` into the SVG, so this
+/// undoes that scaling.
+fn font(size: f64) -> FontDesc<'static> {
+    ("sans-serif", size * 1.24).into_font()
+}
+
+/// The line style of `style` (its colour and width, at least 1 pixel).
+fn stroke(style: &Style) -> ShapeStyle {
+    rgb(&style.color).stroke_width(stroke_pixels(style.line_width()))
+}
+
+/// A line width rounded to whole pixels, at least 1 (plotters' widths are integers).
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "line widths are clamped to 1..=50 first"
+)]
+fn stroke_pixels(width: f64) -> u32 {
+    width.round().clamp(1.0, 50.0) as u32
+}
+
+/// Half the marker size of `style`, in whole pixels.
+#[allow(
+    clippy::cast_possible_truncation,
+    reason = "marker sizes are at most 150 pixels"
+)]
+fn marker_radius(style: &Style) -> i32 {
+    (style.marker_size() / 2.0).round() as i32
+}
+
+/// The first dash and gap of a style's dash pattern in whole pixels, or `None` for a solid line
+/// (no pattern, or one without a positive dash).
+#[allow(
+    clippy::cast_possible_truncation,
+    reason = "dash lengths are clamped to 1..=1000 first"
+)]
+fn dash_pattern(style: &Style) -> Option<(i32, i32)> {
+    let mut lengths = style
+        .dash
+        .as_deref()?
+        .split(|c: char| c == ',' || c.is_whitespace())
+        .filter_map(|s| s.parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .map(|v| v.round().clamp(1.0, 1000.0) as i32);
+    let dash = lengths.next()?;
+    Some((dash, lengths.next().unwrap_or(dash)))
+}
+
+/// An SVG colour as plotters' RGB: `#rgb`, `#rrggbb` or one of a few names; anything else is
+/// drawn black.
+fn rgb(color: &str) -> RGBColor {
+    let named = match color.trim().to_ascii_lowercase().as_str() {
+        "white" => Some([255, 255, 255]),
+        "red" => Some([255, 0, 0]),
+        "green" => Some([0, 128, 0]),
+        "blue" => Some([0, 0, 255]),
+        "gray" | "grey" => Some([128, 128, 128]),
+        "orange" => Some([255, 165, 0]),
+        _ => None,
+    };
+    let [r, g, b] = parse_hex(color.trim()).or(named).unwrap_or([0, 0, 0]);
+    RGBColor(r, g, b)
+}
+
+/// A size in whole pixels: [`sanitize_size`] rounded.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "sizes are clamped to 20..=100000 first"
+)]
+fn pixels(v: f64, default: f64) -> u32 {
+    sanitize_size(v, default).round() as u32
+}
+
+/// Text for plotters, which escapes XML's special characters itself: line breaks and tabs
+/// become spaces, and characters XML 1.0 forbids are dropped.
+fn clean(text: &str) -> String {
+    text.chars()
+        .filter_map(|c| match c {
+            '\t' | '\n' | '\r' => Some(' '),
+            c if u32::from(c) < 0x20 || c == '\u{fffe}' || c == '\u{ffff}' => None,
+            c => Some(c),
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hand-written SVG helpers of the 3-D scenes (and range and clipping helpers of the charts)
+// ---------------------------------------------------------------------------------------------
 
 /// Tick values for the interval `[lo, hi]`: the multiples of a step of 1, 2 or 5 times a power
 /// of ten that lie in the interval, about `target` of them (at least 2 when the interval is not
@@ -320,380 +740,6 @@ impl Rect {
             && p.1 >= self.y - slack
             && p.1 <= self.y + self.h + slack
     }
-}
-
-/// Draws `chart` into `cell`; `id` makes the clip path's id unique within the document.
-#[allow(
-    clippy::too_many_lines,
-    reason = "one linear drawing sequence reads best in one place"
-)]
-fn render_chart(out: &mut String, chart: &Chart, cell: Rect, id: usize) {
-    // Data ranges.
-    let finite_pairs = |s: &'_ Series| {
-        s.x.iter()
-            .zip(&s.y)
-            .map(|(&x, &y)| (x, y))
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
-            .collect::<Vec<_>>()
-    };
-    let data: Vec<Vec<(f64, f64)>> = chart.series.iter().map(finite_pairs).collect();
-    let xs = data.iter().flatten().map(|p| p.0);
-    let ys = data
-        .iter()
-        .flatten()
-        .map(|p| p.1)
-        .chain(chart.hlines.iter().map(|l| l.0).filter(|v| v.is_finite()));
-    let (xlo, xhi) = axis_range(chart.x_range, min_max(xs), 0.0);
-    let (ylo, yhi) = axis_range(chart.y_range, min_max(ys), 0.05);
-
-    // Layout: margins from the title, the axis labels and the tick labels.
-    let top = 10.0 + if chart.title.is_empty() { 0.0 } else { 22.0 };
-    let bottom = 10.0 + FONT_SMALL + 8.0 + if chart.x_label.is_empty() { 0.0 } else { 18.0 };
-    let approx_h = (cell.h - top - bottom).max(10.0);
-    let (yticks, ystep) = ticks_with_step(ylo, yhi, tick_target(approx_h, 45.0));
-    let ymax_abs = ylo.abs().max(yhi.abs());
-    let ylabels: Vec<String> = yticks
-        .iter()
-        .map(|&v| format_tick(v, ystep, ymax_abs))
-        .collect();
-    let ylabel_w = ylabels
-        .iter()
-        .map(|s| text_width(s, FONT_SMALL))
-        .fold(0.0, f64::max);
-    let left = 10.0 + if chart.y_label.is_empty() { 0.0 } else { 18.0 } + ylabel_w + 8.0;
-    // Room for half of the last x tick label (estimated from the range's end).
-    let xlast = format_tick(xhi, (xhi - xlo) / 5.0, xlo.abs().max(xhi.abs()));
-    let right = (text_width(&xlast, FONT_SMALL) / 2.0 + 10.0).max(20.0);
-    let plot = Rect {
-        x: cell.x + left,
-        y: cell.y + top,
-        w: (cell.w - left - right).max(10.0),
-        h: approx_h,
-    };
-    let xmax_abs = xlo.abs().max(xhi.abs());
-    let mut xtarget = tick_target(plot.w, 90.0);
-    let (xticks, xlabels) = loop {
-        let (ticks, step) = ticks_with_step(xlo, xhi, xtarget);
-        let labels: Vec<String> = ticks
-            .iter()
-            .map(|&v| format_tick(v, step, xmax_abs))
-            .collect();
-        let widest = labels
-            .iter()
-            .map(|s| text_width(s, FONT_SMALL))
-            .fold(0.0, f64::max);
-        if xtarget <= 2 || (widest + 12.0) * count_f64(labels.len()) <= plot.w {
-            break (ticks, labels);
-        }
-        xtarget -= 1;
-    };
-    let sx = |x: f64| plot.x + (x - xlo) / (xhi - xlo) * plot.w;
-    let sy = |y: f64| plot.y + plot.h - (y - ylo) / (yhi - ylo) * plot.h;
-
-    // Frame, grid and ticks.
-    let _ = writeln!(
-        out,
-        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ffffff" stroke="none"/>"##,
-        N(plot.x),
-        N(plot.y),
-        N(plot.w),
-        N(plot.h)
-    );
-    let mut grid = String::new();
-    let mut ticks = String::new();
-    for &v in &xticks {
-        let x = sx(v);
-        let _ = write!(grid, "M{} {}V{}", N(x), N(plot.y), N(plot.y + plot.h));
-        let _ = write!(ticks, "M{} {}v5", N(x), N(plot.y + plot.h));
-    }
-    for &v in &yticks {
-        let y = sy(v);
-        let _ = write!(grid, "M{} {}H{}", N(plot.x), N(y), N(plot.x + plot.w));
-        let _ = write!(ticks, "M{} {}h-5", N(plot.x), N(y));
-    }
-    if !grid.is_empty() {
-        let _ = writeln!(
-            out,
-            r##"<path d="{grid}" fill="none" stroke="#e6e6e6" stroke-width="1"/>"##
-        );
-        let _ = writeln!(
-            out,
-            r##"<path d="{ticks}" fill="none" stroke="#555555" stroke-width="1"/>"##
-        );
-    }
-    let _ = writeln!(
-        out,
-        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#555555" stroke-width="1"/>"##,
-        N(plot.x),
-        N(plot.y),
-        N(plot.w),
-        N(plot.h)
-    );
-    if !xticks.is_empty() {
-        let _ = writeln!(
-            out,
-            r##"<g font-size="{}" fill="#333333" text-anchor="middle">"##,
-            N(FONT_SMALL)
-        );
-        for (&v, label) in xticks.iter().zip(&xlabels) {
-            let y = plot.y + plot.h + 7.0 + FONT_SMALL;
-            let _ = writeln!(
-                out,
-                r#"<text x="{}" y="{}">{}</text>"#,
-                N(sx(v)),
-                N(y),
-                Esc(label)
-            );
-        }
-        let _ = writeln!(out, "</g>");
-    }
-    if !yticks.is_empty() {
-        let _ = writeln!(
-            out,
-            r##"<g font-size="{}" fill="#333333" text-anchor="end">"##,
-            N(FONT_SMALL)
-        );
-        for (&v, label) in yticks.iter().zip(&ylabels) {
-            let y = sy(v) + 0.35 * FONT_SMALL;
-            let _ = writeln!(
-                out,
-                r#"<text x="{}" y="{}">{}</text>"#,
-                N(plot.x - 8.0),
-                N(y),
-                Esc(label)
-            );
-        }
-        let _ = writeln!(out, "</g>");
-    }
-
-    // Clipped content: reference lines and series.
-    let clip = Rect {
-        x: plot.x - 0.5,
-        y: plot.y - 0.5,
-        w: plot.w + 1.0,
-        h: plot.h + 1.0,
-    };
-    // The id names the rectangle, so that documents inlined into one HTML page do not clash
-    // (equal ids then mean equal rectangles).
-    let rect = format!(
-        r#"x="{}" y="{}" width="{}" height="{}""#,
-        N(clip.x),
-        N(clip.y),
-        N(clip.w),
-        N(clip.h)
-    );
-    let clip_id = format!("qpgen-clip-{id}-{:08x}", fnv1a(rect.as_bytes()));
-    let _ = writeln!(
-        out,
-        r#"<defs><clipPath id="{clip_id}"><rect {rect}/></clipPath></defs>"#
-    );
-    let _ = writeln!(out, r#"<g clip-path="url(#{clip_id})">"#);
-    let mut occupied: Vec<(f64, f64)> = Vec::new();
-    let mut hline_labels = Vec::new();
-    for (v, style, label) in &chart.hlines {
-        if !v.is_finite() || *v < ylo || *v > yhi {
-            continue;
-        }
-        let y = sy(*v);
-        let lw = style.line_width().max(1.0);
-        let _ = write!(
-            out,
-            r#"<path d="M{} {}H{}" fill="none" stroke="{}" stroke-width="{}""#,
-            N(plot.x),
-            N(y),
-            N(plot.x + plot.w),
-            Esc(&style.color),
-            N(lw)
-        );
-        push_dash(out, style);
-        let _ = writeln!(out, "/>");
-        if !label.is_empty() {
-            hline_labels.push((y, label, &style.color));
-        }
-    }
-    for (series, pts) in chart.series.iter().zip(&data) {
-        let px: Vec<(f64, f64)> = pts.iter().map(|&(x, y)| (sx(x), sy(y))).collect();
-        let lw = series.style.line_width();
-        if lw > 0.0 {
-            let d = polyline_d(series, &sx, &sy, clip);
-            if !d.is_empty() {
-                let _ = write!(
-                    out,
-                    r#"<path d="{d}" fill="none" stroke="{}" stroke-width="{}" stroke-linejoin="round""#,
-                    Esc(&series.style.color),
-                    N(lw)
-                );
-                push_dash(out, &series.style);
-                let _ = writeln!(out, "/>");
-            }
-        }
-        let inside: Vec<(f64, f64)> = px
-            .iter()
-            .copied()
-            .filter(|&p| p.0.is_finite() && p.1.is_finite() && plot.contains(p, 0.5))
-            .collect();
-        if let Some(marker) = series.style.marker {
-            push_markers(
-                out,
-                marker,
-                &series.style.color,
-                series.style.marker_size(),
-                lw,
-                1.0,
-                &inside,
-            );
-        }
-        occupied.extend(inside);
-    }
-    let _ = writeln!(out, "</g>");
-    if !hline_labels.is_empty() {
-        let _ = writeln!(out, r#"<g font-size="10" text-anchor="end">"#);
-        for (y, label, color) in &hline_labels {
-            let _ = writeln!(
-                out,
-                r#"<text x="{}" y="{}" fill="{}">{}</text>"#,
-                N(plot.x + plot.w - 4.0),
-                N(y - 4.0),
-                Esc(color),
-                Esc(label)
-            );
-        }
-        let _ = writeln!(out, "</g>");
-    }
-
-    // Legend, in the corner of the plot area that covers the fewest data points.
-    let entries: Vec<&Series> = chart.series.iter().filter(|s| !s.name.is_empty()).collect();
-    if !entries.is_empty() {
-        let widest = entries
-            .iter()
-            .map(|s| text_width(&s.name, FONT_SMALL))
-            .fold(0.0, f64::max);
-        let lw = 36.0 + widest + 8.0;
-        let lh = 8.0 + 16.0 * count_f64(entries.len());
-        let pad = 8.0;
-        let corners = [
-            (plot.x + plot.w - lw - pad, plot.y + pad),
-            (plot.x + pad, plot.y + pad),
-            (plot.x + plot.w - lw - pad, plot.y + plot.h - lh - pad),
-            (plot.x + pad, plot.y + plot.h - lh - pad),
-        ];
-        let score = |&(x, y): &(f64, f64)| {
-            let r = Rect { x, y, w: lw, h: lh };
-            let points = occupied.iter().filter(|&&p| r.contains(p, 2.0)).count();
-            let labels = hline_labels
-                .iter()
-                .filter(|(ly, label, _)| {
-                    let lr = Rect {
-                        x: plot.x + plot.w - 4.0 - text_width(label, 10.0),
-                        y: ly - 14.0,
-                        w: text_width(label, 10.0),
-                        h: 12.0,
-                    };
-                    lr.x < r.x + r.w && r.x < lr.x + lr.w && lr.y < r.y + r.h && r.y < lr.y + lr.h
-                })
-                .count();
-            points + 1000 * labels
-        };
-        let mut best = corners[0];
-        let mut best_score = score(&best);
-        for c in &corners[1..] {
-            let s = score(c);
-            if s < best_score {
-                best = *c;
-                best_score = s;
-            }
-        }
-        let (lx, ly) = best;
-        let _ = writeln!(
-            out,
-            r##"<rect x="{}" y="{}" width="{}" height="{}" rx="3" fill="#ffffff" fill-opacity="0.85" stroke="#bbbbbb"/>"##,
-            N(lx),
-            N(ly),
-            N(lw),
-            N(lh)
-        );
-        for (k, s) in entries.iter().enumerate() {
-            let y = ly + 4.0 + 16.0 * count_f64(k) + 8.0;
-            push_legend_sample(out, &s.style, lx + 6.0, lx + 30.0, y);
-            let _ = writeln!(
-                out,
-                r##"<text x="{}" y="{}" font-size="{}" fill="#222222">{}</text>"##,
-                N(lx + 36.0),
-                N(y + 0.35 * FONT_SMALL),
-                N(FONT_SMALL),
-                Esc(&s.name)
-            );
-        }
-    }
-
-    // Title and axis labels.
-    if !chart.title.is_empty() {
-        push_title(
-            out,
-            &chart.title,
-            plot.x + plot.w / 2.0,
-            cell.y + 10.0 + FONT_TITLE,
-            FONT_TITLE,
-        );
-    }
-    if !chart.x_label.is_empty() {
-        let _ = writeln!(
-            out,
-            r##"<text x="{}" y="{}" font-size="{}" fill="#222222" text-anchor="middle">{}</text>"##,
-            N(plot.x + plot.w / 2.0),
-            N(cell.y + cell.h - 10.0),
-            N(FONT_LABEL),
-            Esc(&chart.x_label)
-        );
-    }
-    if !chart.y_label.is_empty() {
-        let (x, y) = (cell.x + 10.0 + FONT_LABEL, plot.y + plot.h / 2.0);
-        let _ = writeln!(
-            out,
-            r##"<text x="{}" y="{}" font-size="{}" fill="#222222" text-anchor="middle" transform="rotate(-90 {} {})">{}</text>"##,
-            N(x),
-            N(y),
-            N(FONT_LABEL),
-            N(x),
-            N(y),
-            Esc(&chart.y_label)
-        );
-    }
-}
-
-/// The `d` attribute of a series' line: the segments between consecutive finite points,
-/// clipped to `clip` (a new subpath starts after every gap or clipped end).
-fn polyline_d(
-    series: &Series,
-    sx: &impl Fn(f64) -> f64,
-    sy: &impl Fn(f64) -> f64,
-    clip: Rect,
-) -> String {
-    let mut d = String::new();
-    let mut prev: Option<(f64, f64)> = None;
-    let mut pen_down = false; // the last segment ended unclipped at `prev`
-    for (&x, &y) in series.x.iter().zip(&series.y) {
-        let p = (sx(x), sy(y));
-        if !(p.0.is_finite() && p.1.is_finite()) {
-            prev = None;
-            pen_down = false;
-            continue;
-        }
-        if let Some(a) = prev {
-            match clip_segment(a, p, clip) {
-                Some(c) => {
-                    if !pen_down || c.start_moved {
-                        let _ = write!(d, "M{} {}", N(c.start.0), N(c.start.1));
-                    }
-                    let _ = write!(d, "L{} {}", N(c.end.0), N(c.end.1));
-                    pen_down = !c.end_moved;
-                }
-                None => pen_down = false,
-            }
-        }
-        prev = Some(p);
-    }
-    d
 }
 
 /// Liang-Barsky clipping of the segment `a`-`b` to `r`: the clipped segment and whether its
@@ -973,13 +1019,6 @@ fn format_tick(v: f64, step: f64, max_abs: f64) -> String {
         let mantissa = v / 10f64.powi(exp as i32);
         format!("{mantissa:.digits$}e{exp}")
     }
-}
-
-/// The 32-bit FNV-1a hash of `bytes`.
-fn fnv1a(bytes: &[u8]) -> u32 {
-    bytes.iter().fold(0x811c_9dc5, |h, &b| {
-        (h ^ u32::from(b)).wrapping_mul(0x0100_0193)
-    })
 }
 
 /// Estimated width of `text` in pixels at font size `size`.

@@ -1,5 +1,7 @@
 //! Tests of the SVG figures in `qpgen_workspace::plot`: document shape, determinism, robustness against
 //! NaN and empty inputs, escaping, well-formedness, polytope faces, depth order and file size.
+//! The 2-D charts are drawn by plotters, which writes text on its own line inside `<text>`, so
+//! texts are compared trimmed ([`texts`]).
 
 use qpgen_workspace::plot::{
     chart_svg, charts_svg, nice_ticks, polytope_faces, scene_svg, scenes_svg, Chart, Marker, Path3,
@@ -163,7 +165,7 @@ fn assert_valid_svg(svg: &str) {
 /// Every number in every `d` attribute, `points` attribute and `x`/`y`/`cx`/`cy` coordinate.
 fn all_coordinates(svg: &str) -> Vec<f64> {
     let mut out = Vec::new();
-    for attr in [" d=\"", " x=\"", " y=\"", " cx=\"", " cy=\""] {
+    for attr in [" d=\"", " points=\"", " x=\"", " y=\"", " cx=\"", " cy=\""] {
         for (i, _) in svg.match_indices(attr) {
             let value = &svg[i + attr.len()..];
             let value = &value[..value.find('"').unwrap_or(0)];
@@ -174,6 +176,39 @@ fn all_coordinates(svg: &str) -> Vec<f64> {
         }
     }
     out
+}
+
+/// The contents of every `<text>` element, trimmed, in document order.
+fn texts(svg: &str) -> Vec<String> {
+    svg.match_indices("<text")
+        .filter_map(|(i, _)| {
+            let rest = &svg[i..];
+            let start = rest.find('>')? + 1;
+            let end = rest.find("</text>")?;
+            Some(rest[start..end].trim().to_owned())
+        })
+        .collect()
+}
+
+/// Whether some `<text>` element of `svg` says exactly `text`.
+fn has_text(svg: &str, text: &str) -> bool {
+    texts(svg).iter().any(|t| t == text)
+}
+
+/// The `points` of every `<polyline>` drawn in `stroke`, each as its list of points.
+fn polylines(svg: &str, stroke: &str) -> Vec<Vec<(f64, f64)>> {
+    svg.lines()
+        .filter(|l| l.starts_with("<polyline") && l.contains(&format!(r#"stroke="{stroke}""#)))
+        .filter_map(|l| {
+            let at = l.find(r#"points=""#)? + 8;
+            let value = &l[at..at + l[at..].find('"')?];
+            let pts = value.split_whitespace().map(|p| {
+                let (x, y) = p.split_once(',').unwrap_or((p, ""));
+                (x.parse().unwrap_or(f64::NAN), y.parse().unwrap_or(f64::NAN))
+            });
+            Some(pts.collect())
+        })
+        .collect()
 }
 
 #[test]
@@ -291,16 +326,28 @@ fn a_chart_is_a_valid_svg_document_with_its_texts() {
     let svg = chart_svg(&time_chart(), 640.0, 400.0);
     assert_valid_svg(&svg);
     for text in [
-        ">Joint angles<",
-        ">time [s]<",
-        ">angle [deg]<",
-        ">theta1<",
-        ">theta3<",
-        ">limit<",
+        "Joint angles",
+        "time [s]",
+        "angle [deg]",
+        "theta1",
+        "theta3",
+        "limit",
     ] {
-        assert!(svg.contains(text), "missing {text}");
+        assert!(has_text(&svg, text), "missing {text}");
     }
+    // Tick labels of both axes: the time runs from 0 to 9.95 s.
+    assert!(
+        has_text(&svg, "0.0") && has_text(&svg, "8.0"),
+        "{:?}",
+        texts(&svg)
+    );
     assert!(svg.contains(r#"width="640" height="400" viewBox="0 0 640 400""#));
+    // The three series, each one unbroken line, and the dashed limit.
+    for color in ["#1F77B4", "#FF7F0E", "#2CA02C"] {
+        let lines = polylines(&svg, color);
+        assert!(lines.iter().any(|l| l.len() == 200), "{color}: {lines:?}");
+    }
+    assert!(polylines(&svg, "#D62728").len() > 10, "the limit is dashed");
 }
 
 #[test]
@@ -309,17 +356,22 @@ fn a_grid_of_charts_is_valid_and_sized_by_its_cells() {
     let svg = charts_svg(&charts, 2, 300.0, 200.0, "Grid");
     assert_valid_svg(&svg);
     // 2 columns, 2 rows and a title band.
-    assert!(svg.contains(r#"width="600""#));
-    assert!(svg.contains(">Grid<") && svg.contains(">second<"));
-    // Every chart's clip path has its own id.
-    let mut ids: Vec<&str> = svg
-        .match_indices("<clipPath id=\"")
-        .map(|(i, _)| &svg[i + 15..i + 30])
+    assert!(svg.contains(r#"width="600" height="432""#));
+    assert!(has_text(&svg, "Grid") && has_text(&svg, "second"));
+    let all = texts(&svg);
+    assert_eq!(all.iter().filter(|t| *t == "Joint angles").count(), 2);
+    // The third chart is drawn in the second row, below the first.
+    let first_line = |svg: &str, color: &str| polylines(svg, color)[0][0];
+    let single = chart_svg(&time_chart(), 300.0, 200.0);
+    let (x1, y1) = first_line(&single, "#1F77B4");
+    let rows: Vec<(f64, f64)> = polylines(&svg, "#1F77B4")
+        .iter()
+        .filter(|l| l.len() == 200)
+        .map(|l| l[0])
         .collect();
-    let n = ids.len();
-    ids.sort_unstable();
-    ids.dedup();
-    assert_eq!((n, ids.len()), (3, 3));
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!((rows[0].0 - x1).abs() <= 1.0 && (rows[0].1 - y1 - 32.0).abs() <= 1.0);
+    assert!((rows[1].0 - x1).abs() <= 1.0 && (rows[1].1 - y1 - 232.0).abs() <= 1.0);
 }
 
 #[test]
@@ -445,6 +497,18 @@ fn lines_are_clipped_to_the_plot_area() {
             "coordinate {c} outside the document"
         );
     }
+    // The pieces leave and re-enter through the top and bottom of the plot area, which all
+    // share two heights.
+    let pieces = polylines(&svg, "#000000");
+    assert!(pieces.len() >= 3, "{pieces:?}");
+    let mut heights: Vec<String> = pieces
+        .iter()
+        .flatten()
+        .map(|p| format!("{:.0}", p.1))
+        .collect();
+    heights.sort_unstable();
+    heights.dedup();
+    assert!(heights.len() <= 4, "{heights:?}");
 }
 
 #[test]
@@ -460,17 +524,18 @@ fn a_nan_breaks_the_line() {
         y_range: Some((0.0, 2.0)),
         ..Chart::default()
     };
-    let line_of = |svg: &str| {
-        let i = svg
-            .find(r##"stroke="#123456""##)
-            .map(|i| svg[..i].rfind(" d=\"").unwrap_or(0));
-        i.map(|i| svg[i + 4..].split('"').next().unwrap_or("").to_owned())
-    };
-    let whole = line_of(&chart_svg(&chart(1.0), 300.0, 200.0)).unwrap_or_default();
-    assert_eq!(whole.matches('M').count(), 1, "{whole}");
-    assert_eq!(whole.matches('L').count(), 2, "{whole}");
+    let whole = polylines(&chart_svg(&chart(1.0), 300.0, 200.0), "#123456");
+    assert_eq!(whole.len(), 1, "{whole:?}");
+    assert_eq!(whole[0].len(), 3, "{whole:?}");
     // With the middle point missing nothing is left to join.
-    assert_eq!(line_of(&chart_svg(&chart(f64::NAN), 300.0, 200.0)), None);
+    let broken = polylines(&chart_svg(&chart(f64::NAN), 300.0, 200.0), "#123456");
+    assert!(broken.is_empty(), "{broken:?}");
+    // A gap between longer pieces splits the line in two.
+    let mut gap = chart(1.0);
+    gap.series[0].x = vec![0.0, 0.5, 1.0, 1.5, 2.0];
+    gap.series[0].y = vec![0.0, 0.5, f64::NAN, 1.5, 2.0];
+    let pieces = polylines(&chart_svg(&gap, 300.0, 200.0), "#123456");
+    assert_eq!(pieces.iter().map(Vec::len).collect::<Vec<_>>(), [2, 2]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -869,7 +934,7 @@ fn legends_list_named_items_only() {
         vec![1.0, 0.0],
         Style::points(PALETTE[2]),
     );
-    let legend_box = r#"rx="3""#;
+    let legend_box = r##"stroke="#BBBBBB""##;
     let chart = Chart {
         series: vec![unnamed.clone()],
         ..Chart::default()
@@ -881,5 +946,6 @@ fn legends_list_named_items_only() {
     };
     let svg = chart_svg(&chart, 400.0, 300.0);
     assert_eq!(svg.matches(legend_box).count(), 1);
-    assert!(svg.contains(">named<"));
+    assert_eq!(texts(&svg).iter().filter(|t| *t == "named").count(), 1);
+    assert!(!texts(&svg).iter().any(String::is_empty));
 }

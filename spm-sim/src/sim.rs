@@ -854,7 +854,7 @@ pub fn plots(run: &SimRun) -> Vec<(String, String)> {
     };
     let name = run.options.scenario.name();
     let t: Vec<f64> = run.steps.iter().map(|r| r.t).collect();
-    let ideal_style = Style::line("black").with_dash("8 3 2 3").with_width(1.2);
+    let ideal_style = Style::line("black").with_dash("2 3").with_width(1.2);
     let p_style = Style::line("#d62728").with_width(1.8);
     let s_style = Style::dashed("#1f77b4").with_width(1.5);
     let mut charts: Vec<Chart> = (0..3)
