@@ -1,10 +1,10 @@
 //! SVG figures: 2-D line and scatter charts (one chart or a grid of subplots) drawn with
 //! [`plotters`], and 3-D scenes (points, convex polytopes and paths) in orthographic projection.
 //!
-//! The 3-D scene stays hand-written: plotters' 3-D charts project and draw polygons, but they
-//! neither sort faces, points and paths by depth nor tell a polytope's back faces from its front
-//! ones, and they have no polytope-from-facets step, so the picture of points inside and outside
-//! a workspace polytope could not be drawn with them.
+//! The 3-D scene stays hand-written: plotters' 3-D charts draw polygons, points and paths in the
+//! order they are given (only its box element sorts its own faces) and draw no face as a back
+//! face, so the points inside a polytope could not be shown between its back and front faces,
+//! and the facets-to-faces step and the compact point clouds would be ours anyway.
 //!
 //! ```
 //! use qpgen_workspace::plot::{chart_svg, Chart, Series, Style};
