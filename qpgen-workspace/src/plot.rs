@@ -271,20 +271,7 @@ impl Chart {
 /// One chart as an SVG document of `width` x `height` pixels.
 #[must_use]
 pub fn chart_svg(chart: &Chart, width: f64, height: f64) -> String {
-    let size = (
-        pixels(width, DEFAULT_SIZE.0),
-        pixels(height, DEFAULT_SIZE.1),
-    );
-    let mut out = String::new();
-    {
-        let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
-        // The string backend cannot fail to write; a layout error (an area too small for its
-        // labels) leaves the chart unfinished in a still complete document.
-        let _ = root.fill(&WHITE);
-        let _ = draw_chart(&root, chart);
-        let _ = root.present();
-    }
-    out
+    charts_svg(std::slice::from_ref(chart), 1, width, height, "")
 }
 
 /// A grid of charts (subplots), `columns` per row (at least 1), each in a cell of
@@ -312,6 +299,8 @@ pub fn charts_svg(
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
+        // The string backend cannot fail to write; a layout error (an area too small for its
+        // labels) leaves a chart unfinished in a still complete document.
         let _ = root.fill(&WHITE);
         if !title.is_empty() {
             let style = font(FONT_TITLE + 2.0)
@@ -716,6 +705,7 @@ fn clean(text: &str) -> String {
 /// Tick values for the interval `[lo, hi]`: the multiples of a step of 1, 2 or 5 times a power
 /// of ten that lie in the interval, about `target` of them (at least 2 when the interval is not
 /// empty). Returns `[lo]` when `lo == hi` and nothing when the interval is empty or not finite.
+/// The 3-D scenes' axes use them; the charts' ticks are plotters'.
 #[must_use]
 pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
     ticks_with_step(lo, hi, target).0
