@@ -39,8 +39,8 @@
 
 use std::collections::BTreeSet;
 
-use crate::math::geometry;
 use crate::math::solver_data::SolverData;
+use crate::math::{dense, geometry};
 use crate::validate::Polytope;
 
 /// Default of the region limit (`--max-regions`).
@@ -48,7 +48,8 @@ pub const DEFAULT_MAX_REGIONS: usize = 2000;
 
 /// Feasibility, activity and merge tolerance of vertices, times `SCALE`.
 const VERTEX_TOL: f64 = 1e-11;
-/// A pivot below this makes an `n x n` system singular (rows have unit length).
+/// A pivot at most this times the largest entry makes an `n x n` system singular (rows have
+/// unit length; [`dense::Lu::new`]).
 const PIVOT_TOL: f64 = 1e-12;
 /// A row whose part orthogonal to the previous rows is shorter than this is dependent.
 const RANK_TOL: f64 = 1e-9;
@@ -667,11 +668,8 @@ impl Tree<'_> {
         let mut tight = vec![false; k];
         let mut idx: Vec<usize> = (0..n).collect();
         loop {
-            let rows: Vec<(&[f64], f64)> = idx
-                .iter()
-                .map(|&i| (cons[i].0.as_slice(), cons[i].1))
-                .collect();
-            if let Some(x) = solve(&rows, n) {
+            let rows = idx.iter().map(|&i| (cons[i].0.as_slice(), cons[i].1));
+            if let Some(x) = dense::solve(rows, PIVOT_TOL) {
                 let t = self.tol(&x);
                 if cons.iter().all(|(g, c)| dot(g, &x) - c <= t) {
                     for (j, (g, c)) in cons.iter().enumerate() {
@@ -720,12 +718,11 @@ impl Tree<'_> {
         if n >= 2 && k >= n - 1 {
             let mut idx: Vec<usize> = (0..n - 1).collect();
             loop {
-                let mut rows: Vec<(&[f64], f64)> = idx
+                let rows = idx
                     .iter()
                     .map(|&i| (p.cons[i].0.as_slice(), p.cons[i].1))
-                    .collect();
-                rows.push((g, c));
-                if let Some(x) = solve(&rows, n) {
+                    .chain([(g, c)]);
+                if let Some(x) = dense::solve(rows, PIVOT_TOL) {
                     let t = self.tol(&x);
                     if p.cons.iter().all(|(h, d)| dot(h, &x) - d <= t)
                         && !vertices.iter().any(|v| dist_inf(v, &x) <= t)
@@ -900,46 +897,6 @@ impl Tree<'_> {
         self.nodes[id].children = [a, b];
         Child::Node(id)
     }
-}
-
-/// Solves the `n x n` system `rows` (Gaussian elimination, partial pivoting); `None` when a
-/// pivot is below [`PIVOT_TOL`] times the largest entry.
-fn solve(rows: &[(&[f64], f64)], n: usize) -> Option<Vec<f64>> {
-    let mut m: Vec<Vec<f64>> = rows
-        .iter()
-        .map(|(a, b)| {
-            let mut r = a.to_vec();
-            r.push(*b);
-            r
-        })
-        .collect();
-    let largest = rows
-        .iter()
-        .flat_map(|(a, _)| a.iter())
-        .fold(0.0_f64, |acc, v| acc.max(v.abs()));
-    if largest <= 0.0 {
-        return None;
-    }
-    for col in 0..n {
-        let piv = (col..n).max_by(|&p, &q| m[p][col].abs().total_cmp(&m[q][col].abs()))?;
-        if m[piv][col].abs() < PIVOT_TOL * largest {
-            return None;
-        }
-        m.swap(col, piv);
-        let pivot_row = m[col].clone();
-        for (r, row) in m.iter_mut().enumerate() {
-            if r != col {
-                let f = row[col] / pivot_row[col];
-                if f != 0.0 {
-                    for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
-                        *x -= f * p;
-                    }
-                }
-            }
-        }
-    }
-    let x: Vec<f64> = (0..n).map(|i| m[i][n] / m[i][i]).collect();
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 fn next_combination(idx: &mut [usize], m: usize) -> bool {
@@ -1130,12 +1087,11 @@ mod tests_support {
                         .iter()
                         .map(|&i| rows.iter().map(|&j| dot(&a[i], &a[j])).collect())
                         .collect();
-                    let sys: Vec<(&[f64], f64)> = g
+                    let sys = g
                         .iter()
                         .zip(&rows)
-                        .map(|(gr, &i)| (gr.as_slice(), dot(&a[i], z) - b[i]))
-                        .collect();
-                    if let Some(l) = solve(&sys, k) {
+                        .map(|(gr, &i)| (gr.as_slice(), dot(&a[i], z) - b[i]));
+                    if let Some(l) = dense::solve(sys, PIVOT_TOL) {
                         if l.iter().all(|v| *v >= -tol) {
                             let mut x = z.to_vec();
                             for (li, &i) in l.iter().zip(&rows) {

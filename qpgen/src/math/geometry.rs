@@ -7,6 +7,8 @@
 use std::cmp::Ordering;
 use std::collections::{HashMap, HashSet};
 
+use super::dense::{self, span_basis};
+
 /// Why a convex hull could not be computed.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum HullError {
@@ -29,7 +31,8 @@ const HULL_TOL_REL: f64 = 1e-10;
 const SAME_FACET_REL: f64 = 1e-9;
 /// Feasibility and activity tolerance of [`vertices`], times `1 + max slack at the interior`.
 const VERTEX_TOL_REL: f64 = 1e-9;
-/// A pivot below this times the largest entry makes an `n x n` system singular.
+/// A pivot at most this times the largest entry makes an `n x n` system singular
+/// ([`dense::Lu::new`]).
 const PIVOT_REL: f64 = 1e-10;
 
 // ---------------------------------------------------------------------------------------------
@@ -57,7 +60,8 @@ const PIVOT_REL: f64 = 1e-10;
 ///
 /// # Errors
 /// [`HullError::Flat`] when there are fewer than `n + 1` distinct points or they are affinely
-/// dependent (rank tolerance `1e-10` of the bounding-box diameter); also, defensively, for an
+/// dependent (the smallest singular value of the centred points is at most `1e-10` times the
+/// bounding-box diameter, [`span_basis`]); also, defensively, for an
 /// empty list, `n = 0`, rows of different lengths or non-finite entries.
 /// [`HullError::TooLarge`] after more than [`HULL_WORK_LIMIT`] point-plane tests (evaluations
 /// of `a . p` against a candidate plane, counted over all recursion levels); the message reads
@@ -231,21 +235,13 @@ fn vertex_from_rows(
 }
 
 /// Solves `normals[i] . x = offsets[i]` for the `n` rows `chosen`; `None` when a pivot is at
-/// most `1e-10` times the largest entry.
+/// most [`PIVOT_REL`] times the largest entry ([`dense::solve`]).
 fn solve_rows(normals: &[Vec<f64>], offsets: &[f64], chosen: &[usize]) -> Option<Vec<f64>> {
-    let n = chosen.len();
-    let mut mat = vec![0.0; n * n];
-    let mut rhs = vec![0.0; n];
-    let mut largest = 0.0_f64;
-    for (r, &i) in chosen.iter().enumerate() {
-        mat[r * n..(r + 1) * n].copy_from_slice(&normals[i]);
-        rhs[r] = offsets[i];
-        largest = normals[i].iter().fold(largest, |acc, v| acc.max(v.abs()));
-    }
-    if !above(largest, 0.0) {
-        return None;
-    }
-    solve(&mut mat, &mut rhs, n, PIVOT_REL * largest)
+    let rows = chosen
+        .iter()
+        .map(|&i| Some((normals.get(i)?.as_slice(), *offsets.get(i)?)))
+        .collect::<Option<Vec<_>>>()?;
+    dense::solve(rows, PIVOT_REL)
 }
 
 /// The centre of the largest ball in `{x : normals[i] . x <= offsets[i]}` (radius at most 1 to
@@ -416,19 +412,14 @@ pub fn conditioning(normals: &[Vec<f64>], offsets: &[f64], interior: &[f64]) -> 
     (worst > 0.0 && worst.is_finite()).then_some(worst)
 }
 
-/// The Frobenius norm of the inverse of the `n x n` matrix of rows `chosen`, column by column
-/// (`N x = e_k`); `None` when it is singular to the pivot tolerance of [`solve_rows`].
+/// The Frobenius norm of the inverse of the `n x n` matrix of rows `chosen`; `None` when it is
+/// singular to the pivot tolerance of [`solve_rows`].
 fn inverse_frobenius(normals: &[Vec<f64>], chosen: &[usize]) -> Option<f64> {
-    let n = chosen.len();
-    let mut sum = 0.0;
-    for k in 0..n {
-        let unit: Vec<f64> = (0..normals.len())
-            .map(|i| if chosen.get(k) == Some(&i) { 1.0 } else { 0.0 })
-            .collect();
-        let column = solve_rows(normals, &unit, chosen)?;
-        sum += column.iter().map(|v| v * v).sum::<f64>();
-    }
-    Some(sum.sqrt())
+    let rows = chosen
+        .iter()
+        .map(|&i| normals.get(i).map(Vec::as_slice))
+        .collect::<Option<Vec<_>>>()?;
+    dense::Lu::new(rows, PIVOT_REL)?.inverse_frobenius()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -444,7 +435,8 @@ struct Facet {
 
 /// Tolerances and the remaining work budget of one hull computation.
 struct Ctx {
-    /// Point-on-plane and rank tolerance (absolute).
+    /// Point-on-plane and rank tolerance (absolute; the rank is the number of singular values
+    /// above it, [`span_basis`]).
     tol: f64,
     /// Point-plane tests still allowed.
     left: u64,
@@ -923,45 +915,6 @@ fn centroid<'a>(points: impl Iterator<Item = &'a [f64]>, n: usize) -> Vec<f64> {
     sum
 }
 
-/// Orthonormal basis of the span of `vectors`: repeatedly takes the vector with the largest
-/// component orthogonal to the basis so far, until that component is at most `tol` or the
-/// basis has `max_rank` vectors.
-fn span_basis(vectors: &[Vec<f64>], tol: f64, max_rank: usize) -> Vec<Vec<f64>> {
-    let dim = vectors.first().map_or(0, Vec::len).min(max_rank);
-    let mut resid: Vec<Vec<f64>> = vectors.to_vec();
-    let mut basis: Vec<Vec<f64>> = Vec::new();
-    while basis.len() < dim {
-        let best = resid
-            .iter()
-            .enumerate()
-            .map(|(i, r)| (i, norm(r)))
-            .max_by(|a, b| a.1.total_cmp(&b.1));
-        let Some((i, len)) = best else { break };
-        if !above(len, tol) {
-            break;
-        }
-        let mut q = resid[i].clone();
-        // Re-orthogonalise against the basis for accuracy.
-        for b in &basis {
-            let c = dot(&q, b);
-            axpy(&mut q, -c, b);
-        }
-        let len = norm(&q);
-        if !above(len, tol) {
-            break;
-        }
-        for x in &mut q {
-            *x /= len;
-        }
-        for r in &mut resid {
-            let c = dot(r, &q);
-            axpy(r, -c, &q);
-        }
-        basis.push(q);
-    }
-    basis
-}
-
 /// Orthonormalises `vectors` in order (modified Gram-Schmidt, twice), dropping vectors that
 /// are numerically dependent on the earlier ones.
 fn orthonormalize(vectors: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -1027,41 +980,6 @@ fn complement(basis: &[Vec<f64>], n: usize) -> Vec<Vec<f64>> {
         out.push(v);
     }
     out
-}
-
-/// Solves the row-major `n x n` system `mat x = rhs` by Gaussian elimination with partial
-/// pivoting, overwriting both. `None` when a pivot is at most `eps` in absolute value.
-fn solve(mat: &mut [f64], rhs: &mut [f64], n: usize, eps: f64) -> Option<Vec<f64>> {
-    for col in 0..n {
-        let (piv, size) = (col..n)
-            .map(|r| (r, mat[r * n + col].abs()))
-            .max_by(|a, b| a.1.total_cmp(&b.1))?;
-        if !above(size, eps) {
-            return None;
-        }
-        if piv != col {
-            for c in 0..n {
-                mat.swap(piv * n + c, col * n + c);
-            }
-            rhs.swap(piv, col);
-        }
-        let p = mat[col * n + col];
-        for r in col + 1..n {
-            let f = mat[r * n + col] / p;
-            if f != 0.0 {
-                for c in col..n {
-                    mat[r * n + c] -= f * mat[col * n + c];
-                }
-                rhs[r] -= f * rhs[col];
-            }
-        }
-    }
-    let mut x = vec![0.0; n];
-    for r in (0..n).rev() {
-        let tail: f64 = (r + 1..n).map(|c| mat[r * n + c] * x[c]).sum();
-        x[r] = (rhs[r] - tail) / mat[r * n + r];
-    }
-    Some(x)
 }
 
 /// Advances `idx` (strictly increasing indices below `m`) to the next combination in
@@ -1813,7 +1731,7 @@ mod tests {
             let want = brute_vertices(&a, &b, &x0);
             assert_eq!(got.len(), want.len(), "case {case}: n {n}, m {}", a.len());
             for (g, w) in got.iter().zip(&want) {
-                // Same subset of rows, same elimination: the same bits.
+                // Same subset of rows, same factorisation: the same bits.
                 assert_eq!(g, w, "case {case}");
             }
             // The rows with each vertex are exactly those tight there.
@@ -1936,12 +1854,6 @@ mod tests {
                 vec![2, 3]
             ]
         );
-        let mut m = vec![0.0, 2.0, 1.0, 1.0];
-        let mut r = vec![4.0, 3.0];
-        let x = solve(&mut m, &mut r, 2, 1e-12).unwrap();
-        assert!(dist(&x, &[1.0, 2.0]) < 1e-12);
-        let mut m = vec![1.0, 2.0, 2.0, 4.0];
-        assert_eq!(solve(&mut m, &mut [1.0, 2.0], 2, 1e-10), None);
     }
 }
 
