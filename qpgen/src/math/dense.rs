@@ -1,15 +1,11 @@
 //! Dense linear algebra of the generator, through nalgebra: square solves and inverses (LU with
-//! partial pivoting) and orthonormal bases of spans (SVD).
+//! partial pivoting).
 //!
 //! The matrices are small (at most 16 columns) and built once per call from the callers'
 //! `Vec<f64>` rows. Like the rest of [`crate::math`], nothing here panics on inputs of
-//! inconsistent shape: the functions return `None` or an empty basis instead.
+//! inconsistent shape: the functions return `None` instead.
 
-use nalgebra::{DMatrix, DVector, Dyn, LU, SVD};
-
-/// Most sweeps of the SVD before [`span_basis`] gives up (it converges in a few per singular
-/// value on finite input).
-const SVD_MAX_ITERATIONS: usize = 1000;
+use nalgebra::{DMatrix, DVector, Dyn, LU};
 
 /// The LU factorisation (partial pivoting) of a square matrix that is regular to a relative
 /// pivot tolerance.
@@ -69,44 +65,6 @@ pub fn solve<'a>(rows: impl IntoIterator<Item = (&'a [f64], f64)>, rel: f64) -> 
     Lu::new(a, rel)?.solve(&b)
 }
 
-/// Orthonormal basis of the span of `vectors` (all of one length `d >= 1`), at most `max_rank`
-/// vectors: the left singular vectors of the matrix with columns `vectors` whose singular
-/// values exceed `tol`, largest first.
-///
-/// Every vector is within `tol` of the returned span (the part of the matrix outside it has
-/// spectral norm at most `tol`) unless the `max_rank` cap is reached, and no subspace of lower
-/// dimension is that close to all of them together. (A greedy Gram-Schmidt that stops when no
-/// vector has a component longer than `tol` outside the basis gives the first guarantee too,
-/// but can stop early when many vectors are each barely within `tol`: the SVD's rank is the
-/// larger, by at most a factor `sqrt(#vectors)` in the tolerance.)
-///
-/// Empty when there are no vectors, when their lengths differ or are zero, or in the
-/// (defensive) case that the SVD does not converge.
-pub fn span_basis(vectors: &[Vec<f64>], tol: f64, max_rank: usize) -> Vec<Vec<f64>> {
-    let Some(d) = vectors.first().map(Vec::len) else {
-        return Vec::new();
-    };
-    if d == 0 || vectors.iter().any(|v| v.len() != d) {
-        return Vec::new();
-    }
-    let m = DMatrix::from_fn(d, vectors.len(), |i, j| vectors[j][i]);
-    let Some(SVD {
-        u: Some(u),
-        singular_values,
-        ..
-    }) = SVD::try_new(m, true, false, f64::EPSILON, SVD_MAX_ITERATIONS)
-    else {
-        return Vec::new();
-    };
-    singular_values
-        .iter()
-        .take(max_rank)
-        .take_while(|s| **s > tol)
-        .enumerate()
-        .map(|(k, _)| u.column(k).iter().copied().collect())
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,30 +108,5 @@ mod tests {
         let lu = Lu::new([&[2.0, 0.0][..], &[0.0, 0.5][..]], 1e-12).unwrap();
         let norm = lu.inverse_frobenius().unwrap();
         assert!((norm - (0.25_f64 + 4.0).sqrt()).abs() < 1e-12);
-    }
-
-    #[test]
-    fn span_basis_rank_and_orthonormality() {
-        let v = vec![
-            vec![1.0, 1.0, 0.0],
-            vec![2.0, 2.0, 0.0],
-            vec![0.0, 1.0, 0.0],
-            vec![0.0, 0.0, 1e-12],
-        ];
-        let b = span_basis(&v, 1e-9, 3);
-        assert_eq!(b.len(), 2);
-        for (i, p) in b.iter().enumerate() {
-            for (j, q) in b.iter().enumerate() {
-                let d: f64 = p.iter().zip(q).map(|(x, y)| x * y).sum();
-                let want = if i == j { 1.0 } else { 0.0 };
-                assert!((d - want).abs() < 1e-12);
-            }
-            assert!(p[2].abs() < 1e-9);
-        }
-        assert_eq!(span_basis(&v, 1e-9, 1).len(), 1);
-        assert_eq!(span_basis(&v, 1e-13, 3).len(), 3);
-        assert!(span_basis(&[], 1e-9, 3).is_empty());
-        assert!(span_basis(&[vec![1.0], vec![1.0, 2.0]], 1e-9, 3).is_empty());
-        assert!(span_basis(&[vec![0.0, 0.0]], 1e-9, 3).is_empty());
     }
 }

@@ -7,7 +7,7 @@
 use std::cmp::Ordering;
 use std::collections::{HashMap, HashSet};
 
-use super::dense::{self, span_basis};
+use super::dense;
 
 /// Why a convex hull could not be computed.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -60,8 +60,7 @@ const PIVOT_REL: f64 = 1e-10;
 ///
 /// # Errors
 /// [`HullError::Flat`] when there are fewer than `n + 1` distinct points or they are affinely
-/// dependent (the smallest singular value of the centred points is at most `1e-10` times the
-/// bounding-box diameter, [`span_basis`]); also, defensively, for an
+/// dependent (rank tolerance `1e-10` of the bounding-box diameter); also, defensively, for an
 /// empty list, `n = 0`, rows of different lengths or non-finite entries.
 /// [`HullError::TooLarge`] after more than [`HULL_WORK_LIMIT`] point-plane tests (evaluations
 /// of `a . p` against a candidate plane, counted over all recursion levels); the message reads
@@ -435,8 +434,7 @@ struct Facet {
 
 /// Tolerances and the remaining work budget of one hull computation.
 struct Ctx {
-    /// Point-on-plane and rank tolerance (absolute; the rank is the number of singular values
-    /// above it, [`span_basis`]).
+    /// Point-on-plane and rank tolerance (absolute).
     tol: f64,
     /// Point-plane tests still allowed.
     left: u64,
@@ -913,6 +911,51 @@ fn centroid<'a>(points: impl Iterator<Item = &'a [f64]>, n: usize) -> Vec<f64> {
         }
     }
     sum
+}
+
+/// Orthonormal basis of the span of `vectors`: repeatedly takes the vector with the largest
+/// component orthogonal to the basis so far, until that component is at most `tol` or the
+/// basis has `max_rank` vectors.
+///
+/// Hand-written rather than through [`dense`]: the greedy order is the contract when `max_rank`
+/// caps the basis ([`facet_ridges`] takes a ridge's `n - 2` longest directions from its points,
+/// which on lattice grids need not be collinear to the tolerance). An SVD gives the principal
+/// subspace instead (it changed the hulls of the inner approximation's tests), and nalgebra's
+/// column-pivoted QR pivots on the largest entry, not on the longest remaining column.
+fn span_basis(vectors: &[Vec<f64>], tol: f64, max_rank: usize) -> Vec<Vec<f64>> {
+    let dim = vectors.first().map_or(0, Vec::len).min(max_rank);
+    let mut resid: Vec<Vec<f64>> = vectors.to_vec();
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    while basis.len() < dim {
+        let best = resid
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (i, norm(r)))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, len)) = best else { break };
+        if !above(len, tol) {
+            break;
+        }
+        let mut q = resid[i].clone();
+        // Re-orthogonalise against the basis for accuracy.
+        for b in &basis {
+            let c = dot(&q, b);
+            axpy(&mut q, -c, b);
+        }
+        let len = norm(&q);
+        if !above(len, tol) {
+            break;
+        }
+        for x in &mut q {
+            *x /= len;
+        }
+        for r in &mut resid {
+            let c = dot(r, &q);
+            axpy(r, -c, &q);
+        }
+        basis.push(q);
+    }
+    basis
 }
 
 /// Orthonormalises `vectors` in order (modified Gram-Schmidt, twice), dropping vectors that
