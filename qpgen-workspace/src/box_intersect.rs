@@ -168,87 +168,16 @@ pub fn polytope_meets_box(
     {
         return None;
     }
-    let mut cutting: Vec<usize> = Vec::new();
-    for (i, a) in normals.iter().enumerate() {
-        let (mut min, mut max) = (0.0, 0.0);
-        for k in 0..n {
-            let (p, q) = (a[k] * lo[k], a[k] * hi[k]);
-            min += p.min(q);
-            max += p.max(q);
-        }
-        if min > offsets[i] {
-            return Some(false);
-        }
-        if max > offsets[i] {
-            cutting.push(i);
-        }
-    }
+    let Some(cutting) = cutting_rows(normals, offsets, lo, hi) else {
+        return Some(false);
+    };
     if cutting.is_empty() || (0..n).all(|k| lo[k] <= interior[k] && interior[k] <= hi[k]) {
         return Some(true);
     }
-    if n == 2 {
-        // The four edges, clipped as parameter intervals.
-        let corners = [
-            [lo[0], lo[1]],
-            [hi[0], lo[1]],
-            [hi[0], hi[1]],
-            [lo[0], hi[1]],
-        ];
-        for e in 0..4 {
-            let (p, q) = (corners[e], corners[(e + 1) % 4]);
-            let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-            for &i in &cutting {
-                let a = &normals[i];
-                let sp = a[0] * p[0] + a[1] * p[1] - offsets[i];
-                let sq = a[0] * q[0] + a[1] * q[1] - offsets[i];
-                if sp > 0.0 && sq > 0.0 {
-                    t0 = 2.0;
-                    break;
-                }
-                if sp > 0.0 {
-                    t0 = t0.max(sp / (sp - sq));
-                } else if sq > 0.0 {
-                    t1 = t1.min(sp / (sp - sq));
-                }
-                if t0 > t1 {
-                    break;
-                }
-            }
-            if t0 <= t1 {
-                return Some(true);
-            }
-        }
-        return Some(false);
-    }
-    // n == 3: the six faces as quadrilaterals.
-    for axis in 0..3 {
-        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-        for side in [lo[axis], hi[axis]] {
-            let mut poly: Vec<[f64; 3]> = Vec::with_capacity(8);
-            for (a, b) in [
-                (lo[u], lo[v]),
-                (hi[u], lo[v]),
-                (hi[u], hi[v]),
-                (lo[u], hi[v]),
-            ] {
-                let mut p = [0.0; 3];
-                p[axis] = side;
-                p[u] = a;
-                p[v] = b;
-                poly.push(p);
-            }
-            for &i in &cutting {
-                poly = clip(&poly, &normals[i], offsets[i]);
-                if poly.is_empty() {
-                    break;
-                }
-            }
-            if !poly.is_empty() {
-                return Some(true);
-            }
-        }
-    }
-    Some(false)
+    let meets = clipped_faces(normals, offsets, &cutting, lo, hi)
+        .next()
+        .is_some();
+    Some(meets)
 }
 
 /// The least value of `c . x` over the points of the closed box `[lo, hi]` that satisfy every
@@ -273,10 +202,30 @@ pub fn min_over_box_and_polytope(
     if !(n == 2 || n == 3) || hi.len() != n || c.len() != n {
         return None;
     }
-    let mut cutting: Vec<usize> = Vec::new();
+    let cutting = cutting_rows(normals, offsets, lo, hi)?;
+    let value = |x: &[f64]| -> f64 { (0..n).map(|k| c[k] * x[k]).sum() };
+    let inside = inner
+        .iter()
+        .filter(|p| p.len() == n && (0..n).all(|k| lo[k] <= p[k] && p[k] <= hi[k]))
+        .map(|p| value(p));
+    let on_faces = clipped_faces(normals, offsets, &cutting, lo, hi)
+        .flatten()
+        .map(|p| value(&p[..n]));
+    inside.chain(on_faces).reduce(f64::min)
+}
+
+/// The rows that cut the box `[lo, hi]`: those that neither hold on all of it nor fail on all
+/// of it. `None` when a row fails on the whole box, so the box misses the polytope.
+fn cutting_rows(
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+) -> Option<Vec<usize>> {
+    let mut cutting = Vec::new();
     for (i, a) in normals.iter().enumerate() {
         let (mut min, mut max) = (0.0, 0.0);
-        for k in 0..n {
+        for k in 0..lo.len() {
             let (p, q) = (a[k] * lo[k], a[k] * hi[k]);
             min += p.min(q);
             max += p.max(q);
@@ -288,76 +237,77 @@ pub fn min_over_box_and_polytope(
             cutting.push(i);
         }
     }
-    let value = |x: &[f64]| -> f64 { (0..n).map(|k| c[k] * x[k]).sum() };
-    let mut best: Option<f64> = None;
-    let mut take = |v: f64| {
-        best = Some(best.map_or(v, |b: f64| b.min(v)));
-    };
-    for p in inner {
-        if p.len() == n && (0..n).all(|k| lo[k] <= p[k] && p[k] <= hi[k]) {
-            take(value(p));
-        }
-    }
-    if n == 2 {
+    Some(cutting)
+}
+
+/// The faces of the box `[lo, hi]` (its four edges for `n = 2`, as parameter intervals) clipped
+/// by the rows `cutting`, one at a time: each non-empty piece as its vertices (for `n = 2` the
+/// two ends of the clipped edge, third coordinate 0).
+fn clipped_faces<'a>(
+    normals: &'a [Vec<f64>],
+    offsets: &'a [f64],
+    cutting: &'a [usize],
+    lo: &'a [f64],
+    hi: &'a [f64],
+) -> Box<dyn Iterator<Item = Vec<[f64; 3]>> + 'a> {
+    if lo.len() == 2 {
         let corners = [
             [lo[0], lo[1]],
             [hi[0], lo[1]],
             [hi[0], hi[1]],
             [lo[0], hi[1]],
         ];
-        for e in 0..4 {
+        return Box::new((0..4).filter_map(move |e| {
             let (p, q) = (corners[e], corners[(e + 1) % 4]);
             let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-            for &i in &cutting {
+            for &i in cutting {
                 let a = &normals[i];
                 let sp = a[0] * p[0] + a[1] * p[1] - offsets[i];
                 let sq = a[0] * q[0] + a[1] * q[1] - offsets[i];
                 if sp > 0.0 && sq > 0.0 {
-                    t0 = 2.0;
-                    break;
+                    return None;
                 }
                 if sp > 0.0 {
                     t0 = t0.max(sp / (sp - sq));
                 } else if sq > 0.0 {
                     t1 = t1.min(sp / (sp - sq));
                 }
-            }
-            if t0 <= t1 {
-                for t in [t0, t1] {
-                    take(value(&[p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]));
+                if t0 > t1 {
+                    return None;
                 }
             }
-        }
-        return best;
+            let at = |t: f64| [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]), 0.0];
+            Some(vec![at(t0), at(t1)])
+        }));
     }
-    for axis in 0..3 {
+    // The six faces as quadrilaterals, by axis and side.
+    Box::new((0..6).filter_map(move |face| {
+        let axis = face / 2;
+        let side = if face % 2 == 0 { lo[axis] } else { hi[axis] };
         let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-        for side in [lo[axis], hi[axis]] {
-            let mut poly: Vec<[f64; 3]> = Vec::with_capacity(8);
-            for (a, b) in [
-                (lo[u], lo[v]),
-                (hi[u], lo[v]),
-                (hi[u], hi[v]),
-                (lo[u], hi[v]),
-            ] {
-                let mut p = [0.0; 3];
-                p[axis] = side;
-                p[u] = a;
-                p[v] = b;
-                poly.push(p);
-            }
-            for &i in &cutting {
-                poly = clip(&poly, &normals[i], offsets[i]);
-                if poly.is_empty() {
-                    break;
-                }
-            }
-            for p in &poly {
-                take(value(p));
+        let mut poly: Vec<[f64; 3]> = [
+            (lo[u], lo[v]),
+            (hi[u], lo[v]),
+            (hi[u], hi[v]),
+            (lo[u], hi[v]),
+        ]
+        .iter()
+        .map(|&(a, b)| {
+            let mut p = [0.0; 3];
+            p[axis] = side;
+            p[u] = a;
+            p[v] = b;
+            p
+        })
+        .collect();
+        for &i in cutting {
+            poly = clip(&poly, &normals[i], offsets[i]);
+            if poly.is_empty() {
+                return None;
             }
         }
-    }
-    best
+        Some(poly)
+    }))
 }
 
 /// Sutherland-Hodgman: the part of the convex polygon `poly` with `a . x <= b`.

@@ -19,6 +19,7 @@
 //!
 //! The result is checked again by [`crate::inner_approx::verify`] before it is written.
 
+use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use crate::box_intersect::min_over_box_and_polytope;
@@ -399,12 +400,9 @@ impl<'g> Fitter<'g> {
             ranges.push((il as usize, ih as usize));
         }
         if ranges.len() == n {
-            let strides = self.grid.strides();
-            let mut idx: Vec<usize> = ranges.iter().map(|r| r.0).collect();
             let mut lo = vec![0.0; n];
             let mut hi = vec![0.0; n];
-            loop {
-                let flat: usize = idx.iter().zip(&strides).map(|(i, s)| i * s).sum();
+            self.grid.visit_box(&ranges, |flat, idx| {
                 if self.grid.labels[flat] == Label::Forbidden {
                     for k in 0..n {
                         let c = self.lower[k] + idx[k] as f64 * self.grid.step[k];
@@ -428,21 +426,8 @@ impl<'g> Fitter<'g> {
                         }
                     }
                 }
-                let mut k = n;
-                let mut done = true;
-                while k > 0 {
-                    k -= 1;
-                    if idx[k] < ranges[k].1 {
-                        idx[k] += 1;
-                        done = false;
-                        break;
-                    }
-                    idx[k] = ranges[k].0;
-                }
-                if done {
-                    break;
-                }
-            }
+                ControlFlow::<()>::Continue(())
+            });
         }
         // Below the shrunk cell's value by the shrink along a: the true cell is not entered
         // where the contact is a proper one.

@@ -34,6 +34,7 @@
 //! touch a forbidden cell but not enter it: see [`CELL_SHRINK`].
 
 use std::fmt;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize, Serializer};
@@ -246,12 +247,34 @@ impl Grid {
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             ranges.push((lo.max(0.0) as usize, (hi as usize).min(self.dims[k] - 1)));
         }
+        self.visit_box(&ranges, |flat, _| {
+            if self.labels[flat] == Label::Forbidden {
+                ControlFlow::Break(flat)
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+    }
+
+    /// Calls `visit` with the flat index and the axis indices of every grid point whose axis
+    /// indices lie in `ranges` (inclusive, one range per axis, within the grid), in the labels'
+    /// order (the last index fastest), until it breaks, and returns the value it broke with.
+    /// Nothing is visited when `ranges` does not have one range per axis or one is empty.
+    pub fn visit_box<B>(
+        &self,
+        ranges: &[(usize, usize)],
+        mut visit: impl FnMut(usize, &[usize]) -> ControlFlow<B>,
+    ) -> Option<B> {
+        let n = self.dim();
+        if ranges.len() != n || ranges.iter().any(|r| r.0 > r.1) {
+            return None;
+        }
         let strides = self.strides();
         let mut idx: Vec<usize> = ranges.iter().map(|r| r.0).collect();
         loop {
             let flat: usize = idx.iter().zip(&strides).map(|(i, s)| i * s).sum();
-            if self.labels[flat] == Label::Forbidden {
-                return Some(flat);
+            if let ControlFlow::Break(value) = visit(flat, &idx) {
+                return Some(value);
             }
             let mut k = n;
             loop {

@@ -42,6 +42,7 @@
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
 use std::fmt::{self, Write as _};
+use std::ops::ControlFlow;
 
 use crate::box_intersect::{polytope_meets_box, SimplexSat};
 use crate::grid::{Coords, Grid, Label, CELL_SHRINK};
@@ -1459,7 +1460,6 @@ pub fn verify(
         .iter()
         .map(|s| 0.5 * s * (1.0 - CELL_SHRINK))
         .collect();
-    let strides = grid.strides();
     // Index ranges of the cells meeting the expanded bounds.
     let mut ranges = Vec::with_capacity(n);
     for k in 0..n {
@@ -1476,37 +1476,28 @@ pub fn verify(
         );
         ranges.push(r);
     }
-    let mut idx: Vec<usize> = ranges.iter().map(|r| r.0).collect();
-    if ranges.iter().all(|r| r.0 <= r.1) {
-        loop {
-            let flat: usize = idx.iter().zip(&strides).map(|(i, s)| i * s).sum();
-            if grid.labels[flat] == Label::Forbidden {
-                tested += 1;
-                let c = grid.point(flat);
-                let lo: Vec<f64> = c.iter().zip(&half).map(|(c, h)| c - h).collect();
-                let hi: Vec<f64> = c.iter().zip(&half).map(|(c, h)| c + h).collect();
-                if polytope_meets_box(normals, offsets, interior, &lo, &hi)? {
+    // `Break` when the box test cannot decide (a shape it does not handle).
+    let undecided = grid.visit_box(&ranges, |flat, _| {
+        if grid.labels[flat] == Label::Forbidden {
+            tested += 1;
+            let c = grid.point(flat);
+            let lo: Vec<f64> = c.iter().zip(&half).map(|(c, h)| c - h).collect();
+            let hi: Vec<f64> = c.iter().zip(&half).map(|(c, h)| c + h).collect();
+            match polytope_meets_box(normals, offsets, interior, &lo, &hi) {
+                None => return ControlFlow::Break(()),
+                Some(true) => {
                     hit_count += 1;
                     if hits.len() < 20 {
                         hits.push(c);
                     }
                 }
-            }
-            let mut k = n;
-            let mut done = true;
-            while k > 0 {
-                k -= 1;
-                if idx[k] < ranges[k].1 {
-                    idx[k] += 1;
-                    done = false;
-                    break;
-                }
-                idx[k] = ranges[k].0;
-            }
-            if done {
-                break;
+                Some(false) => {}
             }
         }
+        ControlFlow::Continue(())
+    });
+    if undecided.is_some() {
+        return None;
     }
     let home = grid.home()?;
     let slacks: Vec<f64> = normals
