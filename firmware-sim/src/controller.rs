@@ -8,7 +8,7 @@
 //!    the base frame.
 //! 3. Inverse kinematics ([`crate::kinematics::ik()`], `f32`): the ideal joint reference `Theta*`.
 //! 4. Projection onto the workspace polytope `P` ([`crate::workspace`], in degrees) with the
-//!    generated `f32` solver, warm-started from the previous step: `theta*`.
+//!    generated explicit `f32` solver (a fixed point-location tree, exact worst case): `theta*`.
 //! 5. A final membership check of the command against `A x <= B + FEAS_TOL`.
 //!
 //! # Failure behaviour
@@ -47,7 +47,7 @@
 //! if home were outside `P`). The collision flags are reported, not acted on: the paper's
 //! reaction (reverse and return home) is the application's decision.
 //!
-//! No heap, no panics, no `std`; all state (solver warm start, detector filters, last command)
+//! No heap, no panics, no `std`; all state (solver, detector filters, last command)
 //! lives in [`Controller`]. `firmware/examples/no_panic.rs` (in `spm-firmware`) proves the absence of
 //! panic paths at link time.
 //!

@@ -64,10 +64,14 @@ pub mod orientation;
 pub mod real;
 
 /// The workspace polytope of the Agile Wrist (`polytopes/agile_wrist.json`, joint angles in
-/// degrees): the generated `f32` solver.
-pub use generated::agile_wrist_f32 as workspace;
+/// degrees): the generated explicit `f32` solver, the method with the best certified worst case
+/// for three joints. Its point-location tree has an exact depth of 12, so a call makes at most
+/// 12 hyperplane tests besides two scans of the 25 rows; under QEMU the scenario's projections
+/// cost at most 1,105 instructions (the active-set solver's: 1,917).
+pub use generated::agile_wrist_f32_explicit as workspace;
 
-/// Projects an ideal joint reference (degrees) onto the workspace polytope, warm-started.
+/// Projects an ideal joint reference (degrees) onto the workspace polytope. (`solver` keeps
+/// the active rows of its last result; the explicit method needs no warm start.)
 pub fn constrain(solver: &mut workspace::Solver, reference: &[f32; 3]) -> workspace::Solution {
     solver.project(reference)
 }

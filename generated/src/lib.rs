@@ -34,6 +34,7 @@ macro_rules! for_each_solver {
             box_cut: "polytopes/box_cut.json", "f64", "active-set";
             arm6_velocity: "polytopes/arm6_velocity.json", "f64", "active-set";
             hull28_explicit: "polytopes/hull28.json", "f64", "explicit";
+            agile_wrist_f32_explicit: "polytopes/agile_wrist.json", "f32", "explicit";
             hull28_ipm: "polytopes/hull28.json", "f64", "interior-point";
         }
     };
