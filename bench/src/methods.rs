@@ -80,6 +80,25 @@ struct Line {
     note: String,
 }
 
+impl Line {
+    /// A row without figures: a method that was not run, and why (in `label`).
+    fn skipped(label: String) -> Self {
+        Line {
+            label,
+            time: Summary {
+                median: f64::NAN,
+                p99: f64::NAN,
+                max: f64::NAN,
+            },
+            best_max: None,
+            iters: None,
+            accuracy: None,
+            sweep: None,
+            note: String::new(),
+        }
+    }
+}
+
 /// The bounding box of hull28 from its vertices.
 fn bounding_box(p: &super::Polytope) -> ([f64; N], [f64; N]) {
     let mut lo = [f64::INFINITY; N];
@@ -385,19 +404,9 @@ fn osqp_line(
     _reference: &[[f64; N]],
     _oh: Overhead,
 ) -> Option<Line> {
-    Some(Line {
-        label: "OSQP: not built (run with `--features osqp`)".into(),
-        time: Summary {
-            median: f64::NAN,
-            p99: f64::NAN,
-            max: f64::NAN,
-        },
-        best_max: None,
-        iters: None,
-        accuracy: None,
-        sweep: None,
-        note: String::new(),
-    })
+    Some(Line::skipped(
+        "OSQP: not built (run with `--features osqp`)".into(),
+    ))
 }
 
 /// DAQP, cold, on the queries (default settings, or `primal_tol`): timed like the generated
@@ -413,21 +422,7 @@ fn daqp_line(
 ) -> Line {
     let mut solver = match Daqp::new(poly, primal_tol) {
         Ok(s) => s,
-        Err(why) => {
-            return Line {
-                label: format!("DAQP: skipped ({why})"),
-                time: Summary {
-                    median: f64::NAN,
-                    p99: f64::NAN,
-                    max: f64::NAN,
-                },
-                best_max: None,
-                iters: None,
-                accuracy: None,
-                sweep: None,
-                note: String::new(),
-            }
-        }
+        Err(why) => return Line::skipped(format!("DAQP: skipped ({why})")),
     };
     let mut x = [0.0; N];
     let outs: Vec<DaqpOut> = queries

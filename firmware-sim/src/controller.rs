@@ -226,6 +226,11 @@ pub fn to_rad(x: &[f32; 3]) -> [f32; 3] {
     x.map(Real::deg)
 }
 
+/// How far a step that [`toward`] shortened to `step` can still exceed it (radians): the
+/// rounding of angles up to 2.4 rad, where an `f32` ulp is 2.4e-7, four ulps in each of the
+/// three coordinates.
+pub const STEP_ROUNDING: f32 = 4.0 * 1.732_050_8 * 2.4e-7;
+
 /// The Euclidean distance between two joint configurations (the norm of the rate limit).
 pub fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
@@ -607,8 +612,7 @@ mod tests {
             ..ControllerConfig::agile_wrist()
         };
         let step = f64::from(rate * config.ts);
-        // The rounding of the angles (about 2.4 rad: an ulp is 2.4e-7) on top of the step.
-        let slack = 4.0 * 3f64.sqrt() * 2.4e-7;
+        let slack = f64::from(STEP_ROUNDING);
         let mut limited = Controller::with_config(config);
         let mut free = Controller::new();
         let (mut longest_free, mut steps_limited) = (0.0_f64, 0);

@@ -16,7 +16,8 @@ use core::fmt::{self, Write};
 use core::hint::black_box;
 
 use firmware_sim::controller::{
-    distance, to_deg, to_rad, Controller, ControllerConfig, StepOutput, MAX_RATE,
+    distance, to_deg, to_rad, Controller, ControllerConfig, StepInput, StepOutput, MAX_RATE,
+    STEP_ROUNDING,
 };
 use firmware_sim::real::Real;
 use firmware_sim::workspace;
@@ -107,6 +108,19 @@ impl fmt::Display for Figures {
     }
 }
 
+/// One control step and the instructions it took, fenced with [`black_box`] so that the
+/// compiler cannot move the work across the stopwatch reads.
+fn timed_step<S: Stopwatch>(
+    watch: &mut S,
+    controller: &mut Controller,
+    input: &StepInput,
+) -> (StepOutput, u32) {
+    let t0 = watch.start();
+    let output = black_box(controller).step(black_box(input));
+    black_box(&output);
+    (output, watch.instructions_since(t0))
+}
+
 /// Runs every step of the scenario: times the control step and, on a copy of the solver that
 /// sees the same inputs (so the same warm start), the projection; writes one line per step and
 /// the summary lines. The timed regions are fenced with [`black_box`] so that the compiler
@@ -120,10 +134,8 @@ pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict
     let mut outside = 0;
     let mut mismatched = 0;
     for ((k, input), step_count) in scenario::inputs().enumerate().zip(&mut step_counts) {
-        let t0 = watch.start();
-        let output = black_box(&mut controller).step(black_box(&input));
-        black_box(&output);
-        *step_count = watch.instructions_since(t0);
+        let output;
+        (output, *step_count) = timed_step(watch, &mut controller, &input);
 
         let mut projection_count = None;
         if projection_ran(&output) {
@@ -217,22 +229,18 @@ pub fn run_rate_limited<W: Write, S: Stopwatch>(
         ..ControllerConfig::agile_wrist()
     };
     let limit = MAX_RATE * config.ts;
-    // The rounding of angles near 2.4 rad (an ulp is 2.4e-7), a few times over.
-    let slack = 2e-6;
     let mut controller = Controller::with_config(config);
     let mut step_counts = [0u32; scenario::STEPS];
     let (mut outside, mut over, mut limited, mut longest) = (0, 0, 0, 0.0_f32);
     for (input, step_count) in scenario::inputs().zip(&mut step_counts) {
         let before = controller.command();
-        let t0 = watch.start();
-        let output = black_box(&mut controller).step(black_box(&input));
-        black_box(&output);
-        *step_count = watch.instructions_since(t0);
+        let output;
+        (output, *step_count) = timed_step(watch, &mut controller, &input);
         if !in_workspace(&output.command) {
             outside += 1;
         }
         let moved = distance(&before, &output.command);
-        if moved.is_nan() || moved > limit + slack {
+        if moved.is_nan() || moved > limit + STEP_ROUNDING {
             over += 1;
         }
         longest = longest.max(moved);

@@ -423,6 +423,7 @@ impl SimRun {
                 .clone()
                 .map(|(s, ideal)| dist(&s.command_deg, ideal))
                 .collect();
+            let (max_speed, max_acceleration) = self.command_rates(k);
             StrategySummary {
                 strategy: Strategy::ALL[k],
                 collision_steps: count(&|s| s.collision),
@@ -439,8 +440,8 @@ impl SimRun {
                     .map(|(s, _)| s.zeta)
                     .filter(|z| !z.is_nan())
                     .fold(f64::INFINITY, f64::min),
-                max_speed: self.command_rates(k).0,
-                max_acceleration: self.command_rates(k).1,
+                max_speed,
+                max_acceleration,
             }
         })
     }
