@@ -56,7 +56,7 @@ fn abs(v: Real) -> Real {
 }
 
 /// Dot product.
-fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
     let mut acc = 0.0;
     for (x, y) in a.iter().zip(b) {
         acc += x * y;
@@ -177,8 +177,25 @@ impl Problem<'_> {
         status: Status,
         violation: Option<Real>,
     ) -> Status {
+        self.make_feasible_toward(z, &[0.0; N_VARS], status, violation)
+    }
+
+    /// [`Problem::make_feasible`] towards `anchor` instead of the safe point: a point that
+    /// satisfies every row within `feas_tol` (rows with runtime offsets may exclude the safe
+    /// point). When the segment fails too, the result is `anchor`, or the safe point if
+    /// `anchor` does not hold either. Inlined: with the safe point as the anchor (the origin)
+    /// its products fold away.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn make_feasible_toward(
+        &self,
+        z: &mut [Real; N_VARS],
+        anchor: &[Real; N_VARS],
+        status: Status,
+        violation: Option<Real>,
+    ) -> Status {
         if !z.iter().all(|v| v.is_finite()) {
-            *z = [0.0; N_VARS];
+            *z = self.fallback(anchor);
             return Status::NumericalError;
         }
         let within = match violation {
@@ -192,21 +209,35 @@ impl Problem<'_> {
         for (normal, offset) in self.normals.iter().zip(self.offsets) {
             let a = dot(normal, z);
             if a > *offset {
-                let ratio = offset / a;
+                let at_anchor = dot(normal, anchor);
+                let ratio = (offset - at_anchor) / (a - at_anchor);
                 if ratio < t {
                     t = ratio;
                 }
             }
         }
+        // The anchor may itself be outside a row by its tolerance: stop there.
+        if t < 0.0 {
+            t = 0.0;
+        }
         t *= self.pullback;
-        for v in z.iter_mut() {
-            *v *= t;
+        for (v, a) in z.iter_mut().zip(anchor) {
+            *v = a + t * (*v - a);
         }
         if self.within(z, self.feas_tol) {
             status
         } else {
-            *z = [0.0; N_VARS];
+            *z = self.fallback(anchor);
             Status::NumericalError
+        }
+    }
+
+    /// `anchor` when it satisfies every row within `feas_tol`, else the safe point.
+    fn fallback(&self, anchor: &[Real; N_VARS]) -> [Real; N_VARS] {
+        if self.within(anchor, self.feas_tol) {
+            *anchor
+        } else {
+            [0.0; N_VARS]
         }
     }
 }

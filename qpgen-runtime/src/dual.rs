@@ -68,45 +68,46 @@ fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
     }
 }
 
-/// Linearly independent working rows with their multipliers and an orthogonal basis
+/// Linearly independent working rows in `K` dimensions (the projection's `N_VARS`, or one more
+/// for the least-violation LP of runtime rows) with their multipliers and an orthogonal basis
 /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
 #[derive(Clone, Copy)]
-struct WorkingSet {
+struct WorkingSet<const K: usize> {
     /// Number of rows.
     len: usize,
     /// Row indices.
-    index: [usize; N_VARS],
+    index: [usize; K],
     /// Row normals.
-    normal: [[Real; N_VARS]; N_VARS],
+    normal: [[Real; K]; K],
     /// Row offsets.
-    offset: [Real; N_VARS],
+    offset: [Real; K],
     /// Multipliers (non-negative).
-    lambda: [Real; N_VARS],
+    lambda: [Real; K],
     /// Orthogonal basis of the span of the rows.
-    basis: [[Real; N_VARS]; N_VARS],
+    basis: [[Real; K]; K],
     /// Squared lengths of the basis vectors.
-    basis_sq: [Real; N_VARS],
+    basis_sq: [Real; K],
     /// Gram-Schmidt coefficients `mu[i][j]`, `j < i`.
-    mu: [[Real; N_VARS]; N_VARS],
+    mu: [[Real; K]; K],
 }
 
-impl WorkingSet {
+impl<const K: usize> WorkingSet<K> {
     /// No rows.
-    const EMPTY: WorkingSet = WorkingSet {
+    const EMPTY: Self = WorkingSet {
         len: 0,
-        index: [0; N_VARS],
-        normal: [[0.0; N_VARS]; N_VARS],
-        offset: [0.0; N_VARS],
-        lambda: [0.0; N_VARS],
-        basis: [[0.0; N_VARS]; N_VARS],
-        basis_sq: [0.0; N_VARS],
-        mu: [[0.0; N_VARS]; N_VARS],
+        index: [0; K],
+        normal: [[0.0; K]; K],
+        offset: [0.0; K],
+        lambda: [0.0; K],
+        basis: [[0.0; K]; K],
+        basis_sq: [0.0; K],
+        mu: [[0.0; K]; K],
     };
 
     /// Splits `v` into `(d, h)`: `d` orthogonal to the rows, and `v - d = sum h_i basis_i`.
-    fn split(&self, v: &[Real; N_VARS]) -> ([Real; N_VARS], [Real; N_VARS]) {
+    fn split(&self, v: &[Real; K]) -> ([Real; K], [Real; K]) {
         let mut d = *v;
-        let mut h = [0.0; N_VARS];
+        let mut h = [0.0; K];
         // Twice is enough: the second pass removes what rounding left of the first.
         for _ in 0..2 {
             for ((hi, b), bsq) in h
@@ -125,9 +126,9 @@ impl WorkingSet {
 
     /// Solves `M^T r = h` for the unit lower-triangular `M` of Gram-Schmidt
     /// coefficients: the coordinates of `sum h_i basis_i` on the rows.
-    fn back_substitute(&self, h: &[Real; N_VARS]) -> [Real; N_VARS] {
+    fn back_substitute(&self, h: &[Real; K]) -> [Real; K] {
         let mut r = *h;
-        for i in (0..N_VARS).rev() {
+        for i in (0..K).rev() {
             if i < self.len {
                 let mut acc = r[i];
                 for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
@@ -143,13 +144,13 @@ impl WorkingSet {
     fn push(
         &mut self,
         index: usize,
-        normal: &[Real; N_VARS],
+        normal: &[Real; K],
         offset: Real,
         lambda: Real,
-        split: (&[Real; N_VARS], Real, &[Real; N_VARS]),
+        split: (&[Real; K], Real, &[Real; K]),
     ) -> bool {
         let k = self.len;
-        if k >= N_VARS {
+        if k >= K {
             return false;
         }
         let (d, dd, h) = split;
@@ -169,7 +170,7 @@ impl WorkingSet {
         &mut self,
         tol_dep_sq: Real,
         index: usize,
-        normal: &[Real; N_VARS],
+        normal: &[Real; K],
         offset: Real,
         lambda: Real,
     ) -> bool {
@@ -183,7 +184,7 @@ impl WorkingSet {
     fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
         let old = *self;
         self.len = if pos < old.len { pos } else { old.len };
-        for i in 0..N_VARS {
+        for i in 0..K {
             if i > pos && i < old.len {
                 self.try_add(
                     tol_dep_sq,
@@ -197,10 +198,10 @@ impl WorkingSet {
     }
 
     /// Minimises `|z - z0|^2` on the rows' planes: sets the multipliers, returns `z`.
-    fn solve_face(&mut self, z0: &[Real; N_VARS]) -> [Real; N_VARS] {
+    fn solve_face(&mut self, z0: &[Real; K]) -> [Real; K] {
         // Gram matrix G = M diag(basis_sq) M^T; solve G lambda = normal z0 - offset.
-        let mut q = [0.0; N_VARS];
-        for i in 0..N_VARS {
+        let mut q = [0.0; K];
+        for i in 0..K {
             if i < self.len {
                 let mut acc = dot(&self.normal[i], z0) - self.offset[i];
                 for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
@@ -226,7 +227,7 @@ impl WorkingSet {
 /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
 fn warm_start(
     problem: &Problem<'_>,
-    ws: &mut WorkingSet,
+    ws: &mut WorkingSet<N_VARS>,
     z: &mut [Real; N_VARS],
     active: &[usize],
 ) {
@@ -273,7 +274,7 @@ fn warm_start(
 #[inline(always)]
 fn solve_from(
     problem: &Problem<'_>,
-    ws: &mut WorkingSet,
+    ws: &mut WorkingSet<N_VARS>,
     z: &mut [Real; N_VARS],
     (mag, first): (Real, Violation),
     active: &[usize],
@@ -299,7 +300,7 @@ fn solve_from(
 /// of `z` if the caller has it. Returns as `solve_from`.
 fn dual_active_set(
     problem: &Problem<'_>,
-    ws: &mut WorkingSet,
+    ws: &mut WorkingSet<N_VARS>,
     z: &mut [Real; N_VARS],
     limits: (Real, Real, Real),
     known: Option<Violation>,

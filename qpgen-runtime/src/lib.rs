@@ -56,6 +56,9 @@ pub mod source {
     pub const ACTIVE_ROWS: &str = include_str!("active_rows.rs");
     /// The active-set method (`Solver::solve`).
     pub const ACTIVE_SET: &str = include_str!("active_set.rs");
+    /// Rows with offsets given at each call and the rate box, for the active-set method
+    /// (`Solver::solve_with`).
+    pub const RUNTIME_ROWS: &str = include_str!("runtime_rows.rs");
     /// The explicit method: the point-location tree, the regions' affine maps and its `Solver`.
     pub const EXPLICIT: &str = include_str!("explicit.rs");
     /// The interior-point method: the Newton steps, the polish, the factorisation and its
@@ -83,6 +86,7 @@ macro_rules! instance {
             include!("dual.rs");
             include!("active_rows.rs");
             include!("active_set.rs");
+            include!("runtime_rows.rs");
 
             /// The explicit method, in a module of its own: its `Solver` is not the
             /// active-set method's.
@@ -168,6 +172,34 @@ macro_rules! instance {
                 pub fn project_on(&mut self, problem: &Problem<'_>, limit: u32, y: &[Real; N_VARS]) -> Solution {
                     self.solve(problem, limit, y)
                 }
+            }
+
+            impl Solver {
+                /// `Solver::project_with` of a generated module with runtime rows, on the data
+                /// `problem` (every row, the fixed offsets first) and `runtime`: `b` holds the
+                /// runtime rows' right-hand sides, `rate` the box's centre and half-widths, and
+                /// `offsets` (one entry per row, the fixed offsets first) receives the call's
+                /// offsets.
+                #[allow(clippy::too_many_arguments)]
+                pub fn project_with_on(
+                    &mut self,
+                    problem: &Problem<'_>,
+                    runtime: &Runtime<'_>,
+                    limit: u32,
+                    y: &[Real; N_VARS],
+                    b: &[Real],
+                    rate: Option<(&[Real; N_VARS], &[Real; N_VARS])>,
+                    offsets: &mut [Real],
+                ) -> Solution {
+                    self.solve_with(problem, runtime, limit, y, Parameters { b, rate }, offsets)
+                }
+            }
+
+            /// The least-violation LP of the rows after the first `fixed` (see
+            /// `runtime_rows.rs`): the point, its largest violation `t` and whether it is optimal.
+            #[must_use]
+            pub fn lp_least_violation(problem: &Problem<'_>, fixed: usize, limit: u32) -> ([Real; N_VARS], Real, bool) {
+                least_violation(problem, fixed, limit)
             }
 
             /// The most violated row at `z` (solver coordinates) and its violation.
@@ -389,6 +421,140 @@ mod tests {
             "{:?}",
             sol.x
         );
+    }
+}
+
+// Runtime rows and the rate box on the square: exact cases, compared bit for bit or to 1e-12.
+#[cfg(test)]
+#[allow(clippy::float_cmp)]
+mod runtime_tests {
+    use crate::f64::d2::{lp_least_violation, Problem, Runtime, Solver, Status};
+
+    /// The square `|x|, |y| <= 1`, then the runtime row `-x <= -b` (`x >= b`), then the box.
+    const NORMALS: [[f64; 2]; 7] = [
+        [1.0, 0.0],
+        [-1.0, 0.0],
+        [0.0, 1.0],
+        [0.0, -1.0],
+        [-1.0, 0.0],
+        [1.0, 0.0],
+        [-1.0, 0.0],
+    ];
+    const OFFSETS: [f64; 7] = [1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+    const RUNTIME: Runtime<'static> = Runtime {
+        fixed: 4,
+        scale: &[-1.0],
+        shift: &[0.0],
+        rate_box: false,
+        lp_limit: 20,
+    };
+
+    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= 1e-12)
+    }
+
+    /// Runtime row `x >= b` on the square, without a box.
+    fn project(b: f64, y: [f64; 2]) -> (crate::f64::d2::Solution, [f64; 5]) {
+        let problem = Problem {
+            normals: &NORMALS[..5],
+            offsets: &OFFSETS[..5],
+            ..Problem::template()
+        };
+        let mut offsets = [1.0, 1.0, 1.0, 1.0, 0.0];
+        let sol =
+            Solver::new().project_with_on(&problem, &RUNTIME, 50, &y, &[b], None, &mut offsets);
+        (sol, offsets)
+    }
+
+    #[test]
+    fn feasible_runtime_row_gives_the_projection() {
+        // The safe point violates x >= 0.5: the LP finds a feasible anchor.
+        let (sol, offsets) = project(0.5, [0.0, 0.25]);
+        assert_eq!(sol.status, Status::Solved);
+        assert!(close(sol.x, [0.5, 0.25]), "{:?}", sol.x);
+        assert_eq!(offsets[4], -0.5);
+        let (sol, _) = project(0.5, [0.75, 0.25]);
+        assert_eq!((sol.status, sol.x), (Status::Inside, [0.75, 0.25]));
+    }
+
+    #[test]
+    fn infeasible_runtime_row_is_loosened_by_the_least_violation() {
+        // x >= 1.5 cannot hold with x <= 1: the least violation is 0.5, at x = 1.
+        let (sol, offsets) = project(1.5, [0.0, 0.25]);
+        assert_eq!(sol.status, Status::Infeasible);
+        assert!(close(sol.x, [1.0, 0.25]), "{:?}", sol.x);
+        assert!((offsets[4] + 1.0).abs() <= 1e-12, "{offsets:?}");
+        let problem = Problem {
+            normals: &NORMALS[..5],
+            offsets: &[1.0, 1.0, 1.0, 1.0, -1.5],
+            ..Problem::template()
+        };
+        let (z, t, optimal) = lp_least_violation(&problem, 4, 20);
+        assert!(optimal);
+        assert!(
+            (t - 0.5).abs() <= 1e-12 && (z[0] - 1.0).abs() <= 1e-12,
+            "{z:?} {t}"
+        );
+    }
+
+    #[test]
+    fn rate_box_and_invalid_parameters() {
+        let problem = Problem {
+            normals: &NORMALS[..4],
+            offsets: &OFFSETS[..4],
+            ..Problem::template()
+        };
+        let mut box_normals = [[0.0; 2]; 8];
+        box_normals[..4].copy_from_slice(&NORMALS[..4]);
+        box_normals[4..].copy_from_slice(&[[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]);
+        let problem = Problem {
+            normals: &box_normals,
+            ..problem
+        };
+        let runtime = Runtime {
+            fixed: 4,
+            scale: &[],
+            shift: &[],
+            rate_box: true,
+            lp_limit: 20,
+        };
+        let mut offsets = [1.0; 8];
+        let mut solver = Solver::new();
+        let centre = [0.875, 0.875];
+        let delta = [0.25, 0.25];
+        let sol = solver.project_with_on(
+            &problem,
+            &runtime,
+            50,
+            &[-3.0, 0.0],
+            &[],
+            Some((&centre, &delta)),
+            &mut offsets,
+        );
+        assert_eq!((sol.status, sol.x), (Status::Solved, [0.625, 0.625]), "{offsets:?}");
+        assert_eq!(offsets[4..], [1.125, -0.625, 1.125, -0.625]);
+        let sol = solver.project_with_on(
+            &problem,
+            &runtime,
+            50,
+            &[3.0, 0.0],
+            &[],
+            Some((&centre, &[-0.25, 0.25])),
+            &mut offsets,
+        );
+        assert_eq!((sol.status, sol.x), (Status::InvalidInput, [0.0, 0.0]));
+        let sol = solver.project_with_on(
+            &problem,
+            &runtime,
+            50,
+            &[3.0, 0.0],
+            &[],
+            Some((&[f64::NAN, 0.0], &delta)),
+            &mut offsets,
+        );
+        assert_eq!(sol.status, Status::InvalidInput);
+        let (sol, _) = project(f64::INFINITY, [0.0, 0.0]);
+        assert_eq!(sol.status, Status::InvalidInput);
     }
 }
 

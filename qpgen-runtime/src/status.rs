@@ -17,8 +17,15 @@ pub enum Status {
     /// A numerical problem stopped the solver; the result is a feasible point on the
     /// segment from the safe point towards the last iterate, or the safe point itself.
     NumericalError,
-    /// The input had a NaN or infinite entry; the result is the safe point.
+    /// The input had a NaN or infinite entry (or, for `project_with`, a parameter did, or a
+    /// rate-box half-width was negative); the result is the safe point.
     InvalidInput,
+    /// `project_with` only: the rows given at run time cannot all hold together with the fixed
+    /// rows. The result is inside the fixed polytope, violates the runtime rows by the least
+    /// amount `t` that some point of it can (the same `t` for every runtime row, a distance in
+    /// solver coordinates), and is the projection onto the fixed rows with the runtime rows
+    /// loosened by `t`.
+    Infeasible,
 }
 
 impl Status {

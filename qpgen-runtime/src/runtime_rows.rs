@@ -1,0 +1,287 @@
+// Rows whose right-hand sides are given at each call ("runtime rows") and the rate box
+// `|x - center| <= delta`: the parameters in solver coordinates, the least-violation LP for
+// when they cannot hold together with the fixed rows, and the active-set method's
+// `project_with`.
+//
+// The runtime rows and the box rows follow the fixed rows in the problem's tables. Only their
+// offsets change between calls, so the iterations of `dual.rs` run on them unchanged; what
+// changes is the feasibility guarantee, which needs a point known to satisfy every row (the
+// safe point satisfies the fixed rows only).
+//
+// Part of the algorithm source that qpgen embeds in generated active-set modules with runtime
+// rows; it uses `common.rs`, `dual.rs` and the `Solver` of `active_rows.rs`.
+
+/// The rows of a problem after its fixed ones: the runtime rows, then the rate box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Runtime<'a> {
+    /// Number of fixed rows (the polytope `P0`): the first rows of the problem.
+    pub fixed: usize,
+    /// Per runtime row: its offset in solver coordinates is `b * scale - shift`, for `b` the
+    /// right-hand side of the row as the file writes it.
+    pub scale: &'a [Real],
+    /// See `scale`.
+    pub shift: &'a [Real],
+    /// Whether the last `2 N_VARS` rows are the rate box: `z_k <= ..` then `-z_k <= ..` for
+    /// each variable `k`.
+    pub rate_box: bool,
+    /// Iteration limit of the least-violation LP.
+    pub lp_limit: u32,
+}
+
+/// `v` limited to `[-limit, limit]`.
+fn clamp(v: Real, limit: Real) -> Real {
+    if v > limit {
+        limit
+    } else if v < -limit {
+        -limit
+    } else {
+        v
+    }
+}
+
+impl Runtime<'_> {
+    /// Writes the offsets of the rows after the fixed ones into `offsets` (whose fixed entries
+    /// are the problem's), limited to `input_limit` in size. Returns the box centre in solver
+    /// coordinates when there is a box, and `None` when a parameter is NaN or infinite or a
+    /// half-width is negative.
+    fn set_offsets(
+        &self,
+        problem: &Problem<'_>,
+        b: &[Real],
+        rate: Option<(&[Real; N_VARS], &[Real; N_VARS])>,
+        offsets: &mut [Real],
+    ) -> Option<Option<[Real; N_VARS]>> {
+        let limit = problem.input_limit;
+        let mut rest = offsets.iter_mut().skip(self.fixed);
+        // The parameters first in each `zip`: the slots of the box stay untouched.
+        for ((bi, (scale, shift)), o) in b
+            .iter()
+            .zip(self.scale.iter().zip(self.shift))
+            .zip(rest.by_ref())
+        {
+            if !bi.is_finite() {
+                return None;
+            }
+            *o = clamp(bi * scale - shift, limit);
+        }
+        let Some((center, delta)) = rate else {
+            return Some(None);
+        };
+        let (q, _) = problem.solver_coordinates(center)?;
+        for (k, (qk, dk)) in q.iter().zip(delta).enumerate() {
+            if !dk.is_finite() || *dk < 0.0 {
+                return None;
+            }
+            let w = match &problem.weights {
+                Some(w) => w.sqrt.get(k).copied().unwrap_or(1.0),
+                None => 1.0,
+            };
+            let e = dk * w;
+            for o in [qk + e, e - qk] {
+                if let Some(slot) = rest.next() {
+                    *slot = clamp(o, limit);
+                }
+            }
+        }
+        Some(Some(q))
+    }
+}
+
+/// The least-violation LP of the rows after the first `fixed`: `min t` over the points `z` of
+/// the fixed rows and `t >= 0` with `normal . z - offset <= t` for every later row.
+///
+/// Primal active-set method on the `N_VARS + 1` variables `(z, t)` (gradient projection: move
+/// along the objective's steepest descent within the working rows, add the first row met,
+/// drop a row whose multiplier has the wrong sign), from the feasible start
+/// `(0, max(0, -offset))`, the smallest row index first on ties (against cycling), at most
+/// `limit` iterations. Every iterate is feasible for the LP. Returns the last one and whether
+/// it is optimal (not at the limit: its `t` is then only an upper bound).
+fn least_violation(problem: &Problem<'_>, fixed: usize, limit: u32) -> ([Real; N_VARS], Real, bool) {
+    const K: usize = N_VARS + 1;
+    let m = problem.normals.len();
+    // Row `i` of the LP: a problem row, `t` subtracted after the fixed rows; row `m` is `-t <= 0`.
+    let lp_row = |i: usize| -> Option<([Real; K], Real)> {
+        let mut g = [0.0; K];
+        if i == m {
+            if let Some(last) = g.last_mut() {
+                *last = -1.0;
+            }
+            return Some((g, 0.0));
+        }
+        let (normal, offset) = (problem.normals.get(i)?, problem.offsets.get(i)?);
+        for (gk, a) in g.iter_mut().zip(normal) {
+            *gk = *a;
+        }
+        if i >= fixed {
+            if let Some(last) = g.last_mut() {
+                *last = -1.0;
+            }
+        }
+        Some((g, *offset))
+    };
+    let mut w = [0.0; K];
+    let mut c = [0.0; K];
+    if let (Some(t), Some(ct)) = (w.last_mut(), c.last_mut()) {
+        for offset in problem.offsets.iter().skip(fixed) {
+            if -offset > *t {
+                *t = -offset;
+            }
+        }
+        *ct = 1.0;
+    }
+    let mut ws = WorkingSet::<K>::EMPTY;
+    let mut optimal = false;
+    for _ in 0..limit {
+        let (d, h) = ws.split(&c);
+        if dot(&d, &d) > problem.tol_dep_sq {
+            // Descend along -d: the first row met enters.
+            let mut step = Real::INFINITY;
+            let mut enter = None;
+            for i in 0..=m {
+                if ws.index.iter().take(ws.len).any(|&j| j == i) {
+                    continue;
+                }
+                let Some((g, offset)) = lp_row(i) else {
+                    continue;
+                };
+                let rate = -dot(&g, &d);
+                if rate > 0.0 {
+                    let slack = offset - dot(&g, &w);
+                    let s = if slack > 0.0 { slack / rate } else { 0.0 };
+                    if s < step {
+                        step = s;
+                        enter = Some((i, g, offset));
+                    }
+                }
+            }
+            // None: unbounded, not for a bounded polytope (the row `-t <= 0` always blocks).
+            let Some((i, g, offset)) = enter else {
+                break;
+            };
+            axpy(&mut w, -step, &d);
+            if !ws.try_add(problem.tol_dep_sq, i, &g, offset, 0.0) {
+                break;
+            }
+        } else {
+            // The objective is in the rows' span, `c = sum r_i g_i`: optimal when every
+            // multiplier `-r_i` is non-negative, else the row of smallest index with a
+            // positive `r_i` leaves.
+            let r = ws.back_substitute(&h);
+            let mut leave = None;
+            let mut leave_index = usize::MAX;
+            for (pos, (ri, index)) in r.iter().zip(&ws.index).enumerate().take(ws.len) {
+                if *ri > problem.noise_rel && *index < leave_index {
+                    leave = Some(pos);
+                    leave_index = *index;
+                }
+            }
+            let Some(pos) = leave else {
+                optimal = true;
+                break;
+            };
+            ws.remove(problem.tol_dep_sq, pos);
+        }
+    }
+    let mut z = [0.0; N_VARS];
+    for (zk, wk) in z.iter_mut().zip(&w) {
+        *zk = *wk;
+    }
+    (z, w.last().copied().unwrap_or(0.0), optimal)
+}
+
+/// The parameters of one `project_with` call.
+#[derive(Clone, Copy, Debug)]
+struct Parameters<'p> {
+    /// Right-hand sides of the runtime rows, as the file writes the rows.
+    b: &'p [Real],
+    /// The rate box's centre and half-widths, if the problem has one.
+    rate: Option<(&'p [Real; N_VARS], &'p [Real; N_VARS])>,
+}
+
+impl Solver {
+    /// Projects `y` onto the rows of `base` with the runtime offsets of `parameters` (written
+    /// into `offsets`, which holds the fixed offsets first), warm-started from the previous
+    /// call; see `Status::Infeasible` for when the runtime rows cannot hold.
+    fn solve_with(
+        &mut self,
+        base: &Problem<'_>,
+        runtime: &Runtime<'_>,
+        limit: u32,
+        y: &[Real; N_VARS],
+        parameters: Parameters<'_>,
+        offsets: &mut [Real],
+    ) -> Solution {
+        let Some(centre) = runtime.set_offsets(base, parameters.b, parameters.rate, offsets) else {
+            self.reset();
+            return base.invalid_input();
+        };
+        let (z0, norm, first, anchor, loosen) = {
+            let problem = Problem {
+                offsets: &*offsets,
+                ..*base
+            };
+            let (z0, norm, first) = match problem.start(y) {
+                Start::Iterate(z0, norm, first) => (z0, norm, first),
+                Start::Done(done) => {
+                    self.reset();
+                    return done;
+                }
+            };
+            // A point that satisfies every row: the box centre, the safe point, or the LP's.
+            let origin = [0.0; N_VARS];
+            let (anchor, loosen) = match centre.filter(|c| problem.within(c, problem.feas_tol)) {
+                Some(c) => (c, None),
+                None if problem.within(&origin, 0.0) => (origin, None),
+                None => {
+                    let (z, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
+                    let tol = problem.tol_rel * (problem.scale + norm);
+                    (z, (t > tol).then_some(t))
+                }
+            };
+            (z0, norm, first, anchor, loosen)
+        };
+        let problem = Problem {
+            offsets: match loosen {
+                Some(t) => {
+                    for o in offsets.iter_mut().skip(runtime.fixed) {
+                        *o += t;
+                    }
+                    &*offsets
+                }
+                None => &*offsets,
+            },
+            ..*base
+        };
+        // The loosened rows are scanned again.
+        let first = match loosen {
+            Some(_) => problem.most_violated(&z0),
+            None => first,
+        };
+        let mut ws = WorkingSet::EMPTY;
+        let mut z = z0;
+        let (status, iterations, last) = solve_from(
+            &problem,
+            &mut ws,
+            &mut z,
+            (problem.scale + norm, first),
+            self.active_set(),
+            limit,
+        );
+        let status = problem.make_feasible_toward(&mut z, &anchor, status, last);
+        if status == Status::Solved {
+            self.active = ws.index;
+            self.n_active = ws.len;
+        } else {
+            self.reset();
+        }
+        let status = match (status, loosen) {
+            (Status::Solved, Some(_)) => Status::Infeasible,
+            (status, _) => status,
+        };
+        Solution {
+            x: problem.original_coordinates(&z),
+            status,
+            iterations,
+        }
+    }
+}
