@@ -782,6 +782,7 @@ macro_rules! qpgen_status {
             $m::Status::MaxIterations => ::qpgen_tests::reference::Status::MaxIterations,
             $m::Status::NumericalError => ::qpgen_tests::reference::Status::NumericalError,
             $m::Status::InvalidInput => ::qpgen_tests::reference::Status::InvalidInput,
+            $m::Status::Infeasible => ::qpgen_tests::reference::Status::Infeasible,
         }
     };
 }
@@ -868,7 +869,9 @@ fn main() {
                 Ok(poly) => {
                     removed = poly.removed.len();
                     for (slot, &(scalar, m)) in slots.iter().enumerate() {
-                        if (scalar == F32 && !want_f32) || (m == InteriorPoint && !want_ipm) {
+                        // Rows given at each call (arm6_velocity): the active-set method only.
+                        let refused = m != ActiveSet && poly.has_runtime_rows();
+                        if (scalar == F32 && !want_f32) || (m == InteriorPoint && !want_ipm) || refused {
                             continue;
                         }
                         let module = match m {

@@ -50,8 +50,28 @@ pub struct Tables<'a> {
     pub pullback: f64,
     /// `Ipm::products`.
     pub products: &'a [Vec<f64>],
+    /// The rows of `project_with`, for a solver with runtime rows.
+    pub runtime: Option<RuntimeTables<'a>>,
     /// The other constants of `Ipm`.
     pub ipm: IpmConstants,
+}
+
+/// The tables of `project_with`: every row (the fixed ones first, as `Tables::normals`), the
+/// default offsets and the fields of the runtime's `Runtime`.
+#[derive(Clone, Copy, Debug)]
+pub struct RuntimeTables<'a> {
+    /// Every row in solver coordinates.
+    pub normals: &'a [Vec<f64>],
+    /// Their default offsets.
+    pub offsets: &'a [f64],
+    /// `Runtime::scale`.
+    pub scale: &'a [f64],
+    /// `Runtime::shift`.
+    pub shift: &'a [f64],
+    /// `Runtime::lp_limit`.
+    pub lp_limit: u32,
+    /// Whether the last `2 n` rows are a rate box.
+    pub rate_box: bool,
 }
 
 /// The constants of the interior-point method's `Ipm` (the iteration limits are arguments of
@@ -95,6 +115,10 @@ pub trait Engine: Send + Sync {
     /// The interior-point method's `project`, at most `limit` Newton steps, then the crossover
     /// of at most `crossover` iterations (`None`: the last iterate, made feasible).
     fn interior_point(&self, limit: u32, crossover: Option<u32>, y: &[f64]) -> Run;
+    /// `project_with` from a cold start, at most `limit` iterations: `b` holds the runtime
+    /// rows' right-hand sides and `rate` the box's centre and half-widths (ignored without a
+    /// box). Without runtime rows, the fixed projection.
+    fn project_with(&self, limit: u32, y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>) -> Run;
     /// The interior-point method's factors of `I + N^T N` (row-major, `L` below the diagonal,
     /// `D` on it), computed in the solver's type: the generated `START_FACTORS`.
     fn start_factors(&self) -> Vec<Vec<f64>>;
@@ -163,6 +187,17 @@ macro_rules! instance_engine {
                 products: Vec<[Real; interior_point::N_PAIRS]>,
                 start_factors: [[Real; N_VARS]; N_VARS],
                 ipm: crate::engine::IpmConstants,
+                runtime: Option<RuntimeInstance>,
+            }
+
+            /// The tables of `project_with` in this instance's type.
+            struct RuntimeInstance {
+                normals: Vec<[Real; N_VARS]>,
+                offsets: Vec<Real>,
+                scale: Vec<Real>,
+                shift: Vec<Real>,
+                lp_limit: u32,
+                rate_box: bool,
             }
 
             impl Instance {
@@ -203,6 +238,14 @@ macro_rules! instance_engine {
                         products,
                         start_factors,
                         ipm: t.ipm,
+                        runtime: t.runtime.map(|r| RuntimeInstance {
+                            normals: r.normals.iter().map(|row| array(row)).collect(),
+                            offsets: r.offsets.iter().map(|&v| real(v)).collect(),
+                            scale: r.scale.iter().map(|&v| real(v)).collect(),
+                            shift: r.shift.iter().map(|&v| real(v)).collect(),
+                            lp_limit: r.lp_limit,
+                            rate_box: r.rate_box,
+                        }),
                     }
                 }
 
@@ -304,6 +347,47 @@ macro_rules! instance_engine {
                         &self.ipm(limit, crossover),
                         &mut rows,
                         &array(y),
+                    );
+                    Run {
+                        x: widen(&sol.x),
+                        status: sol.status,
+                        iterations: sol.iterations,
+                    }
+                }
+
+                fn project_with(
+                    &self,
+                    limit: u32,
+                    y: &[f64],
+                    b: &[f64],
+                    rate: Option<(&[f64], &[f64])>,
+                ) -> Run {
+                    let Some(r) = &self.runtime else {
+                        return self.active_set(limit, y);
+                    };
+                    let problem = Problem {
+                        normals: &r.normals,
+                        offsets: &r.offsets,
+                        ..self.problem()
+                    };
+                    let runtime = Runtime {
+                        fixed: self.offsets.len(),
+                        scale: &r.scale,
+                        shift: &r.shift,
+                        lp_limit: r.lp_limit,
+                    };
+                    let b: Vec<Real> = b.iter().map(|&v| real(v)).collect();
+                    let rate = rate.map(|(c, d)| (array(c), array(d)));
+                    let rate = if r.rate_box { rate.as_ref().map(|(c, d)| (c, d)) } else { None };
+                    let mut offsets = r.offsets.clone();
+                    let sol = Solver::new().project_with_on(
+                        &problem,
+                        &runtime,
+                        limit,
+                        &array(y),
+                        &b,
+                        rate,
+                        &mut offsets,
                     );
                     Run {
                         x: widen(&sol.x),

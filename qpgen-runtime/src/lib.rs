@@ -445,7 +445,6 @@ mod runtime_tests {
         fixed: 4,
         scale: &[-1.0],
         shift: &[0.0],
-        rate_box: false,
         lp_limit: 20,
     };
 
@@ -515,7 +514,6 @@ mod runtime_tests {
             fixed: 4,
             scale: &[],
             shift: &[],
-            rate_box: true,
             lp_limit: 20,
         };
         let mut offsets = [1.0; 8];
@@ -531,7 +529,11 @@ mod runtime_tests {
             Some((&centre, &delta)),
             &mut offsets,
         );
-        assert_eq!((sol.status, sol.x), (Status::Solved, [0.625, 0.625]), "{offsets:?}");
+        assert_eq!(
+            (sol.status, sol.x),
+            (Status::Solved, [0.625, 0.625]),
+            "{offsets:?}"
+        );
         assert_eq!(offsets[4..], [1.125, -0.625, 1.125, -0.625]);
         let sol = solver.project_with_on(
             &problem,

@@ -11,7 +11,8 @@
 // Part of the algorithm source that qpgen embeds in generated active-set modules with runtime
 // rows; it uses `common.rs`, `dual.rs` and the `Solver` of `active_rows.rs`.
 
-/// The rows of a problem after its fixed ones: the runtime rows, then the rate box.
+/// The rows of a problem after its fixed ones: the runtime rows, then, if the module has one,
+/// the rate box (rows `z_k <= ..` and `-z_k <= ..` for each variable `k`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Runtime<'a> {
     /// Number of fixed rows (the polytope `P0`): the first rows of the problem.
@@ -21,9 +22,6 @@ pub struct Runtime<'a> {
     pub scale: &'a [Real],
     /// See `scale`.
     pub shift: &'a [Real],
-    /// Whether the last `2 N_VARS` rows are the rate box: `z_k <= ..` then `-z_k <= ..` for
-    /// each variable `k`.
-    pub rate_box: bool,
     /// Iteration limit of the least-violation LP.
     pub lp_limit: u32,
 }
@@ -41,16 +39,16 @@ fn clamp(v: Real, limit: Real) -> Real {
 
 impl Runtime<'_> {
     /// Writes the offsets of the rows after the fixed ones into `offsets` (whose fixed entries
-    /// are the problem's), limited to `input_limit` in size. Returns the box centre in solver
-    /// coordinates when there is a box, and `None` when a parameter is NaN or infinite or a
-    /// half-width is negative.
+    /// are the problem's), limited to `input_limit` in size. Returns the point most likely to
+    /// satisfy every row, in solver coordinates: the box centre when there is a box, else the
+    /// safe point; `None` when a parameter is NaN or infinite or a half-width is negative.
     fn set_offsets(
         &self,
         problem: &Problem<'_>,
         b: &[Real],
         rate: Option<(&[Real; N_VARS], &[Real; N_VARS])>,
         offsets: &mut [Real],
-    ) -> Option<Option<[Real; N_VARS]>> {
+    ) -> Option<[Real; N_VARS]> {
         let limit = problem.input_limit;
         let mut rest = offsets.iter_mut().skip(self.fixed);
         // The parameters first in each `zip`: the slots of the box stay untouched.
@@ -65,7 +63,7 @@ impl Runtime<'_> {
             *o = clamp(bi * scale - shift, limit);
         }
         let Some((center, delta)) = rate else {
-            return Some(None);
+            return Some([0.0; N_VARS]);
         };
         let (q, _) = problem.solver_coordinates(center)?;
         for (k, (qk, dk)) in q.iter().zip(delta).enumerate() {
@@ -83,7 +81,7 @@ impl Runtime<'_> {
                 }
             }
         }
-        Some(Some(q))
+        Some(q)
     }
 }
 
@@ -211,7 +209,7 @@ impl Solver {
         parameters: Parameters<'_>,
         offsets: &mut [Real],
     ) -> Solution {
-        let Some(centre) = runtime.set_offsets(base, parameters.b, parameters.rate, offsets) else {
+        let Some(guess) = runtime.set_offsets(base, parameters.b, parameters.rate, offsets) else {
             self.reset();
             return base.invalid_input();
         };
@@ -227,16 +225,16 @@ impl Solver {
                     return done;
                 }
             };
-            // A point that satisfies every row: the box centre, the safe point, or the LP's.
-            let origin = [0.0; N_VARS];
-            let (anchor, loosen) = match centre.filter(|c| problem.within(c, problem.feas_tol)) {
-                Some(c) => (c, None),
-                None if problem.within(&origin, 0.0) => (origin, None),
-                None => {
-                    let (z, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
-                    let tol = problem.tol_rel * (problem.scale + norm);
-                    (z, (t > tol).then_some(t))
-                }
+            // A point that satisfies every row: the guess, or the LP's.
+            let (anchor, loosen) = if problem.within(&guess, problem.feas_tol) {
+                (guess, None)
+            } else {
+                let (z, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
+                // Relative to the polytope, not to the input: the LP does not depend on it.
+                let tol = problem.tol_rel * problem.scale;
+                // Loosened a little more than `t`, so that the loosened rows have an interior
+                // (at exactly `t` they may meet `P0` in a single point).
+                (z, (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)))
             };
             (z0, norm, first, anchor, loosen)
         };

@@ -24,7 +24,7 @@ pub enum Status {
     /// rows. The result is inside the fixed polytope, violates the runtime rows by the least
     /// amount `t` that some point of it can (the same `t` for every runtime row, a distance in
     /// solver coordinates), and is the projection onto the fixed rows with the runtime rows
-    /// loosened by `t`.
+    /// loosened by `t` (and a rounding margin).
     Infeasible,
 }
 

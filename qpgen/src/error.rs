@@ -256,6 +256,13 @@ pub enum ValidationError {
         /// The limit that was hit.
         why: String,
     },
+    /// The runtime rows are not usable (an index out of range or repeated, a zero row, a
+    /// vertex list).
+    #[error("runtime_rows: {0}")]
+    RuntimeRows(String),
+    /// The rate box is not usable.
+    #[error("rate_box: {0}")]
+    RateBox(String),
     /// The variable names are not usable.
     #[error("variables: {0}")]
     BadVariables(String),

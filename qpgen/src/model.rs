@@ -46,7 +46,24 @@ pub struct PolytopeFile {
     /// Positive diagonal weights `W` of a weighted projection `min (x-y)' W (x-y)`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights: Option<Vec<f64>>,
+    /// Rows of `A` (indices) whose right-hand side is given at each call of the generated
+    /// `project_with`; their `b` entries are the defaults (`Params::DEFAULT`, `qpgen check`).
+    /// The other rows are the fixed polytope `P0`, which always holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runtime_rows: Option<Vec<usize>>,
+    /// A rate box `|x_k - p_k| <= delta_k` whose centre `p` (and half-widths) are given at
+    /// each call of the generated `project_with`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_box: Option<RateBox>,
     /// Free-form record of where the polytope came from (tool, command, data).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub provenance: Option<serde_json::Value>,
+}
+
+/// A rate box around a point given at each call: `|x_k - p_k| <= delta_k`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateBox {
+    /// Default half-widths, one per variable, positive (`Params::DEFAULT`, `qpgen check`).
+    pub delta: Vec<f64>,
 }

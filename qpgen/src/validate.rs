@@ -173,6 +173,29 @@ pub struct Polytope {
     pub bounds: Vec<(f64, f64)>,
     /// Diagonal weights of a weighted projection, if any.
     pub weights: Option<Vec<f64>>,
+    /// Rows whose right-hand side is given at each call, in the order the file lists them;
+    /// `offset` is the file's default. `rows` is the fixed polytope `P0` without them.
+    pub runtime: Vec<RuntimeRow>,
+    /// Default half-widths of the rate box, if the file declares one.
+    pub rate_box: Option<Vec<f64>>,
+}
+
+/// A row whose right-hand side is given at each call.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuntimeRow {
+    /// The row normalised (its `offset` from the file's default `b`).
+    pub row: Row,
+    /// `1 / |A[source]|`: a right-hand side `b` as the file writes the row is `b * inv_norm`
+    /// for the normalised row.
+    pub inv_norm: f64,
+}
+
+impl Polytope {
+    /// Whether the file has rows or a box given at each call.
+    #[must_use]
+    pub fn has_runtime_rows(&self) -> bool {
+        !self.runtime.is_empty() || self.rate_box.is_some()
+    }
 }
 
 impl Polytope {
@@ -413,6 +436,18 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
             "one entry per variable",
         );
     }
+    let runtime_rows = runtime_indices(&mut errors, file, from_vertices, raw_rows.len());
+    let rate_box = file.rate_box.as_ref().map(|r| {
+        check_vector(&mut errors, "rate_box.delta", &r.delta, dim, "one half-width per variable");
+        for (k, d) in r.delta.iter().enumerate() {
+            if d.is_finite() && *d <= 0.0 {
+                errors.push(ValidationError::RateBox(format!(
+                    "delta[{k}] is {d}; the default half-widths must be positive"
+                )));
+            }
+        }
+        r.delta.clone()
+    });
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -420,7 +455,25 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
     // Zero rows, normalisation, duplicates.
     let mut removed = Vec::new();
     let mut rows: Vec<Row> = Vec::new();
+    let mut runtime = Vec::new();
     for (index, (a, b)) in raw_rows.into_iter().enumerate() {
+        if runtime_rows.contains(&index) {
+            match normalise_row(&a, b) {
+                Some((normal, offset, inv_norm)) => runtime.push(RuntimeRow {
+                    row: Row {
+                        normal,
+                        offset,
+                        source: index,
+                    },
+                    inv_norm,
+                }),
+                None => errors.push(ValidationError::RuntimeRows(format!(
+                    "A[{index}] is zero or not finite after normalisation; a runtime row needs a \
+                     non-zero normal"
+                ))),
+            }
+            continue;
+        }
         if a.iter().all(|&v| v == 0.0) {
             if b < 0.0 {
                 errors.push(ValidationError::InfeasibleZeroRow { row: index, b });
@@ -432,19 +485,13 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
             }
             continue;
         }
-        // Scale first by the largest entry so that tiny or huge rows do not under/overflow.
-        let big = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        let scaled: Vec<f64> = a.iter().map(|v| v / big).collect();
-        let norm2 = scaled.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let normal: Vec<f64> = scaled.iter().map(|v| v / norm2).collect();
-        let offset = b / big / norm2;
-        if !offset.is_finite() || normal.iter().any(|v| !v.is_finite()) {
+        let Some((normal, offset, _)) = normalise_row(&a, b) else {
             errors.push(ValidationError::NonFinite {
                 field: format!("b[{index}] / |A[{index}]|"),
-                value: offset,
+                value: b / a.iter().map(|v| v * v).sum::<f64>().sqrt(),
             });
             continue;
-        }
+        };
         let dup = rows.iter().position(|r| {
             r.normal
                 .iter()
@@ -623,7 +670,54 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
         chebyshev_radius,
         bounds,
         weights: file.weights.clone(),
+        runtime,
+        rate_box,
     })
+}
+
+/// The row `a x <= b` with a unit normal: `(normal, offset, 1 / |a|)`, `None` when that is not
+/// finite (a zero row). Scaled first by the largest entry so that tiny or huge rows do not
+/// under- or overflow.
+fn normalise_row(a: &[f64], b: f64) -> Option<(Vec<f64>, f64, f64)> {
+    let big = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let scaled: Vec<f64> = a.iter().map(|v| v / big).collect();
+    let norm2 = scaled.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let normal: Vec<f64> = scaled.iter().map(|v| v / norm2).collect();
+    let inv_norm = 1.0 / big / norm2;
+    let offset = b * inv_norm;
+    (offset.is_finite() && inv_norm.is_finite() && normal.iter().all(|v| v.is_finite()))
+        .then_some((normal, offset, inv_norm))
+}
+
+/// The file's `runtime_rows`, checked: indices into `A`, each once, not for a vertex list.
+fn runtime_indices(
+    errors: &mut Vec<ValidationError>,
+    file: &PolytopeFile,
+    from_vertices: bool,
+    rows: usize,
+) -> Vec<usize> {
+    let Some(indices) = &file.runtime_rows else {
+        return Vec::new();
+    };
+    if from_vertices {
+        errors.push(ValidationError::RuntimeRows(
+            "a vertex list has no rows to give at run time; write the polytope as `A` and `b`"
+                .into(),
+        ));
+        return Vec::new();
+    }
+    for (k, &i) in indices.iter().enumerate() {
+        if i >= rows {
+            errors.push(ValidationError::RuntimeRows(format!(
+                "runtime_rows[{k}] = {i} is not a row of A (it has {rows} rows)"
+            )));
+        } else if indices[..k].contains(&i) {
+            errors.push(ValidationError::RuntimeRows(format!(
+                "runtime_rows[{k}] repeats row {i}"
+            )));
+        }
+    }
+    indices.clone()
 }
 
 /// Which rows to keep: row `k` is redundant when the rows still kept (the later ones and the

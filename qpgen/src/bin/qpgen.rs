@@ -323,6 +323,17 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     if let Some(w) = &poly.weights {
         out!("  weights         {}", NumVec(w));
     }
+    if !poly.runtime.is_empty() {
+        let rows: Vec<String> = poly.runtime.iter().map(|r| format!("A[{}]", r.row.source)).collect();
+        out!(
+            "  runtime rows    {} given at each call ({}); active-set method only",
+            rows.len(),
+            rows.join(", ")
+        );
+    }
+    if let Some(delta) = &poly.rate_box {
+        out!("  rate box        |x - center| <= delta, default delta {}; active-set method only", NumVec(delta));
+    }
     let normals: Vec<Vec<f64>> = poly.rows.iter().map(|r| r.normal.clone()).collect();
     let offsets: Vec<f64> = poly.rows.iter().map(|r| r.offset).collect();
     match step("enumerating vertices", || {
@@ -380,6 +391,8 @@ fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
 fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result<()> {
     let methods = match args.method {
         Some(m) => vec![m],
+        // Rows given at each call: the active-set method only.
+        None if poly.has_runtime_rows() => vec![Method::ActiveSet],
         None => vec![Method::ActiveSet, Method::InteriorPoint],
     };
     for m in methods {

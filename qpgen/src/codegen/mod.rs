@@ -24,10 +24,11 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
     let data = method_data(poly, options)?;
     NON_FINITE_LITERAL.with(|flag| flag.set(false));
     let (method_doc, body) = match options.method_kind() {
-        Method::ActiveSet => (
-            active_set::method_doc(&data, &module),
-            active_set::solver(&data),
-        ),
+        Method::ActiveSet => {
+            let mut doc = active_set::method_doc(&data, &module);
+            doc.extend(active_set::runtime_doc(&data, &module));
+            (doc, active_set::solver(&data))
+        }
         Method::Explicit => {
             let e = explicit_regions(poly, &data, options)?;
             (
@@ -79,6 +80,20 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
 /// # Errors
 /// [`Error::Options`] when the polytope cannot be represented in the chosen scalar type.
 pub fn method_data(poly: &Polytope, options: &Options) -> Result<SolverData, Error> {
+    if poly.has_runtime_rows() && options.method_kind() != Method::ActiveSet {
+        let rows: Vec<String> = poly
+            .runtime
+            .iter()
+            .map(|r| format!("A[{}]", r.row.source))
+            .chain(poly.rate_box.as_ref().map(|_| "the rate box".to_string()))
+            .collect();
+        return Err(Error::Options(format!(
+            "the {} method does not support rows given at each call ({}): generate with \
+             the active-set method, or remove `runtime_rows` and `rate_box` from the file",
+            options.method_kind().name(),
+            rows.join(", ")
+        )));
+    }
     let limit = match options.method_kind() {
         Method::ActiveSet | Method::Explicit => options.max_iterations_override(),
         Method::InteriorPoint => Some(

@@ -13,7 +13,7 @@
 use std::sync::Arc;
 
 pub use qpgen_runtime::engine::{Engine, Run, Status};
-use qpgen_runtime::engine::{IpmConstants, Tables};
+use qpgen_runtime::engine::{IpmConstants, RuntimeTables, Tables};
 
 use super::solver_data::{
     active_set_iterations, check_table, inv_rows, polish_max_rows, products, IpmParams, SolverData,
@@ -35,6 +35,17 @@ pub fn pullback(scalar: Scalar) -> f64 {
 pub fn engine(data: &SolverData) -> Option<Box<dyn Engine>> {
     let p = IpmParams::for_scalar(data.scalar);
     let products = products(data);
+    let (all_normals, all_offsets) = data.all_rows();
+    let scale: Vec<f64> = data.runtime.iter().map(|r| r.scale).collect();
+    let shift: Vec<f64> = data.runtime.iter().map(|r| r.shift).collect();
+    let runtime = data.has_runtime_rows().then_some(RuntimeTables {
+        normals: &all_normals,
+        offsets: &all_offsets,
+        scale: &scale,
+        shift: &shift,
+        lp_limit: data.lp_iterations,
+        rate_box: data.rate_box.is_some(),
+    });
     let tables = Tables {
         safe_point: &data.center,
         weights: data.sqrt_w.as_deref().zip(data.inv_sqrt_w.as_deref()),
@@ -48,6 +59,7 @@ pub fn engine(data: &SolverData) -> Option<Box<dyn Engine>> {
         feas_tol: data.feas_tol,
         pullback: pullback(data.scalar),
         products: &products,
+        runtime,
         ipm: IpmConstants {
             inv_m: inv_rows(data.scalar, data.m),
             tol_primal: p.tol_primal,
@@ -104,6 +116,13 @@ impl Runner {
     pub fn without_crossover(mut self) -> Self {
         self.crossover_iterations = None;
         self
+    }
+
+    /// Runs `project_with` (cold start) on `y` with the runtime right-hand sides `b` and the
+    /// rate box `rate` (centre, half-widths), rounded to the solver's type first.
+    #[must_use]
+    pub fn run_with(&self, y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>) -> Run {
+        self.engine.project_with(self.max_iterations, y, b, rate)
     }
 
     /// Runs `method`'s `project` on `y`, rounded to the solver's type first (as `as` does);

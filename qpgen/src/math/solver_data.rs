@@ -48,10 +48,69 @@ pub struct SolverData {
     pub input_limit: f64,
     /// Iteration limit.
     pub max_iterations: u32,
+    /// Rows whose right-hand side is given at each call, after the fixed ones (the file's
+    /// `runtime_rows`, in its order).
+    pub runtime: Vec<RuntimeData>,
+    /// Default half-widths of the rate box (original coordinates), if the file has one.
+    pub rate_box: Option<Vec<f64>>,
+    /// Iteration limit of the least-violation LP of `project_with` (runtime rows only).
+    pub lp_iterations: u32,
     /// How far right-hand-side errors can move the projection (see
     /// [`geometry::conditioning`]), computed from `normals` and `offsets`; `None` when the
     /// vertices could not be enumerated.
     pub conditioning: Option<f64>,
+}
+
+/// A row whose right-hand side is given at each call: `a . x <= b * inv_norm` in the
+/// original coordinates for the right-hand side `b` as the file writes the row, and
+/// `normal . z <= b * scale - shift` in solver coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuntimeData {
+    /// File index of the row.
+    pub source: usize,
+    /// Unit normal, original coordinates.
+    pub a: Vec<f64>,
+    /// `1 / |A[source]|`.
+    pub inv_norm: f64,
+    /// The file's `b`, the default right-hand side.
+    pub b: f64,
+    /// Unit normal in solver coordinates.
+    pub normal: Vec<f64>,
+    /// See the type.
+    pub scale: f64,
+    /// See the type.
+    pub shift: f64,
+}
+
+impl SolverData {
+    /// Whether the solver has rows or a box given at each call (`project_with`).
+    #[must_use]
+    pub fn has_runtime_rows(&self) -> bool {
+        !self.runtime.is_empty() || self.rate_box.is_some()
+    }
+
+    /// Every row of `project_with` in solver coordinates with its default offset: the fixed
+    /// rows, the runtime rows, then the rate box around the safe point (`z_k <= ..` and
+    /// `-z_k <= ..` for each variable).
+    #[must_use]
+    pub fn all_rows(&self) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let mut normals = self.normals.clone();
+        let mut offsets = self.offsets.clone();
+        for row in &self.runtime {
+            normals.push(row.normal.clone());
+            offsets.push(round(self.scalar, row.b * row.scale - row.shift));
+        }
+        for (k, delta) in self.rate_box.iter().flatten().enumerate() {
+            let w = self.sqrt_w.as_ref().map_or(1.0, |w| w[k]);
+            for sign in [1.0, -1.0] {
+                let mut e = vec![0.0; self.n];
+                e[k] = sign;
+                normals.push(e);
+                offsets.push(round(self.scalar, delta * w));
+            }
+        }
+        (normals, offsets)
+    }
 }
 
 /// [`geometry::conditioning`] of rows in solver coordinates (the safe point at the origin),
@@ -391,7 +450,37 @@ pub fn solver_data(
             ));
         }
     }
-    let default_iterations = active_set_iterations(n, m);
+    let runtime = poly
+        .runtime
+        .iter()
+        .map(|rt| {
+            let row = &rt.row;
+            let scaled: Vec<f64> = match &inv_sqrt_w {
+                Some(inv) => row.normal.iter().zip(inv).map(|(a, s)| a * s).collect(),
+                None => row.normal.clone(),
+            };
+            let (unit, norm) = normalise(&scaled);
+            let field = format!("RUNTIME_SCALE (row A[{}])", row.source);
+            check_positive(scalar, &field, rt.inv_norm / norm, COORDINATES)?;
+            let data = RuntimeData {
+                source: row.source,
+                a: row.normal.iter().map(|&v| r(v)).collect(),
+                inv_norm: r(rt.inv_norm),
+                b: r(row.offset / rt.inv_norm),
+                normal: unit.iter().map(|&v| r(v)).collect(),
+                scale: r(rt.inv_norm / norm),
+                shift: r(dot(&row.normal, &center) / norm),
+            };
+            check_finite(scalar, &format!("Params::DEFAULT.b (row A[{}])", row.source), data.b, COORDINATES)?;
+            Ok(data)
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let rate_box: Option<Vec<f64>> = poly
+        .rate_box
+        .as_ref()
+        .map(|d| d.iter().map(|&v| r(v)).collect());
+    let all_rows = m + runtime.len() + rate_box.as_ref().map_or(0, |_| 2 * n);
+    let default_iterations = active_set_iterations(n, all_rows);
     let data = SolverData {
         scalar,
         n,
@@ -412,6 +501,9 @@ pub fn solver_data(
         feas_tol,
         input_limit: r(scale / noise_rel),
         max_iterations: max_iterations.unwrap_or(default_iterations),
+        runtime,
+        rate_box,
+        lp_iterations: active_set_iterations(n + 1, all_rows + 1),
         conditioning: None,
     };
     let data = SolverData {

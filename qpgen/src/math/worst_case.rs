@@ -121,6 +121,37 @@ impl<'a> Sampler<'a> {
         (d.iter().map(|v| v * best.0).collect(), best.1)
     }
 
+    /// Parameters of `project_with`: right-hand sides of the runtime rows (as the file writes
+    /// them) and the rate box, if any. Offsets are the defaults, scaled, or anywhere from
+    /// excluding the safe point to far away (so that some draws cannot hold with the fixed
+    /// rows); box centres inside the fixed polytope, half-widths from a hundredth to three
+    /// times the default.
+    fn params(&self, rng: &mut SplitMix64) -> (Vec<f64>, Option<(Vec<f64>, Vec<f64>)>) {
+        let scale = self.data.scale;
+        let b = self
+            .data
+            .runtime
+            .iter()
+            .map(|r| {
+                let default = r.b * r.scale - r.shift;
+                let offset = match rng.below(3) {
+                    0 => default,
+                    1 => default * rng.uniform(0.5, 2.0),
+                    _ => scale * rng.uniform(-1.2, 1.5),
+                };
+                (offset + r.shift) / r.scale
+            })
+            .collect();
+        let rate = self.data.rate_box.as_ref().map(|delta| {
+            let (edge, _) = self.boundary(&rng.direction(self.data.n));
+            let t = rng.uniform(0.0, 0.999);
+            let z: Vec<f64> = edge.iter().map(|v| v * t).collect();
+            let factor = rng.uniform(0.01, 3.0);
+            (self.to_y(&z), delta.iter().map(|d| d * factor).collect())
+        });
+        (b, rate)
+    }
+
     /// One point in solver coordinates.
     fn point(&self, rng: &mut SplitMix64) -> Vec<f64> {
         let (n, scale) = (self.data.n, self.data.scale);
@@ -214,7 +245,8 @@ pub fn bound(data: &SolverData, method: Method) -> WorstCase {
 }
 
 /// Runs the search of `points` points for the solver of `method` built from `data`, with up
-/// to `threads` threads.
+/// to `threads` threads. A solver with runtime rows runs each point twice: `project`, and
+/// `project_with` on parameters drawn for it (`Sampler::params`).
 #[must_use]
 pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) -> WorstCase {
     let mut report = bound(data, method);
@@ -236,7 +268,11 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
         for _ in 0..count {
             let z = sampler.point(&mut rng);
             let y = sampler.to_y(&z);
-            if let Some(run) = runner.run(method, &y) {
+            let with = (data.has_runtime_rows() && method == Method::ActiveSet).then(|| {
+                let (b, rate) = sampler.params(&mut rng);
+                runner.run_with(&y, &b, rate.as_ref().map(|(c, d)| (&c[..], &d[..])))
+            });
+            for run in runner.run(method, &y).into_iter().chain(with) {
                 most = most.max(run.iterations);
                 if matches!(run.status, Status::MaxIterations | Status::NumericalError) {
                     bad += 1;
