@@ -117,8 +117,15 @@ pub mod agile_wrist_f32 {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is the safe point.
+        /// The input had a NaN or infinite entry (or, for `project_with`, a parameter did, or a
+        /// rate-box half-width was negative); the result is the safe point.
         InvalidInput,
+        /// `project_with` only: the rows given at run time cannot all hold together with the fixed
+        /// rows. The result is inside the fixed polytope, violates the runtime rows by the least
+        /// amount `t` that some point of it can (the same `t` for every runtime row, a distance in
+        /// solver coordinates), and is the projection onto the fixed rows with the runtime rows
+        /// loosened by `t` (and a rounding margin).
+        Infeasible,
     }
     impl Status {
         /// True when the result is the exact projection (statuses `Inside` and `Solved`).
@@ -250,7 +257,7 @@ pub mod agile_wrist_f32 {
         if v < 0.0 { -v } else { v }
     }
     /// Dot product.
-    fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+    fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
         let mut acc = 0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
@@ -372,8 +379,24 @@ pub mod agile_wrist_f32 {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_toward(z, &[0.0; N_VARS], status, violation)
+        }
+        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point: a point that
+        /// satisfies every row within `feas_tol` (rows with runtime offsets may exclude the safe
+        /// point). When the segment fails too, the result is `anchor`, or the safe point if
+        /// `anchor` does not hold either. Inlined: with the safe point as the anchor (the origin)
+        /// its products fold away.
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
+        fn make_feasible_toward(
+            &self,
+            z: &mut [Real; N_VARS],
+            anchor: &[Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 return Status::NumericalError;
             }
             let within = match violation {
@@ -387,22 +410,30 @@ pub mod agile_wrist_f32 {
             for (normal, offset) in self.normals.iter().zip(self.offsets) {
                 let a = dot(normal, z);
                 if a > *offset {
-                    let ratio = offset / a;
+                    let at_anchor = dot(normal, anchor);
+                    let ratio = (offset - at_anchor) / (a - at_anchor);
                     if ratio < t {
                         t = ratio;
                     }
                 }
             }
+            if t < 0.0 {
+                t = 0.0;
+            }
             t *= self.pullback;
-            for v in z.iter_mut() {
-                *v *= t;
+            for (v, a) in z.iter_mut().zip(anchor) {
+                *v = a + t * (*v - a);
             }
             if self.within(z, self.feas_tol) {
                 status
             } else {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 Status::NumericalError
             }
+        }
+        /// `anchor` when it satisfies every row within `feas_tol`, else the safe point.
+        fn fallback(&self, anchor: &[Real; N_VARS]) -> [Real; N_VARS] {
+            if self.within(anchor, self.feas_tol) { *anchor } else { [0.0; N_VARS] }
         }
     }
     /// The most violated row at a point (the first one on ties).
@@ -458,43 +489,44 @@ pub mod agile_wrist_f32 {
             *yi += alpha * xi;
         }
     }
-    /// Linearly independent working rows with their multipliers and an orthogonal basis
+    /// Linearly independent working rows in `K` dimensions (the projection's `N_VARS`, or one more
+    /// for the least-violation LP of runtime rows) with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
     #[derive(Clone, Copy)]
-    struct WorkingSet {
+    struct WorkingSet<const K: usize> {
         /// Number of rows.
         len: usize,
         /// Row indices.
-        index: [usize; N_VARS],
+        index: [usize; K],
         /// Row normals.
-        normal: [[Real; N_VARS]; N_VARS],
+        normal: [[Real; K]; K],
         /// Row offsets.
-        offset: [Real; N_VARS],
+        offset: [Real; K],
         /// Multipliers (non-negative).
-        lambda: [Real; N_VARS],
+        lambda: [Real; K],
         /// Orthogonal basis of the span of the rows.
-        basis: [[Real; N_VARS]; N_VARS],
+        basis: [[Real; K]; K],
         /// Squared lengths of the basis vectors.
-        basis_sq: [Real; N_VARS],
+        basis_sq: [Real; K],
         /// Gram-Schmidt coefficients `mu[i][j]`, `j < i`.
-        mu: [[Real; N_VARS]; N_VARS],
+        mu: [[Real; K]; K],
     }
-    impl WorkingSet {
+    impl<const K: usize> WorkingSet<K> {
         /// No rows.
-        const EMPTY: WorkingSet = WorkingSet {
+        const EMPTY: Self = WorkingSet {
             len: 0,
-            index: [0; N_VARS],
-            normal: [[0.0; N_VARS]; N_VARS],
-            offset: [0.0; N_VARS],
-            lambda: [0.0; N_VARS],
-            basis: [[0.0; N_VARS]; N_VARS],
-            basis_sq: [0.0; N_VARS],
-            mu: [[0.0; N_VARS]; N_VARS],
+            index: [0; K],
+            normal: [[0.0; K]; K],
+            offset: [0.0; K],
+            lambda: [0.0; K],
+            basis: [[0.0; K]; K],
+            basis_sq: [0.0; K],
+            mu: [[0.0; K]; K],
         };
         /// Splits `v` into `(d, h)`: `d` orthogonal to the rows, and `v - d = sum h_i basis_i`.
-        fn split(&self, v: &[Real; N_VARS]) -> ([Real; N_VARS], [Real; N_VARS]) {
+        fn split(&self, v: &[Real; K]) -> ([Real; K], [Real; K]) {
             let mut d = *v;
-            let mut h = [0.0; N_VARS];
+            let mut h = [0.0; K];
             for _ in 0..2 {
                 for ((hi, b), bsq) in h
                     .iter_mut()
@@ -511,9 +543,9 @@ pub mod agile_wrist_f32 {
         }
         /// Solves `M^T r = h` for the unit lower-triangular `M` of Gram-Schmidt
         /// coefficients: the coordinates of `sum h_i basis_i` on the rows.
-        fn back_substitute(&self, h: &[Real; N_VARS]) -> [Real; N_VARS] {
+        fn back_substitute(&self, h: &[Real; K]) -> [Real; K] {
             let mut r = *h;
-            for i in (0..N_VARS).rev() {
+            for i in (0..K).rev() {
                 if i < self.len {
                     let mut acc = r[i];
                     for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
@@ -528,13 +560,13 @@ pub mod agile_wrist_f32 {
         fn push(
             &mut self,
             index: usize,
-            normal: &[Real; N_VARS],
+            normal: &[Real; K],
             offset: Real,
             lambda: Real,
-            split: (&[Real; N_VARS], Real, &[Real; N_VARS]),
+            split: (&[Real; K], Real, &[Real; K]),
         ) -> bool {
             let k = self.len;
-            if k >= N_VARS {
+            if k >= K {
                 return false;
             }
             let (d, dd, h) = split;
@@ -553,7 +585,7 @@ pub mod agile_wrist_f32 {
             &mut self,
             tol_dep_sq: Real,
             index: usize,
-            normal: &[Real; N_VARS],
+            normal: &[Real; K],
             offset: Real,
             lambda: Real,
         ) -> bool {
@@ -566,7 +598,7 @@ pub mod agile_wrist_f32 {
         fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
             let old = *self;
             self.len = if pos < old.len { pos } else { old.len };
-            for i in 0..N_VARS {
+            for i in 0..K {
                 if i > pos && i < old.len {
                     self.try_add(
                         tol_dep_sq,
@@ -579,9 +611,9 @@ pub mod agile_wrist_f32 {
             }
         }
         /// Minimises `|z - z0|^2` on the rows' planes: sets the multipliers, returns `z`.
-        fn solve_face(&mut self, z0: &[Real; N_VARS]) -> [Real; N_VARS] {
-            let mut q = [0.0; N_VARS];
-            for i in 0..N_VARS {
+        fn solve_face(&mut self, z0: &[Real; K]) -> [Real; K] {
+            let mut q = [0.0; K];
+            for i in 0..K {
                 if i < self.len {
                     let mut acc = dot(&self.normal[i], z0) - self.offset[i];
                     for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
@@ -606,7 +638,7 @@ pub mod agile_wrist_f32 {
     /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         active: &[usize],
     ) {
@@ -653,7 +685,7 @@ pub mod agile_wrist_f32 {
     #[inline(always)]
     fn solve_from(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         (mag, first): (Real, Violation),
         active: &[usize],
@@ -676,7 +708,7 @@ pub mod agile_wrist_f32 {
     /// of `z` if the caller has it. Returns as `solve_from`.
     fn dual_active_set(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         limits: (Real, Real, Real),
         known: Option<Violation>,

@@ -119,8 +119,15 @@ pub mod agile_wrist_f32_explicit {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is the safe point.
+        /// The input had a NaN or infinite entry (or, for `project_with`, a parameter did, or a
+        /// rate-box half-width was negative); the result is the safe point.
         InvalidInput,
+        /// `project_with` only: the rows given at run time cannot all hold together with the fixed
+        /// rows. The result is inside the fixed polytope, violates the runtime rows by the least
+        /// amount `t` that some point of it can (the same `t` for every runtime row, a distance in
+        /// solver coordinates), and is the projection onto the fixed rows with the runtime rows
+        /// loosened by `t` (and a rounding margin).
+        Infeasible,
     }
     impl Status {
         /// True when the result is the exact projection (statuses `Inside` and `Solved`).
@@ -5060,7 +5067,7 @@ pub mod agile_wrist_f32_explicit {
         if v < 0.0 { -v } else { v }
     }
     /// Dot product.
-    fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+    fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
         let mut acc = 0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
@@ -5182,8 +5189,24 @@ pub mod agile_wrist_f32_explicit {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_toward(z, &[0.0; N_VARS], status, violation)
+        }
+        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point: a point that
+        /// satisfies every row within `feas_tol` (rows with runtime offsets may exclude the safe
+        /// point). When the segment fails too, the result is `anchor`, or the safe point if
+        /// `anchor` does not hold either. Inlined: with the safe point as the anchor (the origin)
+        /// its products fold away.
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
+        fn make_feasible_toward(
+            &self,
+            z: &mut [Real; N_VARS],
+            anchor: &[Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 return Status::NumericalError;
             }
             let within = match violation {
@@ -5197,22 +5220,30 @@ pub mod agile_wrist_f32_explicit {
             for (normal, offset) in self.normals.iter().zip(self.offsets) {
                 let a = dot(normal, z);
                 if a > *offset {
-                    let ratio = offset / a;
+                    let at_anchor = dot(normal, anchor);
+                    let ratio = (offset - at_anchor) / (a - at_anchor);
                     if ratio < t {
                         t = ratio;
                     }
                 }
             }
+            if t < 0.0 {
+                t = 0.0;
+            }
             t *= self.pullback;
-            for v in z.iter_mut() {
-                *v *= t;
+            for (v, a) in z.iter_mut().zip(anchor) {
+                *v = a + t * (*v - a);
             }
             if self.within(z, self.feas_tol) {
                 status
             } else {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 Status::NumericalError
             }
+        }
+        /// `anchor` when it satisfies every row within `feas_tol`, else the safe point.
+        fn fallback(&self, anchor: &[Real; N_VARS]) -> [Real; N_VARS] {
+            if self.within(anchor, self.feas_tol) { *anchor } else { [0.0; N_VARS] }
         }
     }
     /// Projection solver with the rows active at its last `Solved` result: the active-set method

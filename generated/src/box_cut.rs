@@ -67,26 +67,26 @@ pub mod box_cut {
     pub const B: [Real; N_CONSTRAINTS] = [
         170.0f64,
         170.0f64,
-        92.28022641154766f64,
+        92.28022641154767f64,
         -132.92077977253905f64,
         254.11975651166364f64,
         154.9196933379096f64,
         247.8655681699287f64,
         184.716514596218f64,
-        -163.39980834863874f64,
+        -163.39980834863871f64,
         -11.932380727338838f64,
-        119.903793121103f64,
+        119.90379312110299f64,
         78.4852889836f64,
         58.973342250586484f64,
         -128.91978425071864f64,
-        -195.43914723341368f64,
+        -195.4391472334137f64,
         80.57982062406685f64,
-        223.08726869736645f64,
-        135.0549966302804f64,
+        223.0872686973665f64,
+        135.05499663028039f64,
         -138.0430753422034f64,
-        -6.830792921126489f64,
+        -6.830792921126488f64,
         -80.1849427522368f64,
-        99.17704599443064f64,
+        99.17704599443066f64,
     ];
     /// A point strictly inside the polytope. It is returned for invalid input, and the
     /// solver works in coordinates centred on it.
@@ -111,8 +111,15 @@ pub mod box_cut {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is the safe point.
+        /// The input had a NaN or infinite entry (or, for `project_with`, a parameter did, or a
+        /// rate-box half-width was negative); the result is the safe point.
         InvalidInput,
+        /// `project_with` only: the rows given at run time cannot all hold together with the fixed
+        /// rows. The result is inside the fixed polytope, violates the runtime rows by the least
+        /// amount `t` that some point of it can (the same `t` for every runtime row, a distance in
+        /// solver coordinates), and is the projection onto the fixed rows with the runtime rows
+        /// loosened by `t` (and a rounding margin).
+        Infeasible,
     }
     impl Status {
         /// True when the result is the exact projection (statuses `Inside` and `Solved`).
@@ -135,26 +142,26 @@ pub mod box_cut {
     pub const OFFSETS: [Real; N_CONSTRAINTS] = [
         35.0f64,
         35.0f64,
-        22.420412644807072f64,
+        22.420412644807087f64,
         43.753999652938035f64,
         35.30905391705881f64,
         24.735568476822806f64,
         26.28216806113298f64,
         27.520501906267643f64,
-        28.607658645045177f64,
+        28.607658645045206f64,
         52.2646978378348f64,
-        41.311944025416096f64,
+        41.31194402541608f64,
         30.322797166214997f64,
         32.29794007233012f64,
         30.250300793572368f64,
-        27.809355391001134f64,
+        27.809355391001105f64,
         26.248005442809305f64,
-        30.09431416830668f64,
-        27.06015466518302f64,
+        30.094314168306738f64,
+        27.060154665182992f64,
         28.320772536346794f64,
         52.31169324348152f64,
         48.2901506774561f64,
-        49.331703544071075f64,
+        49.33170354407109f64,
     ];
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 52.31169324348152f64;
@@ -241,7 +248,7 @@ pub mod box_cut {
         if v < 0.0 { -v } else { v }
     }
     /// Dot product.
-    fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+    fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
         let mut acc = 0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
@@ -363,8 +370,24 @@ pub mod box_cut {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_toward(z, &[0.0; N_VARS], status, violation)
+        }
+        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point: a point that
+        /// satisfies every row within `feas_tol` (rows with runtime offsets may exclude the safe
+        /// point). When the segment fails too, the result is `anchor`, or the safe point if
+        /// `anchor` does not hold either. Inlined: with the safe point as the anchor (the origin)
+        /// its products fold away.
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
+        fn make_feasible_toward(
+            &self,
+            z: &mut [Real; N_VARS],
+            anchor: &[Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 return Status::NumericalError;
             }
             let within = match violation {
@@ -378,22 +401,30 @@ pub mod box_cut {
             for (normal, offset) in self.normals.iter().zip(self.offsets) {
                 let a = dot(normal, z);
                 if a > *offset {
-                    let ratio = offset / a;
+                    let at_anchor = dot(normal, anchor);
+                    let ratio = (offset - at_anchor) / (a - at_anchor);
                     if ratio < t {
                         t = ratio;
                     }
                 }
             }
+            if t < 0.0 {
+                t = 0.0;
+            }
             t *= self.pullback;
-            for v in z.iter_mut() {
-                *v *= t;
+            for (v, a) in z.iter_mut().zip(anchor) {
+                *v = a + t * (*v - a);
             }
             if self.within(z, self.feas_tol) {
                 status
             } else {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 Status::NumericalError
             }
+        }
+        /// `anchor` when it satisfies every row within `feas_tol`, else the safe point.
+        fn fallback(&self, anchor: &[Real; N_VARS]) -> [Real; N_VARS] {
+            if self.within(anchor, self.feas_tol) { *anchor } else { [0.0; N_VARS] }
         }
     }
     /// The most violated row at a point (the first one on ties).
@@ -449,43 +480,44 @@ pub mod box_cut {
             *yi += alpha * xi;
         }
     }
-    /// Linearly independent working rows with their multipliers and an orthogonal basis
+    /// Linearly independent working rows in `K` dimensions (the projection's `N_VARS`, or one more
+    /// for the least-violation LP of runtime rows) with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
     #[derive(Clone, Copy)]
-    struct WorkingSet {
+    struct WorkingSet<const K: usize> {
         /// Number of rows.
         len: usize,
         /// Row indices.
-        index: [usize; N_VARS],
+        index: [usize; K],
         /// Row normals.
-        normal: [[Real; N_VARS]; N_VARS],
+        normal: [[Real; K]; K],
         /// Row offsets.
-        offset: [Real; N_VARS],
+        offset: [Real; K],
         /// Multipliers (non-negative).
-        lambda: [Real; N_VARS],
+        lambda: [Real; K],
         /// Orthogonal basis of the span of the rows.
-        basis: [[Real; N_VARS]; N_VARS],
+        basis: [[Real; K]; K],
         /// Squared lengths of the basis vectors.
-        basis_sq: [Real; N_VARS],
+        basis_sq: [Real; K],
         /// Gram-Schmidt coefficients `mu[i][j]`, `j < i`.
-        mu: [[Real; N_VARS]; N_VARS],
+        mu: [[Real; K]; K],
     }
-    impl WorkingSet {
+    impl<const K: usize> WorkingSet<K> {
         /// No rows.
-        const EMPTY: WorkingSet = WorkingSet {
+        const EMPTY: Self = WorkingSet {
             len: 0,
-            index: [0; N_VARS],
-            normal: [[0.0; N_VARS]; N_VARS],
-            offset: [0.0; N_VARS],
-            lambda: [0.0; N_VARS],
-            basis: [[0.0; N_VARS]; N_VARS],
-            basis_sq: [0.0; N_VARS],
-            mu: [[0.0; N_VARS]; N_VARS],
+            index: [0; K],
+            normal: [[0.0; K]; K],
+            offset: [0.0; K],
+            lambda: [0.0; K],
+            basis: [[0.0; K]; K],
+            basis_sq: [0.0; K],
+            mu: [[0.0; K]; K],
         };
         /// Splits `v` into `(d, h)`: `d` orthogonal to the rows, and `v - d = sum h_i basis_i`.
-        fn split(&self, v: &[Real; N_VARS]) -> ([Real; N_VARS], [Real; N_VARS]) {
+        fn split(&self, v: &[Real; K]) -> ([Real; K], [Real; K]) {
             let mut d = *v;
-            let mut h = [0.0; N_VARS];
+            let mut h = [0.0; K];
             for _ in 0..2 {
                 for ((hi, b), bsq) in h
                     .iter_mut()
@@ -502,9 +534,9 @@ pub mod box_cut {
         }
         /// Solves `M^T r = h` for the unit lower-triangular `M` of Gram-Schmidt
         /// coefficients: the coordinates of `sum h_i basis_i` on the rows.
-        fn back_substitute(&self, h: &[Real; N_VARS]) -> [Real; N_VARS] {
+        fn back_substitute(&self, h: &[Real; K]) -> [Real; K] {
             let mut r = *h;
-            for i in (0..N_VARS).rev() {
+            for i in (0..K).rev() {
                 if i < self.len {
                     let mut acc = r[i];
                     for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
@@ -519,13 +551,13 @@ pub mod box_cut {
         fn push(
             &mut self,
             index: usize,
-            normal: &[Real; N_VARS],
+            normal: &[Real; K],
             offset: Real,
             lambda: Real,
-            split: (&[Real; N_VARS], Real, &[Real; N_VARS]),
+            split: (&[Real; K], Real, &[Real; K]),
         ) -> bool {
             let k = self.len;
-            if k >= N_VARS {
+            if k >= K {
                 return false;
             }
             let (d, dd, h) = split;
@@ -544,7 +576,7 @@ pub mod box_cut {
             &mut self,
             tol_dep_sq: Real,
             index: usize,
-            normal: &[Real; N_VARS],
+            normal: &[Real; K],
             offset: Real,
             lambda: Real,
         ) -> bool {
@@ -557,7 +589,7 @@ pub mod box_cut {
         fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
             let old = *self;
             self.len = if pos < old.len { pos } else { old.len };
-            for i in 0..N_VARS {
+            for i in 0..K {
                 if i > pos && i < old.len {
                     self.try_add(
                         tol_dep_sq,
@@ -570,9 +602,9 @@ pub mod box_cut {
             }
         }
         /// Minimises `|z - z0|^2` on the rows' planes: sets the multipliers, returns `z`.
-        fn solve_face(&mut self, z0: &[Real; N_VARS]) -> [Real; N_VARS] {
-            let mut q = [0.0; N_VARS];
-            for i in 0..N_VARS {
+        fn solve_face(&mut self, z0: &[Real; K]) -> [Real; K] {
+            let mut q = [0.0; K];
+            for i in 0..K {
                 if i < self.len {
                     let mut acc = dot(&self.normal[i], z0) - self.offset[i];
                     for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
@@ -597,7 +629,7 @@ pub mod box_cut {
     /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         active: &[usize],
     ) {
@@ -644,7 +676,7 @@ pub mod box_cut {
     #[inline(always)]
     fn solve_from(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         (mag, first): (Real, Violation),
         active: &[usize],
@@ -667,7 +699,7 @@ pub mod box_cut {
     /// of `z` if the caller has it. Returns as `solve_from`.
     fn dual_active_set(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         limits: (Real, Real, Real),
         known: Option<Violation>,

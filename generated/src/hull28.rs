@@ -12,10 +12,10 @@
 ///
 /// For every input, NaN and infinities included, [`Solver::project`](hull28::Solver::project) returns a [`Status`](hull28::Status) and a point `x`
 /// with `A[i] . (x - SAFE_POINT) - OFFSETS[i] <= FEAS_TOL`, the rows of [`A`](hull28::A) and [`OFFSETS`](hull28::OFFSETS),
-/// for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`](hull28::FEAS_TOL) = 3.798549305599788e-10).
+/// for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`](hull28::FEAS_TOL) = 3.7985493055997855e-10).
 /// `B` is the same right-hand side in the original coordinates, for reference.
 /// With status `Solved` no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`](hull28::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 37.985493055997885; inputs farther than 2532366203733192.5
+/// the input from [`SAFE_POINT`](hull28::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 37.98549305599786; inputs farther than 2532366203733190.5
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 ///
@@ -72,13 +72,13 @@ pub mod hull28 {
     /// Right-hand sides of `A x <= B`, scaled with their rows.
     pub const B: [Real; N_CONSTRAINTS] = [
         166.18121344765626f64,
-        105.30672178434386f64,
-        104.37499527725875f64,
+        105.30672178434385f64,
+        104.37499527725873f64,
         -2.84134021876514f64,
         142.29757712188183f64,
-        249.34490742547203f64,
+        249.344907425472f64,
         -9.241732615363562f64,
-        57.7901382326311f64,
+        57.790138232631115f64,
         29.053175282843384f64,
         50.44067468313164f64,
         49.6618962167796f64,
@@ -87,16 +87,16 @@ pub mod hull28 {
         -69.22951391647669f64,
         -26.735881468302654f64,
         -173.92610149798247f64,
-        -198.9163839900138f64,
-        -25.090347632830248f64,
-        -23.74052013681759f64,
+        -198.91638399001383f64,
+        -25.09034763283025f64,
+        -23.740520136817587f64,
         -106.14974224058868f64,
-        -187.33371885669536f64,
+        -187.33371885669538f64,
         -162.99497491758305f64,
-        -139.8128826584358f64,
+        -139.81288265843577f64,
         -161.59820085621797f64,
         -83.78965885940757f64,
-        -133.02230678972248f64,
+        -133.0223067897225f64,
         -184.28346311136883f64,
         -174.85510829494098f64,
     ];
@@ -105,7 +105,7 @@ pub mod hull28 {
     pub const SAFE_POINT: [Real; N_VARS] = [135.0f64, 135.0f64, 135.0f64];
     /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
     /// (`OFFSETS`) within this, as the module doc states.
-    pub const FEAS_TOL: Real = 3.798549305599788e-10f64;
+    pub const FEAS_TOL: Real = 3.7985493055997855e-10f64;
     /// Accuracy guarantee: with status `Solved`, the returned point is within this times
     /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
     /// could be computed).
@@ -123,8 +123,15 @@ pub mod hull28 {
         /// A numerical problem stopped the solver; the result is a feasible point on the
         /// segment from the safe point towards the last iterate, or the safe point itself.
         NumericalError,
-        /// The input had a NaN or infinite entry; the result is the safe point.
+        /// The input had a NaN or infinite entry (or, for `project_with`, a parameter did, or a
+        /// rate-box half-width was negative); the result is the safe point.
         InvalidInput,
+        /// `project_with` only: the rows given at run time cannot all hold together with the fixed
+        /// rows. The result is inside the fixed polytope, violates the runtime rows by the least
+        /// amount `t` that some point of it can (the same `t` for every runtime row, a distance in
+        /// solver coordinates), and is the projection onto the fixed rows with the runtime rows
+        /// loosened by `t` (and a rounding margin).
+        Infeasible,
     }
     impl Status {
         /// True when the result is the exact projection (statuses `Inside` and `Solved`).
@@ -146,13 +153,13 @@ pub mod hull28 {
     /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
     pub const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833924197259023f64,
-        15.944647647240782f64,
-        16.304731289184375f64,
+        15.944647647240767f64,
+        16.30473128918436f64,
         18.392427482245953f64,
         14.516729348635709f64,
-        23.425284755436934f64,
+        23.425284755436905f64,
         18.368448461268233f64,
-        22.556503447004495f64,
+        22.55650344700451f64,
         21.409797074098446f64,
         19.749600907854102f64,
         19.733360225302697f64,
@@ -161,21 +168,21 @@ pub mod hull28 {
         33.41256500659797f64,
         30.260759589013713f64,
         26.204765692982676f64,
-        24.936601956238633f64,
-        25.461721197026474f64,
-        25.60695431926023f64,
+        24.936601956238604f64,
+        25.46172119702647f64,
+        25.606954319260232f64,
         30.669149895814783f64,
-        31.664143595079338f64,
+        31.66414359507931f64,
         34.615082721407674f64,
-        35.53021811563835f64,
+        35.53021811563838f64,
         33.42120900889182f64,
         36.512116448510895f64,
-        37.985493055997885f64,
+        37.98549305599786f64,
         31.757111706304613f64,
         32.35307905918979f64,
     ];
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
-    pub const SCALE: Real = 37.985493055997885f64;
+    pub const SCALE: Real = 37.98549305599786f64;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 1e-15f64;
     /// Rounding level of a row violation relative to `SCALE + |z0|`: a row that depends on
@@ -184,7 +191,7 @@ pub mod hull28 {
     /// A row whose part orthogonal to the working rows has a squared length below this (`1e-10` squared) is dependent on them.
     const TOL_DEP_SQ: Real = 1e-20f64;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
-    pub const INPUT_LIMIT: Real = 2532366203733192.5f64;
+    pub const INPUT_LIMIT: Real = 2532366203733190.5f64;
     /// Iteration limit of one call.
     pub const MAX_ITERATIONS: u32 = 124u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
@@ -259,7 +266,7 @@ pub mod hull28 {
         if v < 0.0 { -v } else { v }
     }
     /// Dot product.
-    fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
+    fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
         let mut acc = 0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
@@ -381,8 +388,24 @@ pub mod hull28 {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_toward(z, &[0.0; N_VARS], status, violation)
+        }
+        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point: a point that
+        /// satisfies every row within `feas_tol` (rows with runtime offsets may exclude the safe
+        /// point). When the segment fails too, the result is `anchor`, or the safe point if
+        /// `anchor` does not hold either. Inlined: with the safe point as the anchor (the origin)
+        /// its products fold away.
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
+        fn make_feasible_toward(
+            &self,
+            z: &mut [Real; N_VARS],
+            anchor: &[Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 return Status::NumericalError;
             }
             let within = match violation {
@@ -396,22 +419,30 @@ pub mod hull28 {
             for (normal, offset) in self.normals.iter().zip(self.offsets) {
                 let a = dot(normal, z);
                 if a > *offset {
-                    let ratio = offset / a;
+                    let at_anchor = dot(normal, anchor);
+                    let ratio = (offset - at_anchor) / (a - at_anchor);
                     if ratio < t {
                         t = ratio;
                     }
                 }
             }
+            if t < 0.0 {
+                t = 0.0;
+            }
             t *= self.pullback;
-            for v in z.iter_mut() {
-                *v *= t;
+            for (v, a) in z.iter_mut().zip(anchor) {
+                *v = a + t * (*v - a);
             }
             if self.within(z, self.feas_tol) {
                 status
             } else {
-                *z = [0.0; N_VARS];
+                *z = self.fallback(anchor);
                 Status::NumericalError
             }
+        }
+        /// `anchor` when it satisfies every row within `feas_tol`, else the safe point.
+        fn fallback(&self, anchor: &[Real; N_VARS]) -> [Real; N_VARS] {
+            if self.within(anchor, self.feas_tol) { *anchor } else { [0.0; N_VARS] }
         }
     }
     /// The most violated row at a point (the first one on ties).
@@ -467,43 +498,44 @@ pub mod hull28 {
             *yi += alpha * xi;
         }
     }
-    /// Linearly independent working rows with their multipliers and an orthogonal basis
+    /// Linearly independent working rows in `K` dimensions (the projection's `N_VARS`, or one more
+    /// for the least-violation LP of runtime rows) with their multipliers and an orthogonal basis
     /// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
     #[derive(Clone, Copy)]
-    struct WorkingSet {
+    struct WorkingSet<const K: usize> {
         /// Number of rows.
         len: usize,
         /// Row indices.
-        index: [usize; N_VARS],
+        index: [usize; K],
         /// Row normals.
-        normal: [[Real; N_VARS]; N_VARS],
+        normal: [[Real; K]; K],
         /// Row offsets.
-        offset: [Real; N_VARS],
+        offset: [Real; K],
         /// Multipliers (non-negative).
-        lambda: [Real; N_VARS],
+        lambda: [Real; K],
         /// Orthogonal basis of the span of the rows.
-        basis: [[Real; N_VARS]; N_VARS],
+        basis: [[Real; K]; K],
         /// Squared lengths of the basis vectors.
-        basis_sq: [Real; N_VARS],
+        basis_sq: [Real; K],
         /// Gram-Schmidt coefficients `mu[i][j]`, `j < i`.
-        mu: [[Real; N_VARS]; N_VARS],
+        mu: [[Real; K]; K],
     }
-    impl WorkingSet {
+    impl<const K: usize> WorkingSet<K> {
         /// No rows.
-        const EMPTY: WorkingSet = WorkingSet {
+        const EMPTY: Self = WorkingSet {
             len: 0,
-            index: [0; N_VARS],
-            normal: [[0.0; N_VARS]; N_VARS],
-            offset: [0.0; N_VARS],
-            lambda: [0.0; N_VARS],
-            basis: [[0.0; N_VARS]; N_VARS],
-            basis_sq: [0.0; N_VARS],
-            mu: [[0.0; N_VARS]; N_VARS],
+            index: [0; K],
+            normal: [[0.0; K]; K],
+            offset: [0.0; K],
+            lambda: [0.0; K],
+            basis: [[0.0; K]; K],
+            basis_sq: [0.0; K],
+            mu: [[0.0; K]; K],
         };
         /// Splits `v` into `(d, h)`: `d` orthogonal to the rows, and `v - d = sum h_i basis_i`.
-        fn split(&self, v: &[Real; N_VARS]) -> ([Real; N_VARS], [Real; N_VARS]) {
+        fn split(&self, v: &[Real; K]) -> ([Real; K], [Real; K]) {
             let mut d = *v;
-            let mut h = [0.0; N_VARS];
+            let mut h = [0.0; K];
             for _ in 0..2 {
                 for ((hi, b), bsq) in h
                     .iter_mut()
@@ -520,9 +552,9 @@ pub mod hull28 {
         }
         /// Solves `M^T r = h` for the unit lower-triangular `M` of Gram-Schmidt
         /// coefficients: the coordinates of `sum h_i basis_i` on the rows.
-        fn back_substitute(&self, h: &[Real; N_VARS]) -> [Real; N_VARS] {
+        fn back_substitute(&self, h: &[Real; K]) -> [Real; K] {
             let mut r = *h;
-            for i in (0..N_VARS).rev() {
+            for i in (0..K).rev() {
                 if i < self.len {
                     let mut acc = r[i];
                     for (mu_j, rj) in self.mu.iter().zip(&r).take(self.len).skip(i + 1) {
@@ -537,13 +569,13 @@ pub mod hull28 {
         fn push(
             &mut self,
             index: usize,
-            normal: &[Real; N_VARS],
+            normal: &[Real; K],
             offset: Real,
             lambda: Real,
-            split: (&[Real; N_VARS], Real, &[Real; N_VARS]),
+            split: (&[Real; K], Real, &[Real; K]),
         ) -> bool {
             let k = self.len;
-            if k >= N_VARS {
+            if k >= K {
                 return false;
             }
             let (d, dd, h) = split;
@@ -562,7 +594,7 @@ pub mod hull28 {
             &mut self,
             tol_dep_sq: Real,
             index: usize,
-            normal: &[Real; N_VARS],
+            normal: &[Real; K],
             offset: Real,
             lambda: Real,
         ) -> bool {
@@ -575,7 +607,7 @@ pub mod hull28 {
         fn remove(&mut self, tol_dep_sq: Real, pos: usize) {
             let old = *self;
             self.len = if pos < old.len { pos } else { old.len };
-            for i in 0..N_VARS {
+            for i in 0..K {
                 if i > pos && i < old.len {
                     self.try_add(
                         tol_dep_sq,
@@ -588,9 +620,9 @@ pub mod hull28 {
             }
         }
         /// Minimises `|z - z0|^2` on the rows' planes: sets the multipliers, returns `z`.
-        fn solve_face(&mut self, z0: &[Real; N_VARS]) -> [Real; N_VARS] {
-            let mut q = [0.0; N_VARS];
-            for i in 0..N_VARS {
+        fn solve_face(&mut self, z0: &[Real; K]) -> [Real; K] {
+            let mut q = [0.0; K];
+            for i in 0..K {
                 if i < self.len {
                     let mut acc = dot(&self.normal[i], z0) - self.offset[i];
                     for (mu_ij, qj) in self.mu[i].iter().zip(&q).take(i) {
@@ -615,7 +647,7 @@ pub mod hull28 {
     /// from the unconstrained minimiser to that minimiser (it stays put if nothing is left).
     fn warm_start(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         active: &[usize],
     ) {
@@ -662,7 +694,7 @@ pub mod hull28 {
     #[inline(always)]
     fn solve_from(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         (mag, first): (Real, Violation),
         active: &[usize],
@@ -685,7 +717,7 @@ pub mod hull28 {
     /// of `z` if the caller has it. Returns as `solve_from`.
     fn dual_active_set(
         problem: &Problem<'_>,
-        ws: &mut WorkingSet,
+        ws: &mut WorkingSet<N_VARS>,
         z: &mut [Real; N_VARS],
         limits: (Real, Real, Real),
         known: Option<Violation>,

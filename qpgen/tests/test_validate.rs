@@ -132,6 +132,9 @@ fn velocity_set_without_a_safe_point_stops_at_zero_velocity() {
     .unwrap();
     let mut file = qpgen::parse_str(&text, Path::new("arm6.json")).unwrap();
     file.interior_point = None;
+    // The interior-point method takes no rows given at each call: here they are fixed rows
+    // at their defaults (and redundant).
+    file.runtime_rows = None;
     let poly = qpgen::validate(&file, Path::new("arm6.json")).unwrap();
     assert_eq!(poly.center, vec![0.0; 6]);
     assert_eq!(poly.center_source, qpgen::validate::CenterSource::Origin);
