@@ -20,6 +20,8 @@
 //! * [`workspace`] and [`constrain`]: the projection step on the generated `f32` solver.
 //! * [`orientation`]: `q = q_base (x) q_ref` from the IMU attitude and the reference.
 //! * [`detector`]: the current-based collision detector (high-pass filter, eq. 7 threshold).
+//! * [`approx`]: fast `f32` square root, `hypot`, `atan2` and `acos` (stated error bounds) for the
+//!   `f32` inverse kinematics of the control step.
 //! * [`controller`]: the control step, attitude and reference in, joint command (inside the
 //!   workspace polytope) out.
 //!
@@ -55,6 +57,7 @@
 // infeasible, unreachable or singular, never as fine.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod approx;
 pub mod collision_model;
 pub mod controller;
 pub mod detector;

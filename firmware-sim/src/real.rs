@@ -4,7 +4,9 @@
 //! `sin`, `atan2`, `sqrt`, ... come from `libm` in `no_std` builds) plus the numerical guards of
 //! `spm-kinematics.md` as associated constants. The `f64` constants are the spec's values; the
 //! `f32` ones are scaled to single precision (about `1e8` times the `f64` guards) so that the same
-//! code runs on the controller.
+//! code runs on the controller. The inverse kinematics evaluates its `atan2`, `acos` and `hypot`
+//! through [`Real::ik_atan2`], [`Real::ik_acos`] and [`Real::ik_hypot`]: libm's in `f64`, the fast
+//! approximations of [`crate::approx`] in `f32` (the control step's arithmetic).
 
 use nalgebra::RealField;
 
@@ -36,6 +38,24 @@ pub trait Real: RealField + Copy {
 
     /// Converts to `f64` (exact for `f32` and `f64`).
     fn to_f64(self) -> f64;
+
+    /// `atan2(self, x)` as the inverse kinematics computes it: libm's (the default, `f64`) or
+    /// the fast [`approx::atan2`](crate::approx::atan2) (`f32`).
+    fn ik_atan2(self, x: Self) -> Self {
+        self.atan2(x)
+    }
+
+    /// `acos(self)` as the inverse kinematics computes it: libm's (the default, `f64`) or the
+    /// fast [`approx::acos`](crate::approx::acos) (`f32`).
+    fn ik_acos(self) -> Self {
+        self.acos()
+    }
+
+    /// `hypot(self, y)` as the inverse kinematics computes it: libm's (the default, `f64`) or
+    /// the fast [`approx::hypot`](crate::approx::hypot) (`f32`).
+    fn ik_hypot(self, y: Self) -> Self {
+        self.hypot(y)
+    }
 
     /// Degrees to radians.
     fn deg(self) -> Self {
@@ -73,5 +93,17 @@ impl Real for f32 {
 
     fn to_f64(self) -> f64 {
         f64::from(self)
+    }
+
+    fn ik_atan2(self, x: f32) -> f32 {
+        crate::approx::atan2(self, x)
+    }
+
+    fn ik_acos(self) -> f32 {
+        crate::approx::acos(self)
+    }
+
+    fn ik_hypot(self, y: f32) -> f32 {
+        crate::approx::hypot(self, y)
     }
 }

@@ -101,7 +101,8 @@ pub fn leg_equations<T: Real>(spm: &Spm<T>, v: &[Vector3<T>; 3]) -> [LegEquation
     zip3(&spm.legs, v, |leg, v| LegEquation::new(spm, leg, v))
 }
 
-/// `theta = atan2(Q, P) - sigma acos(-K / rho)`, wrapped about the leg's home angle.
+/// `theta = atan2(Q, P) - sigma acos(-K / rho)`, wrapped about the leg's home angle (`atan2`,
+/// `acos` and `hypot` through [`Real`]: libm's in `f64`, [`crate::approx`]'s in `f32`).
 fn leg_angle<T: Real>(
     spm: &Spm<T>,
     leg: &Leg<T>,
@@ -110,7 +111,7 @@ fn leg_angle<T: Real>(
     number: u8,
 ) -> Result<T, IkError> {
     let e = LegEquation::new(spm, leg, v);
-    let rho = e.p.hypot(e.q);
+    let rho = e.p.ik_hypot(e.q);
     if !(rho.is_finite() && e.k.is_finite()) {
         return Err(IkError::NonFinite);
     }
@@ -120,8 +121,8 @@ fn leg_angle<T: Real>(
     if e.k.abs() > rho * (T::one() + T::REACH_SLACK) {
         return Err(IkError::Unreachable(number));
     }
-    let half_width = (-e.k / rho).clamp(-T::one(), T::one()).acos();
-    let centre = e.q.atan2(e.p);
+    let half_width = (-e.k / rho).clamp(-T::one(), T::one()).ik_acos();
+    let centre = e.q.ik_atan2(e.p);
     let theta = match branch {
         Branch::Minus => centre + half_width,
         Branch::Plus => centre - half_width,
