@@ -72,7 +72,7 @@ const SUBNORMAL_SCALE: f32 = 16_777_216.0;
 /// `sqrt(+-0) = +-0`, `sqrt(inf) = inf`, NaN for a NaN and for `x < 0`, as `f32::sqrt`.
 /// Two Newton steps on `1 / sqrt(x)` from [`RSQRT_SEED`], then one on the root itself.
 pub fn sqrt(x: f32) -> f32 {
-    if x >= f32::MIN_POSITIVE && x < f32::INFINITY {
+    if (f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
         normal_sqrt(x)
     } else if x > 0.0 && x < f32::MIN_POSITIVE {
         normal_sqrt(x * SUBNORMAL_SCALE) / 4096.0
