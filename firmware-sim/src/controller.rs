@@ -6,7 +6,8 @@
 //!    estimated from the last commands (backward differences over `Ts`).
 //! 2. Orientation ([`crate::orientation`]): `q = q_att* (x) q_ref`, the platform orientation in
 //!    the base frame.
-//! 3. Inverse kinematics ([`crate::kinematics::ik()`], `f32`): the ideal joint reference `Theta*`.
+//! 3. Inverse kinematics ([`crate::kinematics::ik()`], `f32`, with the fast `atan2`, `acos` and
+//!    `hypot` of [`crate::approx`]): the ideal joint reference `Theta*`.
 //! 4. Projection onto the workspace polytope `P` ([`crate::workspace`], in degrees) with the
 //!    generated explicit `f32` solver (a fixed point-location tree, exact worst case): `theta*`.
 //! 5. A final membership check of the command against `A x <= B + FEAS_TOL`.
