@@ -2,23 +2,27 @@
 //!
 //! The Cortex-M4F's FPU has no transcendental instructions, and `no_std` Rust on stable reaches
 //! neither its `vsqrt.f32` (`f32::sqrt` is `std`-only; `libm::sqrtf` is integer code) nor a
-//! fast `atan2f` or `acosf`: libm's are accurate to about an ulp and cost hundreds of
-//! instructions a call. These approximations cost a few dozen each and are accurate to a few
-//! `f32` ulps of the result; each function states its bound, which the tests below check on
-//! exhaustive or dense sweeps of the function's whole domain (`tests::*_bound`).
+//! fast `atan2f`, `acosf` or `hypotf`: libm's are accurate to about half an ulp, and slow
+//! (`hypotf` works in software `f64`). These cost a few dozen instructions each (about 1,240
+//! fewer per control step in all) and are accurate to within an ulp of their largest results,
+//! in absolute terms; each function states its bound, which the tests below check on exhaustive
+//! or dense sweeps of the function's whole domain (`tests::*_bound`).
 //!
-//! They are used by the `f32` kinematics only, through [`Real::ik_atan2`](crate::real::Real::ik_atan2),
-//! [`Real::ik_acos`](crate::real::Real::ik_acos) and [`Real::ik_hypot`](crate::real::Real::ik_hypot),
-//! and by the `f32` orientation input and rate limit ([`sqrt`]); the `f64` kinematics (the
-//! grid, the simulator's judgement) keep libm's functions, whose results do not change.
+//! They are used by the `f32` inverse kinematics only, through
+//! [`Real::ik_atan2`](crate::real::Real::ik_atan2), [`Real::ik_acos`](crate::real::Real::ik_acos)
+//! and [`Real::ik_hypot`](crate::real::Real::ik_hypot) ([`sqrt`] inside `hypot` and `acos`); the
+//! `f64` kinematics (the grid, the simulator's judgement) keep libm's functions, whose results do
+//! not change. (The orientation input's and the rate limit's square roots stay libm's: there
+//! the fast one saved no instructions.)
 //!
 //! Everything is plain `f32` arithmetic (`+`, `-`, `*`, `/`, comparisons, bit moves), with no
 //! `mul_add`: Rust does not contract a product and a sum into a fused multiply-add, so the
 //! results are the same bits on the host and on the target (the firmware's QEMU test compares
 //! them).
 //!
-//! The polynomials' coefficients are Chebyshev fits on `[0, 1]` (close to minimax) computed by
-//! `firmware-sim/tools/fit_approx.py` (mpmath), which prints them and the fit's error.
+//! The polynomials' coefficients are Chebyshev fits (close to minimax) on the reduced intervals,
+//! computed by `firmware-sim/tools/fit_approx.py` (mpmath), which prints them and the fits'
+//! errors.
 
 use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -70,7 +74,8 @@ const SUBNORMAL_SCALE: f32 = 16_777_216.0;
 /// for every pair of binades, and on subnormals).
 ///
 /// `sqrt(+-0) = +-0`, `sqrt(inf) = inf`, NaN for a NaN and for `x < 0`, as `f32::sqrt`.
-/// Two Newton steps on `1 / sqrt(x)` from [`RSQRT_SEED`], then one on the root itself.
+/// Two Newton steps on `1 / sqrt(x)` from a guess made of the bits of `x`, then one on the root
+/// itself.
 pub fn sqrt(x: f32) -> f32 {
     if (f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
         normal_sqrt(x)
