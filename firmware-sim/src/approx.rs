@@ -219,6 +219,13 @@ mod tests {
     fn sqrt_bound() {
         // The seed, the Newton steps and their rounding are the same for x and 4 x (the bits
         // move by one in the exponent, and 4 is exact), so [1, 4) covers every normal x.
+        let seed = every(1.0, 4.0)
+            .map(|x| {
+                let guess = f32::from_bits(RSQRT_SEED - (x.to_bits() >> 1));
+                (f64::from(guess) * f64::from(x).sqrt() - 1.0).abs()
+            })
+            .fold(0.0, f64::max);
+        assert!(seed <= 0.035, "{seed}");
         let worst = every(1.0, 4.0)
             .filter(|&x| x < 4.0)
             .map(|x| ulps(sqrt(x), f64::from(x).sqrt()))
