@@ -871,7 +871,10 @@ fn main() {
                     for (slot, &(scalar, m)) in slots.iter().enumerate() {
                         // Rows given at each call (arm6_velocity): the active-set method only.
                         let refused = m != ActiveSet && poly.has_runtime_rows();
-                        if (scalar == F32 && !want_f32) || (m == InteriorPoint && !want_ipm) || refused {
+                        if (scalar == F32 && !want_f32)
+                            || (m == InteriorPoint && !want_ipm)
+                            || refused
+                        {
                             continue;
                         }
                         let module = match m {

@@ -465,6 +465,8 @@ enum Status {
     NumericalError,
     /// NaN or infinite input.
     InvalidInput,
+    /// Runtime rows that cannot hold (`project_with` only).
+    Infeasible,
 }
 
 /// A generated solver module. Only `cold`, `warm` and `clamp` are timed; everything else
@@ -574,6 +576,7 @@ macro_rules! subject {
                     S::MaxIterations => Status::MaxIterations,
                     S::NumericalError => Status::NumericalError,
                     S::InvalidInput => Status::InvalidInput,
+                    S::Infeasible => Status::Infeasible,
                 };
                 (
                     o.x.iter().map(|&v| f64::from(v)).collect(),

@@ -346,9 +346,10 @@ impl Controller {
         let status = match solution.status {
             workspace::Status::Inside => StepStatus::Ok,
             workspace::Status::Solved => StepStatus::Projected,
-            workspace::Status::MaxIterations | workspace::Status::NumericalError => {
-                StepStatus::SolverFallback
-            }
+            // `Infeasible` comes only from `project_with`, which the controller does not call.
+            workspace::Status::MaxIterations
+            | workspace::Status::NumericalError
+            | workspace::Status::Infeasible => StepStatus::SolverFallback,
             // IK returns finite angles, so this does not happen; hold rather than jump to
             // the safe point.
             workspace::Status::InvalidInput => {

@@ -118,7 +118,8 @@ pub trait Engine: Send + Sync {
     /// `project_with` from a cold start, at most `limit` iterations: `b` holds the runtime
     /// rows' right-hand sides and `rate` the box's centre and half-widths (ignored without a
     /// box). Without runtime rows, the fixed projection.
-    fn project_with(&self, limit: u32, y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>) -> Run;
+    fn project_with(&self, limit: u32, y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>)
+        -> Run;
     /// The interior-point method's factors of `I + N^T N` (row-major, `L` below the diagonal,
     /// `D` on it), computed in the solver's type: the generated `START_FACTORS`.
     fn start_factors(&self) -> Vec<Vec<f64>>;

@@ -1618,10 +1618,9 @@ pub fn polytope_file(
         unit: grid.unit.clone(),
         a: Some(rows.iter().map(|r| r.0.clone()).collect()),
         b: Some(rows.iter().map(|r| r.1).collect()),
-        vertices: None,
         interior_point: Some(home.to_vec()),
-        weights: None,
         provenance: Some(provenance),
+        ..qpgen::model::PolytopeFile::default()
     }
 }
 

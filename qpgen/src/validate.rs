@@ -438,7 +438,13 @@ fn validate_inner(file: &PolytopeFile, path: &Path) -> Result<Polytope, Vec<Vali
     }
     let runtime_rows = runtime_indices(&mut errors, file, from_vertices, raw_rows.len());
     let rate_box = file.rate_box.as_ref().map(|r| {
-        check_vector(&mut errors, "rate_box.delta", &r.delta, dim, "one half-width per variable");
+        check_vector(
+            &mut errors,
+            "rate_box.delta",
+            &r.delta,
+            dim,
+            "one half-width per variable",
+        );
         for (k, d) in r.delta.iter().enumerate() {
             if d.is_finite() && *d <= 0.0 {
                 errors.push(ValidationError::RateBox(format!(

@@ -689,7 +689,7 @@ impl Worst {
 struct Stats {
     queries: usize,
     /// Per scalar (0 = f64, 1 = f32): status counts in [`Status`] order.
-    statuses: [[usize; 5]; VARIANTS],
+    statuses: [[usize; 6]; VARIANTS],
     clarabel: [Worst; VARIANTS],
     enumeration: [Worst; VARIANTS],
     kkt: [Worst; VARIANTS],
@@ -725,6 +725,8 @@ fn status_index(s: Status) -> usize {
         Status::MaxIterations => 2,
         Status::NumericalError => 3,
         Status::InvalidInput => 4,
+        // Only `project_with`, which these tests do not call.
+        Status::Infeasible => 5,
     }
 }
 
@@ -968,6 +970,11 @@ fn check_query(
             return Err(fail(format!("status {:?} for a finite input", out.status)));
         }
         Status::InvalidInput => return Err(fail("InvalidInput for a finite input".into())),
+        Status::Infeasible => {
+            return Err(fail(
+                "Infeasible from project, which has no runtime rows".into(),
+            ))
+        }
     }
 
     // The contract: inputs beyond INPUT_LIMIT are first moved radially to it.

@@ -42,7 +42,11 @@ fn files() -> Vec<(&'static str, PolytopeFile)> {
     wrist.rate_box = Some(qpgen::model::RateBox {
         delta: vec![7.5, 7.5, 7.5],
     });
-    vec![("arm6_velocity", arm6), ("hull28+rows+box", hull), ("agile_wrist+box", wrist)]
+    vec![
+        ("arm6_velocity", arm6),
+        ("hull28+rows+box", hull),
+        ("agile_wrist+box", wrist),
+    ]
 }
 
 /// A file row `a x <= b` in the solver's scaled sense: `(a, b, |a W^-1/2|)`.
@@ -62,11 +66,19 @@ struct Query {
 }
 
 /// Random input and parameters; `inside` is a sampler of points of the fixed polytope.
-fn query(rng: &mut SplitMix64, data: &SolverData, file: &PolytopeFile, inside: &dyn Fn(&[f64]) -> Vec<f64>) -> Query {
+fn query(
+    rng: &mut SplitMix64,
+    data: &SolverData,
+    file: &PolytopeFile,
+    inside: &dyn Fn(&[f64]) -> Vec<f64>,
+) -> Query {
     let n = data.n;
     let span = data.scale;
     let around = |rng: &mut SplitMix64, r: f64| -> Vec<f64> {
-        data.center.iter().map(|c| c + r * span * rng.uniform(-1.0, 1.0)).collect()
+        data.center
+            .iter()
+            .map(|c| c + r * span * rng.uniform(-1.0, 1.0))
+            .collect()
     };
     let y = match rng.below(4) {
         0 => around(rng, 0.5),
@@ -143,7 +155,10 @@ fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts
         let Query { y, b, rate } = query(&mut rng, &data, file, &inside);
         let rate_ref = rate.as_ref().map(|(c, d)| (&c[..], &d[..]));
         let run = runner.run_with(&y, &b, rate_ref);
-        let what = format!("{name} {} query {q}: y {y:?} b {b:?} rate {rate:?} -> {run:?}", scalar.name());
+        let what = format!(
+            "{name} {} query {q}: y {y:?} b {b:?} rate {rate:?} -> {run:?}",
+            scalar.name()
+        );
         // The runtime rows of this call, in the file's form (the box as 2 n rows).
         let mut rows: Vec<(Vec<f64>, f64, f64)> = runtime_rows
             .iter()
@@ -174,16 +189,30 @@ fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts
             counts.unsure += 1;
             continue;
         };
-        let mag = data.scale + y.iter().zip(&data.center).map(|(a, c)| (a - c).abs()).fold(0.0, f64::max);
+        let mag = data.scale
+            + y.iter()
+                .zip(&data.center)
+                .map(|(a, c)| (a - c).abs())
+                .fold(0.0, f64::max);
         let loosen = if t <= 1e-9 * data.scale {
-            assert!(matches!(run.status, Status::Inside | Status::Solved), "{what}: feasible (LP t = {t:e})");
-            assert!(violation(&run.x) <= feas, "{what}: runtime row violated by {:e}", violation(&run.x));
+            assert!(
+                matches!(run.status, Status::Inside | Status::Solved),
+                "{what}: feasible (LP t = {t:e})"
+            );
+            assert!(
+                violation(&run.x) <= feas,
+                "{what}: runtime row violated by {:e}",
+                violation(&run.x)
+            );
             counts.feasible += 1;
             0.0
         } else if t >= 1e-6 * data.scale {
             assert_eq!(run.status, Status::Infeasible, "{what}: LP t = {t:e}");
             let v = violation(&run.x);
-            assert!((v - t).abs() <= tol_rel * mag, "{what}: violation {v:e}, least {t:e}");
+            assert!(
+                (v - t).abs() <= tol_rel * mag,
+                "{what}: violation {v:e}, least {t:e}"
+            );
             counts.infeasible += 1;
             // Compared with the projection for the loosening the solver used: near a single
             // point of contact the projection moves much faster than the loosening.
@@ -199,7 +228,9 @@ fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts
             a_all.push(a.clone());
             b_all.push(bi + loosen * s);
         }
-        let Ok(mut reference) = ClarabelProjector::new(&a_all, &b_all, weights, &run.x, CLARABEL_TOL) else {
+        let Ok(mut reference) =
+            ClarabelProjector::new(&a_all, &b_all, weights, &run.x, CLARABEL_TOL)
+        else {
             counts.unsure += 1;
             continue;
         };
@@ -208,8 +239,17 @@ fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts
             counts.unsure += 1;
             continue;
         }
-        let dist = exact.x.iter().zip(&run.x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(dist <= tol_rel * mag, "{what}: {dist:e} from Clarabel's {:?}", exact.x);
+        let dist = exact
+            .x
+            .iter()
+            .zip(&run.x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            dist <= tol_rel * mag,
+            "{what}: {dist:e} from Clarabel's {:?}",
+            exact.x
+        );
     }
 }
 
@@ -223,8 +263,14 @@ fn project_with_matches_clarabel_feasible_and_infeasible() {
     }
     eprintln!("{counts:?}");
     // Both cases must have been met, and the comparisons must have run on most queries.
-    assert!(counts.feasible >= 500 && counts.infeasible >= 300, "{counts:?}");
-    assert!(counts.unsure * 10 <= counts.feasible + counts.infeasible, "{counts:?}");
+    assert!(
+        counts.feasible >= 500 && counts.infeasible >= 300,
+        "{counts:?}"
+    );
+    assert!(
+        counts.unsure * 10 <= counts.feasible + counts.infeasible,
+        "{counts:?}"
+    );
 }
 
 #[test]
@@ -244,7 +290,11 @@ fn invalid_and_huge_parameters() {
                 b[k - 1] = bad;
                 let rate = ok_rate.as_ref().map(|(c, d)| (&c[..], &d[..]));
                 let run = runner.run_with(&y, &b, rate);
-                assert_eq!((run.status, &run.x), (Status::InvalidInput, &data.center), "{name} b {bad}");
+                assert_eq!(
+                    (run.status, &run.x),
+                    (Status::InvalidInput, &data.center),
+                    "{name} b {bad}"
+                );
             }
             if let Some((c, d)) = &ok_rate {
                 let mut c2 = c.clone();
@@ -268,7 +318,10 @@ fn invalid_and_huge_parameters() {
             let rate = ok_rate.as_ref().map(|(_, d)| (vec![huge; n], d.clone()));
             let run = runner.run_with(&y, &b, rate.as_ref().map(|(c, d)| (&c[..], &d[..])));
             assert!(
-                matches!(run.status, Status::Solved | Status::Inside | Status::Infeasible),
+                matches!(
+                    run.status,
+                    Status::Solved | Status::Inside | Status::Infeasible
+                ),
                 "{name} {huge}: {run:?}"
             );
             for (a, o) in data.a.iter().zip(&data.b) {

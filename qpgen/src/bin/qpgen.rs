@@ -323,17 +323,7 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     if let Some(w) = &poly.weights {
         out!("  weights         {}", NumVec(w));
     }
-    if !poly.runtime.is_empty() {
-        let rows: Vec<String> = poly.runtime.iter().map(|r| format!("A[{}]", r.row.source)).collect();
-        out!(
-            "  runtime rows    {} given at each call ({}); active-set method only",
-            rows.len(),
-            rows.join(", ")
-        );
-    }
-    if let Some(delta) = &poly.rate_box {
-        out!("  rate box        |x - center| <= delta, default delta {}; active-set method only", NumVec(delta));
-    }
+    print_runtime_rows(&poly);
     let normals: Vec<Vec<f64>> = poly.rows.iter().map(|r| r.normal.clone()).collect();
     let offsets: Vec<f64> = poly.rows.iter().map(|r| r.offset).collect();
     match step("enumerating vertices", || {
@@ -368,6 +358,28 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
     }
     print_worst_cases(args, &poly)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// `qpgen check`'s lines on the rows given at each call, if any.
+fn print_runtime_rows(poly: &qpgen::Polytope) {
+    if !poly.runtime.is_empty() {
+        let rows: Vec<String> = poly
+            .runtime
+            .iter()
+            .map(|r| format!("A[{}]", r.row.source))
+            .collect();
+        out!(
+            "  runtime rows    {} given at each call ({}); active-set method only",
+            rows.len(),
+            rows.join(", ")
+        );
+    }
+    if let Some(delta) = &poly.rate_box {
+        out!(
+            "  rate box        |x - center| <= delta, default delta {}; active-set method only",
+            NumVec(delta)
+        );
+    }
 }
 
 /// The worst case of `--method explicit` (f64, default region limit), or why there is none.

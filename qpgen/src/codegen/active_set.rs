@@ -117,7 +117,11 @@ pub(super) fn runtime_doc(data: &SolverData, module: &str) -> Vec<String> {
     if !data.has_runtime_rows() {
         return Vec::new();
     }
-    let rows: Vec<String> = data.runtime.iter().map(|r| format!("A[{}]", r.source)).collect();
+    let rows: Vec<String> = data
+        .runtime
+        .iter()
+        .map(|r| format!("A[{}]", r.source))
+        .collect();
     let what = match (rows.is_empty(), data.rate_box.is_some()) {
         (false, true) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b), and the rate box `|x - center| <= delta`", rows.join(", ")),
         (false, false) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b)", rows.join(", ")),
@@ -141,9 +145,18 @@ fn runtime_items(data: &SolverData) -> TokenStream {
     let (normals, offsets) = data.all_rows();
     let n_rows = Literal::usize_unsuffixed(normals.len());
     let k = Literal::usize_unsuffixed(data.runtime.len());
-    let sources = data.runtime.iter().map(|r| Literal::usize_unsuffixed(r.source));
-    let runtime_a = matrix(s, &data.runtime.iter().map(|r| r.a.clone()).collect::<Vec<_>>());
-    let inv_norm = vector(s, &data.runtime.iter().map(|r| r.inv_norm).collect::<Vec<_>>());
+    let sources = data
+        .runtime
+        .iter()
+        .map(|r| Literal::usize_unsuffixed(r.source));
+    let runtime_a = matrix(
+        s,
+        &data.runtime.iter().map(|r| r.a.clone()).collect::<Vec<_>>(),
+    );
+    let inv_norm = vector(
+        s,
+        &data.runtime.iter().map(|r| r.inv_norm).collect::<Vec<_>>(),
+    );
     let scale = vector(s, &data.runtime.iter().map(|r| r.scale).collect::<Vec<_>>());
     let shift = vector(s, &data.runtime.iter().map(|r| r.shift).collect::<Vec<_>>());
     let b_default = vector(s, &data.runtime.iter().map(|r| r.b).collect::<Vec<_>>());

@@ -364,7 +364,8 @@ fn check_inputs(poly: &Polytope, scalar: Scalar) -> Result<(), String> {
 /// A message when the safe point is too close to a facet to stay strictly inside after
 /// rounding to `scalar`, or when a constant is not finite in `scalar` (or is flushed to zero
 /// where it must be positive): see [`check_finite`] and [`check_positive`].
-#[allow(clippy::many_single_char_names)]
+// One pass from the validated rows to the constants, in the order the solver needs them.
+#[allow(clippy::many_single_char_names, clippy::too_many_lines)]
 pub fn solver_data(
     poly: &Polytope,
     scalar: Scalar,
@@ -450,31 +451,7 @@ pub fn solver_data(
             ));
         }
     }
-    let runtime = poly
-        .runtime
-        .iter()
-        .map(|rt| {
-            let row = &rt.row;
-            let scaled: Vec<f64> = match &inv_sqrt_w {
-                Some(inv) => row.normal.iter().zip(inv).map(|(a, s)| a * s).collect(),
-                None => row.normal.clone(),
-            };
-            let (unit, norm) = normalise(&scaled);
-            let field = format!("RUNTIME_SCALE (row A[{}])", row.source);
-            check_positive(scalar, &field, rt.inv_norm / norm, COORDINATES)?;
-            let data = RuntimeData {
-                source: row.source,
-                a: row.normal.iter().map(|&v| r(v)).collect(),
-                inv_norm: r(rt.inv_norm),
-                b: r(row.offset / rt.inv_norm),
-                normal: unit.iter().map(|&v| r(v)).collect(),
-                scale: r(rt.inv_norm / norm),
-                shift: r(dot(&row.normal, &center) / norm),
-            };
-            check_finite(scalar, &format!("Params::DEFAULT.b (row A[{}])", row.source), data.b, COORDINATES)?;
-            Ok(data)
-        })
-        .collect::<Result<Vec<_>, String>>()?;
+    let runtime = runtime_data(poly, scalar, &center, inv_sqrt_w.as_deref())?;
     let rate_box: Option<Vec<f64>> = poly
         .rate_box
         .as_ref()
@@ -512,6 +489,46 @@ pub fn solver_data(
     };
     check_constants(&data)?;
     Ok(data)
+}
+
+/// The runtime rows of `poly` for `scalar`, around the rounded safe point `center`, with the
+/// metric `1 / sqrt(W)` if weighted.
+fn runtime_data(
+    poly: &Polytope,
+    scalar: Scalar,
+    center: &[f64],
+    inv_sqrt_w: Option<&[f64]>,
+) -> Result<Vec<RuntimeData>, String> {
+    let r = |v: f64| round(scalar, v);
+    poly.runtime
+        .iter()
+        .map(|rt| {
+            let row = &rt.row;
+            let scaled: Vec<f64> = match inv_sqrt_w {
+                Some(inv) => row.normal.iter().zip(inv).map(|(a, s)| a * s).collect(),
+                None => row.normal.clone(),
+            };
+            let (unit, norm) = normalise(&scaled);
+            let field = format!("RUNTIME_SCALE (row A[{}])", row.source);
+            check_positive(scalar, &field, rt.inv_norm / norm, COORDINATES)?;
+            let data = RuntimeData {
+                source: row.source,
+                a: row.normal.iter().map(|&v| r(v)).collect(),
+                inv_norm: r(rt.inv_norm),
+                b: r(row.offset / rt.inv_norm),
+                normal: unit.iter().map(|&v| r(v)).collect(),
+                scale: r(rt.inv_norm / norm),
+                shift: r(dot(&row.normal, center) / norm),
+            };
+            check_finite(
+                scalar,
+                &format!("Params::DEFAULT.b (row A[{}])", row.source),
+                data.b,
+                COORDINATES,
+            )?;
+            Ok(data)
+        })
+        .collect()
 }
 
 /// The active-set solver's default iteration limit for `n` variables and `m` rows (also the

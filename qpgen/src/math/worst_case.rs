@@ -85,6 +85,10 @@ struct Vertex {
     active: Vec<usize>,
 }
 
+/// Parameters of one `project_with` call: the runtime rows' right-hand sides and the rate
+/// box's centre and half-widths, if any.
+type Params = (Vec<f64>, Option<(Vec<f64>, Vec<f64>)>);
+
 /// The geometry the points are drawn from (solver coordinates).
 struct Sampler<'a> {
     data: &'a SolverData,
@@ -126,7 +130,7 @@ impl<'a> Sampler<'a> {
     /// excluding the safe point to far away (so that some draws cannot hold with the fixed
     /// rows); box centres inside the fixed polytope, half-widths from a hundredth to three
     /// times the default.
-    fn params(&self, rng: &mut SplitMix64) -> (Vec<f64>, Option<(Vec<f64>, Vec<f64>)>) {
+    fn params(&self, rng: &mut SplitMix64) -> Params {
         let scale = self.data.scale;
         let b = self
             .data

@@ -998,6 +998,66 @@ impl ClarabelProjector {
     }
 }
 
+/// The least-violation LP of rows given at run time, solved by Clarabel: the least `t >= 0`
+/// such that some `x` satisfies every fixed row `a x <= b` and every runtime row
+/// `a x <= b + t s` (`s` > 0 that row's scale, so that `t` is a distance in the solver's
+/// coordinates). Rows are `(a, b)` and `(a, b, s)`; `None` when Clarabel does not solve it to
+/// full accuracy.
+#[must_use]
+pub fn least_violation_lp(
+    n: usize,
+    fixed: &[(Vec<f64>, f64)],
+    runtime: &[(Vec<f64>, f64, f64)],
+) -> Option<f64> {
+    // Variables (x, t); rows: fixed, runtime (with -s t), then -t <= 0.
+    let mut rows: Vec<(Vec<f64>, f64)> = fixed
+        .iter()
+        .map(|(a, b)| {
+            let mut r = a.clone();
+            r.push(0.0);
+            (r, *b)
+        })
+        .collect();
+    for (a, b, s) in runtime {
+        let mut r = a.clone();
+        r.push(-s);
+        rows.push((r, *b));
+    }
+    let mut last = vec![0.0; n + 1];
+    last[n] = -1.0;
+    rows.push((last, 0.0));
+    let m = rows.len();
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for col in 0..=n {
+        for (i, (r, _)) in rows.iter().enumerate() {
+            if r[col] != 0.0 {
+                rowval.push(i);
+                nzval.push(r[col]);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    let a_mat = CscMatrix::new(m, n + 1, colptr, rowval, nzval);
+    let p_mat = CscMatrix::new(n + 1, n + 1, vec![0; n + 2], Vec::new(), Vec::new());
+    let rhs: Vec<f64> = rows.iter().map(|(_, b)| *b).collect();
+    let mut q = vec![0.0; n + 1];
+    q[n] = 1.0;
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .max_iter(400)
+        .build()
+        .ok()?;
+    let cones = [SupportedConeT::NonnegativeConeT(m)];
+    let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &rhs, &cones, settings).ok()?;
+    solver.solve();
+    (solver.solution.status == SolverStatus::Solved).then(|| solver.solution.x[n].max(0.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1069,64 +1129,4 @@ mod tests {
         assert!(s.is_solved(), "{s:?}");
         assert!(dist_inf(&s.x, &[0.8, 0.2]) < 1e-8, "{s:?}");
     }
-}
-
-/// The least-violation LP of rows given at run time, solved by Clarabel: the least `t >= 0`
-/// such that some `x` satisfies every fixed row `a x <= b` and every runtime row
-/// `a x <= b + t s` (`s` > 0 that row's scale, so that `t` is a distance in the solver's
-/// coordinates). Rows are `(a, b)` and `(a, b, s)`; `None` when Clarabel does not solve it to
-/// full accuracy.
-#[must_use]
-pub fn least_violation_lp(
-    n: usize,
-    fixed: &[(Vec<f64>, f64)],
-    runtime: &[(Vec<f64>, f64, f64)],
-) -> Option<f64> {
-    // Variables (x, t); rows: fixed, runtime (with -s t), then -t <= 0.
-    let mut rows: Vec<(Vec<f64>, f64)> = fixed
-        .iter()
-        .map(|(a, b)| {
-            let mut r = a.clone();
-            r.push(0.0);
-            (r, *b)
-        })
-        .collect();
-    for (a, b, s) in runtime {
-        let mut r = a.clone();
-        r.push(-s);
-        rows.push((r, *b));
-    }
-    let mut last = vec![0.0; n + 1];
-    last[n] = -1.0;
-    rows.push((last, 0.0));
-    let m = rows.len();
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for col in 0..=n {
-        for (i, (r, _)) in rows.iter().enumerate() {
-            if r[col] != 0.0 {
-                rowval.push(i);
-                nzval.push(r[col]);
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    let a_mat = CscMatrix::new(m, n + 1, colptr, rowval, nzval);
-    let p_mat = CscMatrix::new(n + 1, n + 1, vec![0; n + 2], Vec::new(), Vec::new());
-    let rhs: Vec<f64> = rows.iter().map(|(_, b)| *b).collect();
-    let mut q = vec![0.0; n + 1];
-    q[n] = 1.0;
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .max_iter(400)
-        .build()
-        .ok()?;
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &rhs, &cones, settings).ok()?;
-    solver.solve();
-    (solver.solution.status == SolverStatus::Solved).then(|| solver.solution.x[n].max(0.0))
 }
