@@ -1,7 +1,7 @@
 //! DAQP 0.11 (D. Arnström's dual active-set QP solver, C) as a reference solver.
 //!
-//! `build.rs` fetches DAQP's C sources (or takes them from `QPGEN_DAQP_SRC`), compiles them
-//! at `-O3` with our C interface `bench/daqp/shim.c` and sets `cfg(daqp)`. That interface has
+//! `build.rs` (through `qpgen-daqp-build`) fetches DAQP's C sources (or takes them from `QPGEN_DAQP_SRC`), compiles them
+//! at `-O3` with our C interface `bench/daqp-build/shim.c` and sets `cfg(daqp)`. That interface has
 //! three functions and hands out one opaque pointer, so no DAQP struct layout is mirrored in
 //! Rust. Without `cfg(daqp)`, [`Daqp::new`] returns the reason the build script gave.
 //!
@@ -54,7 +54,7 @@ pub(super) fn flag_name(flag: i32) -> String {
     }
 }
 
-/// The C interface of `bench/daqp/shim.c`.
+/// The C interface of `bench/daqp-build/shim.c`.
 #[cfg(daqp)]
 #[allow(unsafe_code)]
 mod ffi {

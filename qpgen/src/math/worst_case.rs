@@ -229,7 +229,7 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
     let chunks = points.div_ceil(CHUNK);
     let threads = u64::try_from(threads.max(1)).unwrap_or(1).min(chunks);
     let run_chunk = |c: u64| -> (u32, u64) {
-        let mut rng = SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mut rng = chunk_rng(c);
         let mut most = 0;
         let mut bad = 0;
         let count = CHUNK.min(points - c * CHUNK);
@@ -270,6 +270,103 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
     report.not_optimal = results.iter().map(|r| r.1).sum();
     report.points_searched = points;
     report
+}
+
+/// The random stream of chunk `c` of a search.
+fn chunk_rng(c: u64) -> SplitMix64 {
+    SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03))
+}
+
+/// A query set that is hard for projection solvers, in the input's coordinates (as the
+/// generated `project` takes them), exported from the search ([`hard_inputs`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HardInputs {
+    /// The points of the search that took the active-set method the most iterations, most
+    /// first (ties in the search's order).
+    pub most_iterations: Vec<Vec<f64>>,
+    /// Far outside: 10 to 10^6 times `SCALE` from the safe point, half of them in the normal
+    /// cones of vertices (the projection is the vertex), half along random directions.
+    pub far: Vec<Vec<f64>>,
+    /// Near the degenerate vertices (more than `n` rows tight): in their normal cones with
+    /// some multipliers zero or tiny, 1e-9 to 1 times `SCALE` out, jittered to either side of
+    /// the facets. Empty when no vertex is degenerate.
+    pub near_degenerate: Vec<Vec<f64>>,
+}
+
+/// The hard query set of the solver built from `data`: the `keep` points with the most
+/// active-set iterations among the `points` points of the search ([`search`] with the same
+/// count draws the same points), `keep` far points and `keep` points near degenerate vertices.
+/// Deterministic: the same arguments give the same set on every machine.
+#[must_use]
+pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
+    let mut set = HardInputs::default();
+    let sampler = Sampler::new(data);
+    if let Some(runner) = Runner::new(data) {
+        let mut found: Vec<(u32, Vec<f64>)> = Vec::new();
+        for c in 0..points.div_ceil(CHUNK) {
+            let mut rng = chunk_rng(c);
+            for _ in 0..CHUNK.min(points - c * CHUNK) {
+                let y = sampler.to_y(&sampler.point(&mut rng));
+                if let Some(run) = runner.run(Method::ActiveSet, &y) {
+                    found.push((run.iterations, y));
+                }
+            }
+        }
+        // Stable: equal counts stay in the search's order.
+        found.sort_by(|a, b| b.0.cmp(&a.0));
+        set.most_iterations = found.into_iter().take(keep).map(|(_, y)| y).collect();
+    }
+    let (n, scale) = (data.n, data.scale);
+    let mut rng = SplitMix64::new(SEED ^ 0x4841_5244);
+    // A direction in the normal cone of a vertex: its active normals with random weights,
+    // some zero or tiny.
+    let cone = |v: &Vertex, rng: &mut SplitMix64| {
+        let mut dir = vec![0.0; n];
+        for &i in &v.active {
+            let l = match rng.below(3) {
+                0 => 0.0,
+                1 => rng.log_uniform(-12.0, -3.0),
+                _ => rng.unit(),
+            };
+            for (d, a) in dir.iter_mut().zip(&data.normals[i]) {
+                *d += l * a;
+            }
+        }
+        dir
+    };
+    for k in 0..keep {
+        let r = scale * rng.log_uniform(1.0, 6.0);
+        let z: Vec<f64> = if k % 2 == 0 && !sampler.vertices.is_empty() {
+            let v = &sampler.vertices[rng.below(sampler.vertices.len())];
+            let mut dir = cone(v, &mut rng);
+            if let (true, Some(&i)) = (dir.iter().all(|d| *d == 0.0), v.active.first()) {
+                // Every weight drawn zero: along the first active normal instead.
+                dir.clone_from(&data.normals[i]);
+            }
+            let len = dot(&dir, &dir).sqrt();
+            (0..n).map(|i| v.z[i] + r * dir[i] / len).collect()
+        } else {
+            rng.direction(n).iter().map(|d| r * d).collect()
+        };
+        set.far.push(sampler.to_y(&z));
+    }
+    let degenerate: Vec<&Vertex> = sampler
+        .vertices
+        .iter()
+        .filter(|v| v.active.len() > n)
+        .collect();
+    for k in 0..if degenerate.is_empty() { 0 } else { keep } {
+        let v = degenerate[k % degenerate.len()];
+        let dir = cone(v, &mut rng);
+        let r = scale * rng.log_uniform(-9.0, 0.0);
+        let jitter = scale * rng.log_uniform(-12.0, -6.0);
+        let e = rng.direction(n);
+        let z: Vec<f64> = (0..n)
+            .map(|i| v.z[i] + r * dir[i] + jitter * e[i])
+            .collect();
+        set.near_degenerate.push(sampler.to_y(&z));
+    }
+    set
 }
 
 /// The number of threads the search uses by default: the machine's parallelism.
@@ -333,6 +430,40 @@ mod tests {
             assert!(found >= 1 && found <= one.bound, "{one:?}");
             assert_eq!(one.not_optimal, 0, "{one:?}");
             assert_eq!(search(&data, method, 0, 2).found, None);
+        }
+    }
+    #[test]
+    fn hard_inputs_are_the_hardest_found() {
+        let poly = square();
+        let data = crate::codegen::method_data(&poly, &Options::default()).unwrap();
+        let set = hard_inputs(&data, 5_000, 20);
+        assert_eq!(set, hard_inputs(&data, 5_000, 20));
+        assert_eq!(set.most_iterations.len(), 20);
+        assert_eq!(set.far.len(), 20);
+        // In two dimensions every vertex has exactly two rows tight.
+        assert!(set.near_degenerate.is_empty());
+        let runner = Runner::new(&data).unwrap();
+        let iterations = |y: &[f64]| runner.run(Method::ActiveSet, y).unwrap().iterations;
+        let kept: Vec<u32> = set.most_iterations.iter().map(|y| iterations(y)).collect();
+        assert!(kept.windows(2).all(|w| w[0] >= w[1]), "{kept:?}");
+        let most = search(&data, Method::ActiveSet, 5_000, 1).found.unwrap();
+        assert_eq!(kept[0], most);
+        for y in &set.far {
+            let d = dot(y, y).sqrt();
+            // 10 times SCALE from the safe point (the origin), less a vertex's distance.
+            assert!(d >= 8.0 * data.scale, "{y:?}");
+        }
+        // A square pyramid: four rows tight at the apex (0, 0, 1).
+        let text = r#"{"A": [[0, 0, -1], [1, 0, 1], [-1, 0, 1], [0, 1, 1], [0, -1, 1]],
+                       "b": [0.5, 1, 1, 1, 1]}"#;
+        let file = crate::parse_str(text, Path::new("pyramid.json")).unwrap();
+        let pyramid = crate::validate(&file, Path::new("pyramid.json")).unwrap();
+        let data = crate::codegen::method_data(&pyramid, &Options::default()).unwrap();
+        let set = hard_inputs(&data, 1_000, 10);
+        assert_eq!(set.near_degenerate.len(), 10);
+        for y in &set.near_degenerate {
+            let apex = [y[0], y[1], y[2] - 1.0];
+            assert!(dot(&apex, &apex).sqrt() <= 2.0 * data.scale, "{y:?}");
         }
     }
 }

@@ -1,6 +1,7 @@
 /*
- * qpgen-bench: a three-function C interface to DAQP, so that the Rust side of the
- * benchmark holds one opaque pointer and never mirrors a DAQP struct.
+ * qpgen's benchmarks: a three-function C interface to DAQP, so that the Rust side of a
+ * benchmark holds one opaque pointer and never mirrors a DAQP struct. Its numbers are DAQP's
+ * c_float: double, or float when DAQP is built with DAQP_SINGLE_PRECISION.
  *
  * It poses the weighted projection of y onto {x : A x <= b} as DAQP's QP
  *
@@ -13,13 +14,48 @@
  * row an ordinary inequality, none active); a warm start keeps the working set and its
  * factorization from the previous solve. A solve does not allocate.
  *
- * Built by bench/build.rs together with DAQP's own sources (not part of this repository).
+ * Built by bench/daqp-build together with DAQP's own sources (not part of this repository).
+ * With QPGEN_DAQP_STATIC_HEAP (bare-metal targets, no heap) it also defines malloc, calloc and
+ * free over a static arena: DAQP allocates only in its setup, once per polytope.
  */
 #include <stdlib.h>
 #include <string.h>
 
 #include "api.h"
 #include "utils.h"
+
+#ifdef QPGEN_DAQP_STATIC_HEAP
+/* A bump allocator over a static arena; free does nothing (setups are few and never freed in
+ * a benchmark run). Blocks are 8-byte aligned; NULL when the arena is used up. */
+#define QPGEN_DAQP_HEAP_BYTES 32768
+static unsigned char qpgen_daqp_heap[QPGEN_DAQP_HEAP_BYTES] __attribute__((aligned(8)));
+static size_t qpgen_daqp_heap_used;
+
+void *malloc(size_t size)
+{
+    size_t start = (qpgen_daqp_heap_used + 7u) & ~(size_t)7u;
+    if (size > QPGEN_DAQP_HEAP_BYTES - start)
+        return NULL;
+    qpgen_daqp_heap_used = start + size;
+    return qpgen_daqp_heap + start;
+}
+
+void *calloc(size_t count, size_t size)
+{
+    unsigned char *p;
+    if (size != 0 && count > (size_t)-1 / size)
+        return NULL;
+    p = malloc(count * size);
+    if (p != NULL)
+        memset(p, 0, count * size);
+    return p;
+}
+
+void free(void *p)
+{
+    (void)p;
+}
+#endif
 
 /* Everything one polytope needs: DAQP's workspace, the problem it points into, and the
  * problem's arrays (owned here; DAQP keeps pointers to them). */
@@ -29,12 +65,12 @@ struct qpgen_daqp {
     DAQPResult res;
     int n;
     int m;
-    double *weights; /* w, the diagonal of H (n) */
-    double *H;       /* diag(w), dense row-major (n x n) */
-    double *f;       /* -W y of the latest query (n) */
-    double *A;       /* the rows of A, row-major (m x n) */
-    double *bupper;  /* b (m) */
-    double *blower;  /* -DAQP_INF (m) */
+    c_float *weights; /* w, the diagonal of H (n) */
+    c_float *H;       /* diag(w), dense row-major (n x n) */
+    c_float *f;       /* -W y of the latest query (n) */
+    c_float *A;       /* the rows of A, row-major (m x n) */
+    c_float *bupper;  /* b (m) */
+    c_float *blower;  /* -DAQP_INF (m) */
     int *sense;      /* all zero (m) */
 };
 
@@ -55,8 +91,8 @@ static void free_arrays(struct qpgen_daqp *s)
  * a point that violates no row by more than that is accepted).
  * Returns the handle, or NULL with DAQP's (negative) setup flag in *flag (-100 when out
  * of memory or when the dimensions are not positive). */
-void *qpgen_daqp_setup(int n, int m, const double *a, const double *b, const double *w,
-                       double primal_tol, int *flag)
+void *qpgen_daqp_setup(int n, int m, const c_float *a, const c_float *b, const c_float *w,
+                       c_float primal_tol, int *flag)
 {
     struct qpgen_daqp *s;
     size_t nn, i;
@@ -71,23 +107,23 @@ void *qpgen_daqp_setup(int n, int m, const double *a, const double *b, const dou
         return NULL;
     s->n = n;
     s->m = m;
-    s->weights = malloc(nn * sizeof(double));
-    s->H = calloc(nn * nn, sizeof(double));
-    s->f = calloc(nn, sizeof(double));
-    s->A = malloc((size_t)m * nn * sizeof(double));
-    s->bupper = malloc((size_t)m * sizeof(double));
-    s->blower = malloc((size_t)m * sizeof(double));
+    s->weights = malloc(nn * sizeof(c_float));
+    s->H = calloc(nn * nn, sizeof(c_float));
+    s->f = calloc(nn, sizeof(c_float));
+    s->A = malloc((size_t)m * nn * sizeof(c_float));
+    s->bupper = malloc((size_t)m * sizeof(c_float));
+    s->blower = malloc((size_t)m * sizeof(c_float));
     s->sense = calloc((size_t)m, sizeof(int));
     if (s->weights == NULL || s->H == NULL || s->f == NULL || s->A == NULL ||
         s->bupper == NULL || s->blower == NULL || s->sense == NULL) {
         free_arrays(s);
         return NULL;
     }
-    memcpy(s->weights, w, nn * sizeof(double));
+    memcpy(s->weights, w, nn * sizeof(c_float));
     for (i = 0; i < nn; i++)
         s->H[i * nn + i] = w[i];
-    memcpy(s->A, a, (size_t)m * nn * sizeof(double));
-    memcpy(s->bupper, b, (size_t)m * sizeof(double));
+    memcpy(s->A, a, (size_t)m * nn * sizeof(c_float));
+    memcpy(s->bupper, b, (size_t)m * sizeof(c_float));
     for (i = 0; i < (size_t)m; i++)
         s->blower[i] = -DAQP_INF;
 
@@ -120,7 +156,7 @@ void *qpgen_daqp_setup(int n, int m, const double *a, const double *b, const dou
 
 /* Projects y (n) into x (n); warm != 0 keeps the working set of the previous solve.
  * Returns DAQP's exit flag (1 = optimal) and the iterations in *iterations. */
-int qpgen_daqp_project(void *handle, const double *y, double *x, int warm, int *iterations)
+int qpgen_daqp_project(void *handle, const c_float *y, c_float *x, int warm, int *iterations)
 {
     struct qpgen_daqp *s = handle;
     int i, update;
