@@ -39,6 +39,105 @@ fn main() {
     }
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=memory.x");
+    #[cfg(feature = "qemu-bench")]
+    if let Err(e) = bench::write(&out) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// The inputs of the QEMU benchmark (`examples/bench.rs`, feature `qemu-bench`), for
+/// `agile_wrist` in `f32`: the random and the hard query set, the interior-point solver, and
+/// DAQP in single precision.
+#[cfg(feature = "qemu-bench")]
+mod bench {
+    use std::path::Path;
+
+    use qpgen::math::rng::SplitMix64;
+    use qpgen::math::worst_case::hard_inputs;
+    use qpgen::{Builder, Method, Options, Scalar};
+
+    /// The polytope, relative to this crate.
+    const POLYTOPE: &str = "../polytopes/agile_wrist.json";
+    /// Points of the adversarial search the hard set is taken from.
+    const HARD_SEARCH_POINTS: u64 = 100_000;
+    /// Points of each part of the hard set (most iterations, far, near degenerate vertices).
+    const HARD_KEEP: usize = 200;
+    /// Points of the random set.
+    const RANDOM_POINTS: usize = 500;
+    /// Seed of the random set.
+    const RANDOM_SEED: u64 = 0x5155_4542_454e_4348;
+
+    /// Writes `bench_random.bin`, `bench_hard.bin` (`f32` triples, little-endian, degrees) and
+    /// `agile_wrist_f32_ipm.rs` to `out`, and builds DAQP.
+    pub fn write(out: &Path) -> Result<(), String> {
+        println!("cargo:rerun-if-changed={POLYTOPE}");
+        let options = Options::default().scalar(Scalar::F32);
+        let poly = qpgen::read_and_validate(Path::new(POLYTOPE), &options)
+            .map_err(|e| e.to_string())?;
+        let data = qpgen::codegen::method_data(&poly, &options).map_err(|e| e.to_string())?;
+        let hard = hard_inputs(&data, HARD_SEARCH_POINTS, HARD_KEEP);
+        let hard: Vec<Vec<f64>> = [hard.most_iterations, hard.far, hard.near_degenerate]
+            .into_iter()
+            .flatten()
+            .collect();
+        save(&out.join("bench_hard.bin"), &hard)?;
+        save(&out.join("bench_random.bin"), &random_set(&data))?;
+        Builder::new(POLYTOPE)
+            .scalar(Scalar::F32)
+            .method(Method::InteriorPoint)
+            .module_name("agile_wrist_f32_ipm")
+            .worst_case_points(0)
+            .out_file(out.join("agile_wrist_f32_ipm.rs"))
+            .compile()
+            .map_err(|e| e.to_string())?;
+        qpgen_daqp_build::configure(qpgen_daqp_build::Options {
+            single_precision: true,
+        });
+        Ok(())
+    }
+
+    /// [`RANDOM_POINTS`] points around the safe point along random directions, at a multiple
+    /// of the distance `t` from the safe point to the boundary along the direction: 30 % inside
+    /// (`0..1 t`), 50 % just outside (`1..1.5 t`), 20 % far (`5..10 t`), shuffled.
+    fn random_set(data: &qpgen::math::solver_data::SolverData) -> Vec<Vec<f64>> {
+        let mut rng = SplitMix64::new(RANDOM_SEED);
+        let mut set: Vec<Vec<f64>> = (0..RANDOM_POINTS)
+            .map(|k| {
+                let d = rng.direction(data.n);
+                let t = data
+                    .normals
+                    .iter()
+                    .zip(&data.offsets)
+                    .filter_map(|(a, o)| {
+                        let ad: f64 = a.iter().zip(&d).map(|(a, d)| a * d).sum();
+                        (ad > 0.0).then(|| o / ad)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                let (lo, hi) = match k * 10 / RANDOM_POINTS {
+                    0..=2 => (0.0, 1.0),
+                    3..=7 => (1.0, 1.5),
+                    _ => (5.0, 10.0),
+                };
+                let f = rng.uniform(lo, hi);
+                data.center.iter().zip(&d).map(|(c, d)| c + f * t * d).collect()
+            })
+            .collect();
+        rng.shuffle(&mut set);
+        set
+    }
+
+    /// Writes `points` as little-endian `f32` triples.
+    fn save(path: &Path, points: &[Vec<f64>]) -> Result<(), String> {
+        // Rounding to f32 is the point: the solvers' inputs are f32.
+        #[allow(clippy::cast_possible_truncation)]
+        let bytes: Vec<u8> = points
+            .iter()
+            .flatten()
+            .flat_map(|v| (*v as f32).to_le_bytes())
+            .collect();
+        std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()))
+    }
 }
 
 /// The inputs of step `k`: phases of inside points, projected points, unreachable references,

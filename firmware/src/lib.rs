@@ -23,6 +23,8 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+#[cfg(all(target_arch = "arm", target_os = "none"))]
+pub mod qemu;
 pub mod report;
 pub mod scenario;
 

@@ -277,6 +277,9 @@ fn chunk_rng(c: u64) -> SplitMix64 {
     SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03))
 }
 
+/// Vertices the points of [`HardInputs::near_degenerate`] are drawn around.
+pub const NEAR_DEGENERATE_VERTICES: usize = 8;
+
 /// A query set that is hard for projection solvers, in the input's coordinates (as the
 /// generated `project` takes them), exported from the search ([`hard_inputs`]).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -287,15 +290,17 @@ pub struct HardInputs {
     /// Far outside: 10 to 10^6 times `SCALE` from the safe point, half of them in the normal
     /// cones of vertices (the projection is the vertex), half along random directions.
     pub far: Vec<Vec<f64>>,
-    /// Near the degenerate vertices (more than `n` rows tight): in their normal cones with
-    /// some multipliers zero or tiny, 1e-9 to 1 times `SCALE` out, jittered to either side of
-    /// the facets. Empty when no vertex is degenerate.
+    /// Near the [`NEAR_DEGENERATE_VERTICES`] vertices closest to degenerate (the smallest
+    /// slack of an `(n+1)`-th row; zero where more than `n` rows are tight): in the cones of
+    /// their nearly tight rows' normals with some multipliers zero or tiny, 1e-9 to 1 times
+    /// `SCALE` out, jittered to either side of the facets.
     pub near_degenerate: Vec<Vec<f64>>,
 }
 
 /// The hard query set of the solver built from `data`: the `keep` points with the most
 /// active-set iterations among the `points` points of the search ([`search`] with the same
-/// count draws the same points), `keep` far points and `keep` points near degenerate vertices.
+/// count draws the same points), `keep` far points and `keep` points near the vertices closest
+/// to degenerate.
 /// Deterministic: the same arguments give the same set on every machine.
 #[must_use]
 pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
@@ -350,13 +355,31 @@ pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
         };
         set.far.push(sampler.to_y(&z));
     }
-    let degenerate: Vec<&Vertex> = sampler
+    // The vertices closest to degenerate: ranked by the slack of their (n+1)-th row (zero at
+    // a degenerate vertex), each with the rows at most that slack from tight.
+    let slacks = |z: &[f64]| -> Vec<f64> {
+        data.normals
+            .iter()
+            .zip(&data.offsets)
+            .map(|(a, o)| o - dot(a, z))
+            .collect()
+    };
+    let mut ranked: Vec<(f64, Vertex)> = sampler
         .vertices
         .iter()
-        .filter(|v| v.active.len() > n)
+        .filter_map(|v| {
+            let s = slacks(&v.z);
+            let mut sorted = s.clone();
+            sorted.sort_by(f64::total_cmp);
+            let next = *sorted.get(n)?;
+            let active = (0..data.m).filter(|&i| s[i] <= next).collect();
+            Some((next, Vertex { z: v.z.clone(), active }))
+        })
         .collect();
-    for k in 0..if degenerate.is_empty() { 0 } else { keep } {
-        let v = degenerate[k % degenerate.len()];
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    ranked.truncate(NEAR_DEGENERATE_VERTICES);
+    for k in 0..if ranked.is_empty() { 0 } else { keep } {
+        let v = &ranked[k % ranked.len()].1;
         let dir = cone(v, &mut rng);
         let r = scale * rng.log_uniform(-9.0, 0.0);
         let jitter = scale * rng.log_uniform(-12.0, -6.0);
@@ -440,8 +463,7 @@ mod tests {
         assert_eq!(set, hard_inputs(&data, 5_000, 20));
         assert_eq!(set.most_iterations.len(), 20);
         assert_eq!(set.far.len(), 20);
-        // In two dimensions every vertex has exactly two rows tight.
-        assert!(set.near_degenerate.is_empty());
+        assert_eq!(set.near_degenerate.len(), 20);
         let runner = Runner::new(&data).unwrap();
         let iterations = |y: &[f64]| runner.run(Method::ActiveSet, y).unwrap().iterations;
         let kept: Vec<u32> = set.most_iterations.iter().map(|y| iterations(y)).collect();
@@ -453,7 +475,8 @@ mod tests {
             // 10 times SCALE from the safe point (the origin), less a vertex's distance.
             assert!(d >= 8.0 * data.scale, "{y:?}");
         }
-        // A square pyramid: four rows tight at the apex (0, 0, 1).
+        // A square pyramid: four rows tight at the apex (0, 0, 1), the one degenerate vertex,
+        // ranked first.
         let text = r#"{"A": [[0, 0, -1], [1, 0, 1], [-1, 0, 1], [0, 1, 1], [0, -1, 1]],
                        "b": [0.5, 1, 1, 1, 1]}"#;
         let file = crate::parse_str(text, Path::new("pyramid.json")).unwrap();
@@ -461,9 +484,20 @@ mod tests {
         let data = crate::codegen::method_data(&pyramid, &Options::default()).unwrap();
         let set = hard_inputs(&data, 1_000, 10);
         assert_eq!(set.near_degenerate.len(), 10);
-        for y in &set.near_degenerate {
+        // Five vertices, the apex first: points 0 and 5 are drawn around it, at 1e-9 to 1
+        // times SCALE in directions of norm at most 4 (four normals).
+        for y in set.near_degenerate.iter().step_by(5) {
             let apex = [y[0], y[1], y[2] - 1.0];
-            assert!(dot(&apex, &apex).sqrt() <= 2.0 * data.scale, "{y:?}");
+            assert!(dot(&apex, &apex).sqrt() <= 4.0 * data.scale, "{y:?}");
         }
+        let close = set
+            .near_degenerate
+            .iter()
+            .filter(|y| {
+                let d = [y[0], y[1], y[2] - 1.0];
+                dot(&d, &d).sqrt() <= 0.1 * data.scale
+            })
+            .count();
+        assert!(close >= 2, "{:?}", set.near_degenerate);
     }
 }
