@@ -73,8 +73,8 @@ mod bench {
     pub fn write(out: &Path) -> Result<(), String> {
         println!("cargo:rerun-if-changed={POLYTOPE}");
         let options = Options::default().scalar(Scalar::F32);
-        let poly = qpgen::read_and_validate(Path::new(POLYTOPE), &options)
-            .map_err(|e| e.to_string())?;
+        let poly =
+            qpgen::read_and_validate(Path::new(POLYTOPE), &options).map_err(|e| e.to_string())?;
         let data = qpgen::codegen::method_data(&poly, &options).map_err(|e| e.to_string())?;
         let hard = hard_inputs(&data, HARD_SEARCH_POINTS, HARD_KEEP);
         let hard: Vec<Vec<f64>> = [hard.most_iterations, hard.far, hard.near_degenerate]
@@ -120,7 +120,11 @@ mod bench {
                     _ => (5.0, 10.0),
                 };
                 let f = rng.uniform(lo, hi);
-                data.center.iter().zip(&d).map(|(c, d)| c + f * t * d).collect()
+                data.center
+                    .iter()
+                    .zip(&d)
+                    .map(|(c, d)| c + f * t * d)
+                    .collect()
             })
             .collect();
         rng.shuffle(&mut set);

@@ -31,8 +31,9 @@
 //! Each call is timed alone with the firmware's SysTick stopwatch (`-icount shift=5`: exact
 //! instruction counts) and its output checked against `A (x - SAFE_POINT) <= OFFSETS + FEAS_TOL`
 //! of `agile_wrist_f32` in `f32` (for DAQP too). Printed per set, as Markdown: median, p99, max,
-//! the outputs outside `P`, the calls without an optimal status, and DAQP cold's median and
-//! max over each solver's. Built for the host, the same program runs natively with zero counts
+//! the outputs outside `P` and the largest violation of a row (`A x - b`, degrees; at most 0
+//! inside), the calls without an optimal status, and DAQP cold's median and max over each
+//! solver's. Built for the host, the same program runs natively with zero counts
 //! (a check of the outputs).
 #![cfg_attr(all(target_arch = "arm", target_os = "none"), no_std, no_main)]
 #![deny(unsafe_code)]
@@ -107,16 +108,20 @@ struct Outcome {
     optimal: bool,
 }
 
-/// Whether `x` is outside `P`: not finite, or a row of `agile_wrist_f32` violated by more
-/// than its `FEAS_TOL`, in `f32` in the solver's coordinates (centred on `SAFE_POINT`).
-fn outside(x: &Point) -> bool {
+/// How far `x` is outside `P`: the largest `A[i] . (x - SAFE_POINT) - OFFSETS[i]` of
+/// `agile_wrist_f32`, in `f32` in the solver's coordinates (infinite when `x` is not finite).
+/// `x` is outside `P` when this exceeds `FEAS_TOL`.
+fn violation(x: &Point) -> f32 {
     let c = active_set::SAFE_POINT;
     let z = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
-    !x.iter().all(|v| v.is_finite())
-        || active_set::A
-            .iter()
-            .zip(active_set::OFFSETS)
-            .any(|(a, o)| a[0] * z[0] + a[1] * z[1] + a[2] * z[2] - o > active_set::FEAS_TOL)
+    if !x.iter().all(|v| v.is_finite()) {
+        return f32::INFINITY;
+    }
+    active_set::A
+        .iter()
+        .zip(active_set::OFFSETS)
+        .map(|(a, o)| a[0] * z[0] + a[1] * z[1] + a[2] * z[2] - o)
+        .fold(f32::NEG_INFINITY, f32::max)
 }
 
 /// The figures of one solver on one set.
@@ -126,6 +131,8 @@ struct Row {
     p99: u32,
     max: u32,
     outside: usize,
+    /// The largest [`violation`] over the set (0 when every output is in `P`).
+    worst_violation: f32,
     not_optimal: usize,
 }
 
@@ -147,7 +154,9 @@ fn measure<S: Stopwatch>(
         black_box(&out);
         *count = watch.instructions_since(t0);
         n += 1;
-        row.outside += usize::from(outside(&out.x));
+        let v = violation(&out.x);
+        row.outside += usize::from(v > active_set::FEAS_TOL);
+        row.worst_violation = row.worst_violation.max(v);
         row.not_optimal += usize::from(!out.optimal);
     }
     let counts = counts.get_mut(..n).unwrap_or(&mut []);
@@ -221,14 +230,14 @@ fn run_set<W: Write, S: Stopwatch>(
     writeln!(out)?;
     writeln!(
         out,
-        "| {name} | median | p99 | max | outside P | not optimal | DAQP cold / it: median | max |"
+        "| {name} | median | p99 | max | outside P | worst violation (deg) | not optimal | DAQP cold / it: median | max |"
     )?;
-    writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let reference = rows[DAQP_COLD];
     let mut passed = true;
     for (k, (solver, row)) in SOLVERS.iter().zip(&rows).enumerate() {
         let Some(row) = row else {
-            writeln!(out, "| {solver} | - | - | - | - | - | - | - |")?;
+            writeln!(out, "| {solver} | - | - | - | - | - | - | - | - |")?;
             continue;
         };
         if k < DAQP_COLD && row.outside > 0 {
@@ -236,8 +245,8 @@ fn run_set<W: Write, S: Stopwatch>(
         }
         write!(
             out,
-            "| {solver} | {} | {} | {} | {} | {} |",
-            row.median, row.p99, row.max, row.outside, row.not_optimal
+            "| {solver} | {} | {} | {} | {} | {:.1e} | {} |",
+            row.median, row.p99, row.max, row.outside, row.worst_violation, row.not_optimal
         )?;
         match reference {
             Some(d) if row.median > 0 && row.max > 0 => {
@@ -287,7 +296,7 @@ fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<bool, fmt::
 
 /// DAQP through `bench/daqp-build/shim.c`, built in single precision by `build.rs`.
 mod daqp {
-    use super::{active_set, Outcome, Point};
+    use super::{Outcome, Point};
 
     /// Where DAQP came from, or why it was skipped (the build script's note).
     pub const BUILD_NOTE: &str = env!("QPGEN_DAQP_BUILD");
@@ -343,9 +352,9 @@ mod daqp {
         #[cfg(daqp)]
         #[allow(unsafe_code)]
         fn new() -> Result<Daqp, &'static str> {
-            use active_set::{N_CONSTRAINTS, N_VARS};
+            use super::active_set::{A, B, N_CONSTRAINTS, N_VARS};
             let a: [f32; N_VARS * N_CONSTRAINTS] =
-                core::array::from_fn(|k| active_set::A[k / N_VARS][k % N_VARS]);
+                core::array::from_fn(|k| A[k / N_VARS][k % N_VARS]);
             let w = [1.0f32; N_VARS];
             let (Ok(n), Ok(m)) = (i32::try_from(N_VARS), i32::try_from(N_CONSTRAINTS)) else {
                 return Err("dimensions too large for C int");
@@ -354,15 +363,7 @@ mod daqp {
             // SAFETY: `a` holds `m * n` values, `B` `m` and `w` `n`, as the interface reads
             // them; it copies them; `flag` is a valid place for one int.
             let raw = unsafe {
-                ffi::qpgen_daqp_setup(
-                    n,
-                    m,
-                    a.as_ptr(),
-                    active_set::B.as_ptr(),
-                    w.as_ptr(),
-                    0.0,
-                    &mut flag,
-                )
+                ffi::qpgen_daqp_setup(n, m, a.as_ptr(), B.as_ptr(), w.as_ptr(), 0.0, &mut flag)
             };
             core::ptr::NonNull::new(raw)
                 .map(|handle| Daqp { handle })

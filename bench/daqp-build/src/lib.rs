@@ -32,6 +32,17 @@ pub fn configure(options: Options) {
     println!("cargo::rerun-if-env-changed=QPGEN_SKIP_DAQP");
     println!("cargo::rerun-if-changed={}", shim().display());
     println!("cargo::rustc-check-cfg=cfg(daqp)");
+    // The compiler and its flags, which `cc` reads (its own cargo lines are off).
+    let target = std::env::var("TARGET").unwrap_or_default();
+    for var in ["CC", "CFLAGS"] {
+        println!("cargo::rerun-if-env-changed={var}");
+        println!("cargo::rerun-if-env-changed=TARGET_{var}");
+        println!("cargo::rerun-if-env-changed={var}_{target}");
+        println!(
+            "cargo::rerun-if-env-changed={var}_{}",
+            target.replace('-', "_")
+        );
+    }
     match build(options) {
         Ok(note) => {
             println!("cargo::rustc-cfg=daqp");
@@ -266,7 +277,9 @@ fn compile(csrc: &Path, out: &Path, options: Options) -> Result<String, String> 
             let dir = path
                 .parent()
                 .filter(|_| path.is_absolute() && path.is_file())
-                .ok_or_else(|| format!("the compiler knows no {lib} (install newlib: libnewlib-arm-none-eabi)"))?;
+                .ok_or_else(|| {
+                    format!("the compiler knows no {lib} (install newlib: libnewlib-arm-none-eabi)")
+                })?;
             libraries.push(dir.to_path_buf());
         }
     }

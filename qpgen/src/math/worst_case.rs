@@ -109,6 +109,23 @@ impl<'a> Sampler<'a> {
         Sampler { data, vertices }
     }
 
+    /// A direction in the normal cone of `v`: its active normals with random weights, some
+    /// zero or tiny.
+    fn cone(&self, v: &Vertex, rng: &mut SplitMix64) -> Vec<f64> {
+        let mut dir = vec![0.0; self.data.n];
+        for &i in &v.active {
+            let l = match rng.below(3) {
+                0 => 0.0,
+                1 => rng.log_uniform(-12.0, -3.0),
+                _ => rng.unit(),
+            };
+            for (d, a) in dir.iter_mut().zip(&self.data.normals[i]) {
+                *d += l * a;
+            }
+        }
+        dir
+    }
+
     /// Where the ray from the safe point along `d` leaves the polytope, and the row.
     fn boundary(&self, d: &[f64]) -> (Vec<f64>, usize) {
         let mut best = (f64::INFINITY, 0);
@@ -129,17 +146,7 @@ impl<'a> Sampler<'a> {
         if kind < 35 && have_vertices {
             // The normal cone of a vertex, some multipliers zero or tiny: region boundaries.
             let v = &self.vertices[rng.below(self.vertices.len())];
-            let mut dir = vec![0.0; n];
-            for &i in &v.active {
-                let l = match rng.below(3) {
-                    0 => 0.0,
-                    1 => rng.log_uniform(-12.0, -3.0),
-                    _ => rng.unit(),
-                };
-                for (d, a) in dir.iter_mut().zip(&self.data.normals[i]) {
-                    *d += l * a;
-                }
-            }
+            let dir = self.cone(v, rng);
             let r = scale * rng.log_uniform(-9.0, 6.0);
             let jitter = scale * rng.log_uniform(-14.0, -6.0);
             let e = rng.direction(n);
@@ -303,6 +310,7 @@ pub struct HardInputs {
 /// to degenerate.
 /// Deterministic: the same arguments give the same set on every machine.
 #[must_use]
+#[allow(clippy::many_single_char_names)]
 pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
     let mut set = HardInputs::default();
     let sampler = Sampler::new(data);
@@ -318,32 +326,16 @@ pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
             }
         }
         // Stable: equal counts stay in the search's order.
-        found.sort_by(|a, b| b.0.cmp(&a.0));
+        found.sort_by_key(|f| std::cmp::Reverse(f.0));
         set.most_iterations = found.into_iter().take(keep).map(|(_, y)| y).collect();
     }
     let (n, scale) = (data.n, data.scale);
     let mut rng = SplitMix64::new(SEED ^ 0x4841_5244);
-    // A direction in the normal cone of a vertex: its active normals with random weights,
-    // some zero or tiny.
-    let cone = |v: &Vertex, rng: &mut SplitMix64| {
-        let mut dir = vec![0.0; n];
-        for &i in &v.active {
-            let l = match rng.below(3) {
-                0 => 0.0,
-                1 => rng.log_uniform(-12.0, -3.0),
-                _ => rng.unit(),
-            };
-            for (d, a) in dir.iter_mut().zip(&data.normals[i]) {
-                *d += l * a;
-            }
-        }
-        dir
-    };
     for k in 0..keep {
         let r = scale * rng.log_uniform(1.0, 6.0);
         let z: Vec<f64> = if k % 2 == 0 && !sampler.vertices.is_empty() {
             let v = &sampler.vertices[rng.below(sampler.vertices.len())];
-            let mut dir = cone(v, &mut rng);
+            let mut dir = sampler.cone(v, &mut rng);
             if let (true, Some(&i)) = (dir.iter().all(|d| *d == 0.0), v.active.first()) {
                 // Every weight drawn zero: along the first active normal instead.
                 dir.clone_from(&data.normals[i]);
@@ -373,14 +365,20 @@ pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
             sorted.sort_by(f64::total_cmp);
             let next = *sorted.get(n)?;
             let active = (0..data.m).filter(|&i| s[i] <= next).collect();
-            Some((next, Vertex { z: v.z.clone(), active }))
+            Some((
+                next,
+                Vertex {
+                    z: v.z.clone(),
+                    active,
+                },
+            ))
         })
         .collect();
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
     ranked.truncate(NEAR_DEGENERATE_VERTICES);
     for k in 0..if ranked.is_empty() { 0 } else { keep } {
         let v = &ranked[k % ranked.len()].1;
-        let dir = cone(v, &mut rng);
+        let dir = sampler.cone(v, &mut rng);
         let r = scale * rng.log_uniform(-9.0, 0.0);
         let jitter = scale * rng.log_uniform(-12.0, -6.0);
         let e = rng.direction(n);
