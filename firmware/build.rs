@@ -54,15 +54,11 @@ mod bench {
     use std::path::Path;
 
     use qpgen::math::rng::SplitMix64;
-    use qpgen::math::worst_case::hard_inputs;
+    use qpgen::math::worst_case::{hard_inputs, HARD_KEEP, HARD_SEARCH_POINTS};
     use qpgen::{Builder, Method, Options, Scalar};
 
     /// The polytope, relative to this crate.
     const POLYTOPE: &str = "../polytopes/agile_wrist.json";
-    /// Points of the adversarial search the hard set is taken from.
-    const HARD_SEARCH_POINTS: u64 = 100_000;
-    /// Points of each part of the hard set (most iterations, far, near degenerate vertices).
-    const HARD_KEEP: usize = 200;
     /// Points of the random set.
     const RANDOM_POINTS: usize = 500;
     /// Seed of the random set.

@@ -448,3 +448,40 @@ fn many_removed_rows_are_summarised() {
     assert_eq!(verbose.matches(": redundant").count(), 30);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn check_exports_the_hard_set() {
+    let dir = temp_dir("export-hard");
+    let file = dir.join("hard.json");
+    let path = file.to_str().unwrap();
+    let args = [
+        "check",
+        "tests/fixtures/valid/messy_square.json",
+        "--worst-case-points",
+        "3000",
+        "--export-hard",
+        path,
+    ];
+    let out = qpgen(&args);
+    assert!(out.status.success(), "{out:?}");
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.contains("hard set        200 + 200 + 200 points"),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&file).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(json["points_searched"], 3000);
+    for part in ["most_iterations", "far", "near_degenerate"] {
+        let points = json[part].as_array().unwrap();
+        assert_eq!(points.len(), 200, "{part}");
+        assert!(points.iter().all(|p| {
+            let p = p.as_array().unwrap();
+            p.len() == 2 && p.iter().all(|v| v.as_f64().is_some_and(f64::is_finite))
+        }));
+    }
+    // Deterministic: a second run writes the same bytes.
+    assert!(qpgen(&args).status.success());
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), text);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -93,6 +93,12 @@ struct CheckArgs {
     /// List every removed row (by default more than ten are summarised as index ranges).
     #[arg(short, long)]
     verbose: bool,
+    /// Write the hard query set of the worst-case search to FILE (JSON, the input's
+    /// coordinates, for the `--scalar` solvers): the 200 points with the most active-set
+    /// iterations among the search's points (`--worst-case-points`, else 100000), 200 far
+    /// points and 200 near the vertices closest to degenerate.
+    #[arg(long, value_name = "FILE")]
+    export_hard: Option<PathBuf>,
 }
 
 impl CheckArgs {
@@ -356,7 +362,43 @@ fn check(args: &CheckArgs) -> anyhow::Result<ExitCode> {
         out!("  explicit        {explicit}");
     }
     print_worst_cases(args, &poly)?;
+    if let Some(path) = &args.export_hard {
+        export_hard(args, &poly, path)?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the hard query set (`--export-hard`) to `path`.
+fn export_hard(
+    args: &CheckArgs,
+    poly: &qpgen::Polytope,
+    path: &std::path::Path,
+) -> anyhow::Result<()> {
+    use qpgen::math::worst_case::{hard_inputs, HARD_KEEP, HARD_SEARCH_POINTS};
+    let points = args.worst_case_points.unwrap_or(HARD_SEARCH_POINTS);
+    let data = qpgen::codegen::method_data(poly, &Options::default().scalar(args.scalar))?;
+    let set = step("searching the hard set", || {
+        hard_inputs(&data, points, HARD_KEEP)
+    });
+    let json = serde_json::json!({
+        "polytope": poly.name,
+        "scalar": args.scalar_name(),
+        "points_searched": points,
+        "most_iterations": set.most_iterations,
+        "far": set.far,
+        "near_degenerate": set.near_degenerate,
+    });
+    let mut text = serde_json::to_string_pretty(&json)?;
+    text.push('\n');
+    qpgen::write_atomically(path, text.as_bytes())?;
+    out!(
+        "  hard set        {} + {} + {} points (most active-set iterations of {points}, far, near degenerate vertices) written to {}",
+        set.most_iterations.len(),
+        set.far.len(),
+        set.near_degenerate.len(),
+        path.display()
+    );
+    Ok(())
 }
 
 /// The worst case of `--method explicit` (f64, default region limit), or why there is none.

@@ -284,6 +284,13 @@ fn chunk_rng(c: u64) -> SplitMix64 {
     SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03))
 }
 
+/// Points of the search the hard set is taken from by default (`qpgen check --export-hard`,
+/// the QEMU benchmark).
+pub const HARD_SEARCH_POINTS: u64 = 100_000;
+
+/// Points of each part of the hard set by default.
+pub const HARD_KEEP: usize = 200;
+
 /// Vertices the points of [`HardInputs::near_degenerate`] are drawn around.
 pub const NEAR_DEGENERATE_VERTICES: usize = 8;
 
