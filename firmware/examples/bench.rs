@@ -131,7 +131,7 @@ struct Row {
     p99: u32,
     max: u32,
     outside: usize,
-    /// The largest [`violation`] over the set (0 when every output is in `P`).
+    /// The largest [`violation`] over the set, or 0 when no output violates any row.
     worst_violation: f32,
     not_optimal: usize,
 }
