@@ -113,6 +113,23 @@ impl<'a> Sampler<'a> {
         Sampler { data, vertices }
     }
 
+    /// A direction in the normal cone of `v`: its active normals with random weights, some
+    /// zero or tiny.
+    fn cone(&self, v: &Vertex, rng: &mut SplitMix64) -> Vec<f64> {
+        let mut dir = vec![0.0; self.data.n];
+        for &i in &v.active {
+            let l = match rng.below(3) {
+                0 => 0.0,
+                1 => rng.log_uniform(-12.0, -3.0),
+                _ => rng.unit(),
+            };
+            for (d, a) in dir.iter_mut().zip(&self.data.normals[i]) {
+                *d += l * a;
+            }
+        }
+        dir
+    }
+
     /// Where the ray from the safe point along `d` leaves the polytope, and the row.
     fn boundary(&self, d: &[f64]) -> (Vec<f64>, usize) {
         let mut best = (f64::INFINITY, 0);
@@ -164,17 +181,7 @@ impl<'a> Sampler<'a> {
         if kind < 35 && have_vertices {
             // The normal cone of a vertex, some multipliers zero or tiny: region boundaries.
             let v = &self.vertices[rng.below(self.vertices.len())];
-            let mut dir = vec![0.0; n];
-            for &i in &v.active {
-                let l = match rng.below(3) {
-                    0 => 0.0,
-                    1 => rng.log_uniform(-12.0, -3.0),
-                    _ => rng.unit(),
-                };
-                for (d, a) in dir.iter_mut().zip(&self.data.normals[i]) {
-                    *d += l * a;
-                }
-            }
+            let dir = self.cone(v, rng);
             let r = scale * rng.log_uniform(-9.0, 6.0);
             let jitter = scale * rng.log_uniform(-14.0, -6.0);
             let e = rng.direction(n);
@@ -265,7 +272,7 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
     let chunks = points.div_ceil(CHUNK);
     let threads = u64::try_from(threads.max(1)).unwrap_or(1).min(chunks);
     let run_chunk = |c: u64| -> (u32, u64) {
-        let mut rng = SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mut rng = chunk_rng(c);
         let mut most = 0;
         let mut bad = 0;
         let count = CHUNK.min(points - c * CHUNK);
@@ -310,6 +317,124 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
     report.not_optimal = results.iter().map(|r| r.1).sum();
     report.points_searched = points;
     report
+}
+
+/// The random stream of chunk `c` of a search.
+fn chunk_rng(c: u64) -> SplitMix64 {
+    SplitMix64::new(SEED ^ c.wrapping_mul(0xD1B5_4A32_D192_ED03))
+}
+
+/// Points of the search the hard set is taken from by default (`qpgen check --export-hard`,
+/// the QEMU benchmark).
+pub const HARD_SEARCH_POINTS: u64 = 100_000;
+
+/// Points of each part of the hard set by default.
+pub const HARD_KEEP: usize = 200;
+
+/// Vertices the points of [`HardInputs::near_degenerate`] are drawn around.
+pub const NEAR_DEGENERATE_VERTICES: usize = 8;
+
+/// A query set that is hard for projection solvers, in the input's coordinates (as the
+/// generated `project` takes them), exported from the search ([`hard_inputs`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HardInputs {
+    /// The points of the search that took the active-set method the most iterations, most
+    /// first (ties in the search's order).
+    pub most_iterations: Vec<Vec<f64>>,
+    /// Far outside: 10 to 10^6 times `SCALE` from the safe point, half of them in the normal
+    /// cones of vertices (the projection is the vertex), half along random directions.
+    pub far: Vec<Vec<f64>>,
+    /// Near the [`NEAR_DEGENERATE_VERTICES`] vertices closest to degenerate (the smallest
+    /// slack of an `(n+1)`-th row; zero where more than `n` rows are tight): in the cones of
+    /// their nearly tight rows' normals with some multipliers zero or tiny, 1e-9 to 1 times
+    /// `SCALE` out, jittered to either side of the facets.
+    pub near_degenerate: Vec<Vec<f64>>,
+}
+
+/// The hard query set of the solver built from `data`: the `keep` points with the most
+/// active-set iterations among the `points` points of the search ([`search`] with the same
+/// count draws the same points), `keep` far points and `keep` points near the vertices closest
+/// to degenerate.
+/// Deterministic: the same arguments give the same set on every machine.
+#[must_use]
+#[allow(clippy::many_single_char_names)]
+pub fn hard_inputs(data: &SolverData, points: u64, keep: usize) -> HardInputs {
+    let mut set = HardInputs::default();
+    let sampler = Sampler::new(data);
+    if let Some(runner) = Runner::new(data) {
+        let mut found: Vec<(u32, Vec<f64>)> = Vec::new();
+        for c in 0..points.div_ceil(CHUNK) {
+            let mut rng = chunk_rng(c);
+            for _ in 0..CHUNK.min(points - c * CHUNK) {
+                let y = sampler.to_y(&sampler.point(&mut rng));
+                if let Some(run) = runner.run(Method::ActiveSet, &y) {
+                    found.push((run.iterations, y));
+                }
+            }
+        }
+        // Stable: equal counts stay in the search's order.
+        found.sort_by_key(|f| std::cmp::Reverse(f.0));
+        set.most_iterations = found.into_iter().take(keep).map(|(_, y)| y).collect();
+    }
+    let (n, scale) = (data.n, data.scale);
+    let mut rng = SplitMix64::new(SEED ^ 0x4841_5244);
+    for k in 0..keep {
+        let r = scale * rng.log_uniform(1.0, 6.0);
+        let z: Vec<f64> = if k % 2 == 0 && !sampler.vertices.is_empty() {
+            let v = &sampler.vertices[rng.below(sampler.vertices.len())];
+            let mut dir = sampler.cone(v, &mut rng);
+            if let (true, Some(&i)) = (dir.iter().all(|d| *d == 0.0), v.active.first()) {
+                // Every weight drawn zero: along the first active normal instead.
+                dir.clone_from(&data.normals[i]);
+            }
+            let len = dot(&dir, &dir).sqrt();
+            (0..n).map(|i| v.z[i] + r * dir[i] / len).collect()
+        } else {
+            rng.direction(n).iter().map(|d| r * d).collect()
+        };
+        set.far.push(sampler.to_y(&z));
+    }
+    // The vertices closest to degenerate: ranked by the slack of their (n+1)-th row (zero at
+    // a degenerate vertex), each with the rows at most that slack from tight.
+    let slacks = |z: &[f64]| -> Vec<f64> {
+        data.normals
+            .iter()
+            .zip(&data.offsets)
+            .map(|(a, o)| o - dot(a, z))
+            .collect()
+    };
+    let mut ranked: Vec<(f64, Vertex)> = sampler
+        .vertices
+        .iter()
+        .filter_map(|v| {
+            let s = slacks(&v.z);
+            let mut sorted = s.clone();
+            sorted.sort_by(f64::total_cmp);
+            let next = *sorted.get(n)?;
+            let active = (0..data.m).filter(|&i| s[i] <= next).collect();
+            Some((
+                next,
+                Vertex {
+                    z: v.z.clone(),
+                    active,
+                },
+            ))
+        })
+        .collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    ranked.truncate(NEAR_DEGENERATE_VERTICES);
+    for k in 0..if ranked.is_empty() { 0 } else { keep } {
+        let v = &ranked[k % ranked.len()].1;
+        let dir = sampler.cone(v, &mut rng);
+        let r = scale * rng.log_uniform(-9.0, 0.0);
+        let jitter = scale * rng.log_uniform(-12.0, -6.0);
+        let e = rng.direction(n);
+        let z: Vec<f64> = (0..n)
+            .map(|i| v.z[i] + r * dir[i] + jitter * e[i])
+            .collect();
+        set.near_degenerate.push(sampler.to_y(&z));
+    }
+    set
 }
 
 /// The number of threads the search uses by default: the machine's parallelism.
@@ -374,5 +499,50 @@ mod tests {
             assert_eq!(one.not_optimal, 0, "{one:?}");
             assert_eq!(search(&data, method, 0, 2).found, None);
         }
+    }
+    #[test]
+    fn hard_inputs_are_the_hardest_found() {
+        let poly = square();
+        let data = crate::codegen::method_data(&poly, &Options::default()).unwrap();
+        let set = hard_inputs(&data, 5_000, 20);
+        assert_eq!(set, hard_inputs(&data, 5_000, 20));
+        assert_eq!(set.most_iterations.len(), 20);
+        assert_eq!(set.far.len(), 20);
+        assert_eq!(set.near_degenerate.len(), 20);
+        let runner = Runner::new(&data).unwrap();
+        let iterations = |y: &[f64]| runner.run(Method::ActiveSet, y).unwrap().iterations;
+        let kept: Vec<u32> = set.most_iterations.iter().map(|y| iterations(y)).collect();
+        assert!(kept.windows(2).all(|w| w[0] >= w[1]), "{kept:?}");
+        let most = search(&data, Method::ActiveSet, 5_000, 1).found.unwrap();
+        assert_eq!(kept[0], most);
+        for y in &set.far {
+            let d = dot(y, y).sqrt();
+            // 10 times SCALE from the safe point (the origin), less a vertex's distance.
+            assert!(d >= 8.0 * data.scale, "{y:?}");
+        }
+        // A square pyramid: four rows tight at the apex (0, 0, 1), the one degenerate vertex,
+        // ranked first.
+        let text = r#"{"A": [[0, 0, -1], [1, 0, 1], [-1, 0, 1], [0, 1, 1], [0, -1, 1]],
+                       "b": [0.5, 1, 1, 1, 1]}"#;
+        let file = crate::parse_str(text, Path::new("pyramid.json")).unwrap();
+        let pyramid = crate::validate(&file, Path::new("pyramid.json")).unwrap();
+        let data = crate::codegen::method_data(&pyramid, &Options::default()).unwrap();
+        let set = hard_inputs(&data, 1_000, 10);
+        assert_eq!(set.near_degenerate.len(), 10);
+        // Five vertices, the apex first: points 0 and 5 are drawn around it, at 1e-9 to 1
+        // times SCALE in directions of norm at most 4 (four normals).
+        for y in set.near_degenerate.iter().step_by(5) {
+            let apex = [y[0], y[1], y[2] - 1.0];
+            assert!(dot(&apex, &apex).sqrt() <= 4.0 * data.scale, "{y:?}");
+        }
+        let close = set
+            .near_degenerate
+            .iter()
+            .filter(|y| {
+                let d = [y[0], y[1], y[2] - 1.0];
+                dot(&d, &d).sqrt() <= 0.1 * data.scale
+            })
+            .count();
+        assert!(close >= 2, "{:?}", set.near_degenerate);
     }
 }
