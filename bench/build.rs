@@ -3,6 +3,9 @@
 //! can be had (`qpgen-daqp-build`: from `QPGEN_DAQP_SRC` or DAQP's source package on PyPI,
 //! hash-checked; `cfg(daqp)` when it compiled). This script never fails because of DAQP: the
 //! benchmark prints why it was skipped (`QPGEN_DAQP_BUILD`).
+//!
+//! It also generates `hull28_rate`, the solver of the runtime-rows benchmark: the committed
+//! `polytopes/hull28.json` with a rate box `|x - center| <= delta` added (`OUT_DIR/hull28_rate.rs`).
 
 use std::process::Command;
 
@@ -17,4 +20,37 @@ fn main() {
     println!("cargo::rustc-env=BENCH_RUSTC_VERSION={}", version.trim());
     println!("cargo::rerun-if-changed=build.rs");
     qpgen_daqp_build::configure(qpgen_daqp_build::Options::default());
+    generate_rate_solver();
+}
+
+/// Half-width of the benchmark's rate box, degrees per call on every joint.
+const RATE_DELTA: f64 = 3.0;
+
+/// Writes `OUT_DIR/hull28_rate.rs`: hull28 with a rate box of half-width [`RATE_DELTA`].
+fn generate_rate_solver() {
+    let source = "../polytopes/hull28.json";
+    println!("cargo::rerun-if-changed={source}");
+    let path = std::path::Path::new(source);
+    let text = std::fs::read_to_string(path).expect("polytopes/hull28.json is readable");
+    let mut file = qpgen::parse_str(&text, path).expect("hull28.json parses");
+    let n = file.a.as_ref().map_or(0, |a| a.first().map_or(0, Vec::len));
+    file.rate_box = Some(qpgen::model::RateBox {
+        delta: vec![RATE_DELTA; n],
+    });
+    let poly = qpgen::validate(&file, path).expect("hull28.json is valid");
+    let options = qpgen::Options::default().module_name("hull28_rate");
+    let tokens = qpgen::generate(&poly, &options).expect("hull28 with a rate box generates");
+    let command =
+        format!("bench/build.rs (hull28.json with a rate box of half-width {RATE_DELTA})");
+    let text = qpgen::render(
+        &tokens,
+        &qpgen::Header {
+            source,
+            command: &command,
+            report: &[],
+        },
+    )
+    .expect("the generated module renders");
+    let out = std::path::PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+    std::fs::write(out.join("hull28_rate.rs"), text).expect("OUT_DIR is writable");
 }

@@ -64,7 +64,8 @@ struct qpgen_daqp {
     DAQPProblem qp;
     DAQPResult res;
     int n;
-    int m;
+    int m;            /* every constraint: the ms simple bounds, then the rows of A */
+    int ms;           /* simple bounds */
     c_float *weights; /* w, the diagonal of H (n) */
     c_float *H;       /* diag(w), dense row-major (n x n) */
     c_float *f;       /* -W y of the latest query (n) */
@@ -91,29 +92,42 @@ static void free_arrays(struct qpgen_daqp *s)
  * a point that violates no row by more than that is accepted).
  * Returns the handle, or NULL with DAQP's (negative) setup flag in *flag (-100 when out
  * of memory or when the dimensions are not positive). */
+void *qpgen_daqp_setup_bounded(int n, int ms, int m, const c_float *a, const c_float *b,
+                               const c_float *w, c_float primal_tol, int *flag);
+
 void *qpgen_daqp_setup(int n, int m, const c_float *a, const c_float *b, const c_float *w,
                        c_float primal_tol, int *flag)
+{
+    return qpgen_daqp_setup_bounded(n, 0, m, a, b, w, primal_tol, flag);
+}
+
+/* As qpgen_daqp_setup, with ms simple bounds lo <= x_k <= hi for k < ms ahead of the m rows
+ * of a (DAQP's own form of a box), their bounds given per query by
+ * qpgen_daqp_project_bounds (infinite until then). */
+void *qpgen_daqp_setup_bounded(int n, int ms, int m, const c_float *a, const c_float *b,
+                               const c_float *w, c_float primal_tol, int *flag)
 {
     struct qpgen_daqp *s;
     size_t nn, i;
     int setup;
 
     *flag = -100;
-    if (n <= 0 || m <= 0)
+    if (n <= 0 || m <= 0 || ms < 0 || ms > n)
         return NULL;
     nn = (size_t)n;
     s = calloc(1, sizeof *s);
     if (s == NULL)
         return NULL;
     s->n = n;
-    s->m = m;
+    s->m = ms + m;
+    s->ms = ms;
     s->weights = malloc(nn * sizeof(c_float));
     s->H = calloc(nn * nn, sizeof(c_float));
     s->f = calloc(nn, sizeof(c_float));
     s->A = malloc((size_t)m * nn * sizeof(c_float));
-    s->bupper = malloc((size_t)m * sizeof(c_float));
-    s->blower = malloc((size_t)m * sizeof(c_float));
-    s->sense = calloc((size_t)m, sizeof(int));
+    s->bupper = malloc((size_t)(ms + m) * sizeof(c_float));
+    s->blower = malloc((size_t)(ms + m) * sizeof(c_float));
+    s->sense = calloc((size_t)(ms + m), sizeof(int));
     if (s->weights == NULL || s->H == NULL || s->f == NULL || s->A == NULL ||
         s->bupper == NULL || s->blower == NULL || s->sense == NULL) {
         free_arrays(s);
@@ -123,13 +137,15 @@ void *qpgen_daqp_setup(int n, int m, const c_float *a, const c_float *b, const c
     for (i = 0; i < nn; i++)
         s->H[i * nn + i] = w[i];
     memcpy(s->A, a, (size_t)m * nn * sizeof(c_float));
-    memcpy(s->bupper, b, (size_t)m * sizeof(c_float));
-    for (i = 0; i < (size_t)m; i++)
+    for (i = 0; i < (size_t)ms; i++)
+        s->bupper[i] = DAQP_INF;
+    memcpy(s->bupper + ms, b, (size_t)m * sizeof(c_float));
+    for (i = 0; i < (size_t)(ms + m); i++)
         s->blower[i] = -DAQP_INF;
 
     s->qp.n = n;
-    s->qp.m = m;
-    s->qp.ms = 0; /* no simple bounds: every row is a row of A */
+    s->qp.m = ms + m;
+    s->qp.ms = ms; /* the simple bounds come first, then the rows of A */
     s->qp.H = s->H;
     s->qp.f = s->f;
     s->qp.A = s->A;
@@ -165,6 +181,34 @@ int qpgen_daqp_project(void *handle, const c_float *y, c_float *x, int warm, int
         s->f[i] = -s->weights[i] * y[i];
     update = daqp_update_ldp(warm ? DAQP_UPDATE_v : DAQP_UPDATE_v | DAQP_UPDATE_sense,
                              &s->work, &s->qp);
+    if (update < 0) {
+        *iterations = 0;
+        return update;
+    }
+    s->res.x = x;
+    daqp_solve(&s->res, &s->work);
+    *iterations = s->res.iter;
+    return s->res.exitflag;
+}
+
+/* qpgen_daqp_project with the simple bounds of qpgen_daqp_setup_bounded set to
+ * lo <= x_k <= hi (ms entries each) first: DAQP updates its bounds (DAQP_UPDATE_d). */
+int qpgen_daqp_project_bounds(void *handle, const c_float *y, const c_float *lo,
+                              const c_float *hi, c_float *x, int warm, int *iterations)
+{
+    struct qpgen_daqp *s = handle;
+    int i, update;
+
+    for (i = 0; i < s->n; i++)
+        s->f[i] = -s->weights[i] * y[i];
+    for (i = 0; i < s->ms; i++) {
+        s->blower[i] = lo[i];
+        s->bupper[i] = hi[i];
+    }
+    update = DAQP_UPDATE_v | DAQP_UPDATE_d;
+    if (!warm)
+        update |= DAQP_UPDATE_sense;
+    update = daqp_update_ldp(update, &s->work, &s->qp);
     if (update < 0) {
         *iterations = 0;
         return update;

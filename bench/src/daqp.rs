@@ -61,11 +61,20 @@ mod ffi {
     use core::ffi::{c_int, c_void};
 
     extern "C" {
-        /// Sets DAQP up for `a` (`m x n`, row-major), `b` (`m`) and weights `w` (`n`), with
-        /// DAQP's default settings but `primal_tol` when that is positive; NULL on failure,
-        /// with DAQP's setup flag in `flag`.
-        pub(super) fn qpgen_daqp_setup(
+        /// Projects `y` (`n`) into `x` (`n`); returns the exit flag.
+        pub(super) fn qpgen_daqp_project(
+            handle: *mut c_void,
+            y: *const f64,
+            x: *mut f64,
+            warm: c_int,
+            iterations: *mut c_int,
+        ) -> c_int;
+        /// As `qpgen_daqp_setup`, with `ms` simple bounds on `x_0 .. x_ms` ahead of the rows,
+        /// given per query by `qpgen_daqp_project_bounds`.
+        #[allow(clippy::too_many_arguments)]
+        pub(super) fn qpgen_daqp_setup_bounded(
             n: c_int,
+            ms: c_int,
             m: c_int,
             a: *const f64,
             b: *const f64,
@@ -73,10 +82,12 @@ mod ffi {
             primal_tol: f64,
             flag: *mut c_int,
         ) -> *mut c_void;
-        /// Projects `y` (`n`) into `x` (`n`); returns the exit flag.
-        pub(super) fn qpgen_daqp_project(
+        /// `qpgen_daqp_project` with the simple bounds `lo`, `hi` (`ms` each) set first.
+        pub(super) fn qpgen_daqp_project_bounds(
             handle: *mut c_void,
             y: *const f64,
+            lo: *const f64,
+            hi: *const f64,
             x: *mut f64,
             warm: c_int,
             iterations: *mut c_int,
@@ -101,10 +112,24 @@ pub(super) struct Daqp {
 impl Daqp {
     /// Sets DAQP up for `p` (`H = W`, the rows `A`, upper bounds `b`, lower bounds `-inf`),
     /// with DAQP's default settings, but its feasibility tolerance `primal_tol` when given
-    /// (the default, 1e-6, accepts a point that violates a row by up to that).
+    /// (the default, 1e-6, accepts a point that violates a row by up to that). With `bounds`,
+    /// a box on every variable comes first, its bounds given per query ([`Daqp::project_bounds`]).
     #[cfg(daqp)]
     #[allow(unsafe_code)]
     pub(super) fn new(p: &Polytope, primal_tol: Option<f64>) -> Result<Daqp, String> {
+        Self::setup(p, primal_tol, false)
+    }
+
+    /// [`Daqp::new`] with a box on every variable whose bounds each query gives
+    /// (DAQP's simple bounds, the way DAQP takes bounds at run time).
+    #[cfg(daqp)]
+    pub(super) fn with_box(p: &Polytope, primal_tol: Option<f64>) -> Result<Daqp, String> {
+        Self::setup(p, primal_tol, true)
+    }
+
+    #[cfg(daqp)]
+    #[allow(unsafe_code)]
+    fn setup(p: &Polytope, primal_tol: Option<f64>, bounds: bool) -> Result<Daqp, String> {
         let n = p.n;
         let m = p.a.len();
         assert!(p.a.iter().all(|r| r.len() == n) && p.b.len() == m && p.weights.len() == n);
@@ -118,8 +143,9 @@ impl Daqp {
         // reads them; it copies them, so they need not outlive the call; `flag` is a valid
         // place for one int.
         let raw = unsafe {
-            ffi::qpgen_daqp_setup(
+            ffi::qpgen_daqp_setup_bounded(
                 nc,
+                if bounds { nc } else { 0 },
                 mc,
                 a.as_ptr(),
                 p.b.as_ptr(),
@@ -138,6 +164,52 @@ impl Daqp {
     #[cfg(not(daqp))]
     pub(super) fn new(_p: &Polytope, _primal_tol: Option<f64>) -> Result<Daqp, String> {
         Err(BUILD_NOTE.to_owned())
+    }
+
+    /// Without DAQP: the reason the build script gave.
+    #[cfg(not(daqp))]
+    pub(super) fn with_box(_p: &Polytope, _primal_tol: Option<f64>) -> Result<Daqp, String> {
+        Err(BUILD_NOTE.to_owned())
+    }
+
+    /// [`Daqp::project`] with the box of [`Daqp::with_box`] set to `lo <= x <= hi` first.
+    #[cfg(daqp)]
+    #[allow(unsafe_code)]
+    #[inline]
+    pub(super) fn project_bounds(
+        &mut self,
+        y: &[f64],
+        (lo, hi): (&[f64], &[f64]),
+        x: &mut [f64],
+        start: Start,
+    ) -> (i32, u32) {
+        assert!(y.len() == self.n && x.len() == self.n && lo.len() == self.n && hi.len() == self.n);
+        let mut iterations = 0;
+        // SAFETY: as in `project`; `lo` and `hi` hold `n` values, read during the call only.
+        let flag = unsafe {
+            ffi::qpgen_daqp_project_bounds(
+                self.handle.as_ptr(),
+                y.as_ptr(),
+                lo.as_ptr(),
+                hi.as_ptr(),
+                x.as_mut_ptr(),
+                i32::from(start == Start::Warm),
+                &mut iterations,
+            )
+        };
+        (flag, u32::try_from(iterations).unwrap_or(0))
+    }
+
+    /// Without DAQP there is no solver to call.
+    #[cfg(not(daqp))]
+    pub(super) fn project_bounds(
+        &mut self,
+        _y: &[f64],
+        _bounds: (&[f64], &[f64]),
+        _x: &mut [f64],
+        _start: Start,
+    ) -> (i32, u32) {
+        match self.never {}
     }
 
     /// Projects `y` into `x` (both of length `n`); returns DAQP's exit flag

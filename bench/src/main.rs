@@ -82,6 +82,7 @@ use std::time::Instant;
 
 mod daqp;
 mod methods;
+mod runtime;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
@@ -1577,6 +1578,8 @@ fn main() {
 
     eprintln!("qpgen-bench: every method on hull28 ...");
     let methods_table = methods::run(&cfg);
+    eprintln!("qpgen-bench: rows given at each call (hull28 with a rate box) ...");
+    let runtime_table = runtime::run(&cfg);
 
     let mut out = String::new();
     let _ = writeln!(
@@ -1724,6 +1727,7 @@ fn main() {
         );
     }
     out.push_str(&methods_table);
+    out.push_str(&runtime_table);
     let _ = writeln!(
         out,
         "\nTotal runtime: {:.1} s",

@@ -213,65 +213,68 @@ impl Solver {
             self.reset();
             return base.invalid_input();
         };
-        let (z0, norm, first, anchor, loosen) = {
-            let problem = Problem {
-                offsets: &*offsets,
-                ..*base
-            };
-            let (z0, norm, first) = match problem.start(y) {
-                Start::Iterate(z0, norm, first) => (z0, norm, first),
-                Start::Done(done) => {
-                    self.reset();
-                    return done;
-                }
-            };
-            // A point that satisfies every row: the guess, or the LP's.
-            let (anchor, loosen) = if problem.within(&guess, problem.feas_tol) {
-                (guess, None)
-            } else {
-                let (z, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
-                // Relative to the polytope, not to the input: the LP does not depend on it.
-                let tol = problem.tol_rel * problem.scale;
-                // Loosened a little more than `t`, so that the loosened rows have an interior
-                // (at exactly `t` they may meet `P0` in a single point).
-                (z, (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)))
-            };
-            (z0, norm, first, anchor, loosen)
-        };
         let problem = Problem {
-            offsets: match loosen {
-                Some(t) => {
-                    for o in offsets.iter_mut().skip(runtime.fixed) {
-                        *o += t;
-                    }
-                    &*offsets
-                }
-                None => &*offsets,
-            },
+            offsets: &*offsets,
             ..*base
         };
-        // The loosened rows are scanned again.
-        let first = match loosen {
-            Some(_) => problem.most_violated(&z0),
-            None => first,
+        let (z0, norm, first) = match problem.start(y) {
+            Start::Iterate(z0, norm, first) => (z0, norm, first),
+            Start::Done(done) => {
+                self.reset();
+                return done;
+            }
         };
+        let mag = problem.scale + norm;
+        // The usual case first: the iterations end with every row holding. Only otherwise is
+        // a point known to satisfy every row needed (and with it, whether they can hold).
         let mut ws = WorkingSet::EMPTY;
         let mut z = z0;
-        let (status, iterations, last) = solve_from(
-            &problem,
-            &mut ws,
-            &mut z,
-            (problem.scale + norm, first),
-            self.active_set(),
-            limit,
-        );
-        let status = problem.make_feasible_toward(&mut z, &anchor, status, last);
-        if status == Status::Solved {
+        let (status, iterations, last) =
+            solve_from(&problem, &mut ws, &mut z, (mag, first), self.active_set(), limit);
+        let holds = match last {
+            Some(v) => v <= problem.feas_tol,
+            None => problem.within(&z, problem.feas_tol),
+        };
+        if status == Status::Solved && holds {
             self.active = ws.index;
             self.n_active = ws.len;
-        } else {
-            self.reset();
+            return Solution {
+                x: problem.original_coordinates(&z),
+                status,
+                iterations,
+            };
         }
+        // A point that satisfies every row: the guess, or the LP's.
+        let (anchor, loosen) = if problem.within(&guess, problem.feas_tol) {
+            (guess, None)
+        } else {
+            let (w, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
+            // Relative to the polytope, not to the input: the LP does not depend on it.
+            let tol = problem.tol_rel * problem.scale;
+            // Loosened a little more than `t`, so that the loosened rows have an interior
+            // (at exactly `t` they may meet `P0` in a single point).
+            (w, (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)))
+        };
+        let (problem, status, iterations, last) = match loosen {
+            None => (problem, status, iterations, last),
+            Some(t) => {
+                for o in offsets.iter_mut().skip(runtime.fixed) {
+                    *o += t;
+                }
+                let problem = Problem {
+                    offsets: &*offsets,
+                    ..*base
+                };
+                let first = problem.most_violated(&z0);
+                ws = WorkingSet::EMPTY;
+                z = z0;
+                let (status, more, last) =
+                    solve_from(&problem, &mut ws, &mut z, (mag, first), &[], limit);
+                (problem, status, iterations + more, last)
+            }
+        };
+        let status = problem.make_feasible_toward(&mut z, &anchor, status, last);
+        self.reset();
         let status = match (status, loosen) {
             (Status::Solved, Some(_)) => Status::Infeasible,
             (status, _) => status,
