@@ -20,6 +20,9 @@ cargo clippy -p spm-firmware --lib --bins --examples --target thumbv7em-none-eab
 step "tests (unit, CLI goldens, freshness of the committed solvers, grid and workspace polytopes, property tests against Clarabel, full-grid SPM classification, firmware under QEMU vs host)"
 cargo test --workspace
 
+step "example: a 6-DOF joint-velocity loop with position limits given each cycle (project_with)"
+cargo run --quiet -p generated --example arm6_velocity_loop
+
 step "docs"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 

@@ -50,6 +50,15 @@ mod target {
         let mut controller = Controller::with_config(config);
         loop {
             generated::for_each_solver!(solve_all);
+            // Rows given at each call (the committed solver with runtime rows).
+            {
+                use generated::arm6_velocity as m;
+                let y = black_box([0.0; m::N_VARS]);
+                let params = black_box(m::Params::DEFAULT);
+                black_box(m::project_with(&y, &params));
+                let mut solver = black_box(m::Solver::new());
+                black_box(solver.project_with(&y, &params));
+            }
             let input: StepInput = black_box(StepInput {
                 base_attitude: [1.0, 0.0, 0.0, 0.0],
                 reference: [1.0, 0.0, 0.0, 0.0],

@@ -331,3 +331,53 @@ fn invalid_and_huge_parameters() {
         }
     }
 }
+
+/// The committed `arm6_velocity` module is the engine's code on the same constants: the same
+/// bits on random parameters (feasible and infeasible). Its warm start changes the path, not
+/// the answer: warm calls along a sequence agree with cold ones to the accuracy bound.
+#[test]
+fn committed_module_matches_the_engine_and_warm_matches_cold() {
+    use generated::arm6_velocity as m;
+    let file = read("polytopes/arm6_velocity.json");
+    let poly = qpgen::validate(&file, std::path::Path::new("arm6")).unwrap();
+    let data = solver_data(&poly, Scalar::F64, None).unwrap();
+    let runner = Runner::new(&data).unwrap();
+    let inside = |y: &[f64]| y.to_vec();
+    let mut rng = SplitMix64::new(0x5EED_0015);
+    let mut solver = m::Solver::new();
+    let mut statuses = std::collections::BTreeMap::new();
+    for q in 0..2000 {
+        let Query { y, b, .. } = query(&mut rng, &data, &file, &inside);
+        let ya: [f64; m::N_VARS] = core::array::from_fn(|k| y[k]);
+        let params = m::Params {
+            b: core::array::from_fn(|k| b[k]),
+        };
+        let cold = m::project_with(&ya, &params);
+        let run = runner.run_with(&y, &b, None);
+        assert_eq!(cold.x.to_vec(), run.x, "query {q}");
+        assert_eq!(
+            format!("{:?}", cold.status),
+            format!("{:?}", run.status),
+            "query {q}"
+        );
+        assert_eq!(cold.iterations, run.iterations, "query {q}");
+        *statuses.entry(format!("{:?}", cold.status)).or_insert(0) += 1;
+        let warm = solver.project_with(&ya, &params);
+        assert_eq!(warm.status, cold.status, "query {q}");
+        let mag = data.scale + ya.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let bound = 4.0 * m::ACCURACY.unwrap() * mag;
+        let dist = warm
+            .x
+            .iter()
+            .zip(&cold.x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            dist <= bound,
+            "query {q}: warm {:?} cold {:?}",
+            warm.x,
+            cold.x
+        );
+    }
+    assert!(statuses.len() >= 3, "{statuses:?}");
+}
