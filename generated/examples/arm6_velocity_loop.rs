@@ -103,7 +103,7 @@ fn main() {
         counts[0],
         counts[1],
         counts[2],
-        q.map(|v| v.round())
+        q.map(f64::round)
     );
     println!(
         "farthest past a position limit (the glitched joint after the glitch aside): {worst_over:.3e} deg, \

@@ -94,7 +94,11 @@ impl Runtime<'_> {
 /// `(0, max(0, -offset))`, the smallest row index first on ties (against cycling), at most
 /// `limit` iterations. Every iterate is feasible for the LP. Returns the last one and whether
 /// it is optimal (not at the limit: its `t` is then only an upper bound).
-fn least_violation(problem: &Problem<'_>, fixed: usize, limit: u32) -> ([Real; N_VARS], Real, bool) {
+fn least_violation(
+    problem: &Problem<'_>,
+    fixed: usize,
+    limit: u32,
+) -> ([Real; N_VARS], Real, bool) {
     const K: usize = N_VARS + 1;
     let m = problem.normals.len();
     // Row `i` of the LP: a problem row, `t` subtracted after the fixed rows; row `m` is `-t <= 0`.
@@ -229,8 +233,14 @@ impl Solver {
         // a point known to satisfy every row needed (and with it, whether they can hold).
         let mut ws = WorkingSet::EMPTY;
         let mut z = z0;
-        let (status, iterations, last) =
-            solve_from(&problem, &mut ws, &mut z, (mag, first), self.active_set(), limit);
+        let (status, iterations, last) = solve_from(
+            &problem,
+            &mut ws,
+            &mut z,
+            (mag, first),
+            self.active_set(),
+            limit,
+        );
         let holds = match last {
             Some(v) => v <= problem.feas_tol,
             None => problem.within(&z, problem.feas_tol),
@@ -253,7 +263,10 @@ impl Solver {
             let tol = problem.tol_rel * problem.scale;
             // Loosened a little more than `t`, so that the loosened rows have an interior
             // (at exactly `t` they may meet `P0` in a single point).
-            (w, (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)))
+            (
+                w,
+                (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)),
+            )
         };
         let (problem, status, iterations, last) = match loosen {
             None => (problem, status, iterations, last),
