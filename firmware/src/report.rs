@@ -73,6 +73,12 @@ pub struct Verdict {
     pub projection: Figures,
     /// Instructions per control step (all steps).
     pub step: Figures,
+    /// Instructions per projection of the solver's hard inputs ([`workspace::HARD_INPUTS`]).
+    pub hard: Figures,
+    /// Projections (scenario and hard inputs) that took more instructions than the solver's
+    /// stated worst case, [`workspace::WORST_CASE_INSTRUCTIONS_CORTEX_M4F`]; must be 0 on the
+    /// target (the host counts zero).
+    pub over_bound: usize,
 }
 
 /// Median and maximum of a set of counts.
@@ -182,13 +188,47 @@ pub fn run<W: Write, S: Stopwatch>(out: &mut W, watch: &mut S) -> Result<Verdict
             d[0], d[1], d[2], output.projection, output.status
         )?;
     }
+    let bound = workspace::WORST_CASE_INSTRUCTIONS_CORTEX_M4F;
+    let mut over_bound = projection_counts
+        .iter()
+        .take(n_projection)
+        .filter(|&&c| c > bound)
+        .count();
+    let mut hard_counts = [0u32; workspace::HARD_INPUTS.len()];
+    for (i, (input, count)) in workspace::HARD_INPUTS
+        .iter()
+        .zip(&mut hard_counts)
+        .enumerate()
+    {
+        let t = watch.start();
+        let solution = firmware_sim::constrain(black_box(&mut shadow), black_box(input));
+        black_box(&solution);
+        *count = watch.instructions_since(t);
+        over_bound += usize::from(*count > bound);
+        writeln!(
+            out,
+            "hard {i} proj={count} tests={} {:?}",
+            solution.iterations, solution.status
+        )?;
+    }
     let verdict = Verdict {
         outside,
         mismatched,
         projection: Figures::of(projection_counts.get_mut(..n_projection).unwrap_or(&mut [])),
         step: Figures::of(&mut step_counts),
+        hard: Figures::of(&mut hard_counts),
+        over_bound,
     };
-    writeln!(out, "summary projection {}", verdict.projection)?;
+    writeln!(
+        out,
+        "summary projection {} bound={bound}",
+        verdict.projection
+    )?;
+    writeln!(
+        out,
+        "summary hard-inputs projection {} bound={bound} over-bound={over_bound}",
+        verdict.hard
+    )?;
     writeln!(out, "summary step {}", verdict.step)?;
     writeln!(
         out,

@@ -1,7 +1,7 @@
 // The explicit method: the projection is piecewise affine, one affine map per face of the
 // polytope. A point-location tree finds the region of the input by hyperplane tests, the
 // region's map gives the projection, and the feasibility guarantee of `common.rs` absorbs the
-// rounding of the map.
+// rounding of the map where the accuracy bound does not already (`Tree::unchecked_norm`).
 //
 // Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs` and
 // the `Solver` of `active_rows.rs`.
@@ -42,6 +42,23 @@ pub struct Tree<'a> {
     pub regions: &'a [Region],
     /// The depth of the tree: the most hyperplane tests of one call.
     pub depth: u32,
+    /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
+    /// interior region's answer is the input (`Inside`), another region's is its map
+    /// (`Solved`), both feasible without a check. Negative: every call checks.
+    ///
+    /// Why no check is needed (the generator computes the bound, `qpgen::codegen::explicit`):
+    /// the point `z` returned for an input `z0` located in region `R` is the map of `R` at
+    /// `z0` (the identity for the interior), and the contract's accuracy bound puts it within
+    /// `ACCURACY (SCALE + |z0|_inf)` (2-norm) of the exact projection `z*`, which satisfies
+    /// every row. Rows have unit normals, so row `i` has `normal_i . z - offset_i <=
+    /// |z - z*|_2`; its violation as the solver computes it (`Problem::violations`) adds at
+    /// most `(n + 1) eps (|z|_2 + offset_i)` of rounding, with `|z|_2` at most the largest
+    /// distance from the safe point to a vertex plus that distance to `z*`. The generator
+    /// takes the largest `|z0|_inf` for which the sum is at most `FEAS_TOL`: below it the scan
+    /// of `make_feasible` could not fail, and neither could the interior's scan for `Inside`
+    /// beyond `FEAS_TOL` (an input located in the interior is within the accuracy bound of
+    /// `P`; it is returned bit for bit).
+    pub unchecked_norm: Real,
 }
 
 impl Tree<'_> {
@@ -83,12 +100,10 @@ impl Solver {
     /// Projects `y` onto `problem`, whose piecewise-affine solution is `tree`.
     fn solve(&mut self, problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
         self.reset();
-        let Some((z0, _)) = problem.solver_coordinates(y) else {
+        let Some((z0, norm)) = problem.solver_coordinates(y) else {
             return problem.invalid_input();
         };
-        if problem.within(&z0, 0.0) {
-            return Solution::inside(y);
-        }
+        // The tree decides whether the input is inside (region 0), so no row scan comes first.
         let (region, iterations) = tree.locate(&z0);
         let Some(region) = region else {
             return Solution {
@@ -97,10 +112,27 @@ impl Solver {
                 iterations,
             };
         };
-        let mut z = region.apply(&z0);
-        // Rounding can leave the mapped point just outside: the same pull-back towards the
-        // safe point as the iterative methods.
-        let status = problem.make_feasible(&mut z, Status::Solved, None);
+        let unchecked = norm <= tree.unchecked_norm;
+        let mut z = if region.rank == 0 {
+            // The interior: the input itself, bit for bit, when it is inside (with the tests
+            // made, as for every located input).
+            if unchecked || problem.within(&z0, 0.0) {
+                return Solution {
+                    iterations,
+                    ..Solution::inside(y)
+                };
+            }
+            z0
+        } else {
+            region.apply(&z0)
+        };
+        let status = if unchecked {
+            Status::Solved
+        } else {
+            // Rounding can leave the mapped point just outside: the same pull-back towards
+            // the safe point as the iterative methods.
+            problem.make_feasible(&mut z, Status::Solved, None)
+        };
         if status == Status::Solved {
             self.active = region.rows;
             self.n_active = region.rank;

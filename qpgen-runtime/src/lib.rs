@@ -315,6 +315,7 @@ mod tests {
         nodes: &NODES,
         regions: &REGIONS,
         depth: 4,
+        unchecked_norm: -1.0,
     };
 
     fn square() -> Problem<'static> {
@@ -357,7 +358,7 @@ mod tests {
         let sol = solver.project_on(&p, &TREE, &[0.5, 1.0]);
         assert_eq!(
             (sol.x, sol.status, sol.iterations),
-            ([0.5, 1.0], Status::Inside, 0)
+            ([0.5, 1.0], Status::Inside, 4)
         );
         assert_eq!(solver.active_set(), &[] as &[usize]);
         solver.project_on(&p, &TREE, &[0.0, 3.0]);
@@ -377,7 +378,7 @@ mod tests {
             (sol.x, sol.status, sol.iterations),
             ([0.0, 0.0], Status::NumericalError, 1)
         );
-        let outside = [region([2.0, 2.0], [0.0, 0.0], [0, 0], 0); 9];
+        let outside = [region([2.0, 2.0], [0.0, 0.0], [0, 0], 1); 9];
         let bad = Tree {
             regions: &outside,
             ..TREE
@@ -389,6 +390,41 @@ mod tests {
             "{:?}",
             sol.x
         );
+        // Below `unchecked_norm` the map is trusted: no scan, so the broken map shows.
+        let trusted = Tree {
+            unchecked_norm: 4.0,
+            ..bad
+        };
+        assert_eq!(project(&p, &trusted, &[3.0, 0.5]).x, [6.0, 1.0]);
+        assert_eq!(project(&p, &trusted, &[5.0, 0.5]).x[0], sol.x[0]);
+    }
+
+    #[test]
+    fn the_tree_decides_inside_below_the_unchecked_norm() {
+        let p = square();
+        let trusted = Tree {
+            unchecked_norm: 2.0,
+            ..TREE
+        };
+        // Located in the interior: the input, bit for bit, with no row scan (a point just
+        // outside that the tree places inside is taken as inside).
+        let sol = project(&p, &trusted, &[0.5, -0.25]);
+        assert_eq!((sol.x, sol.status), ([0.5, -0.25], Status::Inside));
+        // Beyond it the interior's answer is checked: a wrong tree cannot give `Inside`.
+        let wrong = [node([1.0, 0.0], R, R); 8];
+        let far = Tree {
+            nodes: &wrong,
+            unchecked_norm: 2.0,
+            ..TREE
+        };
+        let sol = project(&p, &far, &[3.0, 0.0]);
+        assert_eq!(sol.status, Status::Solved);
+        assert!(sol.x[0] <= 1.0 + p.feas_tol, "{:?}", sol.x);
+        assert_eq!(project(&p, &far, &[1.5, 0.0]).status, Status::Inside);
+        // Regions are found and mapped the same way with and without the check.
+        for y in [[3.0, 0.5], [2.0, -2.0], [0.25, 1.5]] {
+            assert_eq!(project(&p, &trusted, &y), project(&p, &TREE, &y), "{y:?}");
+        }
     }
 }
 

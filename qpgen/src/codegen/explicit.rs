@@ -5,12 +5,189 @@ use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::explicit::{Child, Explicit};
+use crate::math::explicit::{Child, Explicit, Leaf};
 use crate::math::solver_data::{location_tol, SolverData};
+use crate::options::{Method, Scalar};
+
+/// The largest `|z0|_inf` (solver coordinates) below which the explicit solver trusts its
+/// point location and skips every row scan (`Tree::unchecked_norm` of
+/// `qpgen-runtime/src/explicit.rs` states the argument); `-1` when no such input exists.
+///
+/// A returned `z` is within `ACCURACY (SCALE + |z0|_inf)` of a point of `P`; a row's
+/// violation as the solver computes it adds `(n + 1) u (offset + |z|_2)` of rounding (`u`
+/// the unit roundoff) and the rounding of the row itself to the scalar type, `2 u` more;
+/// `|z|_2` is at most the largest vertex distance `R` plus the accuracy bound. The norm
+/// solves `ACCURACY (SCALE + g) (1 + k) + k (R + SCALE) = FEAS_TOL` with `k = (n + 4) u`
+/// (one `u` of slack), less a thousandth for the rounding of the literal.
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn unchecked_norm(data: &SolverData, e: &Explicit) -> f64 {
+    let Some(accuracy) = data.accuracy(Method::Explicit) else {
+        return -1.0;
+    };
+    let u = match data.scalar {
+        Scalar::F32 => f64::from(f32::EPSILON) / 2.0,
+        Scalar::F64 => f64::EPSILON / 2.0,
+    };
+    let reach = vertex_reach(e);
+    let k = (data.n as f64 + 4.0) * u;
+    let g = (data.feas_tol - k * (reach + data.scale)) / (accuracy * (1.0 + k)) - data.scale;
+    if g > 0.0 {
+        g * (1.0 - 1e-3)
+    } else {
+        -1.0
+    }
+}
+
+/// The largest distance (2-norm, solver coordinates) from the safe point to a vertex.
+fn vertex_reach(e: &Explicit) -> f64 {
+    e.regions
+        .iter()
+        .filter(|r| r.dim == 0)
+        .map(|r| r.offset.iter().map(|v| v * v).sum::<f64>().sqrt())
+        .fold(0.0_f64, f64::max)
+}
+
+/// Whether `make_feasible`'s second scan can run after a pull-back (`qpgen-runtime`'s
+/// `common.rs`): it is skipped when `(n + 4) eps (SCALE + |z'|_2) <= FEAS_TOL`, and a
+/// pulled-back point is within the polytope (to rounding), so `|z'|_2` is at most the vertex
+/// reach (a hundredth of slack).
+#[allow(clippy::cast_precision_loss)]
+fn second_scan_possible(data: &SolverData, e: &Explicit) -> bool {
+    let eps = match data.scalar {
+        Scalar::F32 => f64::from(f32::EPSILON),
+        Scalar::F64 => f64::EPSILON,
+    };
+    (data.n as f64 + 4.0) * eps * (data.scale + 1.01 * vertex_reach(e)) > data.feas_tol
+}
+
+/// Instructions of the steps of the explicit solver on a Cortex-M4F: `f32`, `n = 3`, built
+/// as the firmware is (release, fat LTO, one codegen unit, `opt-level = 3`), the solver's
+/// `project` called through [`core::hint::black_box`].
+///
+/// Measured once under QEMU (`mps2-an386`, `-icount shift=5`, which counts instructions) on
+/// `agile_wrist_f32_explicit` (25 rows): the firmware times its `HARD_INPUTS` (one input per
+/// leaf of the longest stated paths, each kind of leaf among them) and prints one
+/// `hard <i> proj=<instructions> tests=<hyperplane tests> <status> <checked>` line each; the
+/// per-step costs are the least-squares fit of those counts (base and node from the slope
+/// over the depth, the map and the scans from the differences between kinds), rounded up,
+/// and the QEMU test (`firmware/tests/test_qemu.rs`) checks every count against the bound.
+/// To re-measure (another compiler, another layout of the runtime):
+/// `cargo test -p spm-firmware --test test_qemu -- --nocapture` prints the fit next to these
+/// constants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct M4fCosts {
+    /// Every call: the input check, the change of coordinates (with the clamp of far
+    /// inputs), the walk's start, the result in the original coordinates.
+    pub base: u32,
+    /// One hyperplane test of the walk.
+    pub node: u32,
+    /// A region's affine map.
+    pub map: u32,
+    /// One row of a plain row scan (`within`): the interior's check beyond the unchecked norm,
+    /// and the second scan of the feasibility guarantee where it can run.
+    pub scan_row: u32,
+    /// One row of the feasibility guarantee's scan (`make_feasible`: the check and the
+    /// pull-back's step), every row violated.
+    pub pull_row: u32,
+    /// The fixed part of `make_feasible` (the finite check, the scaling, the norm).
+    pub feasible: u32,
+}
+
+/// The measured costs (see [`M4fCosts`]).
+pub const M4F_COSTS: M4fCosts = M4fCosts {
+    base: 60,
+    node: 14,
+    map: 30,
+    scan_row: 12,
+    pull_row: 16,
+    feasible: 30,
+};
+
+impl M4fCosts {
+    /// The most instructions of a call whose walk ends at `leaf`, for `m` rows: an input
+    /// whose cell reaches beyond `unchecked` may take the feasibility guarantee's path (its
+    /// scan and pull-back, and the second scan if `second_scan`).
+    #[must_use]
+    pub fn leaf(
+        &self,
+        leaf: &Leaf,
+        interior: bool,
+        m: usize,
+        unchecked: f64,
+        second_scan: bool,
+    ) -> u64 {
+        let m = m as u64;
+        let walk = u64::from(self.base) + leaf.depth as u64 * u64::from(self.node);
+        // The cell's reach, widened for the rounding of the walk's tests.
+        let checked = leaf.reach * (1.0 + 1e-4) > unchecked;
+        let guarantee = u64::from(self.feasible)
+            + m * (u64::from(self.pull_row) + u64::from(second_scan) * u64::from(self.scan_row));
+        match (interior, checked) {
+            (true, false) => walk,
+            (true, true) => walk + m * u64::from(self.scan_row) + guarantee,
+            (false, false) => walk + u64::from(self.map),
+            (false, true) => walk + u64::from(self.map) + guarantee,
+        }
+    }
+}
+
+/// The stated worst case on a Cortex-M4F and the leaves that attain the most of it: `Some`
+/// only for the scalar and dimension the costs were measured for (`f32`, `n = 3`).
+#[must_use]
+pub fn m4f_worst_case(data: &SolverData, e: &Explicit) -> Option<(u32, Vec<usize>)> {
+    if data.scalar != Scalar::F32 || data.n != 3 {
+        return None;
+    }
+    let unchecked = unchecked_norm(data, e);
+    let second = second_scan_possible(data, e);
+    let costs: Vec<u64> = e
+        .paths
+        .iter()
+        .map(|leaf| {
+            let interior = e.regions[leaf.region].dim == data.n;
+            M4F_COSTS.leaf(leaf, interior, data.m, unchecked, second)
+        })
+        .collect();
+    let worst = costs.iter().copied().max()?;
+    // The hard inputs: every leaf of the deepest paths and of the highest costs, at most
+    // `HARD_LEAVES` (the costliest first).
+    let deepest = e.paths.iter().map(|l| l.depth).max()?;
+    let mut order: Vec<usize> = (0..e.paths.len()).collect();
+    order.sort_by_key(|&i| (std::cmp::Reverse(costs[i]), std::cmp::Reverse(e.paths[i].depth), i));
+    let mut chosen: Vec<usize> = order.iter().copied().take(HARD_LEAVES / 2).collect();
+    for &i in &order {
+        if chosen.len() >= HARD_LEAVES {
+            break;
+        }
+        if e.paths[i].depth == deepest && !chosen.contains(&i) {
+            chosen.push(i);
+        }
+    }
+    // One of each kind of leaf, so that every step's cost is measured.
+    for interior in [true, false] {
+        for checked in [true, false] {
+            let kind = |l: &Leaf| {
+                (e.regions[l.region].dim == data.n) == interior
+                    && (l.reach * (1.0 + 1e-4) > unchecked) == checked
+            };
+            if !chosen.iter().any(|&i| kind(&e.paths[i])) {
+                if let Some(&i) = order.iter().find(|&&i| kind(&e.paths[i])) {
+                    chosen.push(i);
+                }
+            }
+        }
+    }
+    chosen.sort_unstable();
+    Some((u32::try_from(worst).unwrap_or(u32::MAX), chosen))
+}
+
+/// Most leaves whose witnesses become `HARD_INPUTS`.
+const HARD_LEAVES: usize = 64;
 
 /// Doc lines: the method, the worst case and the contract.
 pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> {
-    vec![
+    let mut lines = vec![
         format!(
             " Method: explicit (piecewise-affine), scalar `{}`, no iterations.",
             data.scalar.name()
@@ -18,6 +195,16 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
         String::new(),
         format!(" Worst case (exact, computed at generation): {}.", e.summary()),
         String::new(),
+    ];
+    if let Some((bound, _)) = m4f_worst_case(data, e) {
+        lines.extend([
+            format!(" On a Cortex-M4F: at most {bound} instructions per call ([`WORST_CASE_INSTRUCTIONS_CORTEX_M4F`]({module}::WORST_CASE_INSTRUCTIONS_CORTEX_M4F)),"),
+            " the most over the tree's root-to-leaf paths of the measured cost of each step of the path (`qpgen::codegen::M4fCosts`);".into(),
+            format!(" [`HARD_INPUTS`]({module}::HARD_INPUTS) end on the costliest and deepest paths, for timing on the target."),
+            String::new(),
+        ]);
+    }
+    lines.extend([
         " # Contract".into(),
         String::new(),
         format!(" For every input, NaN and infinities included, [`Solver::project`]({module}::Solver::project) returns a point `x`"),
@@ -34,8 +221,9 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
             " solver coordinates) plus rounding; inputs farther than {} are first moved towards the safe point to that distance.",
             show(data.scalar, data.input_limit)
         ),
-        " `Solution::iterations` is the number of hyperplane tests made (0 for `Inside` and `InvalidInput`).".into(),
-    ]
+        " `Solution::iterations` is the number of hyperplane tests made (0 for `InvalidInput`).".into(),
+    ]);
+    lines
 }
 
 fn index(v: usize) -> Literal {
@@ -85,6 +273,28 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let unchecked = lit(s, unchecked_norm(data, e));
+    let m4f = m4f_worst_case(data, e).map(|(bound, leaves)| {
+        let bound = Literal::u32_suffixed(bound);
+        let inputs = leaves.iter().map(|&i| {
+            let z = &e.paths[i].witness;
+            let x: Vec<f64> = match &data.inv_sqrt_w {
+                Some(w) => z.iter().zip(w).zip(&data.center).map(|((z, w), c)| c + z * w).collect(),
+                None => z.iter().zip(&data.center).map(|(z, c)| c + z).collect(),
+            };
+            vector(s, &x)
+        });
+        let n_inputs = Literal::usize_unsuffixed(leaves.len());
+        quote! {
+            /// The most instructions of one call on a Cortex-M4F (this module built for
+            /// `thumbv7em-none-eabihf` at `opt-level = 3` with LTO): the most over the tree's
+            /// root-to-leaf paths of the measured cost of each step (see the module doc).
+            pub const WORST_CASE_INSTRUCTIONS_CORTEX_M4F: u32 = #bound;
+            /// Inputs whose walks end on the costliest and the deepest paths of the tree (a
+            /// point inside each such leaf's cell), to time the worst case on the target.
+            pub const HARD_INPUTS: [[Real; N_VARS]; #n_inputs] = [#(#inputs),*];
+        }
+    });
     let weights = super::active_set::weight_consts(data);
     let problem = super::problem_const(data, &normals_ident, false);
     let common = super::embed(qpgen_runtime::source::COMMON);
@@ -108,6 +318,11 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         pub const N_REGIONS: usize = #n_regions_lit;
         /// Number of nodes of the point-location tree.
         pub const N_NODES: usize = #n_nodes_lit;
+        /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
+        /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
+        /// input is checked).
+        pub const UNCHECKED_NORM: Real = #unchecked;
+        #m4f
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
         const PULLBACK: Real = #pullback;
         #problem
@@ -125,6 +340,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
             nodes: &NODES,
             regions: &REGIONS,
             depth: MAX_ITERATIONS,
+            unchecked_norm: UNCHECKED_NORM,
         };
 
         impl Solver {

@@ -2,6 +2,7 @@
 
 mod active_set;
 mod explicit;
+pub use explicit::{m4f_worst_case, unchecked_norm, M4fCosts, M4F_COSTS};
 mod interior_point;
 
 use proc_macro2::{Literal, TokenStream};
@@ -109,6 +110,7 @@ pub fn worst_case(poly: &Polytope, options: &Options) -> Result<WorstCase, Error
             found: None,
             points_searched: 0,
             not_optimal: 0,
+            instructions_m4f: explicit::m4f_worst_case(&data, &e).map(|(bound, _)| bound),
         });
     }
     Ok(crate::math::worst_case::search(

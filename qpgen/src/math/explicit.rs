@@ -96,6 +96,20 @@ pub struct Node {
     pub children: [Child; 2],
 }
 
+/// A leaf of the point-location tree: where a root-to-leaf path ends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Leaf {
+    /// Hyperplane tests on the path to it.
+    pub depth: usize,
+    /// Its region.
+    pub region: usize,
+    /// The largest `|z|_inf` over its cell (the vertices of its region's piece, inside the box
+    /// `|z|_inf <= limit`).
+    pub reach: f64,
+    /// A point inside its cell: the mean of the piece's vertices.
+    pub witness: Vec<f64>,
+}
+
 /// The explicit solution and its point-location tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Explicit {
@@ -111,6 +125,8 @@ pub struct Explicit {
     pub depth: usize,
     /// Number of leaves.
     pub leaves: usize,
+    /// The leaves, in the order the tree was built (depth first, `<=` side first).
+    pub paths: Vec<Leaf>,
     /// Leaves whose cell still held more than one region when no hyperplane could separate
     /// them (expected 0; the solver is then exact only up to the final feasibility check).
     pub inexact_leaves: usize,
@@ -384,6 +400,7 @@ pub fn build(
         nodes: Vec::new(),
         depth: 0,
         leaves: 0,
+        paths: Vec::new(),
         inexact: 0,
         bx: box_constraints(n, limit),
     };
@@ -405,6 +422,14 @@ pub fn build(
         tree.depth = 1;
     }
     let (nodes, depth, leaves, inexact) = (tree.nodes, tree.depth, tree.leaves, tree.inexact);
+    let mut paths = tree.paths;
+    if depth == 1 && paths.len() == 1 {
+        // The one-test tree above: both children are the leaf.
+        for leaf in &mut paths {
+            leaf.depth = 1;
+        }
+        paths.extend(paths.clone());
+    }
     if inexact > 0 {
         return Err(format!(
             "--method explicit: {inexact} leaves of the point-location tree hold regions that could not be \
@@ -419,6 +444,7 @@ pub fn build(
         nodes,
         depth,
         leaves,
+        paths,
         inexact_leaves: inexact,
         vertices: (vertices.len(), degenerate),
     })
@@ -618,6 +644,7 @@ struct Tree<'a> {
     nodes: Vec<Node>,
     depth: usize,
     leaves: usize,
+    paths: Vec<Leaf>,
     inexact: usize,
     bx: Vec<Constraint>,
 }
@@ -801,20 +828,44 @@ impl Tree<'_> {
         (left, right)
     }
 
-    fn leaf(&mut self, region: usize, depth: usize) -> Child {
+    /// A leaf for `region` at `depth`, whose cell holds `pieces` (the region's own piece, or
+    /// those that could not be separated).
+    fn leaf(&mut self, region: usize, depth: usize, pieces: &[Piece]) -> Child {
         self.leaves += 1;
         self.depth = self.depth.max(depth);
+        let norm = |v: &Vec<f64>| v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let reach = pieces
+            .iter()
+            .flat_map(|p| &p.vertices)
+            .fold(0.0_f64, |a, v| a.max(norm(v)));
+        let mut witness = vec![0.0; self.n];
+        if let Some(p) = pieces.iter().find(|p| p.region == region).or(pieces.first()) {
+            for v in &p.vertices {
+                axpy(&mut witness, 1.0, v);
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let k = p.vertices.len().max(1) as f64;
+            for w in &mut witness {
+                *w /= k;
+            }
+        }
+        self.paths.push(Leaf {
+            depth,
+            region,
+            reach,
+            witness,
+        });
         Child::Region(region)
     }
 
     fn grow(&mut self, pieces: Vec<Piece>, depth: usize) -> Child {
         if pieces.len() == 1 {
-            return self.leaf(pieces[0].region, depth);
+            return self.leaf(pieces[0].region, depth, &pieces);
         }
         if pieces.is_empty() {
             // Unreachable: a split never leaves a side without pieces.
             self.inexact += 1;
-            return self.leaf(0, depth);
+            return self.leaf(0, depth, &pieces);
         }
         // Candidate hyperplanes: every bound of every candidate region.
         let mut cand: BTreeSet<usize> = BTreeSet::new();
@@ -848,11 +899,11 @@ impl Tree<'_> {
                 .iter()
                 .max_by_key(|p| p.vertices.len())
                 .map_or(0, |p| p.region);
-            return self.leaf(r, depth);
+            return self.leaf(r, depth, &pieces);
         };
         if depth >= MAX_DEPTH {
             self.inexact += 1;
-            return self.leaf(pieces[0].region, depth);
+            return self.leaf(pieces[0].region, depth, &pieces);
         }
         let (g, c) = self.planes[h].clone();
         let mut left = Vec::new();
@@ -884,13 +935,13 @@ impl Tree<'_> {
         let rf = fallback(&right);
         let a = if left.is_empty() {
             self.inexact += 1;
-            self.leaf(rf.unwrap_or(0), depth + 1)
+            self.leaf(rf.unwrap_or(0), depth + 1, &right)
         } else {
             self.grow(left, depth + 1)
         };
         let b = if right.is_empty() {
             self.inexact += 1;
-            self.leaf(lf.unwrap_or(0), depth + 1)
+            self.leaf(lf.unwrap_or(0), depth + 1, &[])
         } else {
             self.grow(right, depth + 1)
         };

@@ -39,6 +39,9 @@ pub struct WorstCase {
     pub points_searched: u64,
     /// Points of the search that ended with `MaxIterations` or `NumericalError`.
     pub not_optimal: u64,
+    /// The most instructions of one call on a Cortex-M4F, where the generator can state it
+    /// (the explicit method in `f32`, `n = 3`).
+    pub instructions_m4f: Option<u32>,
 }
 
 impl WorstCase {
@@ -65,6 +68,11 @@ impl WorstCase {
             None if self.exact => format!("{bound}, computed at generation."),
             None => format!("{bound}; no search run (`--worst-case-points N` runs one)."),
         }];
+        if let Some(i) = self.instructions_m4f {
+            lines.push(format!(
+                "Worst case on a Cortex-M4F: at most {i} instructions per call (WORST_CASE_INSTRUCTIONS_CORTEX_M4F, from the tree's paths and the measured cost of each step)."
+            ));
+        }
         if self.not_optimal > 0 {
             lines.push(format!(
                 "The search ended {} of its points with MaxIterations or NumericalError.",
@@ -210,6 +218,7 @@ pub fn bound(data: &SolverData, method: Method) -> WorstCase {
         found: None,
         points_searched: 0,
         not_optimal: 0,
+        instructions_m4f: None,
     }
 }
 
@@ -302,6 +311,7 @@ mod tests {
             found: Some(3),
             points_searched: 1000,
             not_optimal: 0,
+            instructions_m4f: None,
         };
         assert_eq!(
             w.lines(),
