@@ -7,7 +7,10 @@
 //! * one line per scenario step; each command is inside the workspace polytope and within
 //!   [`TOL_RAD`] of the host's, with the same statuses and the same collision flags;
 //! * instruction counts are present where a projection ran, and only there;
-//! * the firmware's own check of the timed projection copy found no mismatch.
+//! * the firmware's own check of the timed projection copy found no mismatch;
+//! * no projection, of the scenario or of the solver's `HARD_INPUTS` (the inputs whose walks
+//!   end on the tree's costliest and deepest paths), took more instructions than the
+//!   solver's stated worst case, `WORST_CASE_INSTRUCTIONS_CORTEX_M4F`.
 //!
 //! Needs `qemu-system-arm` and the target (`rustup target add thumbv7em-none-eabihf`). Without
 //! QEMU the test is skipped with a message, except under CI (`CI` set), where it fails.
@@ -18,6 +21,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use firmware_sim::controller::Controller;
+use firmware_sim::workspace;
 use spm_firmware::report::{in_workspace, parse_step_line, projection_ran};
 use spm_firmware::scenario;
 
@@ -168,6 +172,19 @@ fn firmware_under_qemu_matches_the_host() {
         text.contains("\nsummary outside=0 mismatched=0\n"),
         "the timed projection copy disagrees with the controller:\n{text}"
     );
+
+    let hard = text
+        .lines()
+        .find(|l| l.starts_with("summary hard-inputs projection "))
+        .unwrap_or_else(|| panic!("no hard-inputs summary:\n{text}"));
+    let bound = workspace::WORST_CASE_INSTRUCTIONS_CORTEX_M4F;
+    assert!(
+        hard.contains(&format!(" n={} ", workspace::HARD_INPUTS.len()))
+            && hard.ends_with(&format!(" bound={bound} over-bound=0")),
+        "a projection took more than the stated worst case of {bound} instructions:\n{text}"
+    );
+    let hard_lines = text.lines().filter(|l| l.starts_with("hard ")).count();
+    assert_eq!(hard_lines, workspace::HARD_INPUTS.len(), "one line per hard input");
 
     let factor = calibration(&text);
     assert!(

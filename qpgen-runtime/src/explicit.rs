@@ -55,9 +55,10 @@ pub struct Tree<'a> {
     /// most `(n + 1) eps (|z|_2 + offset_i)` of rounding, with `|z|_2` at most the largest
     /// distance from the safe point to a vertex plus that distance to `z*`. The generator
     /// takes the largest `|z0|_inf` for which the sum is at most `FEAS_TOL`: below it the scan
-    /// of `make_feasible` could not fail, and neither could the interior's scan for `Inside`
-    /// beyond `FEAS_TOL` (an input located in the interior is within the accuracy bound of
-    /// `P`; it is returned bit for bit).
+    /// of `make_feasible` could not fail, for a map or for the interior (an input located in
+    /// the interior is within the accuracy bound of `P`; it is returned bit for bit). Beyond
+    /// it the interior's input goes through `make_feasible` too, and is returned as `Inside`
+    /// when that leaves it unchanged (every row within `FEAS_TOL`).
     pub unchecked_norm: Real,
 }
 
@@ -113,19 +114,16 @@ impl Solver {
             };
         };
         let unchecked = norm <= tree.unchecked_norm;
-        let mut z = if region.rank == 0 {
-            // The interior: the input itself, bit for bit, when it is inside (with the tests
-            // made, as for every located input).
-            if unchecked || problem.within(&z0, 0.0) {
-                return Solution {
-                    iterations,
-                    ..Solution::inside(y)
-                };
-            }
-            z0
-        } else {
-            region.apply(&z0)
-        };
+        let interior = region.rank == 0;
+        if interior && unchecked {
+            // The interior: the input itself, bit for bit (with the tests made, as for every
+            // located input).
+            return Solution {
+                iterations,
+                ..Solution::inside(y)
+            };
+        }
+        let mut z = if interior { z0 } else { region.apply(&z0) };
         let status = if unchecked {
             Status::Solved
         } else {
@@ -133,6 +131,15 @@ impl Solver {
             // the safe point as the iterative methods.
             problem.make_feasible(&mut z, Status::Solved, None)
         };
+        // The interior's input, checked and not pulled back (a pull-back scales every entry
+        // by less than 1, so a nonzero point changes): the input itself.
+        if interior && status == Status::Solved && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())
+        {
+            return Solution {
+                iterations,
+                ..Solution::inside(y)
+            };
+        }
         if status == Status::Solved {
             self.active = region.rows;
             self.n_active = region.rank;

@@ -62,19 +62,25 @@ fn second_scan_possible(data: &SolverData, e: &Explicit) -> bool {
 }
 
 /// Instructions of the steps of the explicit solver on a Cortex-M4F: `f32`, `n = 3`, built
-/// as the firmware is (release, fat LTO, one codegen unit, `opt-level = 3`), the solver's
-/// `project` called through [`core::hint::black_box`].
+/// as the firmware is (release, fat LTO, one codegen unit, `opt-level = 3`).
 ///
 /// Measured once under QEMU (`mps2-an386`, `-icount shift=5`, which counts instructions) on
-/// `agile_wrist_f32_explicit` (25 rows): the firmware times its `HARD_INPUTS` (one input per
-/// leaf of the longest stated paths, each kind of leaf among them) and prints one
-/// `hard <i> proj=<instructions> tests=<hyperplane tests> <status> <checked>` line each; the
-/// per-step costs are the least-squares fit of those counts (base and node from the slope
-/// over the depth, the map and the scans from the differences between kinds), rounded up,
-/// and the QEMU test (`firmware/tests/test_qemu.rs`) checks every count against the bound.
-/// To re-measure (another compiler, another layout of the runtime):
-/// `cargo test -p spm-firmware --test test_qemu -- --nocapture` prints the fit next to these
-/// constants.
+/// `agile_wrist_f32_explicit` (25 rows), and read off its disassembly
+/// (`arm-none-eabi-objdump -d` of the firmware, function `Solver::project`): a tree node is
+/// a straight 20-instruction loop body; a scan row is 13 to 14 instructions (`within`,
+/// unrolled by five), and one row of `make_feasible`'s scan 13 when it holds and 25 when it
+/// is violated (the step's division and minimum), plus the loop's 6 per five rows. The
+/// firmware times its `HARD_INPUTS` and prints a `hard <i> proj=<instructions>
+/// tests=<hyperplane tests> <status>` line each: an input answered without a scan costs
+/// `base + 20 tests` (+ the map): 100 to 106 + 20 tests for the interior and at most 142 +
+/// 20 tests for a map; an input beyond the unchecked norm adds `make_feasible`, 359 (25
+/// rows) when no row is violated and 36 more with one. The constants below are those
+/// figures with a margin (the clamp of a far input adds about 5), and count every row as
+/// violated. To re-measure (another compiler, another layout of the
+/// runtime): `cargo run --release -p spm-firmware --config firmware/.cargo/config.toml |
+/// grep -E '^(hard|summary)'`, fit `proj` against `tests` per status, and check the loop
+/// bodies in the disassembly; the QEMU test (`firmware/tests/test_qemu.rs`) fails when a
+/// count exceeds the bound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct M4fCosts {
     /// Every call: the input check, the change of coordinates (with the clamp of far
@@ -84,8 +90,8 @@ pub struct M4fCosts {
     pub node: u32,
     /// A region's affine map.
     pub map: u32,
-    /// One row of a plain row scan (`within`): the interior's check beyond the unchecked norm,
-    /// and the second scan of the feasibility guarantee where it can run.
+    /// One row of a plain row scan (`within`): the second scan of the feasibility guarantee,
+    /// where it can run.
     pub scan_row: u32,
     /// One row of the feasibility guarantee's scan (`make_feasible`: the check and the
     /// pull-back's step), every row violated.
@@ -96,12 +102,12 @@ pub struct M4fCosts {
 
 /// The measured costs (see [`M4fCosts`]).
 pub const M4F_COSTS: M4fCosts = M4fCosts {
-    base: 60,
-    node: 14,
-    map: 30,
-    scan_row: 12,
-    pull_row: 16,
-    feasible: 30,
+    base: 110,
+    node: 20,
+    map: 40,
+    scan_row: 15,
+    pull_row: 27,
+    feasible: 60,
 };
 
 impl M4fCosts {
@@ -123,12 +129,8 @@ impl M4fCosts {
         let checked = leaf.reach * (1.0 + 1e-4) > unchecked;
         let guarantee = u64::from(self.feasible)
             + m * (u64::from(self.pull_row) + u64::from(second_scan) * u64::from(self.scan_row));
-        match (interior, checked) {
-            (true, false) => walk,
-            (true, true) => walk + m * u64::from(self.scan_row) + guarantee,
-            (false, false) => walk + u64::from(self.map),
-            (false, true) => walk + u64::from(self.map) + guarantee,
-        }
+        let map = if interior { 0 } else { u64::from(self.map) };
+        walk + map + if checked { guarantee } else { 0 }
     }
 }
 
@@ -154,7 +156,13 @@ pub fn m4f_worst_case(data: &SolverData, e: &Explicit) -> Option<(u32, Vec<usize
     // `HARD_LEAVES` (the costliest first).
     let deepest = e.paths.iter().map(|l| l.depth).max()?;
     let mut order: Vec<usize> = (0..e.paths.len()).collect();
-    order.sort_by_key(|&i| (std::cmp::Reverse(costs[i]), std::cmp::Reverse(e.paths[i].depth), i));
+    order.sort_by_key(|&i| {
+        (
+            std::cmp::Reverse(costs[i]),
+            std::cmp::Reverse(e.paths[i].depth),
+            i,
+        )
+    });
     let mut chosen: Vec<usize> = order.iter().copied().take(HARD_LEAVES / 2).collect();
     for &i in &order {
         if chosen.len() >= HARD_LEAVES {
@@ -193,7 +201,10 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
             data.scalar.name()
         ),
         String::new(),
-        format!(" Worst case (exact, computed at generation): {}.", e.summary()),
+        format!(
+            " Worst case (exact, computed at generation): {}.",
+            e.summary()
+        ),
         String::new(),
     ];
     if let Some((bound, _)) = m4f_worst_case(data, e) {
@@ -279,7 +290,12 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         let inputs = leaves.iter().map(|&i| {
             let z = &e.paths[i].witness;
             let x: Vec<f64> = match &data.inv_sqrt_w {
-                Some(w) => z.iter().zip(w).zip(&data.center).map(|((z, w), c)| c + z * w).collect(),
+                Some(w) => z
+                    .iter()
+                    .zip(w)
+                    .zip(&data.center)
+                    .map(|((z, w), c)| c + z * w)
+                    .collect(),
                 None => z.iter().zip(&data.center).map(|(z, c)| c + z).collect(),
             };
             vector(s, &x)

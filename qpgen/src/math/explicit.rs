@@ -839,7 +839,11 @@ impl Tree<'_> {
             .flat_map(|p| &p.vertices)
             .fold(0.0_f64, |a, v| a.max(norm(v)));
         let mut witness = vec![0.0; self.n];
-        if let Some(p) = pieces.iter().find(|p| p.region == region).or(pieces.first()) {
+        if let Some(p) = pieces
+            .iter()
+            .find(|p| p.region == region)
+            .or(pieces.first())
+        {
             for v in &p.vertices {
                 axpy(&mut witness, 1.0, v);
             }
