@@ -258,9 +258,10 @@ pub mod hull28 {
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
     }
-    /// Dot product.
+    /// Dot product. The sum starts from `-0.0`, the identity of `+` (`-0.0 + x` is `x` for
+    /// every `x`, `+0.0 + x` is not for `x = -0.0`), so the compiler drops the first addition.
     fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
-        let mut acc = 0.0;
+        let mut acc = -0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
         }
@@ -375,6 +376,20 @@ pub mod hull28 {
         /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
         /// along the segment to the safe point, and replaced by the safe point when even that
         /// fails. `violation` is the largest row violation at `z`, if known.
+        ///
+        /// One scan finds both whether every row holds within `feas_tol` and the pull-back's step
+        /// `t`, the largest that keeps every violated row's `normal . (t z) <= offset`. After the
+        /// scaling by `s = t pullback` a second scan is needed only for a far point: with `u` the
+        /// unit roundoff, `eps = 2 u` and `|z'|` the norm of the scaled point, each row's violation
+        /// as [`Problem::violations`] computes it is at most `(n + 2) eps (offset + |z'|)`. For a
+        /// row violated at `z` (computed `v > 0`), `t <= offset / (v + offset) (1 + u)^2`, so
+        /// `s (v + offset) <= pullback (1 + u)^3 offset`; for the others `s (v + offset) <= s
+        /// offset`; the exact `normal . z` differs from `v + offset` by at most `(n + 1) u (offset
+        /// + |z|)` (unit normals), the scaling of `z` and the violation's own evaluation at `z'`
+        /// add `u |z'|` and `(n + 1) u (offset + |z'|)`, all scaled by `s` where they concern `z`
+        /// (`s |z| <= (1 + u) |z'|`), and `pullback = 1 - 16 eps` absorbs the `(1 + u)^3`. So when
+        /// `(n + 4) eps (scale + |z'|) <= feas_tol` (two units of slack, and the rounding of
+        /// `|z'|`), every row holds within `feas_tol` and the scan is skipped; otherwise it runs.
         fn make_feasible(
             &self,
             z: &mut [Real; N_VARS],
@@ -385,28 +400,33 @@ pub mod hull28 {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
             }
-            let within = match violation {
-                Some(v) => v <= self.feas_tol,
-                None => self.within(z, self.feas_tol),
-            };
-            if within {
+            if violation.is_some_and(|v| v <= self.feas_tol) {
                 return status;
             }
+            let mut within = true;
             let mut t: Real = 1.0;
-            for (normal, offset) in self.normals.iter().zip(self.offsets) {
-                let a = dot(normal, z);
-                if a > *offset {
-                    let ratio = offset / a;
+            for (violation, offset) in self.violations(z).zip(self.offsets) {
+                if violation > 0.0 {
+                    within &= violation <= self.feas_tol;
+                    let ratio = offset / (violation + offset);
                     if ratio < t {
                         t = ratio;
                     }
                 }
             }
+            if within {
+                return status;
+            }
             t *= self.pullback;
             for v in z.iter_mut() {
                 *v *= t;
             }
-            if self.within(z, self.feas_tol) {
+            #[allow(clippy::cast_precision_loss)]
+            let rounding = (N_VARS as Real + 4.0) * Real::EPSILON;
+            let reach = self.feas_tol / rounding - self.scale;
+            if (reach > 0.0 && dot(z, z) <= reach * reach)
+                || self.within(z, self.feas_tol)
+            {
                 status
             } else {
                 *z = [0.0; N_VARS];

@@ -19,7 +19,7 @@
 /// [`MAX_ITERATIONS`](hull28_explicit::MAX_ITERATIONS) hyperplane tests and its affine map applied: the result is the projection up to
 /// `TOL_REL (SCALE + |z0|)` (`TOL_REL` = 1e-9, `SCALE` = 37.985493055997885, `|z0|` the max-norm distance of the input from the safe point in
 /// solver coordinates) plus rounding; inputs farther than 2532366203733192.5 are first moved towards the safe point to that distance.
-/// `Solution::iterations` is the number of hyperplane tests made (0 for `Inside` and `InvalidInput`).
+/// `Solution::iterations` is the number of hyperplane tests made (0 for `InvalidInput`).
 ///
 /// Accuracy: with status `Solved`, the 2-norm distance in solver coordinates from `x` to the exact projection of the input onto the validated rows (`f64`)
 /// is at most [`ACCURACY`](hull28_explicit::ACCURACY) `(SCALE + |z0|)` = 2.1e-9 `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.
@@ -188,6 +188,10 @@ pub mod hull28_explicit {
     pub const N_REGIONS: usize = 87;
     /// Number of nodes of the point-location tree.
     pub const N_NODES: usize = 394;
+    /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
+    /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
+    /// input is checked).
+    pub const UNCHECKED_NORM: Real = -1.0f64;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
     const PULLBACK: Real = 0.9999999999999964f64;
     /// This module's polytope and constants, as the algorithm takes them (the tolerances of the dual active-set iterations, `noise_rel` and `tol_dep_sq`, are unused).
@@ -5005,6 +5009,7 @@ pub mod hull28_explicit {
         nodes: &NODES,
         regions: &REGIONS,
         depth: MAX_ITERATIONS,
+        unchecked_norm: UNCHECKED_NORM,
     };
     impl Solver {
         /// Projects `y` onto the polytope.
@@ -5061,9 +5066,10 @@ pub mod hull28_explicit {
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
     }
-    /// Dot product.
+    /// Dot product. The sum starts from `-0.0`, the identity of `+` (`-0.0 + x` is `x` for
+    /// every `x`, `+0.0 + x` is not for `x = -0.0`), so the compiler drops the first addition.
     fn dot(a: &[Real; N_VARS], b: &[Real; N_VARS]) -> Real {
-        let mut acc = 0.0;
+        let mut acc = -0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
         }
@@ -5178,6 +5184,20 @@ pub mod hull28_explicit {
         /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
         /// along the segment to the safe point, and replaced by the safe point when even that
         /// fails. `violation` is the largest row violation at `z`, if known.
+        ///
+        /// One scan finds both whether every row holds within `feas_tol` and the pull-back's step
+        /// `t`, the largest that keeps every violated row's `normal . (t z) <= offset`. After the
+        /// scaling by `s = t pullback` a second scan is needed only for a far point: with `u` the
+        /// unit roundoff, `eps = 2 u` and `|z'|` the norm of the scaled point, each row's violation
+        /// as [`Problem::violations`] computes it is at most `(n + 2) eps (offset + |z'|)`. For a
+        /// row violated at `z` (computed `v > 0`), `t <= offset / (v + offset) (1 + u)^2`, so
+        /// `s (v + offset) <= pullback (1 + u)^3 offset`; for the others `s (v + offset) <= s
+        /// offset`; the exact `normal . z` differs from `v + offset` by at most `(n + 1) u (offset
+        /// + |z|)` (unit normals), the scaling of `z` and the violation's own evaluation at `z'`
+        /// add `u |z'|` and `(n + 1) u (offset + |z'|)`, all scaled by `s` where they concern `z`
+        /// (`s |z| <= (1 + u) |z'|`), and `pullback = 1 - 16 eps` absorbs the `(1 + u)^3`. So when
+        /// `(n + 4) eps (scale + |z'|) <= feas_tol` (two units of slack, and the rounding of
+        /// `|z'|`), every row holds within `feas_tol` and the scan is skipped; otherwise it runs.
         fn make_feasible(
             &self,
             z: &mut [Real; N_VARS],
@@ -5188,28 +5208,33 @@ pub mod hull28_explicit {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
             }
-            let within = match violation {
-                Some(v) => v <= self.feas_tol,
-                None => self.within(z, self.feas_tol),
-            };
-            if within {
+            if violation.is_some_and(|v| v <= self.feas_tol) {
                 return status;
             }
+            let mut within = true;
             let mut t: Real = 1.0;
-            for (normal, offset) in self.normals.iter().zip(self.offsets) {
-                let a = dot(normal, z);
-                if a > *offset {
-                    let ratio = offset / a;
+            for (violation, offset) in self.violations(z).zip(self.offsets) {
+                if violation > 0.0 {
+                    within &= violation <= self.feas_tol;
+                    let ratio = offset / (violation + offset);
                     if ratio < t {
                         t = ratio;
                     }
                 }
             }
+            if within {
+                return status;
+            }
             t *= self.pullback;
             for v in z.iter_mut() {
                 *v *= t;
             }
-            if self.within(z, self.feas_tol) {
+            #[allow(clippy::cast_precision_loss)]
+            let rounding = (N_VARS as Real + 4.0) * Real::EPSILON;
+            let reach = self.feas_tol / rounding - self.scale;
+            if (reach > 0.0 && dot(z, z) <= reach * reach)
+                || self.within(z, self.feas_tol)
+            {
                 status
             } else {
                 *z = [0.0; N_VARS];
@@ -5282,6 +5307,24 @@ pub mod hull28_explicit {
         pub regions: &'a [Region],
         /// The depth of the tree: the most hyperplane tests of one call.
         pub depth: u32,
+        /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
+        /// interior region's answer is the input (`Inside`), another region's is its map
+        /// (`Solved`), both feasible without a check. Negative: every call checks.
+        ///
+        /// Why no check is needed (the generator computes the bound, `qpgen::codegen::explicit`):
+        /// the point `z` returned for an input `z0` located in region `R` is the map of `R` at
+        /// `z0` (the identity for the interior), and the contract's accuracy bound puts it within
+        /// `ACCURACY (SCALE + |z0|_inf)` (2-norm) of the exact projection `z*`, which satisfies
+        /// every row. Rows have unit normals, so row `i` has `normal_i . z - offset_i <=
+        /// |z - z*|_2`; its violation as the solver computes it (`Problem::violations`) adds at
+        /// most `(n + 1) eps (|z|_2 + offset_i)` of rounding, with `|z|_2` at most the largest
+        /// distance from the safe point to a vertex plus that distance to `z*`. The generator
+        /// takes the largest `|z0|_inf` for which the sum is at most `FEAS_TOL`: below it the scan
+        /// of `make_feasible` could not fail, for a map or for the interior (an input located in
+        /// the interior is within the accuracy bound of `P`; it is returned bit for bit). Beyond
+        /// it the interior's input goes through `make_feasible` too, and is returned as `Inside`
+        /// when that leaves it unchanged (every row within `FEAS_TOL`).
+        pub unchecked_norm: Real,
     }
     impl Tree<'_> {
         /// The region of `z` (solver coordinates) and the number of hyperplane tests made; `None`
@@ -5325,12 +5368,9 @@ pub mod hull28_explicit {
             y: &[Real; N_VARS],
         ) -> Solution {
             self.reset();
-            let Some((z0, _)) = problem.solver_coordinates(y) else {
+            let Some((z0, norm)) = problem.solver_coordinates(y) else {
                 return problem.invalid_input();
             };
-            if problem.within(&z0, 0.0) {
-                return Solution::inside(y);
-            }
             let (region, iterations) = tree.locate(&z0);
             let Some(region) = region else {
                 return Solution {
@@ -5339,8 +5379,28 @@ pub mod hull28_explicit {
                     iterations,
                 };
             };
-            let mut z = region.apply(&z0);
-            let status = problem.make_feasible(&mut z, Status::Solved, None);
+            let unchecked = norm <= tree.unchecked_norm;
+            let interior = region.rank == 0;
+            if interior && unchecked {
+                return Solution {
+                    iterations,
+                    ..Solution::inside(y)
+                };
+            }
+            let mut z = if interior { z0 } else { region.apply(&z0) };
+            let status = if unchecked {
+                Status::Solved
+            } else {
+                problem.make_feasible(&mut z, Status::Solved, None)
+            };
+            if interior && status == Status::Solved
+                && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())
+            {
+                return Solution {
+                    iterations,
+                    ..Solution::inside(y)
+                };
+            }
             if status == Status::Solved {
                 self.active = region.rows;
                 self.n_active = region.rank;
