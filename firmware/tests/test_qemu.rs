@@ -184,7 +184,11 @@ fn firmware_under_qemu_matches_the_host() {
         "a projection took more than the stated worst case of {bound} instructions:\n{text}"
     );
     let hard_lines = text.lines().filter(|l| l.starts_with("hard ")).count();
-    assert_eq!(hard_lines, workspace::HARD_INPUTS.len(), "one line per hard input");
+    assert_eq!(
+        hard_lines,
+        workspace::HARD_INPUTS.len(),
+        "one line per hard input"
+    );
 
     let factor = calibration(&text);
     assert!(

@@ -173,19 +173,24 @@ impl Problem<'_> {
     /// along the segment to the safe point, and replaced by the safe point when even that
     /// fails. `violation` is the largest row violation at `z`, if known.
     ///
-    /// One scan finds both whether every row holds within `feas_tol` and the pull-back's step
-    /// `t`, the largest that keeps every violated row's `normal . (t z) <= offset`. After the
-    /// scaling by `s = t pullback` a second scan is needed only for a far point: with `u` the
-    /// unit roundoff, `eps = 2 u` and `|z'|` the norm of the scaled point, each row's violation
-    /// as [`Problem::violations`] computes it is at most `(n + 2) eps (offset + |z'|)`. For a
-    /// row violated at `z` (computed `v > 0`), `t <= offset / (v + offset) (1 + u)^2`, so
-    /// `s (v + offset) <= pullback (1 + u)^3 offset`; for the others `s (v + offset) <= s
-    /// offset`; the exact `normal . z` differs from `v + offset` by at most `(n + 1) u (offset
-    /// + |z|)` (unit normals), the scaling of `z` and the violation's own evaluation at `z'`
-    /// add `u |z'|` and `(n + 1) u (offset + |z'|)`, all scaled by `s` where they concern `z`
-    /// (`s |z| <= (1 + u) |z'|`), and `pullback = 1 - 16 eps` absorbs the `(1 + u)^3`. So when
-    /// `(n + 4) eps (scale + |z'|) <= feas_tol` (two units of slack, and the rounding of
-    /// `|z'|`), every row holds within `feas_tol` and the scan is skipped; otherwise it runs.
+    /// One scan finds both whether every row holds within `feas_tol` and the pull-back's
+    /// step `t`, the largest that keeps every violated row's `normal . (t z) <= offset`.
+    /// After the scaling by `s = t pullback` a second scan is needed only for a far point.
+    /// With `u` the unit roundoff, `eps = 2 u` and `r` the norm of the scaled point `w`,
+    /// each row's violation at `w` as [`Problem::violations`] computes it is at most
+    /// `(n + 2) eps (offset + r)`:
+    ///
+    /// * for a row violated at `z` (computed `v > 0`), `t <= offset / (v + offset) (1 + u)^2`,
+    ///   so `s (v + offset) <= pullback (1 + u)^3 offset`; for the others
+    ///   `s (v + offset) <= s offset`;
+    /// * the exact `normal . z` differs from `v + offset` by at most
+    ///   `(n + 1) u (offset + |z|)` (unit normals), scaled by `s` with `s |z| <= (1 + u) r`;
+    /// * the scaling of `z` adds `u r`, the violation's own evaluation at `w` adds
+    ///   `(n + 1) u (offset + r)`;
+    /// * `pullback = 1 - 16 eps` absorbs the `(1 + u)^3`.
+    ///
+    /// So when `(n + 4) eps (scale + r) <= feas_tol` (two units of slack, and the rounding
+    /// of `r`), every row holds within `feas_tol` and the scan is skipped; otherwise it runs.
     fn make_feasible(
         &self,
         z: &mut [Real; N_VARS],

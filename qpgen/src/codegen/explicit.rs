@@ -241,6 +241,38 @@ fn index(v: usize) -> Literal {
     Literal::u32_unsuffixed(u32::try_from(v).unwrap_or(u32::MAX))
 }
 
+/// `WORST_CASE_INSTRUCTIONS_CORTEX_M4F` and `HARD_INPUTS` (the witnesses of the chosen leaves,
+/// in the original coordinates), where the worst case on the target can be stated.
+fn m4f_items(data: &SolverData, e: &Explicit) -> Option<TokenStream> {
+    let s = data.scalar;
+    m4f_worst_case(data, e).map(|(bound, leaves)| {
+        let bound = Literal::u32_suffixed(bound);
+        let inputs = leaves.iter().map(|&i| {
+            let z = &e.paths[i].witness;
+            let x: Vec<f64> = match &data.inv_sqrt_w {
+                Some(w) => z
+                    .iter()
+                    .zip(w)
+                    .zip(&data.center)
+                    .map(|((z, w), c)| c + z * w)
+                    .collect(),
+                None => z.iter().zip(&data.center).map(|(z, c)| c + z).collect(),
+            };
+            vector(s, &x)
+        });
+        let n_inputs = Literal::usize_unsuffixed(leaves.len());
+        quote! {
+            /// The most instructions of one call on a Cortex-M4F (this module built for
+            /// `thumbv7em-none-eabihf` at `opt-level = 3` with LTO): the most over the tree's
+            /// root-to-leaf paths of the measured cost of each step (see the module doc).
+            pub const WORST_CASE_INSTRUCTIONS_CORTEX_M4F: u32 = #bound;
+            /// Inputs whose walks end on the costliest and the deepest paths of the tree (a
+            /// point inside each such leaf's cell), to time the worst case on the target.
+            pub const HARD_INPUTS: [[Real; N_VARS]; #n_inputs] = [#(#inputs),*];
+        }
+    })
+}
+
 /// The solver items: the tables and constants in solver coordinates, the algorithm (embedded
 /// from `qpgen-runtime`) and the module's `project` functions.
 pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
@@ -285,32 +317,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
             .join(", ")
     );
     let unchecked = lit(s, unchecked_norm(data, e));
-    let m4f = m4f_worst_case(data, e).map(|(bound, leaves)| {
-        let bound = Literal::u32_suffixed(bound);
-        let inputs = leaves.iter().map(|&i| {
-            let z = &e.paths[i].witness;
-            let x: Vec<f64> = match &data.inv_sqrt_w {
-                Some(w) => z
-                    .iter()
-                    .zip(w)
-                    .zip(&data.center)
-                    .map(|((z, w), c)| c + z * w)
-                    .collect(),
-                None => z.iter().zip(&data.center).map(|(z, c)| c + z).collect(),
-            };
-            vector(s, &x)
-        });
-        let n_inputs = Literal::usize_unsuffixed(leaves.len());
-        quote! {
-            /// The most instructions of one call on a Cortex-M4F (this module built for
-            /// `thumbv7em-none-eabihf` at `opt-level = 3` with LTO): the most over the tree's
-            /// root-to-leaf paths of the measured cost of each step (see the module doc).
-            pub const WORST_CASE_INSTRUCTIONS_CORTEX_M4F: u32 = #bound;
-            /// Inputs whose walks end on the costliest and the deepest paths of the tree (a
-            /// point inside each such leaf's cell), to time the worst case on the target.
-            pub const HARD_INPUTS: [[Real; N_VARS]; #n_inputs] = [#(#inputs),*];
-        }
-    });
+    let m4f = m4f_items(data, e);
     let weights = super::active_set::weight_consts(data);
     let problem = super::problem_const(data, &normals_ident, false);
     let common = super::embed(qpgen_runtime::source::COMMON);
