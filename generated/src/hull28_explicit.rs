@@ -5376,6 +5376,9 @@ pub mod hull28_explicit {
             let Some((z0, norm)) = problem.solver_coordinates(y) else {
                 return problem.invalid_input();
             };
+            if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
+                return Solution::inside(y);
+            }
             let (region, iterations) = tree.locate(&z0);
             let Some(region) = region else {
                 return Solution {

@@ -104,7 +104,13 @@ impl Solver {
         let Some((z0, norm)) = problem.solver_coordinates(y) else {
             return problem.invalid_input();
         };
-        // The tree decides whether the input is inside (region 0), so no row scan comes first.
+        // A module that checks every input (`unchecked_norm` negative: the `f64` solvers, whose
+        // `FEAS_TOL` is below the point location's accuracy) answers an input inside `P` with
+        // one branch-free scan, cheaper than the walk on a superscalar host; elsewhere the tree
+        // decides whether the input is inside (region 0) and no scan comes first.
+        if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
+            return Solution::inside(y);
+        }
         let (region, iterations) = tree.locate(&z0);
         let Some(region) = region else {
             return Solution {

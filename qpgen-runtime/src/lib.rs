@@ -358,7 +358,7 @@ mod tests {
         let sol = solver.project_on(&p, &TREE, &[0.5, 1.0]);
         assert_eq!(
             (sol.x, sol.status, sol.iterations),
-            ([0.5, 1.0], Status::Inside, 4)
+            ([0.5, 1.0], Status::Inside, 0)
         );
         assert_eq!(solver.active_set(), &[] as &[usize]);
         solver.project_on(&p, &TREE, &[0.0, 3.0]);
@@ -409,7 +409,10 @@ mod tests {
         // Located in the interior: the input, bit for bit, with no row scan (a point just
         // outside that the tree places inside is taken as inside).
         let sol = project(&p, &trusted, &[0.5, -0.25]);
-        assert_eq!((sol.x, sol.status), ([0.5, -0.25], Status::Inside));
+        assert_eq!(
+            (sol.x, sol.status, sol.iterations),
+            ([0.5, -0.25], Status::Inside, 4)
+        );
         // Beyond it the interior's answer is checked: a wrong tree cannot give `Inside`.
         let wrong = [node([1.0, 0.0], R, R); 8];
         let far = Tree {
