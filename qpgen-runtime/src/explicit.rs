@@ -139,7 +139,9 @@ impl Solver {
         };
         // The interior's input, checked and not pulled back (a pull-back scales every entry
         // by less than 1, so a nonzero point changes): the input itself.
-        if interior && status == Status::Solved && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())
+        if interior
+            && status == Status::Solved
+            && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())
         {
             return Solution {
                 iterations,
