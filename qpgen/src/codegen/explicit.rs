@@ -384,3 +384,72 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         #explicit
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::options::Options;
+
+    /// A cube of half-width 10 cut at one corner, around the origin.
+    fn polytope() -> crate::Polytope {
+        let text = r#"{"A": [[1,0,0],[-1,0,0],[0,1,0],[0,-1,0],[0,0,1],[0,0,-1],[1,1,1]],
+                       "b": [10,10,10,10,10,10,20]}"#;
+        let file = crate::parse_str(text, Path::new("cut.json")).unwrap();
+        crate::validate(&file, Path::new("cut.json")).unwrap()
+    }
+
+    fn solver(scalar: Scalar) -> (SolverData, Explicit) {
+        let poly = polytope();
+        let options = Options::default().method(Method::Explicit).scalar(scalar);
+        let data = super::super::method_data(&poly, &options).unwrap();
+        let e = super::super::explicit_regions(&poly, &data, &options).unwrap();
+        (data, e)
+    }
+
+    #[test]
+    fn the_worst_case_is_the_costliest_path() {
+        let (data, e) = solver(Scalar::F32);
+        let unchecked = unchecked_norm(&data, &e);
+        // Positive in f32, and below the polytope's reach (so some leaves are checked).
+        assert!(
+            unchecked > 0.0 && unchecked < vertex_reach(&e),
+            "{unchecked}"
+        );
+        let (bound, hard) = m4f_worst_case(&data, &e).unwrap();
+        let c = M4F_COSTS;
+        let deepest = u32::try_from(e.depth).unwrap();
+        // A checked leaf of the deepest paths pays the walk, the map and the full scan.
+        let m = u32::try_from(data.m).unwrap();
+        assert!(
+            bound <= c.base + deepest * c.node + c.map + c.feasible + m * (c.pull_row + c.scan_row)
+        );
+        assert!(bound >= c.base + deepest * c.node);
+        // The hard inputs cover every kind of leaf the tree has and the deepest ones, each
+        // leaf once.
+        assert!(hard.iter().any(|&i| e.paths[i].depth == e.depth));
+        assert!(hard.windows(2).all(|w| w[0] < w[1]));
+        let kinds = |leaves: &mut dyn Iterator<Item = &Leaf>| {
+            leaves
+                .map(|l| {
+                    let checked = l.reach * (1.0 + 1e-4) > unchecked;
+                    (e.regions[l.region].dim == data.n, checked)
+                })
+                .collect::<std::collections::BTreeSet<(bool, bool)>>()
+        };
+        let all = kinds(&mut e.paths.iter());
+        assert!(all.len() >= 2, "{all:?}");
+        assert_eq!(kinds(&mut hard.iter().map(|&i| &e.paths[i])), all);
+        // Every leaf of the tree is one path.
+        assert_eq!(e.paths.len(), e.leaves);
+    }
+
+    #[test]
+    fn f64_checks_every_input_and_states_no_instructions() {
+        let (data, e) = solver(Scalar::F64);
+        assert!(unchecked_norm(&data, &e) < 0.0);
+        assert!(m4f_worst_case(&data, &e).is_none());
+        assert!(!second_scan_possible(&data, &e));
+    }
+}
