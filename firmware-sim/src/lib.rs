@@ -69,8 +69,9 @@ pub mod real;
 /// The workspace polytope of the Agile Wrist (`polytopes/agile_wrist.json`, joint angles in
 /// degrees): the generated explicit `f32` solver, the method with the best certified worst case
 /// for three joints. Its point-location tree has an exact depth of 12, so a call makes at most
-/// 12 hyperplane tests besides two scans of the 25 rows; under QEMU the scenario's projections
-/// cost at most 1,105 instructions (the active-set solver's: 1,917).
+/// 12 hyperplane tests and at most one scan of the 25 rows; its header states the worst case on
+/// the Cortex-M4F (`WORST_CASE_INSTRUCTIONS_CORTEX_M4F`), and under QEMU the scenario's
+/// projections cost at most 728 instructions (the active-set solver's: 1,917).
 pub use generated::agile_wrist_f32_explicit as workspace;
 
 /// Projects an ideal joint reference (degrees) onto the workspace polytope. (`solver` keeps

@@ -256,9 +256,10 @@ pub mod agile_wrist {
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
     }
-    /// Dot product.
+    /// Dot product. The sum starts from `-0.0`, the identity of `+` (`-0.0 + x` is `x` for
+    /// every `x`, `+0.0 + x` is not for `x = -0.0`), so the compiler drops the first addition.
     fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
-        let mut acc = 0.0;
+        let mut acc = -0.0;
         for (x, y) in a.iter().zip(b) {
             acc += x * y;
         }
@@ -373,21 +374,73 @@ pub mod agile_wrist {
         /// Guarantees feasibility: a point violating a row by more than `feas_tol` is pulled back
         /// along the segment to the safe point, and replaced by the safe point when even that
         /// fails. `violation` is the largest row violation at `z`, if known.
+        ///
+        /// One scan finds both whether every row holds within `feas_tol` and the pull-back's
+        /// step `t`, the largest that keeps every violated row's `normal . (t z) <= offset`.
+        /// After the scaling by `s = t pullback` a second scan is needed only for a far point.
+        /// With `u` the unit roundoff, `eps = 2 u` and `r` the norm of the scaled point `w`,
+        /// each row's violation at `w` as [`Problem::violations`] computes it is at most
+        /// `(n + 2) eps (offset + r)`:
+        ///
+        /// * for a row violated at `z` (computed `v > 0`), `t <= offset / (v + offset) (1 + u)^2`,
+        ///   so `s (v + offset) <= pullback (1 + u)^3 offset`; for the others
+        ///   `s (v + offset) <= s offset`;
+        /// * the exact `normal . z` differs from `v + offset` by at most
+        ///   `(n + 1) u (offset + |z|)` (unit normals), scaled by `s` with `s |z| <= (1 + u) r`;
+        /// * the scaling of `z` adds `u r`, the violation's own evaluation at `w` adds
+        ///   `(n + 1) u (offset + r)`;
+        /// * `pullback = 1 - 16 eps` absorbs the `(1 + u)^3`.
+        ///
+        /// So when `(n + 4) eps (scale + r) <= feas_tol` (two units of slack, and the rounding
+        /// of `r`), every row holds within `feas_tol` and the scan is skipped; otherwise it runs.
         fn make_feasible(
             &self,
             z: &mut [Real; N_VARS],
             status: Status,
             violation: Option<Real>,
         ) -> Status {
-            self.make_feasible_toward(z, &[0.0; N_VARS], status, violation)
+            if !z.iter().all(|v| v.is_finite()) {
+                *z = [0.0; N_VARS];
+                return Status::NumericalError;
+            }
+            if violation.is_some_and(|v| v <= self.feas_tol) {
+                return status;
+            }
+            let mut within = true;
+            let mut t: Real = 1.0;
+            for (violation, offset) in self.violations(z).zip(self.offsets) {
+                if violation > 0.0 {
+                    within &= violation <= self.feas_tol;
+                    let ratio = offset / (violation + offset);
+                    if ratio < t {
+                        t = ratio;
+                    }
+                }
+            }
+            if within {
+                return status;
+            }
+            t *= self.pullback;
+            for v in z.iter_mut() {
+                *v *= t;
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let rounding = (N_VARS as Real + 4.0) * Real::EPSILON;
+            let reach = self.feas_tol / rounding - self.scale;
+            if (reach > 0.0 && dot(z, z) <= reach * reach)
+                || self.within(z, self.feas_tol)
+            {
+                status
+            } else {
+                *z = [0.0; N_VARS];
+                Status::NumericalError
+            }
         }
-        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point: a point that
-        /// satisfies every row within `feas_tol` (rows with runtime offsets may exclude the safe
-        /// point). When the segment fails too, the result is `anchor`, or the safe point if
-        /// `anchor` does not hold either. Inlined: with the safe point as the anchor (the origin)
-        /// its products fold away.
-        #[allow(clippy::inline_always)]
-        #[inline(always)]
+        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point, for rows whose
+        /// offsets are given at run time (which the safe point may not satisfy): `anchor`
+        /// satisfies every row within `feas_tol`. The pulled-back point is always scanned again
+        /// (the rounding bound that lets `make_feasible` skip that assumes the safe point); when it
+        /// fails, the result is `anchor`, or the safe point if `anchor` does not hold either.
         fn make_feasible_toward(
             &self,
             z: &mut [Real; N_VARS],
