@@ -116,11 +116,51 @@ fn bounding_box(p: &super::Polytope) -> ([f64; N], [f64; N]) {
 pub(super) fn run(cfg: &Config) -> String {
     let poly = super::Hull28::polytope();
     let sets = make_queries(&poly, cfg.queries, cfg.seed);
-    let queries: Vec<[f64; N]> = sets
+    let random: Vec<[f64; N]> = sets
         .random
         .iter()
         .map(|(y, _)| core::array::from_fn(|k| y[k]))
         .collect();
+    let mut out = table(cfg, &poly, "random set", &random);
+    match hard_set() {
+        Ok(hard) => out.push_str(&table(
+            cfg,
+            &poly,
+            "hard set of the worst-case search",
+            &hard,
+        )),
+        Err(e) => {
+            let _ = writeln!(out, "\nHard set skipped: {e}");
+        }
+    }
+    out
+}
+
+/// The hard query set of hull28 that the generator's worst-case search exports
+/// (`qpgen::math::worst_case::hard_inputs`, as `qpgen check --export-hard` writes it): the
+/// inputs with the most active-set iterations, far inputs and inputs near the vertices
+/// closest to degenerate.
+fn hard_set() -> Result<Vec<[f64; N]>, String> {
+    use qpgen::math::worst_case::{hard_inputs, HARD_KEEP, HARD_SEARCH_POINTS};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../polytopes/hull28.json");
+    let poly = qpgen::read_and_validate(std::path::Path::new(path), &qpgen::Options::default())
+        .map_err(|e| e.to_string())?;
+    let data = qpgen::codegen::method_data(&poly, &qpgen::Options::default())
+        .map_err(|e| e.to_string())?;
+    let set = hard_inputs(&data, HARD_SEARCH_POINTS, HARD_KEEP);
+    Ok(set
+        .most_iterations
+        .iter()
+        .chain(&set.far)
+        .chain(&set.near_degenerate)
+        .map(|y| core::array::from_fn(|k| y[k]))
+        .collect())
+}
+
+/// The methods table on one query set.
+fn table(cfg: &Config, poly: &super::Polytope, set: &str, queries: &[[f64; N]]) -> String {
+    let poly = poly.clone();
+    let queries = queries.to_vec();
     let oh = calibrate(&queries[0]);
     let reference: Vec<[f64; N]> = queries
         .iter()
@@ -247,7 +287,7 @@ pub(super) fn run(cfg: &Config) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\n### Methods on hull28 (f64), random set, one run\n\n\
+        "\n### Methods on hull28 (f64), {set}, one run\n\n\
          Same {} queries for every row (Clarabel and OSQP: the first {nc}). Generated methods, DAQP and the box floor: batched \
          timing as above; Clarabel and OSQP: one solve per timer pair. Sweep: one pass over all {} queries in order, \
          each call on a different query (no back-to-back repetition to train the branch predictor), loop overhead \

@@ -106,7 +106,7 @@ struct Row {
     note: String,
 }
 
-fn row(label: &str, timed: &mut Vec<f64>, sweep: Option<f64>, outside: usize, note: String) -> Row {
+fn row(label: &str, timed: &mut [f64], sweep: Option<f64>, outside: usize, note: String) -> Row {
     Row {
         label: label.to_owned(),
         time: summarize(timed),

@@ -445,58 +445,6 @@ pub mod hull28 {
                 Status::NumericalError
             }
         }
-        /// [`Problem::make_feasible`] towards `anchor` instead of the safe point, for rows whose
-        /// offsets are given at run time (which the safe point may not satisfy): `anchor`
-        /// satisfies every row within `feas_tol`. The pulled-back point is always scanned again
-        /// (the rounding bound that lets `make_feasible` skip that assumes the safe point); when it
-        /// fails, the result is `anchor`, or the safe point if `anchor` does not hold either.
-        fn make_feasible_toward(
-            &self,
-            z: &mut [Real; N_VARS],
-            anchor: &[Real; N_VARS],
-            status: Status,
-            violation: Option<Real>,
-        ) -> Status {
-            if !z.iter().all(|v| v.is_finite()) {
-                *z = self.fallback(anchor);
-                return Status::NumericalError;
-            }
-            let within = match violation {
-                Some(v) => v <= self.feas_tol,
-                None => self.within(z, self.feas_tol),
-            };
-            if within {
-                return status;
-            }
-            let mut t: Real = 1.0;
-            for (normal, offset) in self.normals.iter().zip(self.offsets) {
-                let a = dot(normal, z);
-                if a > *offset {
-                    let at_anchor = dot(normal, anchor);
-                    let ratio = (offset - at_anchor) / (a - at_anchor);
-                    if ratio < t {
-                        t = ratio;
-                    }
-                }
-            }
-            if t < 0.0 {
-                t = 0.0;
-            }
-            t *= self.pullback;
-            for (v, a) in z.iter_mut().zip(anchor) {
-                *v = a + t * (*v - a);
-            }
-            if self.within(z, self.feas_tol) {
-                status
-            } else {
-                *z = self.fallback(anchor);
-                Status::NumericalError
-            }
-        }
-        /// `anchor` when it satisfies every row within `feas_tol`, else the safe point.
-        fn fallback(&self, anchor: &[Real; N_VARS]) -> [Real; N_VARS] {
-            if self.within(anchor, self.feas_tol) { *anchor } else { [0.0; N_VARS] }
-        }
     }
     /// The most violated row at a point (the first one on ties).
     #[derive(Clone, Copy, Debug)]
