@@ -12,10 +12,10 @@
 ///
 /// For every input, NaN and infinities included, [`Solver::project`](hull28::Solver::project) returns a [`Status`](hull28::Status) and a point `x`
 /// with `A[i] . (x - SAFE_POINT) - OFFSETS[i] <= FEAS_TOL`, the rows of [`A`](hull28::A) and [`OFFSETS`](hull28::OFFSETS),
-/// for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`](hull28::FEAS_TOL) = 3.7985493055997855e-10).
+/// for every row `i`, evaluated in `Real` arithmetic in the order written ([`FEAS_TOL`](hull28::FEAS_TOL) = 3.798549305599788e-10).
 /// `B` is the same right-hand side in the original coordinates, for reference.
 /// With status `Solved` no row is violated by more than `TOL_REL (SCALE + |z0|)` before the final check, where `|z0|` is the max-norm distance of
-/// the input from [`SAFE_POINT`](hull28::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 37.98549305599786; inputs farther than 2532366203733190.5
+/// the input from [`SAFE_POINT`](hull28::SAFE_POINT) in solver coordinates, `TOL_REL` = 1e-15 and `SCALE` = 37.985493055997885; inputs farther than 2532366203733192.5
 /// are first moved towards the safe point to that distance (the stated accuracy already exceeds
 /// the polytope's size there).
 ///
@@ -72,13 +72,13 @@ pub mod hull28 {
     /// Right-hand sides of `A x <= B`, scaled with their rows.
     pub const B: [Real; N_CONSTRAINTS] = [
         166.18121344765626f64,
-        105.30672178434385f64,
-        104.37499527725873f64,
+        105.30672178434386f64,
+        104.37499527725875f64,
         -2.84134021876514f64,
         142.29757712188183f64,
-        249.344907425472f64,
+        249.34490742547203f64,
         -9.241732615363562f64,
-        57.790138232631115f64,
+        57.7901382326311f64,
         29.053175282843384f64,
         50.44067468313164f64,
         49.6618962167796f64,
@@ -87,16 +87,16 @@ pub mod hull28 {
         -69.22951391647669f64,
         -26.735881468302654f64,
         -173.92610149798247f64,
-        -198.91638399001383f64,
-        -25.09034763283025f64,
-        -23.740520136817587f64,
+        -198.9163839900138f64,
+        -25.090347632830248f64,
+        -23.74052013681759f64,
         -106.14974224058868f64,
-        -187.33371885669538f64,
+        -187.33371885669536f64,
         -162.99497491758305f64,
-        -139.81288265843577f64,
+        -139.8128826584358f64,
         -161.59820085621797f64,
         -83.78965885940757f64,
-        -133.0223067897225f64,
+        -133.02230678972248f64,
         -184.28346311136883f64,
         -174.85510829494098f64,
     ];
@@ -105,7 +105,7 @@ pub mod hull28 {
     pub const SAFE_POINT: [Real; N_VARS] = [135.0f64, 135.0f64, 135.0f64];
     /// Feasibility guarantee: every returned `x` satisfies every row of the solver's table
     /// (`OFFSETS`) within this, as the module doc states.
-    pub const FEAS_TOL: Real = 3.7985493055997855e-10f64;
+    pub const FEAS_TOL: Real = 3.798549305599788e-10f64;
     /// Accuracy guarantee: with status `Solved`, the returned point is within this times
     /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
     /// could be computed).
@@ -153,13 +153,13 @@ pub mod hull28 {
     /// Right-hand sides in solver coordinates: the distances of the safe point to the facets.
     pub const OFFSETS: [Real; N_CONSTRAINTS] = [
         26.833924197259023f64,
-        15.944647647240767f64,
-        16.30473128918436f64,
+        15.944647647240782f64,
+        16.304731289184375f64,
         18.392427482245953f64,
         14.516729348635709f64,
-        23.425284755436905f64,
+        23.425284755436934f64,
         18.368448461268233f64,
-        22.55650344700451f64,
+        22.556503447004495f64,
         21.409797074098446f64,
         19.749600907854102f64,
         19.733360225302697f64,
@@ -168,21 +168,21 @@ pub mod hull28 {
         33.41256500659797f64,
         30.260759589013713f64,
         26.204765692982676f64,
-        24.936601956238604f64,
-        25.46172119702647f64,
-        25.606954319260232f64,
+        24.936601956238633f64,
+        25.461721197026474f64,
+        25.60695431926023f64,
         30.669149895814783f64,
-        31.66414359507931f64,
+        31.664143595079338f64,
         34.615082721407674f64,
-        35.53021811563838f64,
+        35.53021811563835f64,
         33.42120900889182f64,
         36.512116448510895f64,
-        37.98549305599786f64,
+        37.985493055997885f64,
         31.757111706304613f64,
         32.35307905918979f64,
     ];
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
-    pub const SCALE: Real = 37.98549305599786f64;
+    pub const SCALE: Real = 37.985493055997885f64;
     /// Relative stopping tolerance on the row violations.
     pub const TOL_REL: Real = 1e-15f64;
     /// Rounding level of a row violation relative to `SCALE + |z0|`: a row that depends on
@@ -191,7 +191,7 @@ pub mod hull28 {
     /// A row whose part orthogonal to the working rows has a squared length below this (`1e-10` squared) is dependent on them.
     const TOL_DEP_SQ: Real = 1e-20f64;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
-    pub const INPUT_LIMIT: Real = 2532366203733190.5f64;
+    pub const INPUT_LIMIT: Real = 2532366203733192.5f64;
     /// Iteration limit of one call.
     pub const MAX_ITERATIONS: u32 = 124u32;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.

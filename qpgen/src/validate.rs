@@ -689,8 +689,10 @@ fn normalise_row(a: &[f64], b: f64) -> Option<(Vec<f64>, f64, f64)> {
     let scaled: Vec<f64> = a.iter().map(|v| v / big).collect();
     let norm2 = scaled.iter().map(|v| v * v).sum::<f64>().sqrt();
     let normal: Vec<f64> = scaled.iter().map(|v| v / norm2).collect();
+    // Divided, not multiplied by `inv_norm`: one rounding fewer, which matters for offsets far
+    // larger than the polytope (a centre far from the origin).
+    let offset = b / big / norm2;
     let inv_norm = 1.0 / big / norm2;
-    let offset = b * inv_norm;
     (offset.is_finite() && inv_norm.is_finite() && normal.iter().all(|v| v.is_finite()))
         .then_some((normal, offset, inv_norm))
 }
