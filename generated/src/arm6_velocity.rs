@@ -21,7 +21,7 @@
 ///
 /// # Rows given at each call
 ///
-/// [`Solver::project_with`](arm6_velocity::Solver::project_with) projects onto the fixed rows above (`P0`) and the rows A[23], A[24], A[25], A[26], A[27], A[28], A[29], A[30], A[31], A[32], A[33], A[34] of the file with right-hand sides [`Params::b`](arm6_velocity::Params::b), from [`Params`](arm6_velocity::Params); `Params::DEFAULT` holds the file's defaults.
+/// [`Solver::project_with`](arm6_velocity::Solver::project_with) projects onto the fixed rows above (`P0`) and the rows `A[23]`, `A[24]`, `A[25]`, `A[26]`, `A[27]`, `A[28]`, `A[29]`, `A[30]`, `A[31]`, `A[32]`, `A[33]`, `A[34]` of the file with right-hand sides [`Params::b`](arm6_velocity::Params::b), from [`Params`](arm6_velocity::Params); `Params::DEFAULT` holds the file's defaults.
 /// The fixed rows always hold within `FEAS_TOL`, whatever the parameters. With status `Inside` or `Solved` the result is the projection onto all rows, and the runtime rows hold within `FEAS_TOL` too (the accuracy bound above counts the fixed rows' conditioning only).
 /// When the runtime rows cannot hold together with `P0`, the status is `Infeasible`: `t`, the least amount by which some point of `P0` violates every runtime row (a distance in solver coordinates, the same for all of them), is found by an LP of at most [`LP_ITERATIONS`](arm6_velocity::LP_ITERATIONS) iterations, and the result is the projection onto `P0` with the runtime rows loosened by `t` (plus `NOISE_REL (SCALE + t)`, so that they have an interior).
 /// A NaN or infinite parameter, or a negative half-width, gives `InvalidInput` and the safe point. Offsets beyond `INPUT_LIMIT` (solver coordinates) are limited to it.

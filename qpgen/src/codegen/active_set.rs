@@ -120,7 +120,7 @@ pub(super) fn runtime_doc(data: &SolverData, module: &str) -> Vec<String> {
     let rows: Vec<String> = data
         .runtime
         .iter()
-        .map(|r| format!("A[{}]", r.source))
+        .map(|r| format!("`A[{}]`", r.source))
         .collect();
     let what = match (rows.is_empty(), data.rate_box.is_some()) {
         (false, true) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b), and the rate box `|x - center| <= delta`", rows.join(", ")),
