@@ -55,8 +55,19 @@ const PIVOT_TOL: f64 = 1e-12;
 const RANK_TOL: f64 = 1e-9;
 /// Side tolerance of the tree, times `SCALE + |v|_inf` at a piece vertex `v`.
 const SIDE_TOL: f64 = 1e-10;
-/// Deepest tree built; a node deeper than this becomes a leaf (reported as inexact).
+/// Deepest tree built; a node deeper than this becomes a leaf (its regions merged, see
+/// [`MERGE_TOL`]).
 const MAX_DEPTH: usize = 64;
+/// Largest error of a merge, times `SCALE`: the most by which the map kept for regions that
+/// no hyperplane separates (faces of near-copies of rows, thinner than the side tolerance)
+/// may differ from the other regions' maps on their pieces of the leaf's cell.
+///
+/// It is the f64 [`location_tol`](crate::math::solver_data::location_tol): a query then gets, from a merged leaf, at most
+/// `2 SIDE_TOL + MERGE_TOL` (misplaced by `SIDE_TOL (SCALE + |z|)` across a boundary, the
+/// map 1-Lipschitz, then the merge error), which is below the `2 location_tol` that
+/// `ACCURACY` counts for the location in f64 (`1.2e-9` of `2e-9`), and far below it in f32
+/// (`2e-6`), so `ACCURACY` stays as stated.
+const MERGE_TOL: f64 = 1e-9;
 
 /// One region: a face of the polytope with its affine solution map `z* = map z + offset`.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,8 +139,14 @@ pub struct Explicit {
     /// The leaves, in the order the tree was built (depth first, `<=` side first).
     pub paths: Vec<Leaf>,
     /// Leaves whose cell still held more than one region when no hyperplane could separate
-    /// them (expected 0; the solver is then exact only up to the final feasibility check).
+    /// them and one map for them would miss by more than [`MERGE_TOL`] (0 in a built solver:
+    /// [`build`] then fails).
     pub inexact_leaves: usize,
+    /// Leaves whose cell holds regions that no hyperplane separates, all answered by one
+    /// region's map (its error on the others' pieces at most [`MERGE_TOL`] `SCALE`).
+    pub merged_leaves: usize,
+    /// The largest error of those merges, relative to `SCALE` (0 without merges).
+    pub merge_error: f64,
     /// Number of vertices, and of degenerate ones (more than `n` rows tight).
     pub vertices: (usize, usize),
 }
@@ -166,14 +183,19 @@ impl Explicit {
                 }
             })
             .collect();
-        let inexact = if self.inexact_leaves > 0 {
-            format!(
+        let mut inexact = String::new();
+        if self.merged_leaves > 0 {
+            inexact.push_str(&format!(
+                " ({} leaves merge regions thinner than the tolerance, error at most {:.1e} SCALE)",
+                self.merged_leaves, self.merge_error
+            ));
+        }
+        if self.inexact_leaves > 0 {
+            inexact.push_str(&format!(
                 " ({} leaves hold regions not separated to the tolerance)",
                 self.inexact_leaves
-            )
-        } else {
-            String::new()
-        };
+            ));
+        }
         format!(
             "{} regions (the interior, {}; {} degenerate vertices), tree of {} nodes and {} leaves{inexact}, depth {}: at most {} hyperplane tests per query",
             self.regions.len(),
@@ -329,25 +351,28 @@ pub fn build(
             let g: Vec<f64> = (0..n).map(|j| dot(&map[j], &normals[k])).collect();
             dot(&g, &g)
         };
-        let mut facet_rows: BTreeSet<usize> = BTreeSet::new();
+        // Of each facet `G` of `F`, the first one found that gives the row.
+        let mut facet_rows: std::collections::BTreeMap<usize, &FaceData> =
+            std::collections::BTreeMap::new();
         // An edge is bounded by its two vertices: the planes through each, normal to the
         // edge, from the vertices themselves. (From the rows, `map a_k` cancels badly when
         // the edge's rows and a_k meet at tiny angles: the error is eps / angle^2, while the
         // vertex region computes the same plane to eps / angle.)
-        let ends: Vec<&Vec<f64>> = data
+        let ends: Vec<&FaceData> = data
             .iter()
             .filter(|g| g.dim == 0 && f.dim == 1 && f.rows.iter().all(|i| g.rows.contains(i)))
-            .map(|g| &g.point)
             .collect();
         let mut by_ends = false;
         if let [v, w] = ends[..] {
-            let d: Vec<f64> = v.iter().zip(w).map(|(a, b)| a - b).collect();
+            let d: Vec<f64> = v.point.iter().zip(&w.point).map(|(a, b)| a - b).collect();
             let len = dot(&d, &d).sqrt();
             if len > RANK_TOL * scale {
                 let d: Vec<f64> = d.iter().map(|x| x / len).collect();
-                for (p, sign) in [(v, 1.0), (w, -1.0)] {
+                for (end, sign) in [(v, 1.0), (w, -1.0)] {
                     let g: Vec<f64> = d.iter().map(|x| x * sign).collect();
-                    let (idx, flip) = planes.add(&g, dot(&g, p), scale);
+                    let c = dot(&g, &end.point);
+                    let (g, c) = shared_plane(normals, f, end, g, c, scale);
+                    let (idx, flip) = planes.add(&g, c, scale);
                     bounds.push((idx, flip));
                 }
                 by_ends = true;
@@ -365,18 +390,19 @@ pub fn build(
                     .filter(|k| !f.rows.contains(k))
                     .max_by(|&a, &b| along(a).total_cmp(&along(b)));
                 if let Some(k) = k {
-                    facet_rows.insert(k);
+                    facet_rows.entry(k).or_insert(g);
                 }
             }
         }
-        for k in facet_rows {
+        for (k, facet) in facet_rows {
             // normal_k . (map z + offset) <= offset_k.
             let g: Vec<f64> = (0..n).map(|j| dot(&map[j], &normals[k])).collect();
             let c = offsets[k] - dot(&normals[k], &offset);
             let len = dot(&g, &g).sqrt();
             if len > RANK_TOL {
                 let g: Vec<f64> = g.iter().map(|v| v / len).collect();
-                let (idx, flip) = planes.add(&g, c / len, scale);
+                let (g, c) = shared_plane(normals, f, facet, g, c / len, scale);
+                let (idx, flip) = planes.add(&g, c, scale);
                 bounds.push((idx, flip));
             }
         }
@@ -402,6 +428,9 @@ pub fn build(
         leaves: 0,
         paths: Vec::new(),
         inexact: 0,
+        unmerged: Vec::new(),
+        merged: 0,
+        merge_error: 0.0,
         bx: box_constraints(n, limit),
     };
     let mut pieces = Vec::with_capacity(regions.len());
@@ -422,6 +451,7 @@ pub fn build(
         tree.depth = 1;
     }
     let (nodes, depth, leaves, inexact) = (tree.nodes, tree.depth, tree.leaves, tree.inexact);
+    let (merged_leaves, merge_error, unmerged) = (tree.merged, tree.merge_error, tree.unmerged);
     let mut paths = tree.paths;
     if depth == 1 && paths.len() == 1 {
         // The one-test tree above: both children are the leaf.
@@ -431,10 +461,28 @@ pub fn build(
         paths.extend(paths.clone());
     }
     if inexact > 0 {
+        let named: Vec<String> = unmerged
+            .iter()
+            .take(3)
+            .map(|(sets, err)| {
+                let sets: Vec<String> = sets.iter().map(|r| format!("{r:?}")).collect();
+                format!(
+                    "the faces of rows {} (one map for them misses by {err:.1e} SCALE)",
+                    sets.join(", ")
+                )
+            })
+            .collect();
+        let more = if unmerged.len() > named.len() {
+            format!(" and {} more", unmerged.len() - named.len())
+        } else {
+            String::new()
+        };
         return Err(format!(
             "--method explicit: {inexact} leaves of the point-location tree hold regions that could not be \
              separated to the tolerance (rows meeting at very small angles make the regions' boundaries \
-             ill-conditioned), so the solver would not be exact; use --method active-set"
+             ill-conditioned), nor merged within {MERGE_TOL:e} SCALE: {}{more} (rows of A after \
+             validation); the solver would not be exact; use --method active-set",
+            named.join("; ")
         ));
     }
     Ok(Explicit {
@@ -446,6 +494,8 @@ pub fn build(
         leaves,
         paths,
         inexact_leaves: inexact,
+        merged_leaves,
+        merge_error,
         vertices: (vertices.len(), degenerate),
     })
 }
@@ -462,6 +512,42 @@ struct FaceData {
     point: Vec<f64>,
     /// Dimension of the face.
     dim: usize,
+}
+
+/// The boundary `g . z <= c` of `F`'s region towards the region of its facet `G`, as `G`'s
+/// region computes it: the facet of `G`'s normal cone orthogonal to `F`'s normal space
+/// (`c' . z >= c' . p_G`, the same bits as `G`'s bound) when `(g, c)` differs from it by more
+/// than [`SAME_PLANE`], else `(g, c)` unchanged.
+///
+/// Both describe one hyperplane; computed from different rows they differ by about
+/// `eps / angle` where rows meet at tiny angles (near-copies of a row), which can exceed
+/// [`SAME_PLANE`]: two planes then stand for one boundary, the sliver between them straddles
+/// both out to the input limit, and no hyperplane separates the two regions. One plane from
+/// one computation keeps their common boundary exact for the tree.
+fn shared_plane(
+    normals: &[Vec<f64>],
+    f: &FaceData,
+    g: &FaceData,
+    old: Vec<f64>,
+    c: f64,
+    scale: f64,
+) -> (Vec<f64>, f64) {
+    let off_normal = |v: &[f64]| f.u.iter().map(|u| dot(u, v).abs()).fold(0.0, f64::max);
+    let facing = cone_facets(normals, &g.rows, &g.u)
+        .into_iter()
+        .map(|h| (off_normal(&h), h))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((residual, h)) = facing else {
+        return (old, c);
+    };
+    let d = dot(&h, &g.point);
+    // `h` points into `G`'s cone, away from `F`'s region.
+    let same = dist_inf(&h, &old) <= SAME_PLANE && (d - c).abs() <= SAME_PLANE * (scale + c.abs());
+    if same || residual > 1e-6 {
+        (old, c)
+    } else {
+        (h, d)
+    }
 }
 
 /// A vertex and the rows tight on it.
@@ -646,6 +732,10 @@ struct Tree<'a> {
     leaves: usize,
     paths: Vec<Leaf>,
     inexact: usize,
+    /// Of each leaf that could not be merged: its regions' rows, and the least error of one map.
+    unmerged: Vec<(Vec<Vec<usize>>, f64)>,
+    merged: usize,
+    merge_error: f64,
     bx: Vec<Constraint>,
 }
 
@@ -862,6 +952,98 @@ impl Tree<'_> {
         Child::Region(region)
     }
 
+    /// A leaf for `pieces` that no hyperplane separates: the region whose map is nearest the
+    /// others' on their pieces answers for all of them.
+    ///
+    /// The error of region `r`'s map at a point `z` of region `j`'s piece is
+    /// `|(M_r - M_j) z + o_r - o_j|`, a convex function of `z`, so its largest value on the
+    /// (convex) piece is at one of the piece's vertices: the measured error is exact for the
+    /// pieces as clipped (their vertices are computed to the side tolerance). The merge is
+    /// kept when that error is at most [`MERGE_TOL`] `SCALE` on every piece; otherwise the
+    /// leaf counts as inexact and [`build`] names its rows.
+    fn merge(&mut self, depth: usize, pieces: &[Piece]) -> Child {
+        let gap = |r: &Region, j: &Region, v: &[f64]| -> f64 {
+            let d: Vec<f64> = (0..self.n)
+                .map(|i| dot(&r.map[i], v) + r.offset[i] - dot(&j.map[i], v) - j.offset[i])
+                .collect();
+            dot(&d, &d).sqrt()
+        };
+        let mut candidates: Vec<usize> = pieces.iter().map(|p| p.region).collect();
+        candidates.sort_unstable();
+        candidates.dedup();
+        // Each piece split where each `s z_k` is `|z|_inf`: on such a part the error less
+        // `MERGE_TOL s z_k` is convex, so the relative error's largest value is at a vertex.
+        let parts: Vec<Piece> = pieces
+            .iter()
+            .flat_map(|p| self.by_max_coordinate(p))
+            .collect();
+        let error_of = |r: usize| -> f64 {
+            parts
+                .iter()
+                .flat_map(|p| p.vertices.iter().map(move |v| (p.region, v)))
+                .map(|(j, v)| {
+                    let norm = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+                    gap(&self.regions[r], &self.regions[j], v) / (self.scale + norm)
+                })
+                .fold(0.0, f64::max)
+        };
+        // Ties go to the region listed first (lower dimension last: faces are sorted by
+        // their number of rows).
+        let (error, r) = candidates
+            .iter()
+            .map(|&r| (error_of(r), r))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap_or((f64::INFINITY, 0));
+        if error <= MERGE_TOL {
+            self.merged += 1;
+            self.merge_error = self.merge_error.max(error);
+        } else {
+            self.inexact += 1;
+            let rows = candidates
+                .iter()
+                .map(|&j| self.regions[j].rows.clone())
+                .collect();
+            self.unmerged.push((rows, error));
+        }
+        self.leaf(r, depth, pieces)
+    }
+
+    /// The parts of `p` on which one signed coordinate `s z_k` is `|z|_inf` (at most `2 n`).
+    fn by_max_coordinate(&self, p: &Piece) -> Vec<Piece> {
+        let n = self.n;
+        let mut out = Vec::new();
+        for k in 0..n {
+            for s in [1.0, -1.0] {
+                // s z_k >= |z_l|: -s z_k + z_l <= 0 and -s z_k - z_l <= 0.
+                let mut part = Some(Piece {
+                    region: p.region,
+                    cons: p.cons.clone(),
+                    vertices: p.vertices.clone(),
+                    tols: p.tols.clone(),
+                });
+                for l in 0..n {
+                    for t in [1.0, -1.0] {
+                        if l == k && t > 0.0 {
+                            continue;
+                        }
+                        let mut g = vec![0.0; n];
+                        g[k] = -s;
+                        g[l] += t;
+                        let len = dot(&g, &g).sqrt();
+                        let g: Vec<f64> = g.iter().map(|x| x / len).collect();
+                        part = part.and_then(|q| match Self::sides(&q, &g, 0.0) {
+                            (_, false) => Some(q),
+                            (false, true) => None,
+                            (true, true) => self.clip(&q, &g, 0.0),
+                        });
+                    }
+                }
+                out.extend(part);
+            }
+        }
+        out
+    }
+
     fn grow(&mut self, pieces: Vec<Piece>, depth: usize) -> Child {
         if pieces.len() == 1 {
             return self.leaf(pieces[0].region, depth, &pieces);
@@ -897,17 +1079,10 @@ impl Tree<'_> {
             }
         }
         let Some((_, _, h)) = best else {
-            self.inexact += 1;
-            // The piece with the most vertices stands for the cell.
-            let r = pieces
-                .iter()
-                .max_by_key(|p| p.vertices.len())
-                .map_or(0, |p| p.region);
-            return self.leaf(r, depth, &pieces);
+            return self.merge(depth, &pieces);
         };
         if depth >= MAX_DEPTH {
-            self.inexact += 1;
-            return self.leaf(pieces[0].region, depth, &pieces);
+            return self.merge(depth, &pieces);
         }
         let (g, c) = self.planes[h].clone();
         let mut left = Vec::new();
