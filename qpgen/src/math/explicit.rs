@@ -1298,11 +1298,16 @@ mod tests_support {
         (0..e.n).map(|i| dot(&r.map[i], z) + r.offset[i]).collect()
     }
 
-    /// Projection by trying every set of at most `n` rows (KKT check).
+    /// Projection by trying every set of at most `n` rows (KKT check to `1e-9 (1 + |z|)`).
     pub fn brute(a: &[Vec<f64>], b: &[f64], z: &[f64]) -> Vec<f64> {
+        brute_to(a, b, z, 1e-9)
+    }
+
+    /// [`brute`] with the KKT check to `tol (1 + |z|_inf)`.
+    pub fn brute_to(a: &[Vec<f64>], b: &[f64], z: &[f64], tol: f64) -> Vec<f64> {
         let n = z.len();
         let m = a.len();
-        let tol = 1e-9 * (1.0 + z.iter().fold(0.0_f64, |s, v| s.max(v.abs())));
+        let tol = tol * (1.0 + z.iter().fold(0.0_f64, |s, v| s.max(v.abs())));
         if a.iter().zip(b).all(|(r, c)| dot(r, z) <= *c) {
             return z.to_vec();
         }
@@ -1364,5 +1369,174 @@ mod ridge {
         let z = [5.098253275108957e-7, 1.99999999999987];
         let x = project_tree(&e, &z);
         assert!(dist_inf(&x, &[0.0, 1.0]) < 1e-12, "{x:?}");
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unreadable_literal, clippy::cast_precision_loss)] // a seeded LCG's constants
+mod near_copies {
+    use std::path::Path;
+
+    use super::tests_support::*;
+    use super::*;
+    use crate::math::run::{engine, Runner, Status};
+    use crate::math::solver_data::location_tol;
+    use crate::options::{Method, Scalar};
+
+    /// A square pyramid (apex `(0, 0, 1)`, base `z >= -1`) whose four side facets each have
+    /// a copy rotated by `angle` about the horizontal axis through the apex along the facet's
+    /// outward direction: the copy holds one half of the facet, the original the other, and
+    /// the two meet along the facet's centre line at `angle`.
+    fn pyramid(angle: f64) -> crate::Polytope {
+        let s = 0.5_f64.sqrt();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (hx, hy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+            let row = [s * hx, s * hy, s];
+            // Rotation about the unit axis k = (hx, hy, 0), k . row = s (Rodrigues).
+            let (sin, cos) = angle.sin_cos();
+            let cross = [hy * row[2], -hx * row[2], hx * row[1] - hy * row[0]];
+            let copy: Vec<f64> = (0..3)
+                .map(|i| row[i] * cos + cross[i] * sin + [hx, hy, 0.0][i] * s * (1.0 - cos))
+                .collect();
+            b.push(row[2]);
+            a.push(row.to_vec());
+            // Through the apex.
+            b.push(copy[2]);
+            a.push(copy);
+        }
+        a.push(vec![0.0, 0.0, -1.0]);
+        b.push(1.0);
+        let text = format!(r#"{{"A": {a:?}, "b": {b:?}, "interior_point": [0, 0, 0]}}"#);
+        let file = crate::parse_str(&text, Path::new("near_copies.json")).unwrap();
+        crate::validate(&file, Path::new("near_copies.json")).unwrap()
+    }
+
+    /// The merge budget fits in the location term of `ACCURACY` (see [`MERGE_TOL`]).
+    #[test]
+    fn merge_tolerance_fits_in_the_stated_accuracy() {
+        assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F64));
+        assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F32));
+    }
+
+    /// Builds the explicit solution of [`pyramid`]`(angle)` and checks it, as the generated
+    /// f64 solver runs it, on random inputs and on every leaf's witness: feasible to
+    /// `FEAS_TOL`, within `ACCURACY` of an exact enumeration and of the active-set method.
+    /// Returns the number of merged leaves.
+    fn check(angle: f64) -> usize {
+        let poly = pyramid(angle);
+        // Nothing is redundant: every copy holds half of its facet.
+        assert_eq!(poly.rows.len(), 9);
+        let data = crate::math::solver_data::solver_data(&poly, Scalar::F64, None).unwrap();
+        let (a, b) = solver_rows(&poly, &data);
+        let e = build(&a, &b, data.input_limit, 2000).unwrap();
+        assert_eq!(e.inexact_leaves, 0);
+        // The interior, 9 facets, 16 edges (8 of the base, 4 where a copy meets its
+        // original, 4 between neighbouring sides), 9 vertices (the apex, 8 on the base).
+        assert_eq!(e.regions_by_dim(), vec![9, 16, 9, 1]);
+        assert!(e.merge_error <= MERGE_TOL);
+        let accuracy = data.accuracy(Method::Explicit).unwrap();
+        let active_accuracy = data.accuracy(Method::ActiveSet).unwrap();
+        let runner = Runner::new(&data).unwrap();
+        let engine = engine(&data).unwrap();
+        let mut rng = 2718u64;
+        let mut next = move || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((rng >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut queries: Vec<Vec<f64>> = e.paths.iter().map(|l| l.witness.clone()).collect();
+        for i in 0..4000 {
+            let r = data.scale * [0.5, 1.0, 2.0, 10.0, 1e4][i % 5];
+            let z = vec![r * next(), r * next(), r * next()];
+            queries.push(if i % 4 == 0 {
+                // Near the centre lines of the side facets, where the copies meet theirs.
+                vec![1e-3 * z[0], z[1], 1.0 + z[2].abs()]
+            } else {
+                z
+            });
+        }
+        let (mut worst, mut worst_active) = (0.0_f64, 0.0_f64);
+        for z in &queries {
+            // The generated f64 solver: inside first, else locate, map, make feasible.
+            let (_, before) = engine.most_violated(z);
+            let mut x = if before <= 0.0 {
+                z.clone()
+            } else {
+                project_tree(&e, z)
+            };
+            if before > 0.0 {
+                assert_eq!(
+                    engine.make_feasible(&mut x, Status::Solved, None),
+                    Status::Solved
+                );
+            }
+            let (row, violation) = engine.most_violated(&x);
+            assert!(
+                violation <= data.feas_tol,
+                "{z:?}: row {row} violated by {violation:e}"
+            );
+            let size = data.scale + z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            // Rows that meet at tiny angles need a tight KKT check: within 1e-9 a point of
+            // the wrong half of a facet passes (it misses a copy by `angle` times the
+            // distance along the facet).
+            let want = brute_to(&a, &b, z, 1e-15);
+            let err = dist_2(&x, &want) / size;
+            assert!(err <= accuracy, "{z:?}: {x:?} vs {want:?}, {err:e}");
+            worst = worst.max(err);
+            let active = runner.run(Method::ActiveSet, z).unwrap();
+            let inside = if before <= 0.0 {
+                Status::Inside
+            } else {
+                Status::Solved
+            };
+            assert_eq!(active.status, inside, "{z:?}");
+            let err = dist_2(&x, &active.x) / size;
+            assert!(
+                err <= accuracy + active_accuracy,
+                "{z:?}: {x:?} vs {:?}",
+                active.x
+            );
+            worst_active = worst_active.max(err);
+        }
+        eprintln!(
+            "angle {angle:e}: {}; {} queries, worst error {worst:e} (enumeration), \
+             {worst_active:e} (active set); ACCURACY {accuracy:e} (active set's \
+             {active_accuracy:e})",
+            e.summary(),
+            queries.len()
+        );
+        e.merged_leaves
+    }
+
+    #[test]
+    fn pyramid_with_near_copies_is_exact_to_its_accuracy() {
+        // The case of the issue: no leaf needs a merge (the boundary planes are shared).
+        assert_eq!(check(1e-7), 0);
+        assert_eq!(check(1e-8), 0);
+        // At 1e-6 some cells hold slivers no plane separates: merged, within MERGE_TOL.
+        assert!(check(1e-6) > 0);
+    }
+
+    #[test]
+    fn copies_too_close_to_merge_are_named() {
+        // At 1e-9 the validation keeps some copies and the regions of the rest cannot be
+        // separated nor answered by one map: the error names their rows.
+        let poly = pyramid(1e-9);
+        let data = crate::math::solver_data::solver_data(&poly, Scalar::F64, None).unwrap();
+        let (a, b) = solver_rows(&poly, &data);
+        let err = build(&a, &b, data.input_limit, 2000).unwrap_err();
+        assert!(
+            err.contains("nor merged within 1e-9 SCALE: the faces of rows ["),
+            "{err}"
+        );
+    }
+
+    fn dist_2(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
     }
 }
