@@ -129,11 +129,7 @@ const CLARABEL_RANGE: f64 = 1e8;
 
 /// Cases whose generation is expected to fail (case, reason); each must fail, so the list
 /// cannot go stale. Case names follow the fixed order of `tests/build.rs`, whatever the seed.
-const EXPECTED_ERRORS: &[(&str, &str)] = &[(
-    "p029x",
-    "explicit method, three rows at angles of 1e-6 through one point: the generator refuses \
-     because its tree cannot separate every region to its tolerance there",
-)];
+const EXPECTED_ERRORS: &[(&str, &str)] = &[];
 
 /// The four solver variants of a case, in the order of [`Prepared::constants`].
 const VARIANTS: usize = 4;

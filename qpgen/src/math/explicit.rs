@@ -183,19 +183,20 @@ impl Explicit {
                 }
             })
             .collect();
-        let mut inexact = String::new();
+        let mut notes = Vec::new();
         if self.merged_leaves > 0 {
-            inexact.push_str(&format!(
+            notes.push(format!(
                 " ({} leaves merge regions thinner than the tolerance, error at most {:.1e} SCALE)",
                 self.merged_leaves, self.merge_error
             ));
         }
         if self.inexact_leaves > 0 {
-            inexact.push_str(&format!(
+            notes.push(format!(
                 " ({} leaves hold regions not separated to the tolerance)",
                 self.inexact_leaves
             ));
         }
+        let inexact = notes.concat();
         format!(
             "{} regions (the interior, {}; {} degenerate vertices), tree of {} nodes and {} leaves{inexact}, depth {}: at most {} hyperplane tests per query",
             self.regions.len(),
