@@ -55,8 +55,19 @@ const PIVOT_TOL: f64 = 1e-12;
 const RANK_TOL: f64 = 1e-9;
 /// Side tolerance of the tree, times `SCALE + |v|_inf` at a piece vertex `v`.
 const SIDE_TOL: f64 = 1e-10;
-/// Deepest tree built; a node deeper than this becomes a leaf (reported as inexact).
+/// Deepest tree built; a node deeper than this becomes a leaf (its regions merged, see
+/// [`MERGE_TOL`]).
 const MAX_DEPTH: usize = 64;
+/// Largest error of a merge, times `SCALE`: the most by which the map kept for regions that
+/// no hyperplane separates (faces of near-copies of rows, thinner than the side tolerance)
+/// may differ from the other regions' maps on their pieces of the leaf's cell.
+///
+/// It is the f64 [`location_tol`](crate::math::solver_data::location_tol): a query then gets, from a merged leaf, at most
+/// `2 SIDE_TOL + MERGE_TOL` (misplaced by `SIDE_TOL (SCALE + |z|)` across a boundary, the
+/// map 1-Lipschitz, then the merge error), which is below the `2 location_tol` that
+/// `ACCURACY` counts for the location in f64 (`1.2e-9` of `2e-9`), and far below it in f32
+/// (`2e-6`), so `ACCURACY` stays as stated.
+const MERGE_TOL: f64 = 1e-9;
 
 /// One region: a face of the polytope with its affine solution map `z* = map z + offset`.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,8 +139,14 @@ pub struct Explicit {
     /// The leaves, in the order the tree was built (depth first, `<=` side first).
     pub paths: Vec<Leaf>,
     /// Leaves whose cell still held more than one region when no hyperplane could separate
-    /// them (expected 0; the solver is then exact only up to the final feasibility check).
+    /// them and one map for them would miss by more than [`MERGE_TOL`] (0 in a built solver:
+    /// [`build`] then fails).
     pub inexact_leaves: usize,
+    /// Leaves whose cell holds regions that no hyperplane separates, all answered by one
+    /// region's map (its error on the others' pieces at most [`MERGE_TOL`] `SCALE`).
+    pub merged_leaves: usize,
+    /// The largest error of those merges, relative to `SCALE` (0 without merges).
+    pub merge_error: f64,
     /// Number of vertices, and of degenerate ones (more than `n` rows tight).
     pub vertices: (usize, usize),
 }
@@ -166,14 +183,20 @@ impl Explicit {
                 }
             })
             .collect();
-        let inexact = if self.inexact_leaves > 0 {
-            format!(
+        let mut notes = Vec::new();
+        if self.merged_leaves > 0 {
+            notes.push(format!(
+                " ({} leaves merge regions thinner than the tolerance, error at most {:.1e} SCALE)",
+                self.merged_leaves, self.merge_error
+            ));
+        }
+        if self.inexact_leaves > 0 {
+            notes.push(format!(
                 " ({} leaves hold regions not separated to the tolerance)",
                 self.inexact_leaves
-            )
-        } else {
-            String::new()
-        };
+            ));
+        }
+        let inexact = notes.concat();
         format!(
             "{} regions (the interior, {}; {} degenerate vertices), tree of {} nodes and {} leaves{inexact}, depth {}: at most {} hyperplane tests per query",
             self.regions.len(),
@@ -329,25 +352,28 @@ pub fn build(
             let g: Vec<f64> = (0..n).map(|j| dot(&map[j], &normals[k])).collect();
             dot(&g, &g)
         };
-        let mut facet_rows: BTreeSet<usize> = BTreeSet::new();
+        // Of each facet `G` of `F`, the first one found that gives the row.
+        let mut facet_rows: std::collections::BTreeMap<usize, &FaceData> =
+            std::collections::BTreeMap::new();
         // An edge is bounded by its two vertices: the planes through each, normal to the
         // edge, from the vertices themselves. (From the rows, `map a_k` cancels badly when
         // the edge's rows and a_k meet at tiny angles: the error is eps / angle^2, while the
         // vertex region computes the same plane to eps / angle.)
-        let ends: Vec<&Vec<f64>> = data
+        let ends: Vec<&FaceData> = data
             .iter()
             .filter(|g| g.dim == 0 && f.dim == 1 && f.rows.iter().all(|i| g.rows.contains(i)))
-            .map(|g| &g.point)
             .collect();
         let mut by_ends = false;
         if let [v, w] = ends[..] {
-            let d: Vec<f64> = v.iter().zip(w).map(|(a, b)| a - b).collect();
+            let d: Vec<f64> = v.point.iter().zip(&w.point).map(|(a, b)| a - b).collect();
             let len = dot(&d, &d).sqrt();
             if len > RANK_TOL * scale {
                 let d: Vec<f64> = d.iter().map(|x| x / len).collect();
-                for (p, sign) in [(v, 1.0), (w, -1.0)] {
+                for (end, sign) in [(v, 1.0), (w, -1.0)] {
                     let g: Vec<f64> = d.iter().map(|x| x * sign).collect();
-                    let (idx, flip) = planes.add(&g, dot(&g, p), scale);
+                    let c = dot(&g, &end.point);
+                    let (g, c) = shared_plane(normals, f, end, g, c, scale);
+                    let (idx, flip) = planes.add(&g, c, scale);
                     bounds.push((idx, flip));
                 }
                 by_ends = true;
@@ -365,18 +391,19 @@ pub fn build(
                     .filter(|k| !f.rows.contains(k))
                     .max_by(|&a, &b| along(a).total_cmp(&along(b)));
                 if let Some(k) = k {
-                    facet_rows.insert(k);
+                    facet_rows.entry(k).or_insert(g);
                 }
             }
         }
-        for k in facet_rows {
+        for (k, facet) in facet_rows {
             // normal_k . (map z + offset) <= offset_k.
             let g: Vec<f64> = (0..n).map(|j| dot(&map[j], &normals[k])).collect();
             let c = offsets[k] - dot(&normals[k], &offset);
             let len = dot(&g, &g).sqrt();
             if len > RANK_TOL {
                 let g: Vec<f64> = g.iter().map(|v| v / len).collect();
-                let (idx, flip) = planes.add(&g, c / len, scale);
+                let (g, c) = shared_plane(normals, f, facet, g, c / len, scale);
+                let (idx, flip) = planes.add(&g, c, scale);
                 bounds.push((idx, flip));
             }
         }
@@ -402,6 +429,9 @@ pub fn build(
         leaves: 0,
         paths: Vec::new(),
         inexact: 0,
+        unmerged: Vec::new(),
+        merged: 0,
+        merge_error: 0.0,
         bx: box_constraints(n, limit),
     };
     let mut pieces = Vec::with_capacity(regions.len());
@@ -422,6 +452,7 @@ pub fn build(
         tree.depth = 1;
     }
     let (nodes, depth, leaves, inexact) = (tree.nodes, tree.depth, tree.leaves, tree.inexact);
+    let (merged_leaves, merge_error, unmerged) = (tree.merged, tree.merge_error, tree.unmerged);
     let mut paths = tree.paths;
     if depth == 1 && paths.len() == 1 {
         // The one-test tree above: both children are the leaf.
@@ -431,10 +462,28 @@ pub fn build(
         paths.extend(paths.clone());
     }
     if inexact > 0 {
+        let named: Vec<String> = unmerged
+            .iter()
+            .take(3)
+            .map(|(sets, err)| {
+                let sets: Vec<String> = sets.iter().map(|r| format!("{r:?}")).collect();
+                format!(
+                    "the faces of rows {} (one map for them misses by {err:.1e} SCALE)",
+                    sets.join(", ")
+                )
+            })
+            .collect();
+        let more = if unmerged.len() > named.len() {
+            format!(" and {} more", unmerged.len() - named.len())
+        } else {
+            String::new()
+        };
         return Err(format!(
             "--method explicit: {inexact} leaves of the point-location tree hold regions that could not be \
              separated to the tolerance (rows meeting at very small angles make the regions' boundaries \
-             ill-conditioned), so the solver would not be exact; use --method active-set"
+             ill-conditioned), nor merged within {MERGE_TOL:e} SCALE: {}{more} (rows of A after \
+             validation); the solver would not be exact; use --method active-set",
+            named.join("; ")
         ));
     }
     Ok(Explicit {
@@ -446,6 +495,8 @@ pub fn build(
         leaves,
         paths,
         inexact_leaves: inexact,
+        merged_leaves,
+        merge_error,
         vertices: (vertices.len(), degenerate),
     })
 }
@@ -462,6 +513,42 @@ struct FaceData {
     point: Vec<f64>,
     /// Dimension of the face.
     dim: usize,
+}
+
+/// The boundary `g . z <= c` of `F`'s region towards the region of its facet `G`, as `G`'s
+/// region computes it: the facet of `G`'s normal cone orthogonal to `F`'s normal space
+/// (`c' . z >= c' . p_G`, the same bits as `G`'s bound) when `(g, c)` differs from it by more
+/// than [`SAME_PLANE`], else `(g, c)` unchanged.
+///
+/// Both describe one hyperplane; computed from different rows they differ by about
+/// `eps / angle` where rows meet at tiny angles (near-copies of a row), which can exceed
+/// [`SAME_PLANE`]: two planes then stand for one boundary, the sliver between them straddles
+/// both out to the input limit, and no hyperplane separates the two regions. One plane from
+/// one computation keeps their common boundary exact for the tree.
+fn shared_plane(
+    normals: &[Vec<f64>],
+    f: &FaceData,
+    g: &FaceData,
+    old: Vec<f64>,
+    c: f64,
+    scale: f64,
+) -> (Vec<f64>, f64) {
+    let off_normal = |v: &[f64]| f.u.iter().map(|u| dot(u, v).abs()).fold(0.0, f64::max);
+    let facing = cone_facets(normals, &g.rows, &g.u)
+        .into_iter()
+        .map(|h| (off_normal(&h), h))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((residual, h)) = facing else {
+        return (old, c);
+    };
+    let d = dot(&h, &g.point);
+    // `h` points into `G`'s cone, away from `F`'s region.
+    let same = dist_inf(&h, &old) <= SAME_PLANE && (d - c).abs() <= SAME_PLANE * (scale + c.abs());
+    if same || residual > 1e-6 {
+        (old, c)
+    } else {
+        (h, d)
+    }
 }
 
 /// A vertex and the rows tight on it.
@@ -646,6 +733,10 @@ struct Tree<'a> {
     leaves: usize,
     paths: Vec<Leaf>,
     inexact: usize,
+    /// Of each leaf that could not be merged: its regions' rows, and the least error of one map.
+    unmerged: Vec<(Vec<Vec<usize>>, f64)>,
+    merged: usize,
+    merge_error: f64,
     bx: Vec<Constraint>,
 }
 
@@ -862,6 +953,98 @@ impl Tree<'_> {
         Child::Region(region)
     }
 
+    /// A leaf for `pieces` that no hyperplane separates: the region whose map is nearest the
+    /// others' on their pieces answers for all of them.
+    ///
+    /// The error of region `r`'s map at a point `z` of region `j`'s piece is
+    /// `|(M_r - M_j) z + o_r - o_j|`, a convex function of `z`, so its largest value on the
+    /// (convex) piece is at one of the piece's vertices: the measured error is exact for the
+    /// pieces as clipped (their vertices are computed to the side tolerance). The merge is
+    /// kept when that error is at most [`MERGE_TOL`] `SCALE` on every piece; otherwise the
+    /// leaf counts as inexact and [`build`] names its rows.
+    fn merge(&mut self, depth: usize, pieces: &[Piece]) -> Child {
+        let gap = |r: &Region, j: &Region, v: &[f64]| -> f64 {
+            let d: Vec<f64> = (0..self.n)
+                .map(|i| dot(&r.map[i], v) + r.offset[i] - dot(&j.map[i], v) - j.offset[i])
+                .collect();
+            dot(&d, &d).sqrt()
+        };
+        let mut candidates: Vec<usize> = pieces.iter().map(|p| p.region).collect();
+        candidates.sort_unstable();
+        candidates.dedup();
+        // Each piece split where each `s z_k` is `|z|_inf`: on such a part the error less
+        // `MERGE_TOL s z_k` is convex, so the relative error's largest value is at a vertex.
+        let parts: Vec<Piece> = pieces
+            .iter()
+            .flat_map(|p| self.by_max_coordinate(p))
+            .collect();
+        let error_of = |r: usize| -> f64 {
+            parts
+                .iter()
+                .flat_map(|p| p.vertices.iter().map(move |v| (p.region, v)))
+                .map(|(j, v)| {
+                    let norm = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+                    gap(&self.regions[r], &self.regions[j], v) / (self.scale + norm)
+                })
+                .fold(0.0, f64::max)
+        };
+        // Ties go to the region listed first (lower dimension last: faces are sorted by
+        // their number of rows).
+        let (error, r) = candidates
+            .iter()
+            .map(|&r| (error_of(r), r))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap_or((f64::INFINITY, 0));
+        if error <= MERGE_TOL {
+            self.merged += 1;
+            self.merge_error = self.merge_error.max(error);
+        } else {
+            self.inexact += 1;
+            let rows = candidates
+                .iter()
+                .map(|&j| self.regions[j].rows.clone())
+                .collect();
+            self.unmerged.push((rows, error));
+        }
+        self.leaf(r, depth, pieces)
+    }
+
+    /// The parts of `p` on which one signed coordinate `s z_k` is `|z|_inf` (at most `2 n`).
+    fn by_max_coordinate(&self, p: &Piece) -> Vec<Piece> {
+        let n = self.n;
+        let mut out = Vec::new();
+        for k in 0..n {
+            for s in [1.0, -1.0] {
+                // s z_k >= |z_l|: -s z_k + z_l <= 0 and -s z_k - z_l <= 0.
+                let mut part = Some(Piece {
+                    region: p.region,
+                    cons: p.cons.clone(),
+                    vertices: p.vertices.clone(),
+                    tols: p.tols.clone(),
+                });
+                for l in 0..n {
+                    for t in [1.0, -1.0] {
+                        if l == k && t > 0.0 {
+                            continue;
+                        }
+                        let mut g = vec![0.0; n];
+                        g[k] = -s;
+                        g[l] += t;
+                        let len = dot(&g, &g).sqrt();
+                        let g: Vec<f64> = g.iter().map(|x| x / len).collect();
+                        part = part.and_then(|q| match Self::sides(&q, &g, 0.0) {
+                            (_, false) => Some(q),
+                            (false, true) => None,
+                            (true, true) => self.clip(&q, &g, 0.0),
+                        });
+                    }
+                }
+                out.extend(part);
+            }
+        }
+        out
+    }
+
     fn grow(&mut self, pieces: Vec<Piece>, depth: usize) -> Child {
         if pieces.len() == 1 {
             return self.leaf(pieces[0].region, depth, &pieces);
@@ -897,17 +1080,10 @@ impl Tree<'_> {
             }
         }
         let Some((_, _, h)) = best else {
-            self.inexact += 1;
-            // The piece with the most vertices stands for the cell.
-            let r = pieces
-                .iter()
-                .max_by_key(|p| p.vertices.len())
-                .map_or(0, |p| p.region);
-            return self.leaf(r, depth, &pieces);
+            return self.merge(depth, &pieces);
         };
         if depth >= MAX_DEPTH {
-            self.inexact += 1;
-            return self.leaf(pieces[0].region, depth, &pieces);
+            return self.merge(depth, &pieces);
         }
         let (g, c) = self.planes[h].clone();
         let mut left = Vec::new();
@@ -1123,11 +1299,16 @@ mod tests_support {
         (0..e.n).map(|i| dot(&r.map[i], z) + r.offset[i]).collect()
     }
 
-    /// Projection by trying every set of at most `n` rows (KKT check).
+    /// Projection by trying every set of at most `n` rows (KKT check to `1e-9 (1 + |z|)`).
     pub fn brute(a: &[Vec<f64>], b: &[f64], z: &[f64]) -> Vec<f64> {
+        brute_to(a, b, z, 1e-9)
+    }
+
+    /// [`brute`] with the KKT check to `tol (1 + |z|_inf)`.
+    pub fn brute_to(a: &[Vec<f64>], b: &[f64], z: &[f64], tol: f64) -> Vec<f64> {
         let n = z.len();
         let m = a.len();
-        let tol = 1e-9 * (1.0 + z.iter().fold(0.0_f64, |s, v| s.max(v.abs())));
+        let tol = tol * (1.0 + z.iter().fold(0.0_f64, |s, v| s.max(v.abs())));
         if a.iter().zip(b).all(|(r, c)| dot(r, z) <= *c) {
             return z.to_vec();
         }
@@ -1189,5 +1370,174 @@ mod ridge {
         let z = [5.098253275108957e-7, 1.99999999999987];
         let x = project_tree(&e, &z);
         assert!(dist_inf(&x, &[0.0, 1.0]) < 1e-12, "{x:?}");
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unreadable_literal, clippy::cast_precision_loss)] // a seeded LCG's constants
+mod near_copies {
+    use std::path::Path;
+
+    use super::tests_support::*;
+    use super::*;
+    use crate::math::run::{engine, Runner, Status};
+    use crate::math::solver_data::location_tol;
+    use crate::options::{Method, Scalar};
+
+    /// A square pyramid (apex `(0, 0, 1)`, base `z >= -1`) whose four side facets each have
+    /// a copy rotated by `angle` about the horizontal axis through the apex along the facet's
+    /// outward direction: the copy holds one half of the facet, the original the other, and
+    /// the two meet along the facet's centre line at `angle`.
+    fn pyramid(angle: f64) -> crate::Polytope {
+        let s = 0.5_f64.sqrt();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (hx, hy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+            let row = [s * hx, s * hy, s];
+            // Rotation about the unit axis k = (hx, hy, 0), k . row = s (Rodrigues).
+            let (sin, cos) = angle.sin_cos();
+            let cross = [hy * row[2], -hx * row[2], hx * row[1] - hy * row[0]];
+            let copy: Vec<f64> = (0..3)
+                .map(|i| row[i] * cos + cross[i] * sin + [hx, hy, 0.0][i] * s * (1.0 - cos))
+                .collect();
+            b.push(row[2]);
+            a.push(row.to_vec());
+            // Through the apex.
+            b.push(copy[2]);
+            a.push(copy);
+        }
+        a.push(vec![0.0, 0.0, -1.0]);
+        b.push(1.0);
+        let text = format!(r#"{{"A": {a:?}, "b": {b:?}, "interior_point": [0, 0, 0]}}"#);
+        let file = crate::parse_str(&text, Path::new("near_copies.json")).unwrap();
+        crate::validate(&file, Path::new("near_copies.json")).unwrap()
+    }
+
+    /// The merge budget fits in the location term of `ACCURACY` (see [`MERGE_TOL`]).
+    #[test]
+    fn merge_tolerance_fits_in_the_stated_accuracy() {
+        assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F64));
+        assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F32));
+    }
+
+    /// Builds the explicit solution of [`pyramid`]`(angle)` and checks it, as the generated
+    /// f64 solver runs it, on random inputs and on every leaf's witness: feasible to
+    /// `FEAS_TOL`, within `ACCURACY` of an exact enumeration and of the active-set method.
+    /// Returns the number of merged leaves.
+    fn check(angle: f64) -> usize {
+        let poly = pyramid(angle);
+        // Nothing is redundant: every copy holds half of its facet.
+        assert_eq!(poly.rows.len(), 9);
+        let data = crate::math::solver_data::solver_data(&poly, Scalar::F64, None).unwrap();
+        let (a, b) = solver_rows(&poly, &data);
+        let e = build(&a, &b, data.input_limit, 2000).unwrap();
+        assert_eq!(e.inexact_leaves, 0);
+        // The interior, 9 facets, 16 edges (8 of the base, 4 where a copy meets its
+        // original, 4 between neighbouring sides), 9 vertices (the apex, 8 on the base).
+        assert_eq!(e.regions_by_dim(), vec![9, 16, 9, 1]);
+        assert!(e.merge_error <= MERGE_TOL);
+        let accuracy = data.accuracy(Method::Explicit).unwrap();
+        let active_accuracy = data.accuracy(Method::ActiveSet).unwrap();
+        let runner = Runner::new(&data).unwrap();
+        let engine = engine(&data).unwrap();
+        let mut rng = 2718u64;
+        let mut next = move || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((rng >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut queries: Vec<Vec<f64>> = e.paths.iter().map(|l| l.witness.clone()).collect();
+        for i in 0..4000 {
+            let r = data.scale * [0.5, 1.0, 2.0, 10.0, 1e4][i % 5];
+            let z = vec![r * next(), r * next(), r * next()];
+            queries.push(if i % 4 == 0 {
+                // Near the centre lines of the side facets, where the copies meet theirs.
+                vec![1e-3 * z[0], z[1], 1.0 + z[2].abs()]
+            } else {
+                z
+            });
+        }
+        let (mut worst, mut worst_active) = (0.0_f64, 0.0_f64);
+        for z in &queries {
+            // The generated f64 solver: inside first, else locate, map, make feasible.
+            let (_, before) = engine.most_violated(z);
+            let mut x = if before <= 0.0 {
+                z.clone()
+            } else {
+                project_tree(&e, z)
+            };
+            if before > 0.0 {
+                assert_eq!(
+                    engine.make_feasible(&mut x, Status::Solved, None),
+                    Status::Solved
+                );
+            }
+            let (row, violation) = engine.most_violated(&x);
+            assert!(
+                violation <= data.feas_tol,
+                "{z:?}: row {row} violated by {violation:e}"
+            );
+            let size = data.scale + z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            // Rows that meet at tiny angles need a tight KKT check: within 1e-9 a point of
+            // the wrong half of a facet passes (it misses a copy by `angle` times the
+            // distance along the facet).
+            let want = brute_to(&a, &b, z, 1e-15);
+            let err = dist_2(&x, &want) / size;
+            assert!(err <= accuracy, "{z:?}: {x:?} vs {want:?}, {err:e}");
+            worst = worst.max(err);
+            let active = runner.run(Method::ActiveSet, z).unwrap();
+            let inside = if before <= 0.0 {
+                Status::Inside
+            } else {
+                Status::Solved
+            };
+            assert_eq!(active.status, inside, "{z:?}");
+            let err = dist_2(&x, &active.x) / size;
+            assert!(
+                err <= accuracy + active_accuracy,
+                "{z:?}: {x:?} vs {:?}",
+                active.x
+            );
+            worst_active = worst_active.max(err);
+        }
+        eprintln!(
+            "angle {angle:e}: {}; {} queries, worst error {worst:e} (enumeration), \
+             {worst_active:e} (active set); ACCURACY {accuracy:e} (active set's \
+             {active_accuracy:e})",
+            e.summary(),
+            queries.len()
+        );
+        e.merged_leaves
+    }
+
+    #[test]
+    fn pyramid_with_near_copies_is_exact_to_its_accuracy() {
+        // The case of the issue: no leaf needs a merge (the boundary planes are shared).
+        assert_eq!(check(1e-7), 0);
+        assert_eq!(check(1e-8), 0);
+        // At 1e-6 some cells hold slivers no plane separates: merged, within MERGE_TOL.
+        assert!(check(1e-6) > 0);
+    }
+
+    #[test]
+    fn copies_too_close_to_merge_are_named() {
+        // At 1e-9 the validation keeps some copies and the regions of the rest cannot be
+        // separated nor answered by one map: the error names their rows.
+        let poly = pyramid(1e-9);
+        let data = crate::math::solver_data::solver_data(&poly, Scalar::F64, None).unwrap();
+        let (a, b) = solver_rows(&poly, &data);
+        let err = build(&a, &b, data.input_limit, 2000).unwrap_err();
+        assert!(
+            err.contains("nor merged within 1e-9 SCALE: the faces of rows ["),
+            "{err}"
+        );
+    }
+
+    fn dist_2(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
     }
 }
