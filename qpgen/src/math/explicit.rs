@@ -56,7 +56,7 @@ const RANK_TOL: f64 = 1e-9;
 /// Side tolerance of the tree, times `SCALE + |v|_inf` at a piece vertex `v`.
 const SIDE_TOL: f64 = 1e-10;
 /// Deepest tree built; a node deeper than this becomes a leaf (its regions merged, see
-/// [`MERGE_TOL`]).
+/// `MERGE_TOL`).
 const MAX_DEPTH: usize = 64;
 /// Largest error of a merge, times `SCALE`: the most by which the map kept for regions that
 /// no hyperplane separates (faces of near-copies of rows, thinner than the side tolerance)
@@ -139,11 +139,11 @@ pub struct Explicit {
     /// The leaves, in the order the tree was built (depth first, `<=` side first).
     pub paths: Vec<Leaf>,
     /// Leaves whose cell still held more than one region when no hyperplane could separate
-    /// them and one map for them would miss by more than [`MERGE_TOL`] (0 in a built solver:
+    /// them and one map for them would miss by more than `MERGE_TOL` (0 in a built solver:
     /// [`build`] then fails).
     pub inexact_leaves: usize,
     /// Leaves whose cell holds regions that no hyperplane separates, all answered by one
-    /// region's map (its error on the others' pieces at most [`MERGE_TOL`] `SCALE`).
+    /// region's map (its error on the others' pieces at most `MERGE_TOL` `SCALE`).
     pub merged_leaves: usize,
     /// The largest error of those merges, relative to `SCALE` (0 without merges).
     pub merge_error: f64,
@@ -960,7 +960,7 @@ impl Tree<'_> {
     /// `|(M_r - M_j) z + o_r - o_j|`, a convex function of `z`, so its largest value on the
     /// (convex) piece is at one of the piece's vertices: the measured error is exact for the
     /// pieces as clipped (their vertices are computed to the side tolerance). The merge is
-    /// kept when that error is at most [`MERGE_TOL`] `SCALE` on every piece; otherwise the
+    /// kept when that error is at most `MERGE_TOL` `SCALE` on every piece; otherwise the
     /// leaf counts as inexact and [`build`] names its rows.
     fn merge(&mut self, depth: usize, pieces: &[Piece]) -> Child {
         let gap = |r: &Region, j: &Region, v: &[f64]| -> f64 {
@@ -1412,7 +1412,7 @@ mod near_copies {
         crate::validate(&file, Path::new("near_copies.json")).unwrap()
     }
 
-    /// The merge budget fits in the location term of `ACCURACY` (see [`MERGE_TOL`]).
+    /// The merge budget fits in the location term of `ACCURACY` (see `MERGE_TOL`).
     #[test]
     fn merge_tolerance_fits_in_the_stated_accuracy() {
         assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F64));
