@@ -72,7 +72,6 @@ fn query(
     file: &PolytopeFile,
     inside: &dyn Fn(&[f64]) -> Vec<f64>,
 ) -> Query {
-    let n = data.n;
     let span = data.scale;
     let around = |rng: &mut SplitMix64, r: f64| -> Vec<f64> {
         data.center
@@ -110,7 +109,6 @@ fn query(
         let f = rng.uniform(0.05, 2.0);
         (center, delta.iter().map(|d| d * f).collect::<Vec<f64>>())
     });
-    let _ = n;
     Query { y, b, rate }
 }
 
