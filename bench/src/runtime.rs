@@ -103,6 +103,8 @@ struct Row {
     time: Summary,
     sweep: Option<f64>,
     outside: usize,
+    /// Mean and largest iteration count, for the generated solvers.
+    iterations: Option<(f64, u32)>,
     note: String,
 }
 
@@ -112,8 +114,18 @@ fn row(label: &str, timed: &mut [f64], sweep: Option<f64>, outside: usize, note:
         time: summarize(timed),
         sweep,
         outside,
+        iterations: None,
         note,
     }
+}
+
+/// Mean and largest iteration count of `counts`.
+#[allow(clippy::cast_precision_loss)]
+fn iteration_stats(counts: impl Iterator<Item = u32>) -> (f64, u32) {
+    let (sum, max, n) = counts.fold((0u64, 0u32, 0usize), |(s, m, n), i| {
+        (s + u64::from(i), m.max(i), n + 1)
+    });
+    (sum as f64 / n.max(1) as f64, max)
 }
 
 /// The section's tables, as Markdown.
@@ -131,13 +143,20 @@ pub(super) fn run(cfg: &Config) -> String {
         let fixed: Vec<[f64; N]> = queries.iter().map(|q| q.y).collect();
         let mut t = repeat(|| time_batched(&fixed, oh, generated::hull28::project)).raw;
         let sweep = time_sweep(&fixed, oh, generated::hull28::project);
-        rows.push(row(
-            "fixed polytope (`generated::hull28::project`, same y)",
-            &mut t,
-            Some(sweep),
-            0,
-            String::new(),
-        ));
+        rows.push(Row {
+            iterations: Some(iteration_stats(
+                fixed
+                    .iter()
+                    .map(|y| generated::hull28::project(y).iterations),
+            )),
+            ..row(
+                "fixed polytope (`generated::hull28::project`, same y)",
+                &mut t,
+                Some(sweep),
+                0,
+                String::new(),
+            )
+        });
 
         let cold: Vec<rate::Solution> = queries
             .iter()
@@ -152,23 +171,35 @@ pub(super) fn run(cfg: &Config) -> String {
         let mut t =
             repeat(|| time_batched(&queries, oh, |q| rate::project_with(&q.y, &q.params))).raw;
         let sweep = time_sweep(&queries, oh, |q| rate::project_with(&q.y, &q.params));
-        rows.push(row(
-            "rate box, cold (`project_with`)",
-            &mut t,
-            Some(sweep),
-            outside,
-            statuses,
-        ));
+        rows.push(Row {
+            iterations: Some(iteration_stats(cold.iter().map(|s| s.iterations))),
+            ..row(
+                "rate box, cold (`project_with`)",
+                &mut t,
+                Some(sweep),
+                outside,
+                statuses,
+            )
+        });
+        let mut solver = rate::Solver::new();
+        let warm_iterations = iteration_stats(
+            queries
+                .iter()
+                .map(|q| solver.project_with(&q.y, &q.params).iterations),
+        );
         let mut solver = rate::Solver::new();
         let mut t =
             repeat(|| time_streaming(&queries, oh, |q| solver.project_with(&q.y, &q.params))).raw;
-        rows.push(row(
-            "rate box, warm (`Solver::project_with`, in order)",
-            &mut t,
-            None,
-            outside,
-            String::new(),
-        ));
+        rows.push(Row {
+            iterations: Some(warm_iterations),
+            ..row(
+                "rate box, warm (`Solver::project_with`, in order)",
+                &mut t,
+                None,
+                outside,
+                String::new(),
+            )
+        });
 
         match (
             Daqp::with_box(&poly, Some(super::daqp::TIGHT_PRIMAL_TOL)),
@@ -230,17 +261,21 @@ pub(super) fn run(cfg: &Config) -> String {
         let fixed_median = rows[0].time.median;
         let cold_median = rows[1].time.median;
         let _ = writeln!(out, "{name}, {} queries:\n", queries.len());
-        let _ = writeln!(out, "| solver | median | p99 | max | sweep mean | outside P or the box | vs `project_with` cold (median) | note |");
-        let _ = writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---|");
+        let _ = writeln!(out, "| solver | median | p99 | max | sweep mean | mean / max iter | outside P or the box | vs `project_with` cold (median) | note |");
+        let _ = writeln!(out, "|---|---:|---:|---:|---:|---:|---:|---:|---|");
         for r in &rows {
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {} | {} | {} | {:.2}x | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {:.2}x | {} |",
                 r.label,
                 fmt_ns(r.time.median),
                 fmt_ns(r.time.p99),
                 fmt_ns(r.time.max),
                 r.sweep.map_or_else(|| "-".to_owned(), fmt_ns),
+                r.iterations.map_or_else(
+                    || "-".to_owned(),
+                    |(mean, max)| format!("{mean:.2} / {max}")
+                ),
                 r.outside,
                 r.time.median / cold_median,
                 r.note

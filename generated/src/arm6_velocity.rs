@@ -1393,6 +1393,52 @@ pub mod arm6_velocity {
         }
         (z, w.last().copied().unwrap_or(0.0), optimal)
     }
+    /// Puts into the empty `ws` the rate box's rows that `z0` violates (at most one per
+    /// variable) and moves `z` from `z0` to their minimiser, when the row most violated at `z0`
+    /// (`first`) is one of them.
+    ///
+    /// The box rows' normals are the axes, so the state is what the dual iterations would reach
+    /// by adding those rows one at a time, each a full step: the basis is the normals, the
+    /// Gram-Schmidt coefficients are zero, `z` is `z0` clamped into the box and each multiplier
+    /// the distance clamped, positive (dual feasible). It saves those iterations, each a scan of
+    /// every row. Only when a box row is the most violated: a box row that the answer does not
+    /// keep costs an iteration to drop again, and when the input leaves `P` with the box around
+    /// the previous command following it, a fixed row is the most violated and the box rows
+    /// violated at `z0` rarely hold at the answer.
+    fn seed_box(
+        problem: &Problem<'_>,
+        first: usize,
+        z0: &[Real; N_VARS],
+        ws: &mut WorkingSet<N_VARS>,
+        z: &mut [Real; N_VARS],
+    ) {
+        let first_box = problem.offsets.len().saturating_sub(2 * N_VARS);
+        if first < first_box {
+            return;
+        }
+        let rows = problem.normals.get(first_box..).unwrap_or(&[]);
+        let offsets = problem.offsets.get(first_box..).unwrap_or(&[]);
+        let zero = [0.0; N_VARS];
+        for (k, (zk, (normals, offsets))) in z0
+            .iter()
+            .zip(rows.chunks_exact(2).zip(offsets.chunks_exact(2)))
+            .enumerate()
+        {
+            let ([upper, lower], [up, low]) = (normals, offsets) else {
+                continue;
+            };
+            let (index, normal, offset, violation) = if zk - up > 0.0 {
+                (first_box + 2 * k, upper, up, zk - up)
+            } else if -zk - low > 0.0 {
+                (first_box + 2 * k + 1, lower, low, -zk - low)
+            } else {
+                continue;
+            };
+            if ws.push(index, normal, *offset, violation, (normal, 1.0, &zero)) {
+                axpy(z, -violation, normal);
+            }
+        }
+    }
     /// The parameters of one `project_with` call.
     #[derive(Clone, Copy, Debug)]
     struct Parameters<'p> {
@@ -1405,6 +1451,8 @@ pub mod arm6_velocity {
         /// Projects `y` onto the rows of `base` with the runtime offsets of `parameters` (written
         /// into `offsets`, which holds the fixed offsets first), warm-started from the previous
         /// call; see `Status::Infeasible` for when the runtime rows cannot hold.
+        #[allow(clippy::inline_always)]
+        #[inline(always)]
         fn solve_with(
             &mut self,
             base: &Problem<'_>,
@@ -1433,12 +1481,21 @@ pub mod arm6_velocity {
             let mag = problem.scale + norm;
             let mut ws = WorkingSet::EMPTY;
             let mut z = z0;
+            let has_box = parameters.rate.is_some();
+            let previous = self.active_set();
+            let mut seeded = z0;
+            if has_box {
+                seed_box(&problem, first.index, &z0, &mut ws, &mut seeded);
+            }
+            if previous.is_empty() {
+                z = seeded;
+            }
             let (status, iterations, last) = solve_from(
                 &problem,
                 &mut ws,
                 &mut z,
                 (mag, first),
-                self.active_set(),
+                previous,
                 limit,
             );
             let holds = match last {
@@ -1478,6 +1535,9 @@ pub mod arm6_velocity {
                     let first = problem.most_violated(&z0);
                     ws = WorkingSet::EMPTY;
                     z = z0;
+                    if has_box {
+                        seed_box(&problem, first.index, &z0, &mut ws, &mut z);
+                    }
                     let (status, more, last) = solve_from(
                         &problem,
                         &mut ws,
