@@ -1041,15 +1041,16 @@ struct Report {
     description: String,
 }
 
-/// Status counts of generated solves, e.g. `Inside 5000, Solved 15000`.
-fn status_counts(outs: &[(Vec<f64>, Status, u32)]) -> String {
-    let mut counts: BTreeMap<Status, usize> = BTreeMap::new();
-    for o in outs {
-        *counts.entry(o.1).or_default() += 1;
+/// Status counts of generated solves by name, e.g. `Inside 5000, Solved 15000` (each
+/// generated module has its own `Status` type).
+fn status_counts<S: std::fmt::Debug>(statuses: impl IntoIterator<Item = S>) -> String {
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for s in statuses {
+        *counts.entry(format!("{s:?}")).or_default() += 1;
     }
     counts
         .iter()
-        .map(|(s, c)| format!("{s:?} {c}"))
+        .map(|(s, c)| format!("{s} {c}"))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -1177,7 +1178,7 @@ fn bench_subject<S: Subject>(cfg: &Config) -> Report {
                 time,
                 best_max: Some(best.max),
                 iters: Some(iteration_stats(outs.iter().map(|o| &o.2))),
-                statuses: status_counts(outs),
+                statuses: status_counts(outs.iter().map(|o| o.1)),
                 ratio: Some(clar / time.median),
             }
         };

@@ -13,8 +13,8 @@ use std::fmt::Write as _;
 
 use super::daqp::{Daqp, Start};
 use super::{
-    calibrate, fmt_ns, make_queries, repeat, summarize, time_batched, time_streaming, time_sweep,
-    Config, Overhead, Subject, Summary,
+    calibrate, fmt_ns, iteration_stats, make_queries, repeat, status_counts, summarize,
+    time_batched, time_streaming, time_sweep, Config, Overhead, Subject, Summary,
 };
 
 #[allow(
@@ -119,15 +119,6 @@ fn row(label: &str, timed: &mut [f64], sweep: Option<f64>, outside: usize, note:
     }
 }
 
-/// Mean and largest iteration count of `counts`.
-#[allow(clippy::cast_precision_loss)]
-fn iteration_stats(counts: impl Iterator<Item = u32>) -> (f64, u32) {
-    let (sum, max, n) = counts.fold((0u64, 0u32, 0usize), |(s, m, n), i| {
-        (s + u64::from(i), m.max(i), n + 1)
-    });
-    (sum as f64 / n.max(1) as f64, max)
-}
-
 /// The section's tables, as Markdown.
 pub(super) fn run(cfg: &Config) -> String {
     let poly = super::Hull28::polytope();
@@ -167,12 +158,12 @@ pub(super) fn run(cfg: &Config) -> String {
             .zip(&cold)
             .filter(|(q, s)| violation(&poly, q, &s.x) > 1e-9)
             .count();
-        let statuses = status_counts(&cold);
+        let statuses = status_counts(cold.iter().map(|s| s.status));
         let mut t =
             repeat(|| time_batched(&queries, oh, |q| rate::project_with(&q.y, &q.params))).raw;
         let sweep = time_sweep(&queries, oh, |q| rate::project_with(&q.y, &q.params));
         rows.push(Row {
-            iterations: Some(iteration_stats(cold.iter().map(|s| s.iterations))),
+            iterations: Some(iteration_stats(cold.iter().map(|s| &s.iterations))),
             ..row(
                 "rate box, cold (`project_with`)",
                 &mut t,
@@ -182,11 +173,11 @@ pub(super) fn run(cfg: &Config) -> String {
             )
         });
         let mut solver = rate::Solver::new();
-        let warm_iterations = iteration_stats(
-            queries
-                .iter()
-                .map(|q| solver.project_with(&q.y, &q.params).iterations),
-        );
+        let warm: Vec<u32> = queries
+            .iter()
+            .map(|q| solver.project_with(&q.y, &q.params).iterations)
+            .collect();
+        let warm_iterations = iteration_stats(warm.iter());
         let mut solver = rate::Solver::new();
         let mut t =
             repeat(|| time_streaming(&queries, oh, |q| solver.project_with(&q.y, &q.params))).raw;
@@ -288,21 +279,4 @@ pub(super) fn run(cfg: &Config) -> String {
         );
     }
     out
-}
-
-/// Counts of each status.
-fn status_counts(sols: &[rate::Solution]) -> String {
-    let mut counts: Vec<(String, usize)> = Vec::new();
-    for s in sols {
-        let name = format!("{:?}", s.status);
-        match counts.iter_mut().find(|(n, _)| *n == name) {
-            Some((_, c)) => *c += 1,
-            None => counts.push((name, 1)),
-        }
-    }
-    counts
-        .iter()
-        .map(|(n, c)| format!("{n} {c}"))
-        .collect::<Vec<_>>()
-        .join(", ")
 }

@@ -410,9 +410,8 @@ mod daqp {
 
 #[cfg(all(target_arch = "arm", target_os = "none"))]
 mod target {
-    use cortex_m_rt::{entry, exception, ExceptionFrame};
-    use cortex_m_semihosting::{debug, hprintln};
-    use spm_firmware::qemu::{LineWriter, SysTickStopwatch};
+    use cortex_m_rt::entry;
+    use spm_firmware::qemu::{self, LineWriter, SysTickStopwatch};
 
     #[entry]
     fn main() -> ! {
@@ -423,35 +422,10 @@ mod target {
             super::run(&mut out, &mut watch).ok()
         })()
         .unwrap_or(false);
-        debug::exit(if passed {
-            debug::EXIT_SUCCESS
-        } else {
-            debug::EXIT_FAILURE
-        });
-        loop {
-            cortex_m::asm::wfi();
-        }
+        qemu::exit(passed)
     }
 
-    // cortex-m-rt requires the HardFault handler to be declared `unsafe`.
-    #[allow(unsafe_code)]
-    #[exception]
-    unsafe fn HardFault(frame: &ExceptionFrame) -> ! {
-        hprintln!("HardFault: {:?}", frame);
-        debug::exit(debug::EXIT_FAILURE);
-        loop {
-            cortex_m::asm::wfi();
-        }
-    }
-
-    #[panic_handler]
-    fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
-        hprintln!("panic: {}", info);
-        debug::exit(debug::EXIT_FAILURE);
-        loop {
-            cortex_m::asm::wfi();
-        }
-    }
+    spm_firmware::exit_handlers!();
 }
 
 /// The host build: the same sets and checks, natively, with zero instruction counts.

@@ -32,8 +32,8 @@ mod target {
     use core::ptr::{read_volatile, with_exposed_provenance_mut, write_volatile};
 
     use cortex_m::register::msp;
-    use cortex_m_rt::{entry, exception, ExceptionFrame};
-    use cortex_m_semihosting::{debug, hprintln};
+    use cortex_m_rt::entry;
+    use cortex_m_semihosting::hprintln;
 
     /// The module measured by this image (`SPM_MEMORY_SOLVER`); empty: print the list.
     const SELECTED: &str = match option_env!("SPM_MEMORY_SOLVER") {
@@ -372,33 +372,10 @@ mod target {
 
     #[entry]
     fn main() -> ! {
-        debug::exit(if run() {
-            debug::EXIT_SUCCESS
-        } else {
-            debug::EXIT_FAILURE
-        });
-        loop {
-            cortex_m::asm::wfi();
-        }
+        spm_firmware::qemu::exit(run())
     }
 
-    #[exception]
-    unsafe fn HardFault(_frame: &ExceptionFrame) -> ! {
-        hprintln!("HardFault");
-        debug::exit(debug::EXIT_FAILURE);
-        loop {
-            cortex_m::asm::wfi();
-        }
-    }
-
-    #[panic_handler]
-    fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
-        hprintln!("panic");
-        debug::exit(debug::EXIT_FAILURE);
-        loop {
-            cortex_m::asm::wfi();
-        }
-    }
+    spm_firmware::exit_handlers!(brief);
 }
 
 #[cfg(not(all(target_arch = "arm", target_os = "none")))]

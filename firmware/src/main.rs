@@ -14,22 +14,13 @@
 mod target {
     use core::fmt::{self, Write};
 
-    use cortex_m_rt::{entry, exception, ExceptionFrame};
-    use cortex_m_semihosting::{debug, hprintln};
-    use spm_firmware::qemu::{LineWriter, SysTickStopwatch};
+    use cortex_m_rt::entry;
+    use spm_firmware::qemu::{self, LineWriter, SysTickStopwatch};
     use spm_firmware::report;
 
     #[entry]
     fn main() -> ! {
-        let passed = run().unwrap_or(false);
-        debug::exit(if passed {
-            debug::EXIT_SUCCESS
-        } else {
-            debug::EXIT_FAILURE
-        });
-        loop {
-            cortex_m::asm::wfi();
-        }
+        qemu::exit(run().unwrap_or(false))
     }
 
     fn run() -> Result<bool, fmt::Error> {
@@ -54,23 +45,7 @@ mod target {
         Ok(passed)
     }
 
-    #[exception]
-    unsafe fn HardFault(frame: &ExceptionFrame) -> ! {
-        hprintln!("HardFault: {:?}", frame);
-        debug::exit(debug::EXIT_FAILURE);
-        loop {
-            cortex_m::asm::wfi();
-        }
-    }
-
-    #[panic_handler]
-    fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
-        hprintln!("panic: {}", info);
-        debug::exit(debug::EXIT_FAILURE);
-        loop {
-            cortex_m::asm::wfi();
-        }
-    }
+    spm_firmware::exit_handlers!();
 }
 
 /// The host build: the same scenario and report, natively, with zero instruction counts.

@@ -125,3 +125,49 @@ impl Write for LineWriter {
         Ok(())
     }
 }
+
+/// Ends the QEMU run: semihosting exit with success when `passed`, failure otherwise.
+pub fn exit(passed: bool) -> ! {
+    use cortex_m_semihosting::debug;
+    debug::exit(if passed {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+/// Defines an image's `HardFault` and panic handlers: each prints what happened over
+/// semihosting and ends the QEMU run as failed ([`exit`]). `exit_handlers!(brief)` prints only
+/// which of the two it was, so that no formatting code is linked (the memory measurement).
+/// The image depends on `cortex-m-rt` and `cortex-m-semihosting`, as every image here does.
+#[macro_export]
+macro_rules! exit_handlers {
+    () => {
+        $crate::exit_handlers!(@define frame info
+            cortex_m_semihosting::hprintln!("HardFault: {:?}", frame),
+            cortex_m_semihosting::hprintln!("panic: {}", info));
+    };
+    (brief) => {
+        $crate::exit_handlers!(@define _frame _info
+            cortex_m_semihosting::hprintln!("HardFault"),
+            cortex_m_semihosting::hprintln!("panic"));
+    };
+    (@define $frame:ident $info:ident $fault:expr, $panic:expr) => {
+        // cortex-m-rt requires the HardFault handler to be declared `unsafe`.
+        #[allow(unsafe_code)]
+        #[cortex_m_rt::exception]
+        unsafe fn HardFault($frame: &cortex_m_rt::ExceptionFrame) -> ! {
+            $fault;
+            $crate::qemu::exit(false)
+        }
+
+        #[panic_handler]
+        fn panic($info: &core::panic::PanicInfo<'_>) -> ! {
+            $panic;
+            $crate::qemu::exit(false)
+        }
+    };
+}
