@@ -1056,9 +1056,10 @@ fn status_counts<S: std::fmt::Debug>(statuses: impl IntoIterator<Item = S>) -> S
 }
 
 /// Mean and max iterations.
-fn iteration_stats<'a>(iters: impl Iterator<Item = &'a u32>) -> (f64, u32) {
+fn iteration_stats<I: std::borrow::Borrow<u32>>(iters: impl Iterator<Item = I>) -> (f64, u32) {
     let (mut sum, mut max, mut count) = (0u64, 0u32, 0usize);
-    for &i in iters {
+    for i in iters {
+        let i = *i.borrow();
         sum += u64::from(i);
         max = max.max(i);
         count += 1;

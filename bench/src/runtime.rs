@@ -163,7 +163,7 @@ pub(super) fn run(cfg: &Config) -> String {
             repeat(|| time_batched(&queries, oh, |q| rate::project_with(&q.y, &q.params))).raw;
         let sweep = time_sweep(&queries, oh, |q| rate::project_with(&q.y, &q.params));
         rows.push(Row {
-            iterations: Some(iteration_stats(cold.iter().map(|s| &s.iterations))),
+            iterations: Some(iteration_stats(cold.iter().map(|s| s.iterations))),
             ..row(
                 "rate box, cold (`project_with`)",
                 &mut t,
@@ -173,11 +173,11 @@ pub(super) fn run(cfg: &Config) -> String {
             )
         });
         let mut solver = rate::Solver::new();
-        let warm: Vec<u32> = queries
-            .iter()
-            .map(|q| solver.project_with(&q.y, &q.params).iterations)
-            .collect();
-        let warm_iterations = iteration_stats(warm.iter());
+        let warm_iterations = iteration_stats(
+            queries
+                .iter()
+                .map(|q| solver.project_with(&q.y, &q.params).iterations),
+        );
         let mut solver = rate::Solver::new();
         let mut t =
             repeat(|| time_streaming(&queries, oh, |q| solver.project_with(&q.y, &q.params))).raw;
