@@ -869,8 +869,8 @@ fn main() {
                 Ok(poly) => {
                     removed = poly.removed.len();
                     for (slot, &(scalar, m)) in slots.iter().enumerate() {
-                        // Rows given at each call (arm6_velocity): the active-set method only.
-                        let refused = m != ActiveSet && poly.has_runtime_rows();
+                        // Rows given at each call (arm6_velocity): not the explicit method.
+                        let refused = m == Explicit && poly.has_runtime_rows();
                         if (scalar == F32 && !want_f32)
                             || (m == InteriorPoint && !want_ipm)
                             || refused

@@ -36,6 +36,7 @@ macro_rules! for_each_solver {
             hull28_explicit: "polytopes/hull28.json", "f64", "explicit";
             agile_wrist_f32_explicit: "polytopes/agile_wrist.json", "f32", "explicit";
             hull28_ipm: "polytopes/hull28.json", "f64", "interior-point";
+            arm6_velocity_ipm: "polytopes/arm6_velocity.json", "f64", "interior-point";
         }
     };
 }

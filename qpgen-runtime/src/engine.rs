@@ -57,13 +57,18 @@ pub struct Tables<'a> {
 }
 
 /// The tables of `project_with`: every row (the fixed ones first, as `Tables::normals`), the
-/// default offsets and the fields of the runtime's `Runtime`.
+/// default offsets, the fields of the runtime's `Runtime` and the interior-point method's
+/// tables of every row (the start factors are computed by the instance).
 #[derive(Clone, Copy, Debug)]
 pub struct RuntimeTables<'a> {
     /// Every row in solver coordinates.
     pub normals: &'a [Vec<f64>],
     /// Their default offsets.
     pub offsets: &'a [f64],
+    /// `Ipm::products` of every row.
+    pub products: &'a [Vec<f64>],
+    /// `Ipm::inv_m` of every row: `1 / normals.len()`.
+    pub inv_m: f64,
     /// `Runtime::scale`.
     pub scale: &'a [f64],
     /// `Runtime::shift`.
@@ -120,9 +125,24 @@ pub trait Engine: Send + Sync {
     /// box). Without runtime rows, the fixed projection.
     fn project_with(&self, limit: u32, y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>)
         -> Run;
+    /// The interior-point method's `project_with`, at most `limit` Newton steps and a
+    /// crossover of at most `crossover` iterations per solve (`None`: the last iterate), with
+    /// `b` and `rate` as for [`Engine::project_with`]. Without runtime rows, the fixed
+    /// projection.
+    fn interior_point_with(
+        &self,
+        limit: u32,
+        crossover: Option<u32>,
+        y: &[f64],
+        b: &[f64],
+        rate: Option<(&[f64], &[f64])>,
+    ) -> Run;
     /// The interior-point method's factors of `I + N^T N` (row-major, `L` below the diagonal,
     /// `D` on it), computed in the solver's type: the generated `START_FACTORS`.
     fn start_factors(&self) -> Vec<Vec<f64>>;
+    /// The same factors for every row of `project_with` (the generated `START_FACTORS_WITH`);
+    /// `None` without runtime rows.
+    fn start_factors_with(&self) -> Option<Vec<Vec<f64>>>;
 }
 
 macro_rules! select {
@@ -195,29 +215,35 @@ macro_rules! instance_engine {
             struct RuntimeInstance {
                 normals: Vec<[Real; N_VARS]>,
                 offsets: Vec<Real>,
+                products: Vec<[Real; interior_point::N_PAIRS]>,
+                start_factors: [[Real; N_VARS]; N_VARS],
+                inv_m: Real,
                 scale: Vec<Real>,
                 shift: Vec<Real>,
                 lp_limit: u32,
                 rate_box: bool,
             }
 
+            /// The interior-point method's products of each row, in `Real`.
+            fn typed_products(rows: &[Vec<f64>]) -> Vec<[Real; interior_point::N_PAIRS]> {
+                rows.iter()
+                    .map(|row| {
+                        let mut out = [0.0; interior_point::N_PAIRS];
+                        for (o, x) in out.iter_mut().zip(row) {
+                            *o = real(*x);
+                        }
+                        out
+                    })
+                    .collect()
+            }
+
             impl Instance {
                 /// The constants of `tables`, rounded to `Real`; the start factors computed.
                 #[must_use]
                 pub fn new(t: &Tables<'_>) -> Self {
-                    let products: Vec<[Real; interior_point::N_PAIRS]> = t
-                        .products
-                        .iter()
-                        .map(|row| {
-                            let mut out = [0.0; interior_point::N_PAIRS];
-                            for (o, x) in out.iter_mut().zip(row) {
-                                *o = real(*x);
-                            }
-                            out
-                        })
-                        .collect();
-                    let start_factors =
-                        interior_point::start_factors(&products, real(t.ipm.pivot_min));
+                    let pivot_min = real(t.ipm.pivot_min);
+                    let products = typed_products(t.products);
+                    let start_factors = interior_point::start_factors(&products, pivot_min);
                     Instance {
                         safe_point: array(t.safe_point),
                         weights: t.weights.map(|(sqrt, inv_sqrt)| Weights {
@@ -239,14 +265,20 @@ macro_rules! instance_engine {
                         products,
                         start_factors,
                         ipm: t.ipm,
-                        runtime: t.runtime.map(|r| RuntimeInstance {
+                        runtime: t.runtime.map(|r| {
+                            let products = typed_products(r.products);
+                            let start_factors = interior_point::start_factors(&products, pivot_min);
+                            RuntimeInstance {
                             normals: r.normals.iter().map(|row| array(row)).collect(),
                             offsets: r.offsets.iter().map(|&v| real(v)).collect(),
+                            products,
+                            start_factors,
+                            inv_m: real(r.inv_m),
                             scale: r.scale.iter().map(|&v| real(v)).collect(),
                             shift: r.shift.iter().map(|&v| real(v)).collect(),
                             lp_limit: r.lp_limit,
                             rate_box: r.rate_box,
-                        }),
+                        }}),
                     }
                 }
 
@@ -366,6 +398,65 @@ macro_rules! instance_engine {
                     let Some(r) = &self.runtime else {
                         return self.active_set(limit, y);
                     };
+                    self.with_parameters(r, y, b, rate, |problem, runtime, y, b, rate, offsets| {
+                        Solver::new().project_with_on(problem, runtime, limit, y, b, rate, offsets)
+                    })
+                }
+
+                fn interior_point_with(
+                    &self,
+                    limit: u32,
+                    crossover: Option<u32>,
+                    y: &[f64],
+                    b: &[f64],
+                    rate: Option<(&[f64], &[f64])>,
+                ) -> Run {
+                    let Some(r) = &self.runtime else {
+                        return self.interior_point(limit, crossover, y);
+                    };
+                    let ipm = interior_point::Ipm {
+                        products: &r.products,
+                        start_factors: r.start_factors,
+                        inv_m: r.inv_m,
+                        ..self.ipm(limit, crossover)
+                    };
+                    let mut rows = alloc::vec![interior_point::RowState::ZERO; r.offsets.len()];
+                    self.with_parameters(r, y, b, rate, |problem, runtime, y, b, rate, offsets| {
+                        interior_point::project_with(
+                            problem, &ipm, &mut rows, runtime, y, b, rate, offsets,
+                        )
+                    })
+                }
+
+                fn start_factors(&self) -> Vec<Vec<f64>> {
+                    self.start_factors.iter().map(|row| widen(row)).collect()
+                }
+
+                fn start_factors_with(&self) -> Option<Vec<Vec<f64>>> {
+                    let r = self.runtime.as_ref()?;
+                    Some(r.start_factors.iter().map(|row| widen(row)).collect())
+                }
+            }
+
+            impl Instance {
+                /// Runs `call` on the arguments of a `project_with` call in this instance's type:
+                /// every row, the runtime rows, the point, the parameters (`rate` ignored without
+                /// a box) and the offsets to fill.
+                fn with_parameters(
+                    &self,
+                    r: &RuntimeInstance,
+                    y: &[f64],
+                    b: &[f64],
+                    rate: Option<(&[f64], &[f64])>,
+                    call: impl FnOnce(
+                        &Problem<'_>,
+                        &Runtime<'_>,
+                        &[Real; N_VARS],
+                        &[Real],
+                        Option<(&[Real; N_VARS], &[Real; N_VARS])>,
+                        &mut [Real],
+                    ) -> Solution,
+                ) -> Run {
                     let problem = Problem {
                         normals: &r.normals,
                         offsets: &r.offsets,
@@ -381,24 +472,12 @@ macro_rules! instance_engine {
                     let rate = rate.map(|(c, d)| (array(c), array(d)));
                     let rate = if r.rate_box { rate.as_ref().map(|(c, d)| (c, d)) } else { None };
                     let mut offsets = r.offsets.clone();
-                    let sol = Solver::new().project_with_on(
-                        &problem,
-                        &runtime,
-                        limit,
-                        &array(y),
-                        &b,
-                        rate,
-                        &mut offsets,
-                    );
+                    let sol = call(&problem, &runtime, &array(y), &b, rate, &mut offsets);
                     Run {
                         x: widen(&sol.x),
                         status: sol.status,
                         iterations: sol.iterations,
                     }
-                }
-
-                fn start_factors(&self) -> Vec<Vec<f64>> {
-                    self.start_factors.iter().map(|row| widen(row)).collect()
                 }
             }
         }

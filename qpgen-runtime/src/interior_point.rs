@@ -119,8 +119,9 @@ impl RowState {
     };
 }
 
-/// Projection solver. An interior-point method keeps nothing between calls, so this is the
-/// same as `project`; it exists for the same API as the other methods.
+/// Projection solver. An interior-point method keeps nothing between calls (no warm start, for
+/// `project` and `project_with` alike), so this is the same as `project`; it exists for the
+/// same API as the other methods.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Solver {}
 
@@ -147,11 +148,32 @@ fn solve(
         Start::Iterate(z0, norm, first) => (z0, norm, first),
         Start::Done(done) => return done,
     };
+    let (status, iterations, mut z, last) =
+        solve_outside(problem, ipm, rows, &z0, (problem.scale + norm, first));
+    let status = problem.make_feasible(&mut z, status, last);
+    Solution {
+        x: problem.original_coordinates(&z),
+        status,
+        iterations,
+    }
+}
+
+/// The Newton steps and the crossover from `z0` (solver coordinates, outside `problem`), with
+/// `mag = scale + |z0|` and `first` the most violated row at `z0`. Returns the status, the
+/// iterations, the point (not yet made feasible) and its largest row violation, if known.
+#[allow(clippy::inline_always)]
+#[inline(always)]
+fn solve_outside(
+    problem: &Problem<'_>,
+    ipm: &Ipm<'_>,
+    rows: &mut [RowState],
+    z0: &[Real; N_VARS],
+    (mag, first): (Real, Violation),
+) -> (Status, u32, [Real; N_VARS], Option<Real>) {
     // Scale the problem so that every quantity is at most about 1.
-    let mag = problem.scale + norm;
     let inv = 1.0 / mag;
     let mut q = [0.0; N_VARS];
-    for (qk, zk) in q.iter_mut().zip(&z0) {
+    for (qk, zk) in q.iter_mut().zip(z0) {
         *qk = zk * inv;
     }
     for (row, bi) in rows.iter_mut().zip(problem.offsets) {
@@ -159,29 +181,23 @@ fn solve(
         row.o = bi * inv;
     }
     let (status, steps, mut z, (active, len), loose) = newton(problem, ipm, rows, &q);
-    let (status, iterations, last) = match ipm.crossover_iterations {
+    match ipm.crossover_iterations {
         Some(limit) if status != Status::Solved || loose => {
             // Crossover: the active-set solver, warm-started from the rows the last iterate
             // points at, on the unscaled problem.
             let mut ws = WorkingSet::EMPTY;
-            z = z0;
+            z = *z0;
             let active = active.get(..len).unwrap_or(&[]);
             let (status, more, last) =
                 solve_from(problem, &mut ws, &mut z, (mag, first), active, limit);
-            (status, steps.saturating_add(more), last)
+            (status, steps.saturating_add(more), z, last)
         }
         _ => {
             for v in &mut z {
                 *v *= mag;
             }
-            (status, steps, None)
+            (status, steps, z, None)
         }
-    };
-    let status = problem.make_feasible(&mut z, status, last);
-    Solution {
-        x: problem.original_coordinates(&z),
-        status,
-        iterations,
     }
 }
 

@@ -56,9 +56,14 @@ pub mod source {
     pub const ACTIVE_ROWS: &str = include_str!("active_rows.rs");
     /// The active-set method (`Solver::solve`).
     pub const ACTIVE_SET: &str = include_str!("active_set.rs");
-    /// Rows with offsets given at each call and the rate box, for the active-set method
-    /// (`Solver::solve_with`).
+    /// Rows with offsets given at each call and the rate box: the parameters, the
+    /// least-violation LP and `project_with`'s decisions, which every method shares
+    /// (`solve_with`).
     pub const RUNTIME_ROWS: &str = include_str!("runtime_rows.rs");
+    /// The active-set method's part of `project_with` (`Solver::solve_with`).
+    pub const RUNTIME_ACTIVE_SET: &str = include_str!("runtime_active_set.rs");
+    /// The interior-point method's part of `project_with` (`solve_with_ipm`).
+    pub const RUNTIME_INTERIOR_POINT: &str = include_str!("runtime_interior_point.rs");
     /// The explicit method: the point-location tree, the regions' affine maps and its `Solver`.
     pub const EXPLICIT: &str = include_str!("explicit.rs");
     /// The interior-point method: the Newton steps, the polish, the factorisation and its
@@ -87,6 +92,7 @@ macro_rules! instance {
             include!("active_rows.rs");
             include!("active_set.rs");
             include!("runtime_rows.rs");
+            include!("runtime_active_set.rs");
 
             /// The explicit method, in a module of its own: its `Solver` is not the
             /// active-set method's.
@@ -116,12 +122,32 @@ macro_rules! instance {
                 #[allow(clippy::wildcard_imports)]
                 use super::*;
                 include!("interior_point.rs");
+                include!("runtime_interior_point.rs");
 
                 /// One call of the interior-point method on the data `problem` and `ipm`;
                 /// `rows` holds one entry per row of `problem`.
                 #[must_use]
                 pub fn project(problem: &Problem<'_>, ipm: &Ipm<'_>, rows: &mut [RowState], y: &[Real; N_VARS]) -> Solution {
                     solve(problem, ipm, rows, y)
+                }
+
+                /// `project_with` of a generated interior-point module with runtime rows, on the
+                /// data `problem` (every row, the fixed offsets first), `ipm` (its tables for every
+                /// row) and `runtime`; `rows` holds one entry per row, and `b`, `rate` and
+                /// `offsets` are as for the active-set method's `Solver::project_with_on`.
+                #[must_use]
+                #[allow(clippy::too_many_arguments)]
+                pub fn project_with(
+                    problem: &Problem<'_>,
+                    ipm: &Ipm<'_>,
+                    rows: &mut [RowState],
+                    runtime: &Runtime<'_>,
+                    y: &[Real; N_VARS],
+                    b: &[Real],
+                    rate: Option<(&[Real; N_VARS], &[Real; N_VARS])>,
+                    offsets: &mut [Real],
+                ) -> Solution {
+                    solve_with_ipm(problem, ipm, rows, runtime, y, Parameters { b, rate }, offsets)
                 }
 
                 /// The factors of `I + N^T N` from the `products` of its rows (see

@@ -1,16 +1,17 @@
 // Rows whose right-hand sides are given at each call ("runtime rows") and the rate box
 // `|x - center| <= delta`: the parameters in solver coordinates, the least-violation LP for
-// when they cannot hold together with the fixed rows, and the active-set method's
-// `project_with`.
+// when they cannot hold together with the fixed rows, and `project_with`'s decisions, which
+// every method shares (`solve_with`).
 //
 // The runtime rows and the box rows follow the fixed rows in the problem's tables. Only their
-// offsets change between calls, so the iterations of `dual.rs` run on them unchanged; what
-// changes is the feasibility guarantee, which needs a point known to satisfy every row (the
-// safe point satisfies the fixed rows only).
+// offsets change between calls, so a method's iterations run on them unchanged; what changes
+// is the feasibility guarantee, which needs a point known to satisfy every row (the safe
+// point satisfies the fixed rows only). The method-specific part is one projection onto
+// given offsets (`SolveRows`): the active-set method's in `runtime_active_set.rs`, the
+// interior-point method's in `runtime_interior_point.rs`.
 //
-// Part of the algorithm source that qpgen embeds in generated active-set modules with runtime
-// rows; it uses `common.rs`, `dual.rs` and the `Solver` of `active_rows.rs`, and adds the
-// feasibility guarantee towards a point other than the safe point.
+// Part of the algorithm source that qpgen embeds in generated modules with runtime rows; it
+// uses `common.rs` and `dual.rs`.
 
 /// The rows of a problem after its fixed ones: the runtime rows, then, if the module has one,
 /// the rate box (rows `z_k <= ..` and `-z_k <= ..` for each variable `k`).
@@ -262,102 +263,113 @@ struct Parameters<'p> {
     rate: Option<(&'p [Real; N_VARS], &'p [Real; N_VARS])>,
 }
 
-impl Solver {
-    /// Projects `y` onto the rows of `base` with the runtime offsets of `parameters` (written
-    /// into `offsets`, which holds the fixed offsets first), warm-started from the previous
-    /// call; see `Status::Infeasible` for when the runtime rows cannot hold.
-    fn solve_with(
+/// The method-specific part of `project_with`: the projection onto the rows of a problem
+/// whose offsets are set, and what a method keeps between calls.
+trait SolveRows {
+    /// Projects `z0` (solver coordinates, outside `problem`) onto `problem`; `mag_first` is
+    /// `SCALE + |z0|` and the most violated row at `z0`, and `first_try` tells the call's first
+    /// solve (the only one a warm start may apply to) from the solve on loosened rows. Returns
+    /// the status, the iterations, the point (solver coordinates, not yet made feasible) and
+    /// its largest row violation, if known.
+    fn solve_rows(
         &mut self,
-        base: &Problem<'_>,
-        runtime: &Runtime<'_>,
-        limit: u32,
-        y: &[Real; N_VARS],
-        parameters: Parameters<'_>,
-        offsets: &mut [Real],
-    ) -> Solution {
-        let Some(guess) = runtime.set_offsets(base, parameters.b, parameters.rate, offsets) else {
-            self.reset();
-            return base.invalid_input();
-        };
-        let problem = Problem {
-            offsets: &*offsets,
-            ..*base
-        };
-        let (z0, norm, first) = match problem.start(y) {
-            Start::Iterate(z0, norm, first) => (z0, norm, first),
-            Start::Done(done) => {
-                self.reset();
-                return done;
-            }
-        };
-        let mag = problem.scale + norm;
-        // The usual case first: the iterations end with every row holding. Only otherwise is
-        // a point known to satisfy every row needed (and with it, whether they can hold).
-        let mut ws = WorkingSet::EMPTY;
-        let mut z = z0;
-        let (status, iterations, last) = solve_from(
-            &problem,
-            &mut ws,
-            &mut z,
-            (mag, first),
-            self.active_set(),
-            limit,
-        );
-        let holds = match last {
-            Some(v) => v <= problem.feas_tol,
-            None => problem.within(&z, problem.feas_tol),
-        };
-        if status == Status::Solved && holds {
-            self.active = ws.index;
-            self.n_active = ws.len;
-            return Solution {
-                x: problem.original_coordinates(&z),
-                status,
-                iterations,
-            };
+        problem: &Problem<'_>,
+        z0: &[Real; N_VARS],
+        mag_first: (Real, Violation),
+        first_try: bool,
+    ) -> (Status, u32, [Real; N_VARS], Option<Real>);
+
+    /// The first solve's result is returned as it is: keep what the next call may start from.
+    fn keep(&mut self);
+
+    /// Any other result: forget it.
+    fn forget(&mut self);
+}
+
+/// Projects `y` onto the rows of `base` with the runtime offsets of `parameters` (written into
+/// `offsets`, which holds the fixed offsets first) by `method`; see `Status::Infeasible` for
+/// when the runtime rows cannot hold.
+///
+/// The usual case first: the method's solve ends with every row holding. Only otherwise is a
+/// point known to satisfy every row needed (the guess of `Runtime::set_offsets`, else the
+/// least-violation LP's), and with it whether the rows can hold: when they cannot, the runtime
+/// rows are loosened by the LP's `t` and solved again. The result is made feasible towards
+/// that point.
+fn solve_with<S: SolveRows>(
+    method: &mut S,
+    base: &Problem<'_>,
+    runtime: &Runtime<'_>,
+    y: &[Real; N_VARS],
+    parameters: Parameters<'_>,
+    offsets: &mut [Real],
+) -> Solution {
+    let Some(guess) = runtime.set_offsets(base, parameters.b, parameters.rate, offsets) else {
+        method.forget();
+        return base.invalid_input();
+    };
+    let problem = Problem {
+        offsets: &*offsets,
+        ..*base
+    };
+    let (z0, norm, first) = match problem.start(y) {
+        Start::Iterate(z0, norm, first) => (z0, norm, first),
+        Start::Done(done) => {
+            method.forget();
+            return done;
         }
-        // A point that satisfies every row: the guess, or the LP's.
-        let (anchor, loosen) = if problem.within(&guess, problem.feas_tol) {
-            (guess, None)
-        } else {
-            let (w, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
-            // Relative to the polytope, not to the input: the LP does not depend on it.
-            let tol = problem.tol_rel * problem.scale;
-            // Loosened a little more than `t`, so that the loosened rows have an interior
-            // (at exactly `t` they may meet `P0` in a single point).
-            (
-                w,
-                (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)),
-            )
-        };
-        let (problem, status, iterations, last) = match loosen {
-            None => (problem, status, iterations, last),
-            Some(t) => {
-                for o in offsets.iter_mut().skip(runtime.fixed) {
-                    *o += t;
-                }
-                let problem = Problem {
-                    offsets: &*offsets,
-                    ..*base
-                };
-                let first = problem.most_violated(&z0);
-                ws = WorkingSet::EMPTY;
-                z = z0;
-                let (status, more, last) =
-                    solve_from(&problem, &mut ws, &mut z, (mag, first), &[], limit);
-                (problem, status, iterations + more, last)
-            }
-        };
-        let status = problem.make_feasible_toward(&mut z, &anchor, status, last);
-        self.reset();
-        let status = match (status, loosen) {
-            (Status::Solved, Some(_)) => Status::Infeasible,
-            (status, _) => status,
-        };
-        Solution {
+    };
+    let mag = problem.scale + norm;
+    let (status, iterations, z, last) = method.solve_rows(&problem, &z0, (mag, first), true);
+    let holds = match last {
+        Some(v) => v <= problem.feas_tol,
+        None => problem.within(&z, problem.feas_tol),
+    };
+    if status == Status::Solved && holds {
+        method.keep();
+        return Solution {
             x: problem.original_coordinates(&z),
             status,
             iterations,
+        };
+    }
+    // A point that satisfies every row: the guess, or the LP's.
+    let (anchor, loosen) = if problem.within(&guess, problem.feas_tol) {
+        (guess, None)
+    } else {
+        let (w, t, _) = least_violation(&problem, runtime.fixed, runtime.lp_limit);
+        // Relative to the polytope, not to the input: the LP does not depend on it.
+        let tol = problem.tol_rel * problem.scale;
+        // Loosened a little more than `t`, so that the loosened rows have an interior
+        // (at exactly `t` they may meet `P0` in a single point).
+        (
+            w,
+            (t > tol).then_some(t + problem.noise_rel * (problem.scale + t)),
+        )
+    };
+    let (problem, status, iterations, mut z, last) = match loosen {
+        None => (problem, status, iterations, z, last),
+        Some(t) => {
+            for o in offsets.iter_mut().skip(runtime.fixed) {
+                *o += t;
+            }
+            let problem = Problem {
+                offsets: &*offsets,
+                ..*base
+            };
+            let first = problem.most_violated(&z0);
+            let (status, more, z, last) = method.solve_rows(&problem, &z0, (mag, first), false);
+            (problem, status, iterations.saturating_add(more), z, last)
         }
+    };
+    let status = problem.make_feasible_toward(&mut z, &anchor, status, last);
+    method.forget();
+    let status = match (status, loosen) {
+        (Status::Solved, Some(_)) => Status::Infeasible,
+        (status, _) => status,
+    };
+    Solution {
+        x: problem.original_coordinates(&z),
+        status,
+        iterations,
     }
 }

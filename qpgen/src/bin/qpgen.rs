@@ -378,14 +378,14 @@ fn print_runtime_rows(poly: &qpgen::Polytope) {
             .map(|r| format!("A[{}]", r.row.source))
             .collect();
         out!(
-            "  runtime rows    {} given at each call ({}); active-set method only",
+            "  runtime rows    {} given at each call ({}); active-set and interior-point methods",
             rows.len(),
             rows.join(", ")
         );
     }
     if let Some(delta) = &poly.rate_box {
         out!(
-            "  rate box        |x - center| <= delta, default delta {}; active-set method only",
+            "  rate box        |x - center| <= delta, default delta {}; active-set and interior-point methods",
             NumVec(delta)
         );
     }
@@ -445,8 +445,6 @@ fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
 fn print_worst_cases(args: &CheckArgs, poly: &qpgen::Polytope) -> anyhow::Result<()> {
     let methods = match args.method {
         Some(m) => vec![m],
-        // Rows given at each call: the active-set method only.
-        None if poly.has_runtime_rows() => vec![Method::ActiveSet],
         None => vec![Method::ActiveSet, Method::InteriorPoint],
     };
     for m in methods {

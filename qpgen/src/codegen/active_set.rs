@@ -7,11 +7,19 @@
 //! whose multiplier reaches zero. Working rows stay linearly independent; their orthogonal
 //! basis is kept by Gram-Schmidt with reorthogonalisation, so no square roots are needed.
 
-use proc_macro2::{Literal, TokenStream};
+use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
 use crate::math::solver_data::SolverData;
+
+/// The sentence of the module doc on the iterations of `project_with`.
+pub(super) fn runtime_iterations(data: &SolverData) -> String {
+    format!(
+        " Iterations: at most `MAX_ITERATIONS` = {} per solve (counting every row); the infeasible path solves twice and adds the LP's.",
+        data.max_iterations
+    )
+}
 
 /// Doc lines stating the method and the accuracy contract.
 ///
@@ -65,7 +73,18 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
     let active_rows = super::embed(qpgen_runtime::source::ACTIVE_ROWS);
     let solver = super::embed(qpgen_runtime::source::ACTIVE_SET);
     let runtime = if data.has_runtime_rows() {
-        runtime_items(data)
+        let source = super::embed(qpgen_runtime::source::RUNTIME_ACTIVE_SET);
+        super::runtime_items(
+            data,
+            &super::WithMethod {
+                doc: " Projects `y` onto the fixed rows and the rows given by `params`, \
+                      warm-started from the previous call (see the module doc for the contract).",
+                call: quote! {
+                    self.solve_with(&PROBLEM_WITH, &RUNTIME, MAX_ITERATIONS, y, parameters, &mut offsets)
+                },
+                items: source,
+            },
+        )
     } else {
         TokenStream::new()
     };
@@ -109,152 +128,6 @@ pub(super) fn solver(data: &SolverData) -> TokenStream {
         #active_rows
         #solver
         #runtime
-    }
-}
-
-/// Doc lines of a module with runtime rows: what `project_with` adds to the contract.
-pub(super) fn runtime_doc(data: &SolverData, module: &str) -> Vec<String> {
-    if !data.has_runtime_rows() {
-        return Vec::new();
-    }
-    let rows: Vec<String> = data
-        .runtime
-        .iter()
-        .map(|r| format!("`A[{}]`", r.source))
-        .collect();
-    let what = match (rows.is_empty(), data.rate_box.is_some()) {
-        (false, true) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b), and the rate box `|x - center| <= delta`", rows.join(", ")),
-        (false, false) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b)", rows.join(", ")),
-        (true, _) => "the rate box `|x - center| <= delta`".to_string(),
-    };
-    vec![
-        String::new(),
-        " # Rows given at each call".into(),
-        String::new(),
-        format!(" [`Solver::project_with`]({module}::Solver::project_with) projects onto the fixed rows above (`P0`) and {what}, from [`Params`]({module}::Params); `Params::DEFAULT` holds the file's defaults."),
-        " The fixed rows always hold within `FEAS_TOL`, whatever the parameters. With status `Inside` or `Solved` the result is the projection onto all rows, and the runtime rows hold within `FEAS_TOL` too (the accuracy bound above counts the fixed rows' conditioning only).".into(),
-        " When the runtime rows cannot hold together with `P0`, the status is `Infeasible`: `t`, the least amount by which some point of `P0` violates every runtime row (a distance in solver coordinates, the same for all of them), is found by an LP of at most [`LP_ITERATIONS`](Self::LP_ITERATIONS) iterations, and the result is the projection onto `P0` with the runtime rows loosened by `t` (plus `NOISE_REL (SCALE + t)`, so that they have an interior).".replace("(Self::LP_ITERATIONS)", &format!("({module}::LP_ITERATIONS)")),
-        " A NaN or infinite parameter, or a negative half-width, gives `InvalidInput` and the safe point. Offsets beyond `INPUT_LIMIT` (solver coordinates) are limited to it.".into(),
-        format!(" Every fallback pulls back towards a point known to satisfy every row: the box centre (without a box, the safe point) when it does, else the LP's point. Iterations: at most `MAX_ITERATIONS` = {} (counting every row), plus the LP's on the infeasible path.", data.max_iterations),
-    ]
-}
-
-/// The items of `project_with`: the tables of every row, the parameters and the calls.
-fn runtime_items(data: &SolverData) -> TokenStream {
-    let s = data.scalar;
-    let (normals, offsets) = data.all_rows();
-    let n_rows = Literal::usize_unsuffixed(normals.len());
-    let k = Literal::usize_unsuffixed(data.runtime.len());
-    let sources = data
-        .runtime
-        .iter()
-        .map(|r| Literal::usize_unsuffixed(r.source));
-    let runtime_a = matrix(
-        s,
-        &data.runtime.iter().map(|r| r.a.clone()).collect::<Vec<_>>(),
-    );
-    let inv_norm = vector(
-        s,
-        &data.runtime.iter().map(|r| r.inv_norm).collect::<Vec<_>>(),
-    );
-    let scale = vector(s, &data.runtime.iter().map(|r| r.scale).collect::<Vec<_>>());
-    let shift = vector(s, &data.runtime.iter().map(|r| r.shift).collect::<Vec<_>>());
-    let b_default = vector(s, &data.runtime.iter().map(|r| r.b).collect::<Vec<_>>());
-    let rows = matrix(s, &normals);
-    let offsets = vector(s, &offsets);
-    let lp_iterations = data.lp_iterations;
-    let (box_fields, box_default, rate) = match &data.rate_box {
-        Some(delta) => {
-            let delta = vector(s, delta);
-            (
-                quote! {
-                    /// Centre of the rate box, e.g. the previous command.
-                    pub center: [Real; N_VARS],
-                    /// Half-widths of the rate box, per variable, non-negative (e.g. the
-                    /// largest speed times the control period).
-                    pub delta: [Real; N_VARS],
-                },
-                quote! { center: SAFE_POINT, delta: #delta, },
-                quote! { Some((&params.center, &params.delta)) },
-            )
-        }
-        None => (TokenStream::new(), TokenStream::new(), quote! { None }),
-    };
-    let source = super::embed(qpgen_runtime::source::RUNTIME_ROWS);
-    quote! {
-        /// Number of rows whose right-hand side is given at each call ([`Params::b`]).
-        pub const N_RUNTIME: usize = #k;
-        /// Row of the file's `A` of each runtime row.
-        pub const RUNTIME_ROWS: [usize; N_RUNTIME] = [#(#sources),*];
-        /// The runtime rows, unit normals: row `k` is `RUNTIME_A[k] . x <= b[k] * RUNTIME_INV_NORM[k]`
-        /// for the right-hand side `b[k]` of the file's row `RUNTIME_ROWS[k]` as the file writes it.
-        pub const RUNTIME_A: [[Real; N_VARS]; N_RUNTIME] = #runtime_a;
-        /// `1 / |A[RUNTIME_ROWS[k]]|` of the file's rows.
-        pub const RUNTIME_INV_NORM: [Real; N_RUNTIME] = #inv_norm;
-        /// Runtime row `k` in solver coordinates: `ROWS[N_CONSTRAINTS + k] . z <= b[k] * RUNTIME_SCALE[k] - RUNTIME_SHIFT[k]`.
-        const RUNTIME_SCALE: [Real; N_RUNTIME] = #scale;
-        /// See [`RUNTIME_SCALE`].
-        const RUNTIME_SHIFT: [Real; N_RUNTIME] = #shift;
-        /// Number of rows of `project_with`: the fixed rows, the runtime rows and the rate box's.
-        pub const N_ROWS: usize = #n_rows;
-        /// Every row of `project_with` in solver coordinates: the fixed rows, the runtime rows,
-        /// then the rate box (`z_k <= ..` and `-z_k <= ..` for each variable `k`).
-        const ROWS: [[Real; N_VARS]; N_ROWS] = #rows;
-        /// Offsets of [`ROWS`] for [`Params::DEFAULT`] (the rate box around the safe point).
-        const DEFAULT_OFFSETS: [Real; N_ROWS] = #offsets;
-        /// Iteration limit of the least-violation LP (see the module doc).
-        pub const LP_ITERATIONS: u32 = #lp_iterations;
-        /// The runtime rows as the algorithm takes them.
-        const RUNTIME: Runtime<'static> = Runtime {
-            fixed: N_CONSTRAINTS,
-            scale: &RUNTIME_SCALE,
-            shift: &RUNTIME_SHIFT,
-            lp_limit: LP_ITERATIONS,
-        };
-        /// [`PROBLEM`] with every row of `project_with`.
-        const PROBLEM_WITH: Problem<'static> = Problem {
-            normals: &ROWS,
-            offsets: &DEFAULT_OFFSETS,
-            ..PROBLEM
-        };
-
-        /// The parameters of [`Solver::project_with`].
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        pub struct Params {
-            /// Right-hand sides of the runtime rows, as the file writes the rows
-            /// ([`RUNTIME_ROWS`]).
-            pub b: [Real; N_RUNTIME],
-            #box_fields
-        }
-
-        impl Params {
-            /// The file's defaults (the rate box around the safe point).
-            pub const DEFAULT: Params = Params { b: #b_default, #box_default };
-        }
-
-        impl Default for Params {
-            fn default() -> Self {
-                Self::DEFAULT
-            }
-        }
-
-        impl Solver {
-            /// Projects `y` onto the fixed rows and the rows given by `params`, warm-started
-            /// from the previous call (see the module doc for the contract).
-            pub fn project_with(&mut self, y: &[Real; N_VARS], params: &Params) -> Solution {
-                let mut offsets = DEFAULT_OFFSETS;
-                let parameters = Parameters { b: &params.b, rate: #rate };
-                self.solve_with(&PROBLEM_WITH, &RUNTIME, MAX_ITERATIONS, y, parameters, &mut offsets)
-            }
-        }
-
-        /// [`Solver::project_with`] from a cold start.
-        #[must_use]
-        pub fn project_with(y: &[Real; N_VARS], params: &Params) -> Solution {
-            Solver::new().project_with(y, params)
-        }
-
-        #source
     }
 }
 

@@ -22,7 +22,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::run::pullback;
+use crate::math::run::{pullback, Table};
 use crate::math::solver_data::{inv_rows, polish_max_rows, IpmParams, SolverData};
 use crate::options::Scalar;
 
@@ -67,14 +67,24 @@ pub(super) fn method_doc(data: &SolverData, module: &str) -> Vec<String> {
     ]
 }
 
+/// The sentence of the module doc on the iterations of `project_with`.
+pub(super) fn runtime_iterations(data: &SolverData, module: &str) -> String {
+    format!(
+        " Iterations: at most `MAX_ITERATIONS` = {} Newton steps and [`CROSSOVER_ITERATIONS_WITH`]({module}::CROSSOVER_ITERATIONS_WITH) = {} crossover iterations (counting every row) per solve; the infeasible path solves twice and adds the LP's. Nothing is kept between calls: `Solver::project_with` is `project_with`.",
+        data.max_iterations,
+        crate::math::run::crossover_with_iterations(data)
+    )
+}
+
 /// The solver items: constants in solver coordinates, the algorithm (embedded from
-/// `qpgen-runtime`) and the module's `project` functions. `products` and `start_factors` are
-/// the tables of [`ipm_tables`](crate::math::run::ipm_tables).
+/// `qpgen-runtime`) and the module's `project` functions. `tables` are the products and start
+/// factors of [`ipm_tables`](crate::math::run::ipm_tables), `with` those of every row of
+/// `project_with` ([`ipm_tables_with`](crate::math::run::ipm_tables_with)).
 #[allow(clippy::too_many_lines)]
 pub(super) fn solver(
     data: &SolverData,
-    products: &[Vec<f64>],
-    start_factors: &[Vec<f64>],
+    (products, start_factors): &(Table, Table),
+    with: Option<&(Table, Table)>,
 ) -> TokenStream {
     let s = data.scalar;
     let p = IpmParams::for_scalar(s);
@@ -115,6 +125,7 @@ pub(super) fn solver(
     );
 
     let weight_consts = super::active_set::weight_consts(data);
+    let runtime = with.map_or_else(TokenStream::new, |tables| runtime_items(data, tables));
 
     quote! {
         /// Rows in solver coordinates `z = sqrt(W) (x - SAFE_POINT)`, unit length.
@@ -217,5 +228,51 @@ pub(super) fn solver(
         #common
         #dual
         #interior_point
+        #runtime
     }
+}
+
+/// The items of `project_with` ([`super::runtime_items`]) with the method's tables of every
+/// row: `PRODUCTS_WITH` and `START_FACTORS_WITH` (`with`), `1 / N_ROWS` and the crossover's
+/// limit.
+fn runtime_items(data: &SolverData, (products, start_factors): &(Table, Table)) -> TokenStream {
+    let s = data.scalar;
+    let rows = products.len();
+    let inv_m = lit(s, inv_rows(s, rows));
+    let crossover = crate::math::run::crossover_with_iterations(data);
+    let products = matrix(s, products);
+    let start_factors = matrix(s, start_factors);
+    let source = super::embed(qpgen_runtime::source::RUNTIME_INTERIOR_POINT);
+    let items = quote! {
+        /// [`PRODUCTS`] of every row of `project_with` ([`ROWS`]).
+        const PRODUCTS_WITH: [[Real; N_PAIRS]; N_ROWS] = #products;
+        /// [`START_FACTORS`] of every row of `project_with` (computed at generation in `Real`).
+        const START_FACTORS_WITH: [[Real; N_VARS]; N_VARS] = #start_factors;
+        /// `1 / N_ROWS`.
+        const INV_M_WITH: Real = #inv_m;
+        /// Iteration limit of the crossover of `project_with` (the active-set solver's default
+        /// limit for every row).
+        pub const CROSSOVER_ITERATIONS_WITH: u32 = #crossover;
+        /// [`IPM`] for every row of `project_with`.
+        const IPM_WITH: Ipm<'static> = Ipm {
+            products: &PRODUCTS_WITH,
+            start_factors: START_FACTORS_WITH,
+            inv_m: INV_M_WITH,
+            crossover_iterations: Some(CROSSOVER_ITERATIONS_WITH),
+            ..IPM
+        };
+        #source
+    };
+    super::runtime_items(
+        data,
+        &super::WithMethod {
+            doc: " Projects `y` onto the fixed rows and the rows given by `params` (see the \
+                  module doc for the contract); the same as [`project_with`].",
+            call: quote! {
+                let mut rows = [RowState::ZERO; N_ROWS];
+                solve_with_ipm(&PROBLEM_WITH, &IPM_WITH, &mut rows, &RUNTIME, y, parameters, &mut offsets)
+            },
+            items,
+        },
+    )
 }

@@ -27,7 +27,11 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
     let (method_doc, body) = match options.method_kind() {
         Method::ActiveSet => {
             let mut doc = active_set::method_doc(&data, &module);
-            doc.extend(active_set::runtime_doc(&data, &module));
+            doc.extend(runtime_doc(
+                &data,
+                &module,
+                &active_set::runtime_iterations(&data),
+            ));
             (doc, active_set::solver(&data))
         }
         Method::Explicit => {
@@ -38,12 +42,15 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
             )
         }
         Method::InteriorPoint => {
-            let (products, start_factors) =
-                crate::math::run::ipm_tables(&data).map_err(Error::Options)?;
-            (
-                interior_point::method_doc(&data, &module),
-                interior_point::solver(&data, &products, &start_factors),
-            )
+            let tables = crate::math::run::ipm_tables(&data).map_err(Error::Options)?;
+            let with = crate::math::run::ipm_tables_with(&data).map_err(Error::Options)?;
+            let mut doc = interior_point::method_doc(&data, &module);
+            doc.extend(runtime_doc(
+                &data,
+                &module,
+                &interior_point::runtime_iterations(&data, &module),
+            ));
+            (doc, interior_point::solver(&data, &tables, with.as_ref()))
         }
     };
     let mut method_doc = method_doc;
@@ -81,7 +88,7 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
 /// # Errors
 /// [`Error::Options`] when the polytope cannot be represented in the chosen scalar type.
 pub fn method_data(poly: &Polytope, options: &Options) -> Result<SolverData, Error> {
-    if poly.has_runtime_rows() && options.method_kind() != Method::ActiveSet {
+    if poly.has_runtime_rows() && options.method_kind() == Method::Explicit {
         let rows: Vec<String> = poly
             .runtime
             .iter()
@@ -89,9 +96,10 @@ pub fn method_data(poly: &Polytope, options: &Options) -> Result<SolverData, Err
             .chain(poly.rate_box.as_ref().map(|_| "the rate box".to_string()))
             .collect();
         return Err(Error::Options(format!(
-            "the {} method does not support rows given at each call ({}): generate with \
-             the active-set method, or remove `runtime_rows` and `rate_box` from the file",
-            options.method_kind().name(),
+            "the explicit method does not support rows given at each call ({}): its regions \
+             are computed at generation for fixed right-hand sides; generate with the \
+             active-set or interior-point method, or remove `runtime_rows` and `rate_box` \
+             from the file",
             rows.join(", ")
         )));
     }
@@ -457,6 +465,167 @@ fn accuracy_doc(data: &SolverData, method: Method, module: &str) -> Vec<String> 
         doc.push(why);
     }
     doc
+}
+
+/// Doc lines of a module with runtime rows: what `project_with` adds to the contract.
+/// `iterations` is the method's sentence on the iterations of a call.
+fn runtime_doc(data: &SolverData, module: &str, iterations: &str) -> Vec<String> {
+    if !data.has_runtime_rows() {
+        return Vec::new();
+    }
+    let rows: Vec<String> = data
+        .runtime
+        .iter()
+        .map(|r| format!("`A[{}]`", r.source))
+        .collect();
+    let what = match (rows.is_empty(), data.rate_box.is_some()) {
+        (false, true) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b), and the rate box `|x - center| <= delta`", rows.join(", ")),
+        (false, false) => format!("the rows {} of the file with right-hand sides [`Params::b`]({module}::Params::b)", rows.join(", ")),
+        (true, _) => "the rate box `|x - center| <= delta`".to_string(),
+    };
+    vec![
+        String::new(),
+        " # Rows given at each call".into(),
+        String::new(),
+        format!(" [`Solver::project_with`]({module}::Solver::project_with) projects onto the fixed rows above (`P0`) and {what}, from [`Params`]({module}::Params); `Params::DEFAULT` holds the file's defaults."),
+        " The fixed rows always hold within `FEAS_TOL`, whatever the parameters. With status `Inside` or `Solved` the result is the projection onto all rows, and the runtime rows hold within `FEAS_TOL` too (the accuracy bound above counts the fixed rows' conditioning only).".into(),
+        " When the runtime rows cannot hold together with `P0`, the status is `Infeasible`: `t`, the least amount by which some point of `P0` violates every runtime row (a distance in solver coordinates, the same for all of them), is found by an LP of at most [`LP_ITERATIONS`](Self::LP_ITERATIONS) iterations, and the result is the projection onto `P0` with the runtime rows loosened by `t` (plus `NOISE_REL (SCALE + t)`, so that they have an interior).".replace("(Self::LP_ITERATIONS)", &format!("({module}::LP_ITERATIONS)")),
+        " A NaN or infinite parameter, or a negative half-width, gives `InvalidInput` and the safe point. Offsets beyond `INPUT_LIMIT` (solver coordinates) are limited to it.".into(),
+        format!(" Every fallback pulls back towards a point known to satisfy every row: the box centre (without a box, the safe point) when it does, else the LP's point.{iterations}"),
+    ]
+}
+
+/// The method-specific part of a module's `project_with` (see [`runtime_items`]).
+pub(crate) struct WithMethod {
+    /// Doc line of `Solver::project_with`.
+    pub doc: &'static str,
+    /// The body of `Solver::project_with` after `let mut offsets = DEFAULT_OFFSETS;` and
+    /// `let parameters = Parameters { .. };`, with `y` the input.
+    pub call: TokenStream,
+    /// The method's items: its tables of every row and its embedded source.
+    pub items: TokenStream,
+}
+
+/// The items of `project_with`, for every method that has one: the tables of every row, the
+/// parameters, the calls (`method.call`), the shared source `runtime_rows.rs` and
+/// `method.items`.
+pub(crate) fn runtime_items(data: &SolverData, method: &WithMethod) -> TokenStream {
+    let s = data.scalar;
+    let (normals, offsets) = data.all_rows();
+    let n_rows = Literal::usize_unsuffixed(normals.len());
+    let k = Literal::usize_unsuffixed(data.runtime.len());
+    let sources = data
+        .runtime
+        .iter()
+        .map(|r| Literal::usize_unsuffixed(r.source));
+    let runtime_a = matrix(
+        s,
+        &data.runtime.iter().map(|r| r.a.clone()).collect::<Vec<_>>(),
+    );
+    let inv_norm = vector(
+        s,
+        &data.runtime.iter().map(|r| r.inv_norm).collect::<Vec<_>>(),
+    );
+    let scale = vector(s, &data.runtime.iter().map(|r| r.scale).collect::<Vec<_>>());
+    let shift = vector(s, &data.runtime.iter().map(|r| r.shift).collect::<Vec<_>>());
+    let b_default = vector(s, &data.runtime.iter().map(|r| r.b).collect::<Vec<_>>());
+    let rows = matrix(s, &normals);
+    let offsets = vector(s, &offsets);
+    let lp_iterations = data.lp_iterations;
+    let (box_fields, box_default, rate) = match &data.rate_box {
+        Some(delta) => {
+            let delta = vector(s, delta);
+            (
+                quote! {
+                    /// Centre of the rate box, e.g. the previous command.
+                    pub center: [Real; N_VARS],
+                    /// Half-widths of the rate box, per variable, non-negative (e.g. the
+                    /// largest speed times the control period).
+                    pub delta: [Real; N_VARS],
+                },
+                quote! { center: SAFE_POINT, delta: #delta, },
+                quote! { Some((&params.center, &params.delta)) },
+            )
+        }
+        None => (TokenStream::new(), TokenStream::new(), quote! { None }),
+    };
+    let source = embed(qpgen_runtime::source::RUNTIME_ROWS);
+    let (doc, call, items) = (method.doc, &method.call, &method.items);
+    quote! {
+        /// Number of rows whose right-hand side is given at each call ([`Params::b`]).
+        pub const N_RUNTIME: usize = #k;
+        /// Row of the file's `A` of each runtime row.
+        pub const RUNTIME_ROWS: [usize; N_RUNTIME] = [#(#sources),*];
+        /// The runtime rows, unit normals: row `k` is `RUNTIME_A[k] . x <= b[k] * RUNTIME_INV_NORM[k]`
+        /// for the right-hand side `b[k]` of the file's row `RUNTIME_ROWS[k]` as the file writes it.
+        pub const RUNTIME_A: [[Real; N_VARS]; N_RUNTIME] = #runtime_a;
+        /// `1 / |A[RUNTIME_ROWS[k]]|` of the file's rows.
+        pub const RUNTIME_INV_NORM: [Real; N_RUNTIME] = #inv_norm;
+        /// Runtime row `k` in solver coordinates: `ROWS[N_CONSTRAINTS + k] . z <= b[k] * RUNTIME_SCALE[k] - RUNTIME_SHIFT[k]`.
+        const RUNTIME_SCALE: [Real; N_RUNTIME] = #scale;
+        /// See [`RUNTIME_SCALE`].
+        const RUNTIME_SHIFT: [Real; N_RUNTIME] = #shift;
+        /// Number of rows of `project_with`: the fixed rows, the runtime rows and the rate box's.
+        pub const N_ROWS: usize = #n_rows;
+        /// Every row of `project_with` in solver coordinates: the fixed rows, the runtime rows,
+        /// then the rate box (`z_k <= ..` and `-z_k <= ..` for each variable `k`).
+        const ROWS: [[Real; N_VARS]; N_ROWS] = #rows;
+        /// Offsets of [`ROWS`] for [`Params::DEFAULT`] (the rate box around the safe point).
+        const DEFAULT_OFFSETS: [Real; N_ROWS] = #offsets;
+        /// Iteration limit of the least-violation LP (see the module doc).
+        pub const LP_ITERATIONS: u32 = #lp_iterations;
+        /// The runtime rows as the algorithm takes them.
+        const RUNTIME: Runtime<'static> = Runtime {
+            fixed: N_CONSTRAINTS,
+            scale: &RUNTIME_SCALE,
+            shift: &RUNTIME_SHIFT,
+            lp_limit: LP_ITERATIONS,
+        };
+        /// [`PROBLEM`] with every row of `project_with`.
+        const PROBLEM_WITH: Problem<'static> = Problem {
+            normals: &ROWS,
+            offsets: &DEFAULT_OFFSETS,
+            ..PROBLEM
+        };
+
+        /// The parameters of [`Solver::project_with`].
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Params {
+            /// Right-hand sides of the runtime rows, as the file writes the rows
+            /// ([`RUNTIME_ROWS`]).
+            pub b: [Real; N_RUNTIME],
+            #box_fields
+        }
+
+        impl Params {
+            /// The file's defaults (the rate box around the safe point).
+            pub const DEFAULT: Params = Params { b: #b_default, #box_default };
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Self::DEFAULT
+            }
+        }
+
+        impl Solver {
+            #[doc = #doc]
+            pub fn project_with(&mut self, y: &[Real; N_VARS], params: &Params) -> Solution {
+                let mut offsets = DEFAULT_OFFSETS;
+                let parameters = Parameters { b: &params.b, rate: #rate };
+                #call
+            }
+        }
+
+        /// [`Solver::project_with`] from a cold start.
+        #[must_use]
+        pub fn project_with(y: &[Real; N_VARS], params: &Params) -> Solution {
+            Solver::new().project_with(y, params)
+        }
+
+        #source
+        #items
+    }
 }
 
 /// The feasibility half of the contract of the methods that share `qpgen-runtime`'s final

@@ -16,7 +16,8 @@ pub use qpgen_runtime::engine::{Engine, Run, Status};
 use qpgen_runtime::engine::{IpmConstants, RuntimeTables, Tables};
 
 use super::solver_data::{
-    active_set_iterations, check_table, inv_rows, polish_max_rows, products, IpmParams, SolverData,
+    active_set_iterations, check_table, inv_rows, polish_max_rows, products, products_of,
+    IpmParams, SolverData,
 };
 use crate::options::{Method, Scalar};
 
@@ -38,9 +39,12 @@ pub fn engine(data: &SolverData) -> Option<Box<dyn Engine>> {
     let (all_normals, all_offsets) = data.all_rows();
     let scale: Vec<f64> = data.runtime.iter().map(|r| r.scale).collect();
     let shift: Vec<f64> = data.runtime.iter().map(|r| r.shift).collect();
+    let all_products = products_of(data.scalar, &all_normals);
     let runtime = data.has_runtime_rows().then_some(RuntimeTables {
         normals: &all_normals,
         offsets: &all_offsets,
+        products: &all_products,
+        inv_m: inv_rows(data.scalar, all_normals.len()),
         scale: &scale,
         shift: &shift,
         lp_limit: data.lp_iterations,
@@ -89,6 +93,16 @@ pub struct Runner {
     max_iterations: u32,
     /// Limit of the interior-point method's crossover; `None` stops at the last iterate.
     crossover_iterations: Option<u32>,
+    /// The same for `project_with`, whose crossover counts every row (see
+    /// [`crossover_with_iterations`]).
+    crossover_with: Option<u32>,
+}
+
+/// Iteration limit of the interior-point method's crossover in `project_with`: the active-set
+/// solver's default limit for every row (the generated `CROSSOVER_ITERATIONS_WITH`).
+#[must_use]
+pub fn crossover_with_iterations(data: &SolverData) -> u32 {
+    active_set_iterations(data.n, data.all_rows().0.len())
 }
 
 impl Runner {
@@ -99,6 +113,7 @@ impl Runner {
             engine: engine(data)?.into(),
             max_iterations: data.max_iterations,
             crossover_iterations: Some(active_set_iterations(data.n, data.m)),
+            crossover_with: Some(crossover_with_iterations(data)),
         })
     }
 
@@ -115,14 +130,39 @@ impl Runner {
     #[must_use]
     pub fn without_crossover(mut self) -> Self {
         self.crossover_iterations = None;
+        self.crossover_with = None;
         self
     }
 
-    /// Runs `project_with` (cold start) on `y` with the runtime right-hand sides `b` and the
-    /// rate box `rate` (centre, half-widths), rounded to the solver's type first.
+    /// Runs the active-set method's `project_with` (cold start) on `y` with the runtime
+    /// right-hand sides `b` and the rate box `rate` (centre, half-widths), rounded to the
+    /// solver's type first.
     #[must_use]
     pub fn run_with(&self, y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>) -> Run {
         self.engine.project_with(self.max_iterations, y, b, rate)
+    }
+
+    /// Runs `method`'s `project_with` as [`Runner::run_with`]; `None` for the explicit method,
+    /// which has none.
+    #[must_use]
+    pub fn run_with_method(
+        &self,
+        method: Method,
+        y: &[f64],
+        b: &[f64],
+        rate: Option<(&[f64], &[f64])>,
+    ) -> Option<Run> {
+        match method {
+            Method::ActiveSet => Some(self.run_with(y, b, rate)),
+            Method::InteriorPoint => Some(self.engine.interior_point_with(
+                self.max_iterations,
+                self.crossover_with,
+                y,
+                b,
+                rate,
+            )),
+            Method::Explicit => None,
+        }
     }
 
     /// Runs `method`'s `project` on `y`, rounded to the solver's type first (as `as` does);
@@ -155,14 +195,37 @@ pub fn ipm_tables(data: &SolverData) -> Result<(Table, Table), String> {
     let why = "the rows in solver coordinates are not representable in this scalar type";
     let p = products(data);
     check_table(data.scalar, "PRODUCTS", &p, why)?;
-    let engine = engine(data).ok_or_else(|| {
+    let f = ipm_engine(data)?.start_factors();
+    check_table(data.scalar, "START_FACTORS", &f, why)?;
+    Ok((p, f))
+}
+
+/// [`ipm_tables`] for every row of `project_with` (the generated `PRODUCTS_WITH` and
+/// `START_FACTORS_WITH`); `Ok(None)` without runtime rows.
+///
+/// # Errors
+/// As [`ipm_tables`].
+pub fn ipm_tables_with(data: &SolverData) -> Result<Option<(Table, Table)>, String> {
+    if !data.has_runtime_rows() {
+        return Ok(None);
+    }
+    let why = "the rows in solver coordinates are not representable in this scalar type";
+    let p = products_of(data.scalar, &data.all_rows().0);
+    check_table(data.scalar, "PRODUCTS_WITH", &p, why)?;
+    let Some(f) = ipm_engine(data)?.start_factors_with() else {
+        return Ok(None);
+    };
+    check_table(data.scalar, "START_FACTORS_WITH", &f, why)?;
+    Ok(Some((p, f)))
+}
+
+/// The engine that computes the interior-point method's start factors.
+fn ipm_engine(data: &SolverData) -> Result<Box<dyn Engine>, String> {
+    engine(data).ok_or_else(|| {
         format!(
             "the interior-point method supports at most {} variables (the polytope has {})",
             qpgen_runtime::MAX_DIM,
             data.n
         )
-    })?;
-    let f = engine.start_factors();
-    check_table(data.scalar, "START_FACTORS", &f, why)?;
-    Ok((p, f))
+    })
 }

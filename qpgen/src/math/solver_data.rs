@@ -607,13 +607,20 @@ pub fn inv_rows(scalar: Scalar, m: usize) -> f64 {
 /// (0, 1), ..., (1, 1), ... (the interior-point method's `PRODUCTS`), rounded to the scalar.
 #[must_use]
 pub fn products(data: &SolverData) -> Vec<Vec<f64>> {
-    data.normals
+    products_of(data.scalar, &data.normals)
+}
+
+/// [`products`] of the rows `normals` (e.g. every row of `project_with`).
+#[must_use]
+pub fn products_of(scalar: Scalar, normals: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    normals
         .iter()
         .map(|row| {
-            let mut out = Vec::with_capacity(data.n * (data.n + 1) / 2);
-            for j in 0..data.n {
-                for k in j..data.n {
-                    out.push(round(data.scalar, row[j] * row[k]));
+            let n = row.len();
+            let mut out = Vec::with_capacity(n * (n + 1) / 2);
+            for j in 0..n {
+                for k in j..n {
+                    out.push(round(scalar, row[j] * row[k]));
                 }
             }
             out

@@ -239,15 +239,34 @@ impl<'a> Sampler<'a> {
     }
 }
 
-/// The bound of `method` for the solver built from `data`.
+/// The bound of `method` for the solver built from `data`. With runtime rows, `project_with`
+/// solves twice on the infeasible path (the second time on the loosened rows), each solve
+/// within the method's limits for every row; the LP's iterations are not counted.
 #[must_use]
 pub fn bound(data: &SolverData, method: Method) -> WorstCase {
+    let with = data.has_runtime_rows();
     let (bound, bound_source) = match method {
         // Newton steps, then the crossover's active-set iterations.
+        Method::InteriorPoint if with => {
+            let fixed = data
+                .max_iterations
+                .saturating_add(super::solver_data::active_set_iterations(data.n, data.m));
+            let per_solve = data
+                .max_iterations
+                .saturating_add(super::run::crossover_with_iterations(data));
+            (
+                fixed.max(per_solve.saturating_mul(2)),
+                "2 (MAX_ITERATIONS Newton steps + CROSSOVER_ITERATIONS_WITH): project_with solves twice when the runtime rows cannot hold",
+            )
+        }
         Method::InteriorPoint => (
             data.max_iterations
                 .saturating_add(super::solver_data::active_set_iterations(data.n, data.m)),
             "MAX_ITERATIONS Newton steps + CROSSOVER_ITERATIONS",
+        ),
+        Method::ActiveSet if with => (
+            data.max_iterations.saturating_mul(2),
+            "2 MAX_ITERATIONS: project_with solves twice when the runtime rows cannot hold",
         ),
         Method::ActiveSet | Method::Explicit => (data.max_iterations, "MAX_ITERATIONS"),
     };
@@ -288,10 +307,12 @@ pub fn search(data: &SolverData, method: Method, points: u64, threads: usize) ->
         for _ in 0..count {
             let z = sampler.point(&mut rng);
             let y = sampler.to_y(&z);
-            let with = (data.has_runtime_rows() && method == Method::ActiveSet).then(|| {
+            let with = if data.has_runtime_rows() {
                 let (b, rate) = sampler.params(&mut rng);
-                runner.run_with(&y, &b, rate.as_ref().map(|(c, d)| (&c[..], &d[..])))
-            });
+                runner.run_with_method(method, &y, &b, rate.as_ref().map(|(c, d)| (&c[..], &d[..])))
+            } else {
+                None
+            };
             for run in runner.run(method, &y).into_iter().chain(with) {
                 most = most.max(run.iterations);
                 if matches!(run.status, Status::MaxIterations | Status::NumericalError) {
