@@ -4,8 +4,9 @@
 //! hash-checked; `cfg(daqp)` when it compiled). This script never fails because of DAQP: the
 //! benchmark prints why it was skipped (`QPGEN_DAQP_BUILD`).
 //!
-//! It also generates `hull28_rate`, the solver of the runtime-rows benchmark: the committed
-//! `polytopes/hull28.json` with a rate box `|x - center| <= delta` added (`OUT_DIR/hull28_rate.rs`).
+//! It also generates `hull28_rate` and `hull28_rate_ipm`, the solvers of the runtime-rows
+//! benchmark (active set and interior point): the committed `polytopes/hull28.json` with a rate
+//! box `|x - center| <= delta` added (`OUT_DIR/hull28_rate.rs`, `OUT_DIR/hull28_rate_ipm.rs`).
 
 use std::process::Command;
 
@@ -20,14 +21,16 @@ fn main() {
     println!("cargo::rustc-env=BENCH_RUSTC_VERSION={}", version.trim());
     println!("cargo::rerun-if-changed=build.rs");
     qpgen_daqp_build::configure(qpgen_daqp_build::Options::default());
-    generate_rate_solver();
+    generate_rate_solver("hull28_rate", qpgen::Method::ActiveSet);
+    generate_rate_solver("hull28_rate_ipm", qpgen::Method::InteriorPoint);
 }
 
 /// Half-width of the benchmark's rate box, degrees per call on every joint.
 const RATE_DELTA: f64 = 3.0;
 
-/// Writes `OUT_DIR/hull28_rate.rs`: hull28 with a rate box of half-width [`RATE_DELTA`].
-fn generate_rate_solver() {
+/// Writes `OUT_DIR/<module>.rs`: hull28 with a rate box of half-width [`RATE_DELTA`], solved by
+/// `method`.
+fn generate_rate_solver(module: &str, method: qpgen::Method) {
     let source = "../polytopes/hull28.json";
     println!("cargo::rerun-if-changed={source}");
     let path = std::path::Path::new(source);
@@ -38,7 +41,7 @@ fn generate_rate_solver() {
         delta: vec![RATE_DELTA; n],
     });
     let poly = qpgen::validate(&file, path).expect("hull28.json is valid");
-    let options = qpgen::Options::default().module_name("hull28_rate");
+    let options = qpgen::Options::default().module_name(module).method(method);
     let tokens = qpgen::generate(&poly, &options).expect("hull28 with a rate box generates");
     let command =
         format!("bench/build.rs (hull28.json with a rate box of half-width {RATE_DELTA})");
@@ -52,5 +55,5 @@ fn generate_rate_solver() {
     )
     .expect("the generated module renders");
     let out = std::path::PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    std::fs::write(out.join("hull28_rate.rs"), text).expect("OUT_DIR is writable");
+    std::fs::write(out.join(format!("{module}.rs")), text).expect("OUT_DIR is writable");
 }

@@ -7,7 +7,9 @@
 //! point of the polytope. Timed like the rest of the benchmark: cold calls batched, warm calls
 //! in order, and a sweep over the distinct queries. DAQP takes the box as its simple bounds
 //! (updated per call, `DAQP_UPDATE_d`); the fixed row is `generated::hull28::project` on the
-//! same `y`. Every output is checked inside the polytope and the box.
+//! same `y`. The interior-point method's `project_with` (`hull28_rate_ipm`, cold: it has no
+//! warm start) follows, on the same queries. Every output is checked inside the polytope and
+//! the box.
 
 use std::fmt::Write as _;
 
@@ -28,6 +30,27 @@ mod generated_rate {
     include!(concat!(env!("OUT_DIR"), "/hull28_rate.rs"));
 }
 use generated_rate::hull28_rate as rate;
+
+#[allow(
+    clippy::all,
+    clippy::pedantic,
+    missing_docs,
+    dead_code,
+    reason = "generated at build time by build.rs: linted where qpgen is"
+)]
+mod generated_rate_ipm {
+    include!(concat!(env!("OUT_DIR"), "/hull28_rate_ipm.rs"));
+}
+use generated_rate_ipm::hull28_rate_ipm as rate_ipm;
+
+/// The interior-point module's parameters of a query (the same fields).
+fn ipm_params(q: &Query) -> rate_ipm::Params {
+    rate_ipm::Params {
+        center: q.params.center,
+        delta: q.params.delta,
+        b: q.params.b,
+    }
+}
 
 const N: usize = rate::N_VARS;
 
@@ -227,6 +250,34 @@ pub(super) fn run(cfg: &Config) -> String {
                 let _ = writeln!(out, "DAQP skipped: {e}\n");
             }
         }
+
+        let with_ipm: Vec<(Query, rate_ipm::Params)> =
+            queries.iter().map(|q| (*q, ipm_params(q))).collect();
+        let ipm: Vec<rate_ipm::Solution> = with_ipm
+            .iter()
+            .map(|(q, p)| rate_ipm::project_with(&q.y, p))
+            .collect();
+        let outside = queries
+            .iter()
+            .zip(&ipm)
+            .filter(|(q, s)| violation(&poly, q, &s.x) > 1e-9)
+            .count();
+        let diff = ipm
+            .iter()
+            .zip(&cold)
+            .map(|(a, b)| super::dist_inf(&a.x, &b.x))
+            .fold(0.0, f64::max);
+        let statuses = status_counts_of(ipm.iter().map(|s| format!("{:?}", s.status)));
+        let mut t =
+            repeat(|| time_batched(&with_ipm, oh, |(q, p)| rate_ipm::project_with(&q.y, p))).raw;
+        let sweep = time_sweep(&with_ipm, oh, |(q, p)| rate_ipm::project_with(&q.y, p));
+        rows.push(row(
+            "rate box, interior point, cold (`hull28_rate_ipm::project_with`)",
+            &mut t,
+            Some(sweep),
+            outside,
+            format!("{statuses}; max |x_ipm - x_project_with| {diff:.1e}"),
+        ));
         let fixed_median = rows[0].time.median;
         let cold_median = rows[1].time.median;
         let _ = writeln!(out, "{name}, {} queries:\n", queries.len());
@@ -257,9 +308,13 @@ pub(super) fn run(cfg: &Config) -> String {
 
 /// Counts of each status.
 fn status_counts(sols: &[rate::Solution]) -> String {
+    status_counts_of(sols.iter().map(|s| format!("{:?}", s.status)))
+}
+
+/// Counts of each status name, in order of first appearance.
+fn status_counts_of(names: impl Iterator<Item = String>) -> String {
     let mut counts: Vec<(String, usize)> = Vec::new();
-    for s in sols {
-        let name = format!("{:?}", s.status);
+    for name in names {
         match counts.iter_mut().find(|(n, _)| *n == name) {
             Some((_, c)) => *c += 1,
             None => counts.push((name, 1)),

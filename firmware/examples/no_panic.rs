@@ -40,6 +40,19 @@ mod target {
         })*};
     }
 
+    /// Calls `project_with` and `Solver::project_with` of each committed solver named, on an
+    /// input and parameters the optimiser cannot see.
+    macro_rules! solve_with {
+        ($($module:ident),*) => {$({
+            use generated::$module as m;
+            let y = black_box([0.0; m::N_VARS]);
+            let params = black_box(m::Params::DEFAULT);
+            black_box(m::project_with(&y, &params));
+            let mut solver = black_box(m::Solver::new());
+            black_box(solver.project_with(&y, &params));
+        })*};
+    }
+
     #[entry]
     fn main() -> ! {
         // The settings hidden from the optimiser: the step with and without the rate limit.
@@ -50,15 +63,8 @@ mod target {
         let mut controller = Controller::with_config(config);
         loop {
             generated::for_each_solver!(solve_all);
-            // Rows given at each call (the committed solver with runtime rows).
-            {
-                use generated::arm6_velocity as m;
-                let y = black_box([0.0; m::N_VARS]);
-                let params = black_box(m::Params::DEFAULT);
-                black_box(m::project_with(&y, &params));
-                let mut solver = black_box(m::Solver::new());
-                black_box(solver.project_with(&y, &params));
-            }
+            // Rows given at each call (the committed solvers with runtime rows).
+            solve_with!(arm6_velocity, arm6_velocity_ipm);
             let input: StepInput = black_box(StepInput {
                 base_attitude: [1.0, 0.0, 0.0, 0.0],
                 reference: [1.0, 0.0, 0.0, 0.0],

@@ -1210,8 +1210,9 @@ pub mod hull28_ipm {
             in_b: false,
         };
     }
-    /// Projection solver. An interior-point method keeps nothing between calls, so this is the
-    /// same as `project`; it exists for the same API as the other methods.
+    /// Projection solver. An interior-point method keeps nothing between calls (no warm start, for
+    /// `project` and `project_with` alike), so this is the same as `project`; it exists for the
+    /// same API as the other methods.
     #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
     pub struct Solver {}
     impl Solver {
@@ -1235,10 +1236,35 @@ pub mod hull28_ipm {
             Start::Iterate(z0, norm, first) => (z0, norm, first),
             Start::Done(done) => return done,
         };
-        let mag = problem.scale + norm;
+        let (status, iterations, mut z, last) = solve_outside(
+            problem,
+            ipm,
+            rows,
+            &z0,
+            (problem.scale + norm, first),
+        );
+        let status = problem.make_feasible(&mut z, status, last);
+        Solution {
+            x: problem.original_coordinates(&z),
+            status,
+            iterations,
+        }
+    }
+    /// The Newton steps and the crossover from `z0` (solver coordinates, outside `problem`), with
+    /// `mag = scale + |z0|` and `first` the most violated row at `z0`. Returns the status, the
+    /// iterations, the point (not yet made feasible) and its largest row violation, if known.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn solve_outside(
+        problem: &Problem<'_>,
+        ipm: &Ipm<'_>,
+        rows: &mut [RowState],
+        z0: &[Real; N_VARS],
+        (mag, first): (Real, Violation),
+    ) -> (Status, u32, [Real; N_VARS], Option<Real>) {
         let inv = 1.0 / mag;
         let mut q = [0.0; N_VARS];
-        for (qk, zk) in q.iter_mut().zip(&z0) {
+        for (qk, zk) in q.iter_mut().zip(z0) {
             *qk = zk * inv;
         }
         for (row, bi) in rows.iter_mut().zip(problem.offsets) {
@@ -1251,10 +1277,10 @@ pub mod hull28_ipm {
             rows,
             &q,
         );
-        let (status, iterations, last) = match ipm.crossover_iterations {
+        match ipm.crossover_iterations {
             Some(limit) if status != Status::Solved || loose => {
                 let mut ws = WorkingSet::EMPTY;
-                z = z0;
+                z = *z0;
                 let active = active.get(..len).unwrap_or(&[]);
                 let (status, more, last) = solve_from(
                     problem,
@@ -1264,20 +1290,14 @@ pub mod hull28_ipm {
                     active,
                     limit,
                 );
-                (status, steps.saturating_add(more), last)
+                (status, steps.saturating_add(more), z, last)
             }
             _ => {
                 for v in &mut z {
                     *v *= mag;
                 }
-                (status, steps, None)
+                (status, steps, z, None)
             }
-        };
-        let status = problem.make_feasible(&mut z, status, last);
-        Solution {
-            x: problem.original_coordinates(&z),
-            status,
-            iterations,
         }
     }
     /// Factors `I + G = L D L^T` into `k` (`L` below the diagonal, `D` on it), where `g` holds

@@ -625,6 +625,112 @@ mod runtime_tests {
     }
 }
 
+// The interior-point method's `project_with` on the same square: the same answers.
+#[cfg(test)]
+#[allow(clippy::float_cmp)]
+mod runtime_ipm_tests {
+    use crate::f64::d2::interior_point::{project_with, start_factors, Ipm, RowState, N_PAIRS};
+    use crate::f64::d2::{Problem, Runtime, Status};
+
+    /// The square `|x|, |y| <= 1`, the runtime row `x >= b`, then the box.
+    const NORMALS: [[f64; 2]; 9] = [
+        [1.0, 0.0],
+        [-1.0, 0.0],
+        [0.0, 1.0],
+        [0.0, -1.0],
+        [-1.0, 0.0],
+        [1.0, 0.0],
+        [-1.0, 0.0],
+        [0.0, 1.0],
+        [0.0, -1.0],
+    ];
+    const RUNTIME: Runtime<'static> = Runtime {
+        fixed: 4,
+        scale: &[-1.0],
+        shift: &[0.0],
+        lp_limit: 20,
+    };
+
+    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= 1e-12)
+    }
+
+    /// `project_with` on the square with the runtime row `x >= b` and the box `rate`.
+    fn project(
+        b: f64,
+        rate: Option<([f64; 2], [f64; 2])>,
+        y: [f64; 2],
+    ) -> crate::f64::d2::Solution {
+        let normals = &NORMALS[..if rate.is_some() { 9 } else { 5 }];
+        let products: std::vec::Vec<[f64; N_PAIRS]> = normals
+            .iter()
+            .map(|r| [r[0] * r[0], r[0] * r[1], r[1] * r[1]])
+            .collect();
+        #[allow(clippy::cast_precision_loss)]
+        let ipm = Ipm {
+            products: &products,
+            start_factors: start_factors(&products, 1.0),
+            inv_m: 1.0 / normals.len() as f64,
+            max_iterations: 1,
+            crossover_iterations: Some(40),
+            tol_primal: 1e-13,
+            tol_dual: 1e-4,
+            tol_gap: 1e-18,
+            eta: 0.99,
+            step_limit: 1.0 / 0.99,
+            floor: 1e-8,
+            pivot_min: 1.0,
+            polish_tol: 1.5e-14,
+            polish_dual_tol: 1e-10,
+            guess_ratio: 0.1,
+            polish_max_rows: 6,
+        };
+        let mut offsets = std::vec![1.0; normals.len()];
+        let problem = Problem {
+            normals,
+            offsets: &offsets.clone(),
+            ..Problem::template()
+        };
+        let mut rows = std::vec![RowState::ZERO; normals.len()];
+        let rate = rate.as_ref().map(|(c, d)| (c, d));
+        project_with(
+            &problem,
+            &ipm,
+            &mut rows,
+            &RUNTIME,
+            &y,
+            &[b],
+            rate,
+            &mut offsets,
+        )
+    }
+
+    extern crate std;
+
+    #[test]
+    fn feasible_infeasible_box_and_invalid() {
+        // The safe point violates x >= 0.5: the LP finds a feasible anchor.
+        let sol = project(0.5, None, [0.0, 0.25]);
+        assert_eq!(sol.status, Status::Solved);
+        assert!(close(sol.x, [0.5, 0.25]), "{:?}", sol.x);
+        let sol = project(0.5, None, [0.75, 0.25]);
+        assert_eq!((sol.status, sol.x), (Status::Inside, [0.75, 0.25]));
+        // x >= 1.5 cannot hold with x <= 1: loosened by the least violation 0.5, at x = 1.
+        let sol = project(1.5, None, [0.0, 0.25]);
+        assert_eq!(sol.status, Status::Infeasible);
+        assert!(close(sol.x, [1.0, 0.25]), "{:?}", sol.x);
+        // The box |x - 0.875| <= 0.25 (and x >= -1): the corner (0.625, 0.625).
+        let rate = Some(([0.875, 0.875], [0.25, 0.25]));
+        let sol = project(-1.0, rate, [-3.0, 0.0]);
+        assert_eq!(sol.status, Status::Solved);
+        assert!(close(sol.x, [0.625, 0.625]), "{:?}", sol.x);
+        let sol = project(-1.0, Some(([0.875, 0.875], [-0.25, 0.25])), [3.0, 0.0]);
+        assert_eq!((sol.status, sol.x), (Status::InvalidInput, [0.0, 0.0]));
+        let sol = project(f64::NAN, None, [3.0, 0.0]);
+        assert_eq!((sol.status, sol.x), (Status::InvalidInput, [0.0, 0.0]));
+    }
+}
+
 // The interior-point method against the active-set method on a few small polytopes.
 #[cfg(test)]
 #[allow(clippy::too_many_lines, clippy::cast_possible_truncation)] // one macro-generated test per instance; f64 constants rounded to f32

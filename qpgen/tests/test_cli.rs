@@ -268,6 +268,45 @@ fn explicit_region_limit_is_a_clear_error_and_writes_nothing() {
     assert!(text.contains("--method explicit --scalar f64 --max-regions 87"));
 }
 
+/// Rows given at each call: the explicit method refuses the file with a clear message and
+/// writes nothing; the active-set and interior-point methods generate it, and `check` reports
+/// the worst case of both.
+#[test]
+fn explicit_refuses_rows_given_at_each_call() {
+    let dir = temp_dir("runtime_rows");
+    let out_file = dir.join("solver.rs");
+    let source = "../polytopes/arm6_velocity.json";
+    let out = qpgen(&[
+        source,
+        "--method",
+        "explicit",
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!out_file.exists(), "nothing may be written");
+    golden(
+        &manifest_dir().join("tests/fixtures/explicit/runtime_rows.stderr.txt"),
+        &String::from_utf8(out.stderr).unwrap(),
+    );
+    for method in ["active-set", "interior-point"] {
+        let out = qpgen(&[source, "--method", method, "--worst-case-points", "0"]);
+        assert!(out.status.success(), "{method}");
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert!(text.contains("pub fn project_with("), "{method}");
+    }
+    let out = qpgen(&["check", source, "--worst-case-points", "2000"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for line in [
+        "worst case      active-set f64: Worst case: at most 328 iterations (2 MAX_ITERATIONS",
+        "worst case      interior-point f64: Worst case: at most 330 iterations (2 (MAX_ITERATIONS",
+        "active-set and interior-point methods",
+    ] {
+        assert!(text.contains(line), "{line}\n{text}");
+    }
+}
+
 /// The fuzzing campaign's file (weights from `1e-300` to `1e300`) once made `qpgen FILE -o OUT`
 /// panic in `Literal::f64_suffixed`: now `check` and generation both fail with the reason, and
 /// no output file is written.

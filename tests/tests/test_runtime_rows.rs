@@ -1,8 +1,9 @@
 //! `project_with`: rows given at each call and the rate box, against Clarabel.
 //!
+//! Both methods that support them, the active set and the interior point, in `f64` and `f32`.
 //! The solvers run in-process (`qpgen::math::run::Runner`: the runtime's source on the
-//! generated constants, which the committed `arm6_velocity` module is checked to match bit for
-//! bit). Random inputs and random parameters: right-hand sides from the defaults to values that
+//! generated constants, which the committed `arm6_velocity` and `arm6_velocity_ipm` modules
+//! are checked to match bit for bit). Random inputs and random parameters: right-hand sides from the defaults to values that
 //! exclude the safe point or cannot hold with the fixed rows, box centres inside and outside
 //! the fixed polytope. Every result is checked to be inside the fixed polytope; then
 //!
@@ -15,7 +16,7 @@
 use qpgen::math::rng::SplitMix64;
 use qpgen::math::run::{Runner, Status};
 use qpgen::math::solver_data::{solver_data, SolverData};
-use qpgen::{PolytopeFile, Scalar};
+use qpgen::{Method, Options, PolytopeFile, Scalar};
 use qpgen_tests::reference::{least_violation_lp, ClarabelProjector, CLARABEL_TOL};
 use qpgen_tests::workspace_root;
 
@@ -119,10 +120,36 @@ struct Counts {
     unsure: usize,
 }
 
-fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts: &mut Counts) {
+/// The methods with `project_with`.
+const METHODS: [Method; 2] = [Method::ActiveSet, Method::InteriorPoint];
+
+/// The constants of `method`'s solver in `scalar`, with its default iteration limit.
+fn method_data(poly: &qpgen::Polytope, method: Method, scalar: Scalar) -> SolverData {
+    let options = Options::default().method(method).scalar(scalar);
+    qpgen::codegen::method_data(poly, &options).unwrap()
+}
+
+/// `method`'s `project_with` on `runner`.
+fn run_with(
+    runner: &Runner,
+    method: Method,
+    y: &[f64],
+    b: &[f64],
+    rate: Option<(&[f64], &[f64])>,
+) -> qpgen::math::run::Run {
+    runner.run_with_method(method, y, b, rate).unwrap()
+}
+
+fn check(
+    name: &str,
+    file: &PolytopeFile,
+    (method, scalar): (Method, Scalar),
+    queries: usize,
+    counts: &mut Counts,
+) {
     let path = std::path::Path::new(name);
     let poly = qpgen::validate(file, path).unwrap();
-    let data = solver_data(&poly, scalar, None).unwrap();
+    let data = method_data(&poly, method, scalar);
     let runner = Runner::new(&data).unwrap();
     let n = data.n;
     let fa = file.a.as_ref().unwrap();
@@ -152,9 +179,10 @@ fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts
     for q in 0..queries {
         let Query { y, b, rate } = query(&mut rng, &data, file, &inside);
         let rate_ref = rate.as_ref().map(|(c, d)| (&c[..], &d[..]));
-        let run = runner.run_with(&y, &b, rate_ref);
+        let run = run_with(&runner, method, &y, &b, rate_ref);
         let what = format!(
-            "{name} {} query {q}: y {y:?} b {b:?} rate {rate:?} -> {run:?}",
+            "{name} {} {} query {q}: y {y:?} b {b:?} rate {rate:?} -> {run:?}",
+            method.name(),
             scalar.name()
         );
         // The runtime rows of this call, in the file's form (the box as 2 n rows).
@@ -253,30 +281,41 @@ fn check(name: &str, file: &PolytopeFile, scalar: Scalar, queries: usize, counts
 
 #[test]
 fn project_with_matches_clarabel_feasible_and_infeasible() {
-    let mut counts = Counts::default();
-    for (name, file) in files() {
-        for scalar in [Scalar::F64, Scalar::F32] {
-            check(name, &file, scalar, 400, &mut counts);
+    for method in METHODS {
+        let mut counts = Counts::default();
+        for (name, file) in files() {
+            for scalar in [Scalar::F64, Scalar::F32] {
+                check(name, &file, (method, scalar), 400, &mut counts);
+            }
         }
+        eprintln!("{}: {counts:?}", method.name());
+        // Both cases must have been met, and the comparisons must have run on most queries.
+        assert!(
+            counts.feasible >= 500 && counts.infeasible >= 300,
+            "{}: {counts:?}",
+            method.name()
+        );
+        assert!(
+            counts.unsure * 10 <= counts.feasible + counts.infeasible,
+            "{}: {counts:?}",
+            method.name()
+        );
     }
-    eprintln!("{counts:?}");
-    // Both cases must have been met, and the comparisons must have run on most queries.
-    assert!(
-        counts.feasible >= 500 && counts.infeasible >= 300,
-        "{counts:?}"
-    );
-    assert!(
-        counts.unsure * 10 <= counts.feasible + counts.infeasible,
-        "{counts:?}"
-    );
 }
 
 #[test]
 fn invalid_and_huge_parameters() {
-    for (name, file) in files() {
+    for ((name, file), method) in files()
+        .into_iter()
+        .flat_map(|f| METHODS.map(|m| (f.clone(), m)))
+    {
         let poly = qpgen::validate(&file, std::path::Path::new(name)).unwrap();
-        let data = solver_data(&poly, Scalar::F64, None).unwrap();
+        let data = method_data(&poly, method, Scalar::F64);
         let runner = Runner::new(&data).unwrap();
+        let name = format!("{name} {}", method.name());
+        let run_with = |y: &[f64], b: &[f64], rate: Option<(&[f64], &[f64])>| {
+            run_with(&runner, method, y, b, rate)
+        };
         let k = data.runtime.len();
         let n = data.n;
         let y = vec![1e3; n];
@@ -287,7 +326,7 @@ fn invalid_and_huge_parameters() {
                 let mut b = ok_b.clone();
                 b[k - 1] = bad;
                 let rate = ok_rate.as_ref().map(|(c, d)| (&c[..], &d[..]));
-                let run = runner.run_with(&y, &b, rate);
+                let run = run_with(&y, &b, rate);
                 assert_eq!(
                     (run.status, &run.x),
                     (Status::InvalidInput, &data.center),
@@ -297,24 +336,24 @@ fn invalid_and_huge_parameters() {
             if let Some((c, d)) = &ok_rate {
                 let mut c2 = c.clone();
                 c2[0] = bad;
-                let run = runner.run_with(&y, &ok_b, Some((&c2, d)));
+                let run = run_with(&y, &ok_b, Some((&c2, d)));
                 assert_eq!(run.status, Status::InvalidInput, "{name} centre {bad}");
                 let mut d2 = d.clone();
                 d2[n - 1] = bad;
-                let run = runner.run_with(&y, &ok_b, Some((c, &d2)));
+                let run = run_with(&y, &ok_b, Some((c, &d2)));
                 assert_eq!(run.status, Status::InvalidInput, "{name} delta {bad}");
             }
         }
         if let Some((c, d)) = &ok_rate {
             let negative: Vec<f64> = d.iter().map(|v| -v).collect();
-            let run = runner.run_with(&y, &ok_b, Some((c, &negative)));
+            let run = run_with(&y, &ok_b, Some((c, &negative)));
             assert_eq!(run.status, Status::InvalidInput, "{name} negative delta");
         }
         // Huge but finite parameters: a defined answer inside the fixed polytope.
         for huge in [1e300, -1e300] {
             let b = vec![huge; k];
             let rate = ok_rate.as_ref().map(|(_, d)| (vec![huge; n], d.clone()));
-            let run = runner.run_with(&y, &b, rate.as_ref().map(|(c, d)| (&c[..], &d[..])));
+            let run = run_with(&y, &b, rate.as_ref().map(|(c, d)| (&c[..], &d[..])));
             assert!(
                 matches!(
                     run.status,
@@ -376,6 +415,41 @@ fn committed_module_matches_the_engine_and_warm_matches_cold() {
             warm.x,
             cold.x
         );
+    }
+    assert!(statuses.len() >= 3, "{statuses:?}");
+}
+
+/// The committed `arm6_velocity_ipm` module is the engine's interior-point code on the same
+/// constants: the same bits on random parameters (feasible and infeasible). It keeps nothing
+/// between calls: `Solver::project_with` gives the same bits as `project_with`.
+#[test]
+fn committed_ipm_module_matches_the_engine() {
+    use generated::arm6_velocity_ipm as m;
+    let file = read("polytopes/arm6_velocity.json");
+    let poly = qpgen::validate(&file, std::path::Path::new("arm6")).unwrap();
+    let data = method_data(&poly, Method::InteriorPoint, Scalar::F64);
+    let runner = Runner::new(&data).unwrap();
+    let inside = |y: &[f64]| y.to_vec();
+    let mut rng = SplitMix64::new(0x5EED_0016);
+    let mut solver = m::Solver::new();
+    let mut statuses = std::collections::BTreeMap::new();
+    for q in 0..2000 {
+        let Query { y, b, .. } = query(&mut rng, &data, &file, &inside);
+        let ya: [f64; m::N_VARS] = core::array::from_fn(|k| y[k]);
+        let params = m::Params {
+            b: core::array::from_fn(|k| b[k]),
+        };
+        let cold = m::project_with(&ya, &params);
+        let run = run_with(&runner, Method::InteriorPoint, &y, &b, None);
+        assert_eq!(cold.x.to_vec(), run.x, "query {q}");
+        assert_eq!(
+            format!("{:?}", cold.status),
+            format!("{:?}", run.status),
+            "query {q}"
+        );
+        assert_eq!(cold.iterations, run.iterations, "query {q}");
+        assert_eq!(solver.project_with(&ya, &params), cold, "query {q}");
+        *statuses.entry(format!("{:?}", cold.status)).or_insert(0) += 1;
     }
     assert!(statuses.len() >= 3, "{statuses:?}");
 }
