@@ -1509,8 +1509,10 @@ pub mod arm6_velocity {
         solver: &'s mut Solver,
         /// Iteration limit of one solve.
         limit: u32,
-        /// The working set of the last solve.
-        ws: WorkingSet<N_VARS>,
+        /// The rows of the last solve's working set (the first `n_active` entries).
+        active: [usize; N_VARS],
+        /// How many entries of `active` are in use.
+        n_active: usize,
     }
     impl SolveRows for DualRows<'_> {
         fn solve_rows(
@@ -1520,22 +1522,24 @@ pub mod arm6_velocity {
             mag_first: (Real, Violation),
             first_try: bool,
         ) -> (Status, u32, [Real; N_VARS], Option<Real>) {
-            self.ws = WorkingSet::EMPTY;
+            let mut ws = WorkingSet::EMPTY;
             let mut z = *z0;
             let active = if first_try { self.solver.active_set() } else { &[] };
             let (status, iterations, last) = solve_from(
                 problem,
-                &mut self.ws,
+                &mut ws,
                 &mut z,
                 mag_first,
                 active,
                 self.limit,
             );
+            self.active = ws.index;
+            self.n_active = ws.len;
             (status, iterations, z, last)
         }
         fn keep(&mut self) {
-            self.solver.active = self.ws.index;
-            self.solver.n_active = self.ws.len;
+            self.solver.active = self.active;
+            self.solver.n_active = self.n_active;
         }
         fn forget(&mut self) {
             self.solver.reset();
@@ -1558,7 +1562,8 @@ pub mod arm6_velocity {
             let mut method = DualRows {
                 solver: self,
                 limit,
-                ws: WorkingSet::EMPTY,
+                active: [0; N_VARS],
+                n_active: 0,
             };
             solve_with(&mut method, base, runtime, y, parameters, offsets)
         }

@@ -11,8 +11,10 @@ struct DualRows<'s> {
     solver: &'s mut Solver,
     /// Iteration limit of one solve.
     limit: u32,
-    /// The working set of the last solve.
-    ws: WorkingSet<N_VARS>,
+    /// The rows of the last solve's working set (the first `n_active` entries).
+    active: [usize; N_VARS],
+    /// How many entries of `active` are in use.
+    n_active: usize,
 }
 
 impl SolveRows for DualRows<'_> {
@@ -23,7 +25,7 @@ impl SolveRows for DualRows<'_> {
         mag_first: (Real, Violation),
         first_try: bool,
     ) -> (Status, u32, [Real; N_VARS], Option<Real>) {
-        self.ws = WorkingSet::EMPTY;
+        let mut ws = WorkingSet::EMPTY;
         let mut z = *z0;
         let active = if first_try {
             self.solver.active_set()
@@ -31,13 +33,15 @@ impl SolveRows for DualRows<'_> {
             &[]
         };
         let (status, iterations, last) =
-            solve_from(problem, &mut self.ws, &mut z, mag_first, active, self.limit);
+            solve_from(problem, &mut ws, &mut z, mag_first, active, self.limit);
+        self.active = ws.index;
+        self.n_active = ws.len;
         (status, iterations, z, last)
     }
 
     fn keep(&mut self) {
-        self.solver.active = self.ws.index;
-        self.solver.n_active = self.ws.len;
+        self.solver.active = self.active;
+        self.solver.n_active = self.n_active;
     }
 
     fn forget(&mut self) {
@@ -62,7 +66,8 @@ impl Solver {
         let mut method = DualRows {
             solver: self,
             limit,
-            ws: WorkingSet::EMPTY,
+            active: [0; N_VARS],
+            n_active: 0,
         };
         solve_with(&mut method, base, runtime, y, parameters, offsets)
     }
