@@ -1,12 +1,13 @@
 // The explicit method: the projection is piecewise affine, one affine map per face of the
-// polytope. A point-location tree finds the region of the input by hyperplane tests, the
+// polytope. A point-location tree finds the leaf of the input by hyperplane tests, the leaf's
 // region's map gives the projection, and the feasibility guarantee of `common.rs` absorbs the
-// rounding of the map where the accuracy bound does not already (`Tree::unchecked_norm`).
+// rounding of the map where the accuracy bound does not already (`Tree::unchecked_norm`),
+// scanning only the rows the leaf's answers can violate (`Leaf::checks`).
 //
 // Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs` and
 // the `Solver` of `active_rows.rs`.
-// The generator builds the regions and the tree (`qpgen::codegen::explicit_regions`) and
-// passes them as data in a `Tree`.
+// The generator builds the regions, the tree and the check lists
+// (`qpgen::codegen::explicit_regions`) and passes them as data in a `Tree`.
 
 /// A node of the point-location tree.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -16,8 +17,21 @@ pub struct Node {
     /// Its offset.
     pub offset: Real,
     /// Where to go when `normal . z <= offset` and otherwise: the node `child` when it is
-    /// below the number of nodes, else the region `child - ` that number.
+    /// below the number of nodes, else the leaf `child - ` that number.
     pub child: [u32; 2],
+}
+
+/// A leaf of the point-location tree: a region, and the rows that the answers of inputs
+/// walking to it can violate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Leaf {
+    /// Its region.
+    pub region: u32,
+    /// Its check list `Tree::checks[start..end]`, `[start, near, end]`: up to `near` for
+    /// inputs with `|z0|_inf <= Tree::near_norm`, up to `end` beyond. Every other row is
+    /// computed as satisfied (violation at most 0) at the point returned for any input that
+    /// walks to this leaf (the generator's argument: `qpgen::math::explicit::check_lists`).
+    pub checks: [u32; 3],
 }
 
 /// The affine solution on one region: `z* = map z + offset`.
@@ -38,8 +52,14 @@ pub struct Region {
 pub struct Tree<'a> {
     /// The nodes; node 0 is the root.
     pub nodes: &'a [Node],
+    /// The leaves.
+    pub leaves: &'a [Leaf],
     /// The regions, region 0 the interior.
     pub regions: &'a [Region],
+    /// The leaves' check lists, one after the other: row indices.
+    pub checks: &'a [u16],
+    /// Inputs with `|z0|_inf` at most this use their leaf's near check list.
+    pub near_norm: Real,
     /// The depth of the tree: the most hyperplane tests of one call.
     pub depth: u32,
     /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
@@ -63,10 +83,10 @@ pub struct Tree<'a> {
 }
 
 impl Tree<'_> {
-    /// The region of `z` (solver coordinates) and the number of hyperplane tests made; `None`
-    /// when the walk does not end in a region within `depth` tests (not for a tree the
+    /// The leaf of `z` (solver coordinates) and the number of hyperplane tests made; `None`
+    /// when the walk does not end in a leaf within `depth` tests (not for a tree the
     /// generator built).
-    fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Region>, u32) {
+    fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Leaf>, u32) {
         let mut next: usize = 0;
         let mut tests: u32 = 0;
         while tests < self.depth {
@@ -82,7 +102,18 @@ impl Tree<'_> {
             };
             next = child as usize;
         }
-        (self.regions.get(next.wrapping_sub(self.nodes.len())), tests)
+        (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
+    }
+
+    /// The region of `leaf` and its check list for an input of max norm `norm`; `None` when
+    /// an index is out of range (not for a tree the generator built).
+    fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, &[u16])> {
+        let [start, near, end] = leaf.checks;
+        let end = if norm <= self.near_norm { near } else { end };
+        Some((
+            self.regions.get(leaf.region as usize)?,
+            self.checks.get(start as usize..end as usize)?,
+        ))
     }
 }
 
@@ -111,8 +142,8 @@ impl Solver {
         if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
             return Solution::inside(y);
         }
-        let (region, iterations) = tree.locate(&z0);
-        let Some(region) = region else {
+        let (leaf, iterations) = tree.locate(&z0);
+        let Some((region, checks)) = leaf.and_then(|leaf| tree.parts(leaf, norm)) else {
             return Solution {
                 x: problem.safe_point,
                 status: Status::NumericalError,
@@ -134,8 +165,13 @@ impl Solver {
             Status::Solved
         } else {
             // Rounding can leave the mapped point just outside: the same pull-back towards
-            // the safe point as the iterative methods.
-            problem.make_feasible(&mut z, Status::Solved, None)
+            // the safe point as the iterative methods, on the rows of the leaf's check list
+            // (every other row holds at `z`).
+            let rows = checks.iter().filter_map(|&i| {
+                let i = usize::from(i);
+                Some((problem.normals.get(i)?, problem.offsets.get(i)?))
+            });
+            problem.make_feasible_on(&mut z, Status::Solved, None, rows)
         };
         // The interior's input, checked and not pulled back (a pull-back scales every entry
         // by less than 1, so a nonzero point changes): the input itself.

@@ -294,7 +294,7 @@ pub mod f32 {
 #[cfg(test)]
 #[allow(clippy::float_cmp)]
 mod tests {
-    use crate::f64::d2::explicit::{project, Node, Region, Solver, Tree};
+    use crate::f64::d2::explicit::{project, Leaf, Node, Region, Solver, Tree};
     use crate::f64::d2::{Problem, Status};
 
     /// The square `|x|, |y| <= 1` around the safe point 0: rows `x <= 1`, `-x <= 1`, `y <= 1`,
@@ -319,7 +319,22 @@ mod tests {
         }
     }
 
-    /// 8 nodes: regions start at child 8.
+    /// One leaf per region, each checking every row.
+    const LEAVES: [Leaf; 9] = {
+        let mut leaves = [Leaf {
+            region: 0,
+            checks: [0, 4, 4],
+        }; 9];
+        let mut i = 0;
+        while i < 9 {
+            leaves[i].region = i as u32;
+            i += 1;
+        }
+        leaves
+    };
+    const CHECKS: [u16; 4] = [0, 1, 2, 3];
+
+    /// 8 nodes: leaves start at child 8.
     const R: u32 = 8;
     /// Split on x first (right, middle, left column), then on y.
     const NODES: [Node; 8] = [
@@ -345,7 +360,10 @@ mod tests {
     ];
     const TREE: Tree<'static> = Tree {
         nodes: &NODES,
+        leaves: &LEAVES,
         regions: &REGIONS,
+        checks: &CHECKS,
+        near_norm: 0.0,
         depth: 4,
         unchecked_norm: -1.0,
     };
@@ -429,6 +447,29 @@ mod tests {
         };
         assert_eq!(project(&p, &trusted, &[3.0, 0.5]).x, [6.0, 1.0]);
         assert_eq!(project(&p, &trusted, &[5.0, 0.5]).x[0], sol.x[0]);
+        // Only the listed rows are checked: a near list without row 0 (`x <= 1`) lets the
+        // broken map through up to the near norm; beyond it the full list catches it.
+        let leaves = [Leaf {
+            region: 1,
+            checks: [0, 3, 4],
+        }; 9];
+        let partial = Tree {
+            leaves: &leaves,
+            checks: &[1, 2, 3, 0],
+            near_norm: 4.0,
+            ..bad
+        };
+        assert_eq!(project(&p, &partial, &[3.0, 0.5]).x, [6.0, 1.0]);
+        assert_eq!(project(&p, &partial, &[5.0, 0.5]).x[0], sol.x[0]);
+        // A list beyond the table: no region, the safe point.
+        let beyond = Tree {
+            checks: &[1, 2],
+            ..partial
+        };
+        assert_eq!(
+            project(&p, &beyond, &[3.0, 0.5]).status,
+            Status::NumericalError
+        );
     }
 
     #[test]

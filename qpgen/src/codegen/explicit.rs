@@ -112,8 +112,9 @@ pub const M4F_COSTS: M4fCosts = M4fCosts {
 
 impl M4fCosts {
     /// The most instructions of a call whose walk ends at `leaf`, for `m` rows: an input
-    /// whose cell reaches beyond `unchecked` may take the feasibility guarantee's path (its
-    /// scan and pull-back, and the second scan if `second_scan`).
+    /// whose cell reaches beyond `unchecked` may take the feasibility guarantee's path (the
+    /// scan of the leaf's check list and the pull-back, and the second scan of every row if
+    /// `second_scan`).
     #[must_use]
     pub fn leaf(
         &self,
@@ -124,11 +125,13 @@ impl M4fCosts {
         second_scan: bool,
     ) -> u64 {
         let m = m as u64;
+        let listed = leaf.checks.len() as u64;
         let walk = u64::from(self.base) + leaf.depth as u64 * u64::from(self.node);
         // The cell's reach, widened for the rounding of the walk's tests.
         let checked = leaf.reach * (1.0 + 1e-4) > unchecked;
         let guarantee = u64::from(self.feasible)
-            + m * (u64::from(self.pull_row) + u64::from(second_scan) * u64::from(self.scan_row));
+            + listed * u64::from(self.pull_row)
+            + u64::from(second_scan) * m * u64::from(self.scan_row);
         let map = if interior { 0 } else { u64::from(self.map) };
         walk + map + if checked { guarantee } else { 0 }
     }
@@ -289,8 +292,27 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
     let pullback = lit(s, crate::math::run::pullback(s));
     let child = |c: Child| match c {
         Child::Node(i) => index(i),
-        Child::Region(r) => index(n_nodes + r),
+        Child::Leaf(l) => index(n_nodes + l),
     };
+    let mut checks: Vec<Literal> = Vec::new();
+    let leaves: Vec<TokenStream> = e
+        .paths
+        .iter()
+        .map(|leaf| {
+            let start = checks.len();
+            checks.extend(
+                leaf.checks
+                    .iter()
+                    .map(|&j| Literal::u16_unsuffixed(u16::try_from(j).unwrap_or(u16::MAX))),
+            );
+            let region = index(leaf.region);
+            let bounds = [start, start + leaf.near, checks.len()].map(index);
+            quote! { Leaf { region: #region, checks: [#(#bounds),*] } }
+        })
+        .collect();
+    let n_leaves_lit = Literal::usize_unsuffixed(leaves.len());
+    let n_checks_lit = Literal::usize_unsuffixed(checks.len());
+    let near_norm = lit(s, e.near_norm);
     let nodes = e.nodes.iter().map(|node| {
         let normal = vector(s, &node.normal);
         let offset = lit(s, node.offset);
@@ -341,6 +363,11 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         pub const N_REGIONS: usize = #n_regions_lit;
         /// Number of nodes of the point-location tree.
         pub const N_NODES: usize = #n_nodes_lit;
+        /// Number of leaves of the point-location tree.
+        pub const N_LEAVES: usize = #n_leaves_lit;
+        /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) check the rows of
+        /// their leaf's near list, the others those of its full list.
+        pub const NEAR_NORM: Real = #near_norm;
         /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
         /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
         /// input is checked).
@@ -358,10 +385,22 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         // Used only as `&REGIONS` in `TREE`, as `NODES`.
         #[allow(clippy::large_const_arrays)]
         const REGIONS: [Region; N_REGIONS] = [#(#regions),*];
+        /// The leaves of the tree: each one's region and check list in `CHECKS`.
+        // Used only as `&LEAVES` in `TREE`, as `NODES`.
+        #[allow(clippy::large_const_arrays)]
+        const LEAVES: [Leaf; N_LEAVES] = [#(#leaves),*];
+        /// The leaves' check lists, one after the other: the rows that the answer for an input
+        /// walking to the leaf can violate (every other row is computed as satisfied there).
+        // Used only as `&CHECKS` in `TREE`, as `NODES`.
+        #[allow(clippy::large_const_arrays)]
+        const CHECKS: [u16; #n_checks_lit] = [#(#checks),*];
         /// This module's piecewise-affine solution, as the algorithm takes it.
         const TREE: Tree<'static> = Tree {
             nodes: &NODES,
+            leaves: &LEAVES,
             regions: &REGIONS,
+            checks: &CHECKS,
+            near_norm: NEAR_NORM,
             depth: MAX_ITERATIONS,
             unchecked_norm: UNCHECKED_NORM,
         };

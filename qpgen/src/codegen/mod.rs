@@ -147,7 +147,7 @@ pub fn explicit_regions(
     options: &Options,
 ) -> Result<crate::math::explicit::Explicit, Error> {
     let (normals, offsets) = crate::math::explicit::solver_rows(poly, data);
-    let e = crate::math::explicit::build(
+    let mut e = crate::math::explicit::build(
         &normals,
         &offsets,
         data.input_limit,
@@ -155,6 +155,20 @@ pub fn explicit_regions(
     )
     .map_err(Error::Options)?;
     check_explicit(data.scalar, &e).map_err(Error::Options)?;
+    if u16::try_from(data.m).is_err() {
+        return Err(Error::Options(format!(
+            "--method explicit: {} rows, more than the {} its check lists can name; use --method active-set",
+            data.m,
+            u16::MAX
+        )));
+    }
+    crate::math::explicit::check_lists(
+        &mut e,
+        &data.normals,
+        &data.offsets,
+        data.scalar,
+        data.input_limit,
+    );
     Ok(e)
 }
 

@@ -39,8 +39,9 @@
 
 use std::collections::BTreeSet;
 
-use crate::math::solver_data::SolverData;
+use crate::math::solver_data::{round, SolverData};
 use crate::math::{dense, geometry};
+use crate::options::Scalar;
 use crate::validate::Polytope;
 
 /// Default of the region limit (`--max-regions`).
@@ -92,8 +93,8 @@ pub struct Region {
 pub enum Child {
     /// Another node.
     Node(usize),
-    /// A leaf: the region.
-    Region(usize),
+    /// A leaf: an index into [`Explicit::paths`].
+    Leaf(usize),
 }
 
 /// A tree node: go to `children[0]` when `normal . z <= offset`, else to `children[1]`.
@@ -119,6 +120,14 @@ pub struct Leaf {
     pub reach: f64,
     /// A point inside its cell: the mean of the piece's vertices.
     pub witness: Vec<f64>,
+    /// The tests on the path to it, root first: the node and the side taken (`false` for
+    /// `normal . z <= offset`).
+    pub path: Vec<(usize, bool)>,
+    /// The rows its answers can violate ([`check_lists`]): the first `near` for inputs with
+    /// `|z0|_inf <= Explicit::near_norm`, all of them beyond; empty until computed.
+    pub checks: Vec<usize>,
+    /// How many of `checks` hold for inputs within the near norm.
+    pub near: usize,
 }
 
 /// The explicit solution and its point-location tree.
@@ -149,6 +158,9 @@ pub struct Explicit {
     pub merge_error: f64,
     /// Number of vertices, and of degenerate ones (more than `n` rows tight).
     pub vertices: (usize, usize),
+    /// Inputs with `|z0|_inf` at most this use the leaves' near check lists (0 until
+    /// [`check_lists`] ran).
+    pub near_norm: f64,
 }
 
 impl Explicit {
@@ -433,6 +445,7 @@ pub fn build(
         merged: 0,
         merge_error: 0.0,
         bx: box_constraints(n, limit),
+        stack: Vec::new(),
     };
     let mut pieces = Vec::with_capacity(regions.len());
     for r in 0..regions.len() {
@@ -442,12 +455,12 @@ pub fn build(
         }
     }
     let root = tree.grow(pieces, 0);
-    if let Child::Region(r) = root {
+    if let Child::Leaf(l) = root {
         // A single region (cannot happen for a bounded polytope): a one-test tree.
         tree.nodes.push(Node {
             normal: vec![0.0; n],
             offset: 0.0,
-            children: [Child::Region(r), Child::Region(r)],
+            children: [Child::Leaf(l), Child::Leaf(l + 1)],
         });
         tree.depth = 1;
     }
@@ -458,8 +471,12 @@ pub fn build(
         // The one-test tree above: both children are the leaf.
         for leaf in &mut paths {
             leaf.depth = 1;
+            leaf.path = vec![(0, false)];
         }
         paths.extend(paths.clone());
+        if let Some(leaf) = paths.last_mut() {
+            leaf.path = vec![(0, true)];
+        }
     }
     if inexact > 0 {
         let named: Vec<String> = unmerged
@@ -498,7 +515,252 @@ pub fn build(
         merged_leaves,
         merge_error,
         vertices: (vertices.len(), degenerate),
+        near_norm: 0.0,
     })
+}
+
+/// Slack of [`check_lists`], times `SCALE + |z|_inf` at a cell vertex `z`: the generator's own
+/// `f64` error, that of the cells' vertices (kept, merged and placed to the side tolerance,
+/// and the bounds are at most 2-Lipschitz in the max norm) above all.
+const LIST_SLACK: f64 = 4.0 * SIDE_TOL;
+
+/// The near norm of the check lists, times `SCALE` plus the largest vertex norm (max norm).
+const NEAR_FACTOR: f64 = 4.0;
+
+/// The rows of `normals . z <= offsets` (the solver's rows, as rounded to `scalar`) that the
+/// point the solver returns for an input walking to each leaf can violate, for inputs within
+/// the near norm (`NEAR_FACTOR (SCALE + |vertex|_inf)`, at most half of `limit`) and for all
+/// inputs (`|z0|_inf` within `limit`, the clamp): fills every leaf's `checks` and `near`, and
+/// `near_norm`.
+///
+/// The argument, with `u` the unit roundoff of `scalar` and `g_k = k u / (1 - k u)`; every
+/// table is taken as rounded to `scalar`, so the solver's constants are exact here:
+///
+/// * The walk: the computed test `normal . z0 <= offset` errs by at most
+///   `g_n |normal|_1 |z0|_inf`, so an input with `|z0|_inf <= R` that walks to a leaf lies in
+///   the leaf's cell with every test's offset moved outwards by `g_n |normal|_1 R`, within
+///   the box `|z|_inf <= R`: a polytope `E`, whose vertices are computed here.
+/// * The map `w = map z0 + offset` (the identity for the interior, whose input is returned)
+///   is computed to `g_{n+1} h_k` per entry, `h = |map| |z0| + |offset|`; row `j`'s violation
+///   `-b_j + a_j . w` as the solver computes it (`Problem::violations`) is then at most
+///   `B_j(z0) = a_j . (map z0 + offset) - b_j + g_{n+2} (|b_j| + 2.01 |a_j| . h)`, the slack
+///   [`LIST_SLACK`] added.
+/// * `B_j` is convex, so its largest value on `E` is at a vertex of `E`. A row whose largest
+///   value is at most 0 is computed as satisfied (violation `<= 0`) at every such input: the
+///   feasibility scan skips it and decides the same, bit for bit, as if it had scanned it.
+///   Every other row is in the list.
+///
+/// A cell that comes out thinner than the tree's side tolerance checks every row (its far
+/// list, for the near one); a leaf that no input beyond the near norm reaches (`E` for
+/// `R = limit` within the near box) uses its near list for all inputs.
+#[allow(clippy::cast_precision_loss)]
+pub fn check_lists(
+    e: &mut Explicit,
+    normals: &[Vec<f64>],
+    offsets: &[f64],
+    scalar: Scalar,
+    limit: f64,
+) {
+    let n = e.n;
+    let m = normals.len();
+    let u = match scalar {
+        Scalar::F32 => f64::from(f32::EPSILON) / 2.0,
+        Scalar::F64 => f64::EPSILON / 2.0,
+    };
+    let gamma = |k: usize| (k as f64 * u) / (1.0 - k as f64 * u);
+    let scale = offsets.iter().fold(0.0_f64, |a, v| a.max(*v));
+    let reach = e
+        .regions
+        .iter()
+        .filter(|r| r.dim == 0)
+        .fold(0.0_f64, |a, r| a.max(norm_inf(&r.offset)));
+    let near_norm = (NEAR_FACTOR * (scale + reach)).min(limit / 2.0);
+    // The clamp leaves every entry within `limit (1 + u)^2`.
+    let far_norm = limit * (1.0 + 4.0 * u);
+    let r = |v: f64| round(scalar, v);
+    let nodes: Vec<(Vec<f64>, f64, f64)> = e
+        .nodes
+        .iter()
+        .map(|node| {
+            let g: Vec<f64> = node.normal.iter().map(|&v| r(v)).collect();
+            let l1 = g.iter().map(|v| v.abs()).sum();
+            (g, r(node.offset), l1)
+        })
+        .collect();
+    let cells = Cells {
+        n,
+        scale,
+        nodes: &nodes,
+        walk: gamma(n),
+    };
+    let mut vertices = vec![(None, None); e.paths.len()];
+    if !e.nodes.is_empty() {
+        cells.descend(
+            &e.nodes,
+            Child::Node(0),
+            [cells.cube(near_norm), cells.cube(far_norm)],
+            [near_norm, far_norm],
+            &mut vertices,
+        );
+    }
+    let g = gamma(n + 2);
+    let all: Vec<usize> = (0..m).collect();
+    for (leaf, (near, far)) in e.paths.iter_mut().zip(vertices) {
+        let region = &e.regions[leaf.region];
+        // The map as the solver holds it; the interior's input is returned as it is.
+        let (map, offset): (Vec<Vec<f64>>, Vec<f64>) = if region.dim == n {
+            let eye = (0..n)
+                .map(|i| (0..n).map(|k| f64::from(u8::from(i == k))).collect())
+                .collect();
+            (eye, vec![0.0; n])
+        } else {
+            (
+                region
+                    .map
+                    .iter()
+                    .map(|row| row.iter().map(|&v| r(v)).collect())
+                    .collect(),
+                region.offset.iter().map(|&v| r(v)).collect(),
+            )
+        };
+        let rows_of = |points: &[Vec<f64>]| -> Vec<usize> {
+            let bound = |j: usize, z: &[f64]| -> f64 {
+                let a = &normals[j];
+                let mut value = -offsets[j];
+                let mut size = 0.0;
+                for (k, (row, o)) in map.iter().zip(&offset).enumerate() {
+                    let w = dot(row, z) + o;
+                    let h = row.iter().zip(z).map(|(p, q)| (p * q).abs()).sum::<f64>() + o.abs();
+                    value += a[k] * w;
+                    size += a[k].abs() * h;
+                }
+                value
+                    + g * (offsets[j].abs() + 2.01 * size)
+                    + LIST_SLACK * (scale + norm_inf(z))
+            };
+            (0..m)
+                .filter(|&j| points.iter().any(|z| bound(j, z) > 0.0))
+                .collect()
+        };
+        let far_rows = far.as_ref().map_or_else(|| all.clone(), |v| rows_of(v));
+        let near_rows = near.as_ref().map_or_else(|| far_rows.clone(), |v| rows_of(v));
+        let reaches_beyond = far.as_ref().is_none_or(|v| {
+            v.iter().any(|z| norm_inf(z) > near_norm)
+        });
+        let mut checks = near_rows.clone();
+        if reaches_beyond {
+            checks.extend(far_rows.iter().filter(|j| !near_rows.contains(j)));
+        }
+        leaf.near = near_rows.len();
+        leaf.checks = checks;
+    }
+    e.near_norm = near_norm;
+}
+
+/// The cells of the tree's leaves, widened for the walk's rounding (see [`check_lists`]).
+struct Cells<'a> {
+    n: usize,
+    scale: f64,
+    /// The nodes' normals and offsets as the solver holds them, and the normals' 1-norms.
+    nodes: &'a [(Vec<f64>, f64, f64)],
+    /// `g_n`: a computed test errs by at most this times `|normal|_1 |z|_inf`.
+    walk: f64,
+}
+
+impl Cells<'_> {
+    /// The clipping of [`Tree`] with the tree's side tolerance.
+    fn tree(&self) -> Tree<'static> {
+        Tree {
+            n: self.n,
+            scale: self.scale,
+            planes: &[],
+            regions: &[],
+            nodes: Vec::new(),
+            depth: 0,
+            leaves: 0,
+            paths: Vec::new(),
+            inexact: 0,
+            unmerged: Vec::new(),
+            merged: 0,
+            merge_error: 0.0,
+            bx: Vec::new(),
+            stack: Vec::new(),
+        }
+    }
+
+    /// The box `|z|_inf <= radius` as a piece.
+    fn cube(&self, radius: f64) -> Option<Piece> {
+        let n = self.n;
+        let tree = self.tree();
+        let vertices: Vec<Vec<f64>> = (0..1_usize << n)
+            .map(|bits| {
+                (0..n)
+                    .map(|k| if bits >> k & 1 == 1 { radius } else { -radius })
+                    .collect()
+            })
+            .collect();
+        let tols = vertices.iter().map(|v| tree.tol(v)).collect();
+        Some(Piece {
+            region: 0,
+            cons: box_constraints(n, radius),
+            vertices,
+            tols,
+        })
+    }
+
+    /// Walks the subtree `child` with the pieces of its cell for the radii `radii`, and
+    /// stores each leaf's vertices (`None` for a piece thinner than the tolerance).
+    #[allow(clippy::type_complexity)]
+    fn descend(
+        &self,
+        tree_nodes: &[Node],
+        child: Child,
+        pieces: [Option<Piece>; 2],
+        radii: [f64; 2],
+        out: &mut [(Option<Vec<Vec<f64>>>, Option<Vec<Vec<f64>>>)],
+    ) {
+        let tree = self.tree();
+        match child {
+            Child::Leaf(l) => {
+                if let Some(slot) = out.get_mut(l) {
+                    let [near, far] = pieces;
+                    *slot = (near.map(|p| p.vertices), far.map(|p| p.vertices));
+                }
+            }
+            Child::Node(i) => {
+                let (Some(node), Some((g, c, l1))) = (tree_nodes.get(i), self.nodes.get(i)) else {
+                    return;
+                };
+                for (side, &next) in node.children.iter().enumerate() {
+                    let mut parts = [None, None];
+                    for (part, (piece, radius)) in parts.iter_mut().zip(pieces.iter().zip(radii))
+                    {
+                        let widen = self.walk * l1 * radius;
+                        let (h, d): (Vec<f64>, f64) = if side == 0 {
+                            (g.clone(), c + widen)
+                        } else {
+                            (g.iter().map(|v| -v).collect(), widen - c)
+                        };
+                        *part = piece.as_ref().and_then(|p| match Tree::sides(p, &h, d) {
+                            (_, false) => Some(Piece {
+                                region: p.region,
+                                cons: p.cons.clone(),
+                                vertices: p.vertices.clone(),
+                                tols: p.tols.clone(),
+                            }),
+                            (false, true) => None,
+                            (true, true) => tree.clip(p, &h, d),
+                        });
+                    }
+                    self.descend(tree_nodes, next, parts, radii, out);
+                }
+            }
+        }
+    }
+}
+
+fn norm_inf(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |a, x| a.max(x.abs()))
 }
 
 /// What the region computation needs of a face.
@@ -738,6 +1000,8 @@ struct Tree<'a> {
     merged: usize,
     merge_error: f64,
     bx: Vec<Constraint>,
+    /// The tests from the root to the node being grown.
+    stack: Vec<(usize, bool)>,
 }
 
 fn box_constraints(n: usize, limit: f64) -> Vec<Constraint> {
@@ -949,8 +1213,11 @@ impl Tree<'_> {
             region,
             reach,
             witness,
+            path: self.stack.clone(),
+            checks: Vec::new(),
+            near: 0,
         });
-        Child::Region(region)
+        Child::Leaf(self.paths.len() - 1)
     }
 
     /// A leaf for `pieces` that no hyperplane separates: the region whose map is nearest the
@@ -1108,23 +1375,27 @@ impl Tree<'_> {
         self.nodes.push(Node {
             normal: g,
             offset: c,
-            children: [Child::Region(0), Child::Region(0)],
+            children: [Child::Leaf(0), Child::Leaf(0)],
         });
         let fallback = |v: &Vec<Piece>| v.first().map(|p| p.region);
         let lf = fallback(&left);
         let rf = fallback(&right);
+        self.stack.push((id, false));
         let a = if left.is_empty() {
             self.inexact += 1;
             self.leaf(rf.unwrap_or(0), depth + 1, &right)
         } else {
             self.grow(left, depth + 1)
         };
+        self.stack.pop();
+        self.stack.push((id, true));
         let b = if right.is_empty() {
             self.inexact += 1;
             self.leaf(lf.unwrap_or(0), depth + 1, &[])
         } else {
             self.grow(right, depth + 1)
         };
+        self.stack.pop();
         self.nodes[id].children = [a, b];
         Child::Node(id)
     }
@@ -1177,10 +1448,10 @@ mod tests {
             child = node.children[usize::from(dot(&node.normal, z) > node.offset)];
         }
         assert!(tests <= e.depth);
-        let Child::Region(r) = child else {
+        let Child::Leaf(l) = child else {
             unreachable!()
         };
-        let r = &e.regions[r];
+        let r = &e.regions[e.paths[l].region];
         (0..e.n).map(|i| dot(&r.map[i], z) + r.offset[i]).collect()
     }
 
@@ -1292,10 +1563,10 @@ mod tests_support {
             let node = &e.nodes[i];
             child = node.children[usize::from(dot(&node.normal, z) > node.offset)];
         }
-        let Child::Region(r) = child else {
+        let Child::Leaf(l) = child else {
             unreachable!()
         };
-        let r = &e.regions[r];
+        let r = &e.regions[e.paths[l].region];
         (0..e.n).map(|i| dot(&r.map[i], z) + r.offset[i]).collect()
     }
 
