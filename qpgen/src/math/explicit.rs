@@ -1812,3 +1812,225 @@ mod near_copies {
             .sqrt()
     }
 }
+
+/// The check lists against the solver's own arithmetic: every row computed as violated at
+/// the point returned for an input is in the list of the input's leaf.
+#[cfg(test)]
+#[allow(
+    clippy::unreadable_literal,
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation
+)]
+mod lists {
+    use std::ops::{Add, Mul, Neg};
+    use std::path::Path;
+
+    use super::*;
+    use crate::options::{Method, Options};
+
+    /// The scalar types of the generated solvers.
+    trait Real: Copy + PartialOrd + Add<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
+        fn of(v: f64) -> Self;
+        fn abs(self) -> Self;
+    }
+    impl Real for f32 {
+        fn of(v: f64) -> Self {
+            v as f32
+        }
+        fn abs(self) -> Self {
+            f32::abs(self)
+        }
+    }
+    impl Real for f64 {
+        fn of(v: f64) -> Self {
+            v
+        }
+        fn abs(self) -> Self {
+            f64::abs(self)
+        }
+    }
+
+    /// The dot product as `common.rs` computes it: from `-0.0`, in order.
+    fn dot_as<T: Real>(a: &[T], b: &[T]) -> T {
+        let mut acc = T::of(-0.0);
+        for (x, y) in a.iter().zip(b) {
+            acc = acc + *x * *y;
+        }
+        acc
+    }
+
+    /// The rows computed as violated (`> 0`) at the point the solver's walk and map give for
+    /// `z0`, in `T`, that the leaf's list for `z0`'s norm omits: `(leaf, row, violation)`.
+    fn misses<T: Real + Into<f64>>(
+        e: &Explicit,
+        normals: &[Vec<f64>],
+        offsets: &[f64],
+        z0: &[f64],
+    ) -> Vec<(usize, usize, f64)> {
+        let z: Vec<T> = z0.iter().map(|&v| T::of(v)).collect();
+        let norm: f64 = z.iter().fold(0.0, |a, v| a.max(v.abs().into()));
+        let mut child = Child::Node(0);
+        while let Child::Node(i) = child {
+            let node = &e.nodes[i];
+            let g: Vec<T> = node.normal.iter().map(|&v| T::of(v)).collect();
+            child = node.children[usize::from(dot_as(&g, &z) > T::of(node.offset))];
+        }
+        let Child::Leaf(l) = child else {
+            unreachable!()
+        };
+        let leaf = &e.paths[l];
+        let region = &e.regions[leaf.region];
+        let x: Vec<T> = if region.dim == e.n {
+            z.clone()
+        } else {
+            region
+                .map
+                .iter()
+                .zip(&region.offset)
+                .map(|(row, o)| {
+                    let row: Vec<T> = row.iter().map(|&v| T::of(v)).collect();
+                    T::of(*o) + dot_as(&row, &z)
+                })
+                .collect()
+        };
+        let near_norm: f64 = T::of(e.near_norm).into();
+        let list = if norm <= near_norm {
+            &leaf.checks[..leaf.near]
+        } else {
+            &leaf.checks[..]
+        };
+        let mut out = Vec::new();
+        for (j, (a, b)) in normals.iter().zip(offsets).enumerate() {
+            let mut v = -T::of(*b);
+            for (ak, xk) in a.iter().zip(&x) {
+                v = v + T::of(*ak) * *xk;
+            }
+            if v > T::of(0.0) && !list.contains(&j) {
+                out.push((l, j, v.into()));
+            }
+        }
+        out
+    }
+
+    /// Inputs: each leaf's witness, scaled; random points of many radii; points of the
+    /// tree's planes and of the facets, moved by tiny amounts; far points.
+    fn inputs(e: &Explicit, normals: &[Vec<f64>], offsets: &[f64], limit: f64) -> Vec<Vec<f64>> {
+        let n = e.n;
+        let scale = offsets.iter().fold(0.0_f64, |a, v| a.max(*v));
+        let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((rng >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut out: Vec<Vec<f64>> = Vec::new();
+        for leaf in &e.paths {
+            for s in [1.0, 0.5, 1e-3, 1e-6] {
+                out.push(leaf.witness.iter().map(|v| v * s).collect());
+            }
+        }
+        let radii = [0.5, 1.0, 2.0, 4.0, 10.0, 100.0, 1e4, 1e6];
+        for i in 0..20_000 {
+            let r = (scale * radii[i % radii.len()]).min(limit);
+            let z: Vec<f64> = (0..n).map(|_| r * next()).collect();
+            match i % 4 {
+                0 => out.push(z),
+                1 => {
+                    // Onto a node's plane, then a tiny step off it.
+                    let node = &e.nodes[i % e.nodes.len()];
+                    let t = dot(&node.normal, &z) - node.offset;
+                    let step = 1e-7 * (scale + r) * next();
+                    out.push(
+                        z.iter()
+                            .zip(&node.normal)
+                            .map(|(v, g)| v - (t + step) * g)
+                            .collect(),
+                    );
+                }
+                _ => {
+                    // Onto a facet's plane (beyond it or not), then a tiny step.
+                    let j = i % normals.len();
+                    let t = dot(&normals[j], &z) - offsets[j];
+                    let step = 1e-6 * scale * next();
+                    out.push(
+                        z.iter()
+                            .zip(&normals[j])
+                            .map(|(v, a)| v - (t + step) * a)
+                            .collect(),
+                    );
+                }
+            }
+        }
+        out.retain(|z| norm_inf(z) <= limit);
+        out
+    }
+
+    fn solver(file: &str, scalar: Scalar) -> (SolverData, Explicit) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../polytopes").join(file);
+        let text = crate::read(&path).unwrap();
+        let poly = crate::validate(&text, &path).unwrap();
+        let options = Options::default().method(Method::Explicit).scalar(scalar);
+        let data = crate::codegen::method_data(&poly, &options).unwrap();
+        let e = crate::codegen::explicit_regions(&poly, &data, &options).unwrap();
+        (data, e)
+    }
+
+    fn all_misses(data: &SolverData, e: &Explicit, z: &[Vec<f64>]) -> Vec<(usize, usize, f64)> {
+        z.iter()
+            .flat_map(|z| match data.scalar {
+                Scalar::F32 => misses::<f32>(e, &data.normals, &data.offsets, z),
+                Scalar::F64 => misses::<f64>(e, &data.normals, &data.offsets, z),
+            })
+            .collect()
+    }
+
+    /// Every committed explicit solver's lists hold on the sampled inputs; and the check
+    /// catches a list that omits a row computed as violated at one of them.
+    #[test]
+    fn every_violated_row_is_listed_and_an_omission_is_caught() {
+        for (file, scalar) in [
+            ("agile_wrist.json", Scalar::F32),
+            ("hull28.json", Scalar::F64),
+            ("hull28.json", Scalar::F32),
+        ] {
+            let (data, e) = solver(file, scalar);
+            let z = inputs(&e, &data.normals, &data.offsets, data.input_limit);
+            let found = all_misses(&data, &e, &z);
+            assert!(found.is_empty(), "{file} {scalar:?}: {:?}", &found[..found.len().min(5)]);
+            // A listed row computed as violated somewhere: drop it from its leaf's list.
+            let mut listed = None;
+            'search: for z in &z {
+                let mut none = e.clone();
+                for leaf in &mut none.paths {
+                    leaf.checks.clear();
+                    leaf.near = 0;
+                }
+                if let Some(&(l, j, _)) = all_misses(&data, &none, std::slice::from_ref(z)).first() {
+                    listed = Some((l, j));
+                    break 'search;
+                }
+            }
+            let (l, j) = listed.expect("some input violates a row by rounding");
+            let mut dropped = e.clone();
+            let leaf = &mut dropped.paths[l];
+            let at = leaf.checks.iter().position(|&k| k == j).unwrap();
+            leaf.checks.remove(at);
+            if at < leaf.near {
+                leaf.near -= 1;
+            }
+            let caught = all_misses(&data, &dropped, &z);
+            assert!(
+                caught.iter().any(|&(cl, cj, _)| (cl, cj) == (l, j)),
+                "{file} {scalar:?}: dropping row {j} from leaf {l} goes unnoticed"
+            );
+            let total: usize = e.paths.iter().map(|l| l.checks.len()).sum();
+            eprintln!(
+                "{file} {scalar:?}: {} inputs, no row missed; {} leaves, {total} listed rows of {} each",
+                z.len(),
+                e.paths.len(),
+                data.m
+            );
+        }
+    }
+}
