@@ -265,6 +265,16 @@ pub mod hull28 {
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
     }
+    /// The violation `normal . z - offset` of one row at `z`.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn row_violation(normal: &[Real; N_VARS], offset: Real, z: &[Real; N_VARS]) -> Real {
+        let mut violation = -offset;
+        for (a, zk) in normal.iter().zip(z) {
+            violation += a * zk;
+        }
+        violation
+    }
     /// Dot product. The sum starts from `-0.0`, the identity of `+` (`-0.0 + x` is `x` for
     /// every `x`, `+0.0 + x` is not for `x = -0.0`), so the compiler drops the first addition.
     fn dot<const K: usize>(a: &[Real; K], b: &[Real; K]) -> Real {
@@ -363,13 +373,7 @@ pub mod hull28 {
             self.normals
                 .iter()
                 .zip(self.offsets)
-                .map(move |(normal, offset)| {
-                    let mut violation = -offset;
-                    for (a, zk) in normal.iter().zip(z) {
-                        violation += a * zk;
-                    }
-                    violation
-                })
+                .map(move |(normal, offset)| row_violation(normal, *offset, z))
         }
         /// Whether every row holds within `tol` at `z` (not when a violation is NaN). It has no
         /// branches, so it vectorises over the rows.
@@ -408,6 +412,27 @@ pub mod hull28 {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_on(
+                z,
+                status,
+                violation,
+                self.normals.iter().zip(self.offsets),
+            )
+        }
+        /// [`Problem::make_feasible`] whose first scan visits only `rows` (normals and offsets of
+        /// this problem's rows): the caller guarantees that every other row's violation, as
+        /// [`Problem::violations`] computes it at `z`, is at most 0 (the explicit method's check
+        /// lists). Such a row neither fails the tolerance nor limits the step in the full scan, so
+        /// the result is the same, bit for bit; after the pull-back it holds by convexity (the
+        /// safe point satisfies every row strictly: the bound above counts it as a row that
+        /// holds), and the second scan, where it runs, visits every row.
+        fn make_feasible_on<'r>(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+            rows: impl Iterator<Item = (&'r [Real; N_VARS], &'r Real)>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
@@ -417,7 +442,8 @@ pub mod hull28 {
             }
             let mut within = true;
             let mut t: Real = 1.0;
-            for (violation, offset) in self.violations(z).zip(self.offsets) {
+            for (normal, offset) in rows {
+                let violation = row_violation(normal, *offset, z);
                 if violation > 0.0 {
                     within &= violation <= self.feas_tol;
                     let ratio = offset / (violation + offset);

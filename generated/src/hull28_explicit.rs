@@ -195,6 +195,11 @@ pub mod hull28_explicit {
     pub const N_REGIONS: usize = 87;
     /// Number of nodes of the point-location tree.
     pub const N_NODES: usize = 394;
+    /// Number of leaves of the point-location tree.
+    pub const N_LEAVES: usize = 395;
+    /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) check the rows of
+    /// their leaf's near list, the others those of its full list.
+    pub const NEAR_NORM: Real = 307.5270111870084f64;
     /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
     /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
     /// input is checked).
@@ -297,7 +302,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -12.24090747254465f64,
-            child: [480, 446],
+            child: [394, 395],
         },
         Node {
             normal: [
@@ -306,7 +311,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -12.283314637536364f64,
-            child: [465, 10],
+            child: [396, 10],
         },
         Node {
             normal: [
@@ -315,7 +320,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -1.1560959906589794f64,
-            child: [455, 479],
+            child: [397, 398],
         },
         Node {
             normal: [
@@ -333,7 +338,7 @@ pub mod hull28_explicit {
                 -0.8289396318952422f64,
             ],
             offset: 0.8166999103676744f64,
-            child: [13, 479],
+            child: [13, 401],
         },
         Node {
             normal: [
@@ -342,7 +347,7 @@ pub mod hull28_explicit {
                 -0.8289396318952422f64,
             ],
             offset: -17.321933947103236f64,
-            child: [480, 458],
+            child: [399, 400],
         },
         Node {
             normal: [
@@ -351,7 +356,7 @@ pub mod hull28_explicit {
                 -0.5016271633068176f64,
             ],
             offset: 2.558935146891888f64,
-            child: [417, 15],
+            child: [402, 15],
         },
         Node {
             normal: [
@@ -360,7 +365,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -1.1560959906589794f64,
-            child: [455, 479],
+            child: [403, 404],
         },
         Node {
             normal: [
@@ -387,7 +392,7 @@ pub mod hull28_explicit {
                 -0.5450597905482155f64,
             ],
             offset: -12.547003156068612f64,
-            child: [446, 417],
+            child: [405, 406],
         },
         Node {
             normal: [
@@ -396,7 +401,7 @@ pub mod hull28_explicit {
                 0.5561829147318231f64,
             ],
             offset: -35.53021811563835f64,
-            child: [417, 394],
+            child: [408, 409],
         },
         Node {
             normal: [
@@ -437,7 +442,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -0.026064770936278236f64,
-            child: [446, 25],
+            child: [410, 25],
         },
         Node {
             normal: [
@@ -446,7 +451,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -12.283314637536364f64,
-            child: [465, 455],
+            child: [411, 412],
         },
         Node {
             normal: [
@@ -455,12 +460,12 @@ pub mod hull28_explicit {
                 -0.5016271633068176f64,
             ],
             offset: 2.558935146891888f64,
-            child: [417, 455],
+            child: [413, 414],
         },
         Node {
             normal: [0.8800928036184867f64, 0.4639944993702396f64, 0.100726171242197f64],
             offset: 19.494063753832084f64,
-            child: [445, 475],
+            child: [415, 416],
         },
         Node {
             normal: [
@@ -478,7 +483,7 @@ pub mod hull28_explicit {
                 0.6626962598040415f64,
             ],
             offset: -31.888263126602986f64,
-            child: [30, 407],
+            child: [30, 419],
         },
         Node {
             normal: [
@@ -487,7 +492,7 @@ pub mod hull28_explicit {
                 -0.5450597905482155f64,
             ],
             offset: -12.547003156068612f64,
-            child: [446, 417],
+            child: [417, 418],
         },
         Node {
             normal: [
@@ -496,7 +501,7 @@ pub mod hull28_explicit {
                 0.5561829147318231f64,
             ],
             offset: -35.53021811563835f64,
-            child: [417, 394],
+            child: [420, 421],
         },
         Node {
             normal: [
@@ -523,7 +528,7 @@ pub mod hull28_explicit {
                 0.07975059441141806f64,
             ],
             offset: -24.763449657149017f64,
-            child: [35, 413],
+            child: [35, 424],
         },
         Node {
             normal: [
@@ -532,7 +537,7 @@ pub mod hull28_explicit {
                 -0.5016271633068176f64,
             ],
             offset: 2.558935146891888f64,
-            child: [417, 455],
+            child: [422, 423],
         },
         Node {
             normal: [
@@ -541,7 +546,7 @@ pub mod hull28_explicit {
                 0.5561829147318231f64,
             ],
             offset: -35.53021811563835f64,
-            child: [417, 394],
+            child: [425, 426],
         },
         Node {
             normal: [
@@ -550,7 +555,7 @@ pub mod hull28_explicit {
                 0.25863759190885666f64,
             ],
             offset: 22.091887483921624f64,
-            child: [453, 475],
+            child: [427, 428],
         },
         Node {
             normal: [
@@ -586,7 +591,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: -11.126089723846617f64,
-            child: [480, 462],
+            child: [429, 430],
         },
         Node {
             normal: [
@@ -595,7 +600,7 @@ pub mod hull28_explicit {
                 0.1370927515863553f64,
             ],
             offset: -37.985493055997885f64,
-            child: [420, 394],
+            child: [431, 432],
         },
         Node {
             normal: [
@@ -613,7 +618,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: 7.8232880405276655f64,
-            child: [45, 478],
+            child: [45, 435],
         },
         Node {
             normal: [
@@ -622,7 +627,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: -11.191851376409254f64,
-            child: [480, 459],
+            child: [433, 434],
         },
         Node {
             normal: [
@@ -631,7 +636,7 @@ pub mod hull28_explicit {
                 0.5584070160161502f64,
             ],
             offset: -34.615082721407674f64,
-            child: [416, 394],
+            child: [436, 437],
         },
         Node {
             normal: [
@@ -649,7 +654,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 49],
+            child: [438, 49],
         },
         Node {
             normal: [
@@ -658,7 +663,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: 7.109116709420302f64,
-            child: [457, 479],
+            child: [439, 440],
         },
         Node {
             normal: [
@@ -667,7 +672,7 @@ pub mod hull28_explicit {
                 -0.6773056414578649f64,
             ],
             offset: -21.64320924294569f64,
-            child: [478, 51],
+            child: [441, 51],
         },
         Node {
             normal: [
@@ -685,7 +690,7 @@ pub mod hull28_explicit {
                 0.21268019657297701f64,
             ],
             offset: -20.38006816402337f64,
-            child: [53, 411],
+            child: [53, 444],
         },
         Node {
             normal: [
@@ -694,12 +699,12 @@ pub mod hull28_explicit {
                 -0.15216736576042714f64,
             ],
             offset: -5.879056547127517f64,
-            child: [415, 452],
+            child: [442, 443],
         },
         Node {
             normal: [0.6444978583149172f64, 0.2579153926786882f64, 0.719793137538059f64],
             offset: -31.664143595079338f64,
-            child: [415, 394],
+            child: [445, 446],
         },
         Node {
             normal: [
@@ -744,7 +749,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -0.026064770936278236f64,
-            child: [60, 465],
+            child: [60, 449],
         },
         Node {
             normal: [
@@ -753,7 +758,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -12.24090747254465f64,
-            child: [480, 446],
+            child: [447, 448],
         },
         Node {
             normal: [
@@ -762,7 +767,7 @@ pub mod hull28_explicit {
                 0.8773090691079977f64,
             ],
             offset: -6.733324275716902f64,
-            child: [419, 428],
+            child: [450, 451],
         },
         Node {
             normal: [
@@ -785,12 +790,12 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -0.026064770936278236f64,
-            child: [446, 465],
+            child: [452, 453],
         },
         Node {
             normal: [0.8800928036184867f64, 0.4639944993702396f64, 0.100726171242197f64],
             offset: 19.494063753832084f64,
-            child: [445, 475],
+            child: [454, 455],
         },
         Node {
             normal: [
@@ -808,7 +813,7 @@ pub mod hull28_explicit {
                 0.6626962598040415f64,
             ],
             offset: -31.888263126602986f64,
-            child: [446, 407],
+            child: [456, 457],
         },
         Node {
             normal: [
@@ -817,7 +822,7 @@ pub mod hull28_explicit {
                 -0.06172896989539059f64,
             ],
             offset: 22.834389457680217f64,
-            child: [434, 475],
+            child: [458, 459],
         },
         Node {
             normal: [0.8800928036184867f64, 0.4639944993702396f64, 0.100726171242197f64],
@@ -840,7 +845,7 @@ pub mod hull28_explicit {
                 0.7447208123168417f64,
             ],
             offset: -25.60695431926023f64,
-            child: [72, 394],
+            child: [72, 463],
         },
         Node {
             normal: [
@@ -849,7 +854,7 @@ pub mod hull28_explicit {
                 -0.6597311195699587f64,
             ],
             offset: -13.062564770552937f64,
-            child: [445, 73],
+            child: [460, 73],
         },
         Node {
             normal: [
@@ -858,7 +863,7 @@ pub mod hull28_explicit {
                 -0.6152215111272817f64,
             ],
             offset: -7.911866241354655f64,
-            child: [413, 453],
+            child: [461, 462],
         },
         Node {
             normal: [
@@ -867,7 +872,7 @@ pub mod hull28_explicit {
                 -0.40897833335494116f64,
             ],
             offset: -20.073922444598683f64,
-            child: [75, 394],
+            child: [75, 466],
         },
         Node {
             normal: [
@@ -876,7 +881,7 @@ pub mod hull28_explicit {
                 0.9104538742417806f64,
             ],
             offset: -16.792662841707426f64,
-            child: [407, 434],
+            child: [464, 465],
         },
         Node {
             normal: [
@@ -894,7 +899,7 @@ pub mod hull28_explicit {
                 -0.06172896989539059f64,
             ],
             offset: 22.834389457680217f64,
-            child: [434, 78],
+            child: [467, 78],
         },
         Node {
             normal: [
@@ -903,7 +908,7 @@ pub mod hull28_explicit {
                 0.25863759190885666f64,
             ],
             offset: 22.091887483921624f64,
-            child: [453, 475],
+            child: [468, 469],
         },
         Node {
             normal: [
@@ -912,7 +917,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [430, 473],
+            child: [470, 471],
         },
         Node {
             normal: [
@@ -939,7 +944,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 83],
+            child: [472, 83],
         },
         Node {
             normal: [
@@ -957,7 +962,7 @@ pub mod hull28_explicit {
                 0.36368504871069895f64,
             ],
             offset: -33.529696013488106f64,
-            child: [85, 396],
+            child: [85, 475],
         },
         Node {
             normal: [
@@ -966,7 +971,7 @@ pub mod hull28_explicit {
                 0.8773090691079977f64,
             ],
             offset: -6.733324275716902f64,
-            child: [419, 428],
+            child: [473, 474],
         },
         Node {
             normal: [
@@ -975,7 +980,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [476, 477],
         },
         Node {
             normal: [
@@ -993,7 +998,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: 27.651712439816006f64,
-            child: [89, 469],
+            child: [89, 480],
         },
         Node {
             normal: [
@@ -1002,7 +1007,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: -36.26703550270563f64,
-            child: [480, 427],
+            child: [478, 479],
         },
         Node {
             normal: [
@@ -1011,7 +1016,7 @@ pub mod hull28_explicit {
                 -0.6493696624047224f64,
             ],
             offset: -14.516729348635709f64,
-            child: [399, 394],
+            child: [481, 482],
         },
         Node {
             normal: [
@@ -1020,7 +1025,7 @@ pub mod hull28_explicit {
                 0.4974500204319136f64,
             ],
             offset: 23.425284755436934f64,
-            child: [394, 92],
+            child: [483, 92],
         },
         Node {
             normal: [
@@ -1047,7 +1052,7 @@ pub mod hull28_explicit {
                 -0.42454443323221397f64,
             ],
             offset: 1.8682149336003453f64,
-            child: [95, 400],
+            child: [95, 487],
         },
         Node {
             normal: [
@@ -1056,7 +1061,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: 21.604366389296516f64,
-            child: [96, 469],
+            child: [96, 486],
         },
         Node {
             normal: [
@@ -1065,7 +1070,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: -25.575985545441046f64,
-            child: [475, 433],
+            child: [484, 485],
         },
         Node {
             normal: [
@@ -1074,7 +1079,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [98, 473],
+            child: [98, 490],
         },
         Node {
             normal: [
@@ -1083,7 +1088,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: -16.65040004915671f64,
-            child: [475, 430],
+            child: [488, 489],
         },
         Node {
             normal: [
@@ -1092,7 +1097,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: -9.359894628866986f64,
-            child: [469, 100],
+            child: [491, 100],
         },
         Node {
             normal: [
@@ -1101,7 +1106,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [492, 493],
         },
         Node {
             normal: [
@@ -1160,7 +1165,7 @@ pub mod hull28_explicit {
         Node {
             normal: [0.6444978583149172f64, 0.2579153926786882f64, 0.719793137538059f64],
             offset: -31.664143595079338f64,
-            child: [108, 394],
+            child: [108, 496],
         },
         Node {
             normal: [
@@ -1169,7 +1174,7 @@ pub mod hull28_explicit {
                 -0.4324994611970302f64,
             ],
             offset: -14.735113721057402f64,
-            child: [457, 415],
+            child: [494, 495],
         },
         Node {
             normal: [
@@ -1178,7 +1183,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [110, 456],
+            child: [110, 499],
         },
         Node {
             normal: [
@@ -1187,7 +1192,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: 7.109116709420302f64,
-            child: [457, 479],
+            child: [497, 498],
         },
         Node {
             normal: [
@@ -1196,7 +1201,7 @@ pub mod hull28_explicit {
                 -0.4531269998081487f64,
             ],
             offset: -16.87471283290175f64,
-            child: [479, 112],
+            child: [500, 112],
         },
         Node {
             normal: [
@@ -1214,7 +1219,7 @@ pub mod hull28_explicit {
                 0.47305066701420634f64,
             ],
             offset: -18.363712229896173f64,
-            child: [114, 412],
+            child: [114, 503],
         },
         Node {
             normal: [
@@ -1223,7 +1228,7 @@ pub mod hull28_explicit {
                 0.1329629435668912f64,
             ],
             offset: -6.702866390252423f64,
-            child: [414, 454],
+            child: [501, 502],
         },
         Node {
             normal: [
@@ -1232,7 +1237,7 @@ pub mod hull28_explicit {
                 0.881474207043451f64,
             ],
             offset: -30.669149895814783f64,
-            child: [414, 394],
+            child: [504, 505],
         },
         Node {
             normal: [
@@ -1268,7 +1273,7 @@ pub mod hull28_explicit {
                 -0.4324994611970302f64,
             ],
             offset: -14.735113721057402f64,
-            child: [120, 415],
+            child: [120, 508],
         },
         Node {
             normal: [
@@ -1277,7 +1282,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 457],
+            child: [506, 507],
         },
         Node {
             normal: [
@@ -1286,7 +1291,7 @@ pub mod hull28_explicit {
                 -0.6773056414578649f64,
             ],
             offset: -21.64320924294569f64,
-            child: [478, 452],
+            child: [509, 510],
         },
         Node {
             normal: [
@@ -1304,7 +1309,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 457],
+            child: [511, 512],
         },
         Node {
             normal: [
@@ -1313,7 +1318,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [513, 514],
         },
         Node {
             normal: [
@@ -1331,7 +1336,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [515, 516],
         },
         Node {
             normal: [
@@ -1340,7 +1345,7 @@ pub mod hull28_explicit {
                 -0.31186173462833905f64,
             ],
             offset: -9.955263094228211f64,
-            child: [468, 451],
+            child: [517, 518],
         },
         Node {
             normal: [
@@ -1376,12 +1381,12 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 457],
+            child: [519, 520],
         },
         Node {
             normal: [0.6444978583149172f64, 0.2579153926786882f64, 0.719793137538059f64],
             offset: -31.664143595079338f64,
-            child: [415, 394],
+            child: [521, 522],
         },
         Node {
             normal: [
@@ -1399,7 +1404,7 @@ pub mod hull28_explicit {
                 -0.6773056414578649f64,
             ],
             offset: -21.64320924294569f64,
-            child: [478, 452],
+            child: [523, 524],
         },
         Node {
             normal: [
@@ -1408,7 +1413,7 @@ pub mod hull28_explicit {
                 0.704289856547026f64,
             ],
             offset: -24.936601956238633f64,
-            child: [411, 394],
+            child: [525, 526],
         },
         Node {
             normal: [
@@ -1417,7 +1422,7 @@ pub mod hull28_explicit {
                 0.14455632496742496f64,
             ],
             offset: -19.67917257740501f64,
-            child: [468, 137],
+            child: [527, 137],
         },
         Node {
             normal: [
@@ -1426,7 +1431,7 @@ pub mod hull28_explicit {
                 0.14455632496742496f64,
             ],
             offset: 20.725706796170762f64,
-            child: [138, 476],
+            child: [138, 533],
         },
         Node {
             normal: [
@@ -1440,7 +1445,7 @@ pub mod hull28_explicit {
         Node {
             normal: [0.5668624404481f64, 0.6910202330072692f64, -0.4485064226784312f64],
             offset: 0.10594130621543503f64,
-            child: [140, 410],
+            child: [140, 530],
         },
         Node {
             normal: [
@@ -1449,7 +1454,7 @@ pub mod hull28_explicit {
                 -0.6950390398221383f64,
             ],
             offset: 8.053995993331332f64,
-            child: [411, 450],
+            child: [528, 529],
         },
         Node {
             normal: [
@@ -1458,7 +1463,7 @@ pub mod hull28_explicit {
                 0.704289856547026f64,
             ],
             offset: -24.936601956238633f64,
-            child: [411, 394],
+            child: [531, 532],
         },
         Node {
             normal: [
@@ -1494,7 +1499,7 @@ pub mod hull28_explicit {
                 -0.006168613028589665f64,
             ],
             offset: -11.368880307629384f64,
-            child: [146, 414],
+            child: [146, 536],
         },
         Node {
             normal: [
@@ -1503,7 +1508,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [534, 535],
         },
         Node {
             normal: [
@@ -1512,7 +1517,7 @@ pub mod hull28_explicit {
                 0.47305066701420634f64,
             ],
             offset: -18.363712229896173f64,
-            child: [148, 412],
+            child: [148, 539],
         },
         Node {
             normal: [
@@ -1521,7 +1526,7 @@ pub mod hull28_explicit {
                 -0.4531269998081487f64,
             ],
             offset: -16.87471283290175f64,
-            child: [479, 454],
+            child: [537, 538],
         },
         Node {
             normal: [
@@ -1530,7 +1535,7 @@ pub mod hull28_explicit {
                 -0.4594692938830475f64,
             ],
             offset: 0.6015388278602648f64,
-            child: [412, 150],
+            child: [540, 150],
         },
         Node {
             normal: [
@@ -1539,7 +1544,7 @@ pub mod hull28_explicit {
                 0.4668928993852279f64,
             ],
             offset: -18.357266305181327f64,
-            child: [470, 151],
+            child: [541, 151],
         },
         Node {
             normal: [
@@ -1548,7 +1553,7 @@ pub mod hull28_explicit {
                 0.4668928993852279f64,
             ],
             offset: 23.615760293827506f64,
-            child: [432, 475],
+            child: [542, 543],
         },
         Node {
             normal: [
@@ -1575,7 +1580,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -2.0304204329695725f64,
-            child: [155, 468],
+            child: [155, 546],
         },
         Node {
             normal: [
@@ -1584,7 +1589,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [544, 545],
         },
         Node {
             normal: [
@@ -1593,7 +1598,7 @@ pub mod hull28_explicit {
                 -0.31186173462833905f64,
             ],
             offset: -3.2843238018485135f64,
-            child: [451, 470],
+            child: [547, 548],
         },
         Node {
             normal: [
@@ -1611,7 +1616,7 @@ pub mod hull28_explicit {
                 0.211562785026954f64,
             ],
             offset: 20.464800326679047f64,
-            child: [436, 476],
+            child: [549, 550],
         },
         Node {
             normal: [
@@ -1620,7 +1625,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [435, 473],
+            child: [551, 552],
         },
         Node {
             normal: [
@@ -1656,7 +1661,7 @@ pub mod hull28_explicit {
                 0.5891559901535066f64,
             ],
             offset: 26.833924197259023f64,
-            child: [164, 395],
+            child: [164, 555],
         },
         Node {
             normal: [
@@ -1665,7 +1670,7 @@ pub mod hull28_explicit {
                 0.7555785786285019f64,
             ],
             offset: -25.461721197026474f64,
-            child: [412, 394],
+            child: [553, 554],
         },
         Node {
             normal: [
@@ -1683,7 +1688,7 @@ pub mod hull28_explicit {
                 -0.8364862489704452f64,
             ],
             offset: 19.503472559054075f64,
-            child: [400, 167],
+            child: [556, 167],
         },
         Node {
             normal: [
@@ -1692,7 +1697,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [430, 473],
+            child: [557, 558],
         },
         Node {
             normal: [
@@ -1701,7 +1706,7 @@ pub mod hull28_explicit {
                 0.3010101153477697f64,
             ],
             offset: 14.536702676558448f64,
-            child: [395, 169],
+            child: [559, 169],
         },
         Node {
             normal: [
@@ -1710,7 +1715,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [560, 561],
         },
         Node {
             normal: [
@@ -1737,7 +1742,7 @@ pub mod hull28_explicit {
                 -0.4594692938830475f64,
             ],
             offset: 0.6015388278602648f64,
-            child: [412, 173],
+            child: [562, 173],
         },
         Node {
             normal: [
@@ -1746,7 +1751,7 @@ pub mod hull28_explicit {
                 0.4668928993852279f64,
             ],
             offset: -18.357266305181327f64,
-            child: [470, 432],
+            child: [563, 564],
         },
         Node {
             normal: [
@@ -1755,7 +1760,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [175, 473],
+            child: [175, 567],
         },
         Node {
             normal: [
@@ -1764,7 +1769,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: -16.65040004915671f64,
-            child: [475, 430],
+            child: [565, 566],
         },
         Node {
             normal: [
@@ -1782,7 +1787,7 @@ pub mod hull28_explicit {
                 0.4579915645741267f64,
             ],
             offset: 24.307365530748186f64,
-            child: [398, 178],
+            child: [568, 178],
         },
         Node {
             normal: [
@@ -1791,7 +1796,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [430, 473],
+            child: [569, 570],
         },
         Node {
             normal: [
@@ -1800,7 +1805,7 @@ pub mod hull28_explicit {
                 0.48288689087147707f64,
             ],
             offset: -25.443427335755437f64,
-            child: [470, 180],
+            child: [571, 180],
         },
         Node {
             normal: [
@@ -1809,7 +1814,7 @@ pub mod hull28_explicit {
                 0.48288689087147707f64,
             ],
             offset: 35.15316597895365f64,
-            child: [431, 473],
+            child: [572, 573],
         },
         Node {
             normal: [
@@ -1845,7 +1850,7 @@ pub mod hull28_explicit {
                 0.5891559901535066f64,
             ],
             offset: 26.833924197259023f64,
-            child: [394, 395],
+            child: [574, 575],
         },
         Node {
             normal: [
@@ -1854,7 +1859,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [576, 577],
         },
         Node {
             normal: [
@@ -1872,7 +1877,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [578, 579],
         },
         Node {
             normal: [
@@ -1881,7 +1886,7 @@ pub mod hull28_explicit {
                 -0.636108661070652f64,
             ],
             offset: 28.399573949141452f64,
-            child: [425, 473],
+            child: [580, 581],
         },
         Node {
             normal: [
@@ -1908,7 +1913,7 @@ pub mod hull28_explicit {
                 -0.8665747161775978f64,
             ],
             offset: 18.368448461268233f64,
-            child: [394, 401],
+            child: [582, 583],
         },
         Node {
             normal: [
@@ -1917,7 +1922,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [435, 473],
+            child: [584, 585],
         },
         Node {
             normal: [
@@ -1935,7 +1940,7 @@ pub mod hull28_explicit {
                 -0.9428823959122454f64,
             ],
             offset: -3.6787838320298123f64,
-            child: [195, 405],
+            child: [195, 588],
         },
         Node {
             normal: [
@@ -1944,7 +1949,7 @@ pub mod hull28_explicit {
                 -0.21414778227360903f64,
             ],
             offset: 34.22116960253575f64,
-            child: [442, 473],
+            child: [586, 587],
         },
         Node {
             normal: [
@@ -1953,7 +1958,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [435, 473],
+            child: [589, 590],
         },
         Node {
             normal: [
@@ -2025,7 +2030,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: -11.126089723846617f64,
-            child: [480, 462],
+            child: [591, 592],
         },
         Node {
             normal: [
@@ -2034,7 +2039,7 @@ pub mod hull28_explicit {
                 0.1370927515863553f64,
             ],
             offset: -37.985493055997885f64,
-            child: [420, 394],
+            child: [593, 594],
         },
         Node {
             normal: [
@@ -2052,7 +2057,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [595, 596],
         },
         Node {
             normal: [
@@ -2061,7 +2066,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 428],
+            child: [597, 598],
         },
         Node {
             normal: [
@@ -2088,7 +2093,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: 9.264084024848538f64,
-            child: [212, 472],
+            child: [212, 601],
         },
         Node {
             normal: [
@@ -2097,7 +2102,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: -11.126089723846617f64,
-            child: [480, 462],
+            child: [599, 600],
         },
         Node {
             normal: [
@@ -2106,7 +2111,7 @@ pub mod hull28_explicit {
                 -0.22812372089525923f64,
             ],
             offset: 7.915667419255568f64,
-            child: [420, 214],
+            child: [602, 214],
         },
         Node {
             normal: [
@@ -2115,7 +2120,7 @@ pub mod hull28_explicit {
                 -0.9639321269816079f64,
             ],
             offset: -5.1128671185131775f64,
-            child: [472, 463],
+            child: [603, 604],
         },
         Node {
             normal: [
@@ -2133,7 +2138,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: -11.191851376409254f64,
-            child: [480, 459],
+            child: [605, 606],
         },
         Node {
             normal: [
@@ -2142,7 +2147,7 @@ pub mod hull28_explicit {
                 -0.9639321269816079f64,
             ],
             offset: -5.1128671185131775f64,
-            child: [472, 218],
+            child: [607, 218],
         },
         Node {
             normal: [
@@ -2151,7 +2156,7 @@ pub mod hull28_explicit {
                 -0.9639321269816079f64,
             ],
             offset: 0.23308459544571303f64,
-            child: [463, 478],
+            child: [608, 609],
         },
         Node {
             normal: [
@@ -2178,7 +2183,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [610, 611],
         },
         Node {
             normal: [
@@ -2187,7 +2192,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: 10.773543979269252f64,
-            child: [223, 474],
+            child: [223, 614],
         },
         Node {
             normal: [
@@ -2196,7 +2201,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 428],
+            child: [612, 613],
         },
         Node {
             normal: [
@@ -2214,7 +2219,7 @@ pub mod hull28_explicit {
                 0.08388770950392621f64,
             ],
             offset: -17.37531174467519f64,
-            child: [226, 449],
+            child: [226, 617],
         },
         Node {
             normal: [
@@ -2223,7 +2228,7 @@ pub mod hull28_explicit {
                 0.9570400710065349f64,
             ],
             offset: 1.7367098534929308f64,
-            child: [460, 474],
+            child: [615, 616],
         },
         Node {
             normal: [
@@ -2232,7 +2237,7 @@ pub mod hull28_explicit {
                 0.04660620702827537f64,
             ],
             offset: -33.42120900889182f64,
-            child: [228, 394],
+            child: [228, 620],
         },
         Node {
             normal: [
@@ -2241,7 +2246,7 @@ pub mod hull28_explicit {
                 -0.2861855411340985f64,
             ],
             offset: -19.353247285497243f64,
-            child: [460, 418],
+            child: [618, 619],
         },
         Node {
             normal: [
@@ -2286,7 +2291,7 @@ pub mod hull28_explicit {
                 0.3380870752165238f64,
             ],
             offset: -19.334987537715275f64,
-            child: [472, 461],
+            child: [621, 622],
         },
         Node {
             normal: [
@@ -2295,7 +2300,7 @@ pub mod hull28_explicit {
                 0.16433408962290416f64,
             ],
             offset: -32.35307905918979f64,
-            child: [422, 394],
+            child: [623, 624],
         },
         Node {
             normal: [
@@ -2313,7 +2318,7 @@ pub mod hull28_explicit {
                 0.05485582311944285f64,
             ],
             offset: 13.133361723153847f64,
-            child: [237, 471],
+            child: [237, 627],
         },
         Node {
             normal: [
@@ -2322,7 +2327,7 @@ pub mod hull28_explicit {
                 0.05485582311944285f64,
             ],
             offset: -21.56114723813585f64,
-            child: [472, 464],
+            child: [625, 626],
         },
         Node {
             normal: [
@@ -2331,7 +2336,7 @@ pub mod hull28_explicit {
                 0.26018183906389997f64,
             ],
             offset: -31.757111706304613f64,
-            child: [421, 394],
+            child: [628, 629],
         },
         Node {
             normal: [
@@ -2358,7 +2363,7 @@ pub mod hull28_explicit {
                 -0.22812372089525923f64,
             ],
             offset: 7.915667419255568f64,
-            child: [420, 242],
+            child: [630, 242],
         },
         Node {
             normal: [
@@ -2367,7 +2372,7 @@ pub mod hull28_explicit {
                 -0.05603806914895586f64,
             ],
             offset: -22.294423730449427f64,
-            child: [463, 421],
+            child: [631, 632],
         },
         Node {
             normal: [
@@ -2376,7 +2381,7 @@ pub mod hull28_explicit {
                 0.26018183906389997f64,
             ],
             offset: -31.757111706304613f64,
-            child: [421, 394],
+            child: [633, 634],
         },
         Node {
             normal: [
@@ -2385,7 +2390,7 @@ pub mod hull28_explicit {
                 -0.9849869855155051f64,
             ],
             offset: 1.2281218814871429f64,
-            child: [420, 245],
+            child: [635, 245],
         },
         Node {
             normal: [
@@ -2394,7 +2399,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: 7.8232880405276655f64,
-            child: [459, 478],
+            child: [636, 637],
         },
         Node {
             normal: [
@@ -2421,7 +2426,7 @@ pub mod hull28_explicit {
                 -0.25243873837082104f64,
             ],
             offset: 21.8013032200407f64,
-            child: [249, 476],
+            child: [249, 640],
         },
         Node {
             normal: [
@@ -2430,7 +2435,7 @@ pub mod hull28_explicit {
                 -0.25243873837082104f64,
             ],
             offset: -29.40494402536566f64,
-            child: [478, 443],
+            child: [638, 639],
         },
         Node {
             normal: [
@@ -2448,7 +2453,7 @@ pub mod hull28_explicit {
                 0.1976306331424003f64,
             ],
             offset: -21.581678089219906f64,
-            child: [478, 444],
+            child: [641, 642],
         },
         Node {
             normal: [
@@ -2457,7 +2462,7 @@ pub mod hull28_explicit {
                 0.6863724434323705f64,
             ],
             offset: -25.044207551817692f64,
-            child: [406, 394],
+            child: [643, 644],
         },
         Node {
             normal: [
@@ -2475,7 +2480,7 @@ pub mod hull28_explicit {
                 0.1976306331424003f64,
             ],
             offset: 14.122961120681568f64,
-            child: [255, 471],
+            child: [255, 647],
         },
         Node {
             normal: [
@@ -2484,7 +2489,7 @@ pub mod hull28_explicit {
                 0.1976306331424003f64,
             ],
             offset: -21.581678089219906f64,
-            child: [478, 444],
+            child: [645, 646],
         },
         Node {
             normal: [
@@ -2493,7 +2498,7 @@ pub mod hull28_explicit {
                 -0.651202373564907f64,
             ],
             offset: 13.338104417906187f64,
-            child: [440, 476],
+            child: [648, 649],
         },
         Node {
             normal: [
@@ -2534,7 +2539,7 @@ pub mod hull28_explicit {
                 0.08388770950392621f64,
             ],
             offset: 7.7828659974690675f64,
-            child: [262, 467],
+            child: [262, 652],
         },
         Node {
             normal: [
@@ -2543,7 +2548,7 @@ pub mod hull28_explicit {
                 0.08388770950392621f64,
             ],
             offset: -17.37531174467519f64,
-            child: [474, 449],
+            child: [650, 651],
         },
         Node {
             normal: [
@@ -2552,12 +2557,12 @@ pub mod hull28_explicit {
                 -0.6810598436940895f64,
             ],
             offset: -6.814756310748676f64,
-            child: [264, 408],
+            child: [264, 655],
         },
         Node {
             normal: [0.726396351086466f64, 0.1320664793276065f64, 0.6744677799319094f64],
             offset: 0.35956194566953315f64,
-            child: [447, 477],
+            child: [653, 654],
         },
         Node {
             normal: [
@@ -2566,7 +2571,7 @@ pub mod hull28_explicit {
                 -0.7303265713835083f64,
             ],
             offset: 4.792322717438246f64,
-            child: [266, 471],
+            child: [266, 661],
         },
         Node {
             normal: [
@@ -2584,7 +2589,7 @@ pub mod hull28_explicit {
                 0.620783695009864f64,
             ],
             offset: -9.996656748604293f64,
-            child: [268, 408],
+            child: [268, 658],
         },
         Node {
             normal: [
@@ -2593,7 +2598,7 @@ pub mod hull28_explicit {
                 0.6630365043638332f64,
             ],
             offset: 13.023475797933758f64,
-            child: [422, 448],
+            child: [656, 657],
         },
         Node {
             normal: [
@@ -2602,7 +2607,7 @@ pub mod hull28_explicit {
                 0.16433408962290416f64,
             ],
             offset: -32.35307905918979f64,
-            child: [422, 394],
+            child: [659, 660],
         },
         Node {
             normal: [
@@ -2629,7 +2634,7 @@ pub mod hull28_explicit {
                 0.26018183906389997f64,
             ],
             offset: -31.757111706304613f64,
-            child: [273, 394],
+            child: [273, 664],
         },
         Node {
             normal: [
@@ -2638,7 +2643,7 @@ pub mod hull28_explicit {
                 -0.9640001293004146f64,
             ],
             offset: -7.635422019755553f64,
-            child: [464, 421],
+            child: [662, 663],
         },
         Node {
             normal: [
@@ -2647,7 +2652,7 @@ pub mod hull28_explicit {
                 0.6863724434323705f64,
             ],
             offset: -25.044207551817692f64,
-            child: [275, 394],
+            child: [275, 667],
         },
         Node {
             normal: [
@@ -2656,7 +2661,7 @@ pub mod hull28_explicit {
                 -0.6998821341771977f64,
             ],
             offset: -20.31326268187495f64,
-            child: [444, 406],
+            child: [665, 666],
         },
         Node {
             normal: [
@@ -2674,7 +2679,7 @@ pub mod hull28_explicit {
                 0.05485582311944285f64,
             ],
             offset: 13.133361723153847f64,
-            child: [464, 471],
+            child: [668, 669],
         },
         Node {
             normal: [
@@ -2683,7 +2688,7 @@ pub mod hull28_explicit {
                 0.3237720456742923f64,
             ],
             offset: 17.639119292749044f64,
-            child: [406, 279],
+            child: [670, 279],
         },
         Node {
             normal: [
@@ -2692,7 +2697,7 @@ pub mod hull28_explicit {
                 -0.651202373564907f64,
             ],
             offset: 13.338104417906187f64,
-            child: [440, 476],
+            child: [671, 672],
         },
         Node {
             normal: [
@@ -2728,7 +2733,7 @@ pub mod hull28_explicit {
                 0.9585126307020296f64,
             ],
             offset: -10.1178585214361f64,
-            child: [471, 284],
+            child: [673, 284],
         },
         Node {
             normal: [
@@ -2737,7 +2742,7 @@ pub mod hull28_explicit {
                 0.9585126307020296f64,
             ],
             offset: 5.103111428332452f64,
-            child: [441, 477],
+            child: [674, 675],
         },
         Node {
             normal: [
@@ -2746,7 +2751,7 @@ pub mod hull28_explicit {
                 0.21008598490697755f64,
             ],
             offset: 21.409797074098446f64,
-            child: [394, 403],
+            child: [676, 677],
         },
         Node {
             normal: [
@@ -2773,7 +2778,7 @@ pub mod hull28_explicit {
                 -0.25243873837082104f64,
             ],
             offset: 21.8013032200407f64,
-            child: [443, 476],
+            child: [678, 679],
         },
         Node {
             normal: [
@@ -2782,7 +2787,7 @@ pub mod hull28_explicit {
                 0.6863724434323705f64,
             ],
             offset: -25.044207551817692f64,
-            child: [406, 394],
+            child: [680, 681],
         },
         Node {
             normal: [
@@ -2800,7 +2805,7 @@ pub mod hull28_explicit {
                 -0.651202373564907f64,
             ],
             offset: 13.338104417906187f64,
-            child: [440, 476],
+            child: [682, 683],
         },
         Node {
             normal: [
@@ -2809,7 +2814,7 @@ pub mod hull28_explicit {
                 0.21008598490697755f64,
             ],
             offset: 21.409797074098446f64,
-            child: [394, 403],
+            child: [684, 685],
         },
         Node {
             normal: [
@@ -2836,7 +2841,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: 19.70977981390268f64,
-            child: [296, 476],
+            child: [296, 688],
         },
         Node {
             normal: [
@@ -2845,7 +2850,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: -20.86118928093519f64,
-            child: [477, 439],
+            child: [686, 687],
         },
         Node {
             normal: [
@@ -2854,7 +2859,7 @@ pub mod hull28_explicit {
                 0.2551734994588372f64,
             ],
             offset: 19.733360225302697f64,
-            child: [394, 405],
+            child: [689, 690],
         },
         Node {
             normal: [
@@ -2863,7 +2868,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [299, 473],
+            child: [299, 693],
         },
         Node {
             normal: [
@@ -2872,7 +2877,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: -18.41101872513195f64,
-            child: [476, 435],
+            child: [691, 692],
         },
         Node {
             normal: [
@@ -2926,7 +2931,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 306],
+            child: [694, 306],
         },
         Node {
             normal: [
@@ -2944,7 +2949,7 @@ pub mod hull28_explicit {
                 0.36368504871069895f64,
             ],
             offset: -33.529696013488106f64,
-            child: [308, 396],
+            child: [308, 697],
         },
         Node {
             normal: [
@@ -2953,7 +2958,7 @@ pub mod hull28_explicit {
                 0.8773090691079977f64,
             ],
             offset: -6.733324275716902f64,
-            child: [419, 428],
+            child: [695, 696],
         },
         Node {
             normal: [
@@ -2962,7 +2967,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [698, 699],
         },
         Node {
             normal: [
@@ -2971,7 +2976,7 @@ pub mod hull28_explicit {
                 0.4403281117452443f64,
             ],
             offset: -30.75834045816429f64,
-            child: [474, 429],
+            child: [700, 701],
         },
         Node {
             normal: [
@@ -2998,7 +3003,7 @@ pub mod hull28_explicit {
                 0.4402644852505963f64,
             ],
             offset: 10.979928267652928f64,
-            child: [396, 314],
+            child: [702, 314],
         },
         Node {
             normal: [
@@ -3007,7 +3012,7 @@ pub mod hull28_explicit {
                 0.3664046349566531f64,
             ],
             offset: 25.3809421936407f64,
-            child: [426, 469],
+            child: [703, 704],
         },
         Node {
             normal: [
@@ -3016,7 +3021,7 @@ pub mod hull28_explicit {
                 0.3323966935767758f64,
             ],
             offset: 16.81135875150875f64,
-            child: [397, 429],
+            child: [705, 706],
         },
         Node {
             normal: [
@@ -3025,7 +3030,7 @@ pub mod hull28_explicit {
                 -0.8197041091206675f64,
             ],
             offset: -15.944647647240783f64,
-            child: [396, 317],
+            child: [707, 317],
         },
         Node {
             normal: [
@@ -3034,7 +3039,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [708, 709],
         },
         Node {
             normal: [
@@ -3061,7 +3066,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: 27.651712439816006f64,
-            child: [321, 469],
+            child: [321, 712],
         },
         Node {
             normal: [
@@ -3070,7 +3075,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: -36.26703550270563f64,
-            child: [480, 427],
+            child: [710, 711],
         },
         Node {
             normal: [
@@ -3079,7 +3084,7 @@ pub mod hull28_explicit {
                 -0.6493696624047224f64,
             ],
             offset: -14.516729348635709f64,
-            child: [399, 394],
+            child: [713, 714],
         },
         Node {
             normal: [
@@ -3097,7 +3102,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [715, 716],
         },
         Node {
             normal: [
@@ -3106,7 +3111,7 @@ pub mod hull28_explicit {
                 -0.42454443323221397f64,
             ],
             offset: 1.8682149336003453f64,
-            child: [326, 400],
+            child: [326, 719],
         },
         Node {
             normal: [
@@ -3115,7 +3120,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: 21.604366389296516f64,
-            child: [433, 469],
+            child: [717, 718],
         },
         Node {
             normal: [
@@ -3151,7 +3156,7 @@ pub mod hull28_explicit {
                 0.4403281117452443f64,
             ],
             offset: -30.75834045816429f64,
-            child: [474, 429],
+            child: [720, 721],
         },
         Node {
             normal: [
@@ -3160,7 +3165,7 @@ pub mod hull28_explicit {
                 -0.07250576650660898f64,
             ],
             offset: -4.590545960057851f64,
-            child: [466, 423],
+            child: [722, 723],
         },
         Node {
             normal: [
@@ -3178,7 +3183,7 @@ pub mod hull28_explicit {
                 -0.42454443323221397f64,
             ],
             offset: 1.8682149336003453f64,
-            child: [334, 400],
+            child: [334, 726],
         },
         Node {
             normal: [
@@ -3187,7 +3192,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: 21.604366389296516f64,
-            child: [433, 469],
+            child: [724, 725],
         },
         Node {
             normal: [
@@ -3196,7 +3201,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: -9.359894628866986f64,
-            child: [469, 336],
+            child: [727, 336],
         },
         Node {
             normal: [
@@ -3205,7 +3210,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [728, 729],
         },
         Node {
             normal: [
@@ -3232,7 +3237,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [730, 731],
         },
         Node {
             normal: [
@@ -3241,7 +3246,7 @@ pub mod hull28_explicit {
                 -0.49825795585935584f64,
             ],
             offset: -6.887097858522477f64,
-            child: [395, 341],
+            child: [732, 341],
         },
         Node {
             normal: [
@@ -3250,7 +3255,7 @@ pub mod hull28_explicit {
                 0.7266950707921699f64,
             ],
             offset: 19.427940413682514f64,
-            child: [404, 425],
+            child: [733, 734],
         },
         Node {
             normal: [
@@ -3268,7 +3273,7 @@ pub mod hull28_explicit {
                 0.4974500204319136f64,
             ],
             offset: 23.425284755436934f64,
-            child: [394, 400],
+            child: [735, 736],
         },
         Node {
             normal: [
@@ -3277,7 +3282,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [737, 738],
         },
         Node {
             normal: [
@@ -3331,7 +3336,7 @@ pub mod hull28_explicit {
                 -0.3501319644594329f64,
             ],
             offset: 15.720268222614516f64,
-            child: [409, 447],
+            child: [739, 740],
         },
         Node {
             normal: [
@@ -3340,7 +3345,7 @@ pub mod hull28_explicit {
                 0.27630679980142075f64,
             ],
             offset: -21.086932128945413f64,
-            child: [474, 438],
+            child: [741, 742],
         },
         Node {
             normal: [
@@ -3349,7 +3354,7 @@ pub mod hull28_explicit {
                 -0.8878680187681502f64,
             ],
             offset: -22.556503447004495f64,
-            child: [402, 394],
+            child: [743, 744],
         },
         Node {
             normal: [
@@ -3363,7 +3368,7 @@ pub mod hull28_explicit {
         Node {
             normal: [0.726396351086466f64, 0.1320664793276065f64, 0.6744677799319094f64],
             offset: 0.35956194566953315f64,
-            child: [447, 477],
+            child: [745, 746],
         },
         Node {
             normal: [
@@ -3381,7 +3386,7 @@ pub mod hull28_explicit {
                 0.1528163084144816f64,
             ],
             offset: 17.140115976919642f64,
-            child: [402, 357],
+            child: [747, 357],
         },
         Node {
             normal: [
@@ -3390,7 +3395,7 @@ pub mod hull28_explicit {
                 -0.8627759833650009f64,
             ],
             offset: -20.310900704731687f64,
-            child: [437, 404],
+            child: [748, 749],
         },
         Node {
             normal: [
@@ -3399,7 +3404,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [750, 751],
         },
         Node {
             normal: [
@@ -3426,7 +3431,7 @@ pub mod hull28_explicit {
                 -0.8047596741198769f64,
             ],
             offset: -14.942268355856918f64,
-            child: [362, 395],
+            child: [362, 754],
         },
         Node {
             normal: [
@@ -3435,7 +3440,7 @@ pub mod hull28_explicit {
                 -0.07250576650660898f64,
             ],
             offset: -4.590545960057851f64,
-            child: [466, 423],
+            child: [752, 753],
         },
         Node {
             normal: [
@@ -3444,7 +3449,7 @@ pub mod hull28_explicit {
                 0.3010101153477697f64,
             ],
             offset: 14.536702676558448f64,
-            child: [395, 364],
+            child: [755, 364],
         },
         Node {
             normal: [
@@ -3453,7 +3458,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: -9.359894628866986f64,
-            child: [469, 365],
+            child: [756, 365],
         },
         Node {
             normal: [
@@ -3462,7 +3467,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [757, 758],
         },
         Node {
             normal: [
@@ -3480,7 +3485,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [759, 760],
         },
         Node {
             normal: [
@@ -3489,7 +3494,7 @@ pub mod hull28_explicit {
                 -0.636108661070652f64,
             ],
             offset: -14.032547128621388f64,
-            child: [466, 369],
+            child: [761, 369],
         },
         Node {
             normal: [
@@ -3498,7 +3503,7 @@ pub mod hull28_explicit {
                 -0.636108661070652f64,
             ],
             offset: 28.399573949141452f64,
-            child: [425, 473],
+            child: [762, 763],
         },
         Node {
             normal: [
@@ -3534,12 +3539,12 @@ pub mod hull28_explicit {
                 -0.3501319644594329f64,
             ],
             offset: 15.720268222614516f64,
-            child: [409, 374],
+            child: [764, 374],
         },
         Node {
             normal: [0.726396351086466f64, 0.1320664793276065f64, 0.6744677799319094f64],
             offset: 0.35956194566953315f64,
-            child: [447, 477],
+            child: [765, 766],
         },
         Node {
             normal: [
@@ -3548,7 +3553,7 @@ pub mod hull28_explicit {
                 0.0016833429775698905f64,
             ],
             offset: -4.530832386845423f64,
-            child: [408, 376],
+            child: [767, 376],
         },
         Node {
             normal: [
@@ -3557,7 +3562,7 @@ pub mod hull28_explicit {
                 0.9585126307020296f64,
             ],
             offset: 5.103111428332452f64,
-            child: [441, 477],
+            child: [768, 769],
         },
         Node {
             normal: [
@@ -3566,7 +3571,7 @@ pub mod hull28_explicit {
                 0.27630679980142075f64,
             ],
             offset: -21.086932128945413f64,
-            child: [474, 378],
+            child: [770, 378],
         },
         Node {
             normal: [
@@ -3584,7 +3589,7 @@ pub mod hull28_explicit {
                 0.36789255718512576f64,
             ],
             offset: -23.26127681059912f64,
-            child: [380, 402],
+            child: [380, 773],
         },
         Node {
             normal: [
@@ -3593,7 +3598,7 @@ pub mod hull28_explicit {
                 0.7079221221900007f64,
             ],
             offset: -11.583146192203236f64,
-            child: [409, 438],
+            child: [771, 772],
         },
         Node {
             normal: [
@@ -3602,7 +3607,7 @@ pub mod hull28_explicit {
                 -0.6500006317669978f64,
             ],
             offset: -30.260759589013713f64,
-            child: [409, 394],
+            child: [774, 775],
         },
         Node {
             normal: [
@@ -3629,7 +3634,7 @@ pub mod hull28_explicit {
                 0.21008598490697755f64,
             ],
             offset: 21.409797074098446f64,
-            child: [394, 403],
+            child: [776, 777],
         },
         Node {
             normal: [
@@ -3638,7 +3643,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: 19.70977981390268f64,
-            child: [386, 476],
+            child: [386, 780],
         },
         Node {
             normal: [
@@ -3647,7 +3652,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: -20.86118928093519f64,
-            child: [477, 439],
+            child: [778, 779],
         },
         Node {
             normal: [
@@ -3674,7 +3679,7 @@ pub mod hull28_explicit {
                 -0.21414778227360903f64,
             ],
             offset: 34.22116960253575f64,
-            child: [390, 473],
+            child: [390, 783],
         },
         Node {
             normal: [
@@ -3683,7 +3688,7 @@ pub mod hull28_explicit {
                 -0.21414778227360903f64,
             ],
             offset: -27.568654889628952f64,
-            child: [477, 442],
+            child: [781, 782],
         },
         Node {
             normal: [
@@ -3692,7 +3697,7 @@ pub mod hull28_explicit {
                 0.2551734994588372f64,
             ],
             offset: 19.733360225302697f64,
-            child: [394, 405],
+            child: [784, 785],
         },
         Node {
             normal: [
@@ -3701,7 +3706,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [393, 473],
+            child: [393, 788],
         },
         Node {
             normal: [
@@ -3710,7 +3715,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: -18.41101872513195f64,
-            child: [476, 435],
+            child: [786, 787],
         },
     ];
     /// The regions, one per face: 16, 42, 28, 1 (by face dimension 0 to n), region 0 the interior.
@@ -5011,10 +5016,1953 @@ pub mod hull28_explicit {
             rank: 3,
         },
     ];
+    /// The leaves of the tree: each one's region and check list in `CHECKS`.
+    #[allow(clippy::large_const_arrays)]
+    const LEAVES: [Leaf; N_LEAVES] = [
+        Leaf {
+            region: 86,
+            checks: [0, 7, 28],
+        },
+        Leaf {
+            region: 52,
+            checks: [28, 36, 56],
+        },
+        Leaf {
+            region: 71,
+            checks: [56, 59, 84],
+        },
+        Leaf {
+            region: 61,
+            checks: [84, 91, 112],
+        },
+        Leaf {
+            region: 85,
+            checks: [112, 118, 140],
+        },
+        Leaf {
+            region: 86,
+            checks: [140, 147, 168],
+        },
+        Leaf {
+            region: 64,
+            checks: [168, 179, 196],
+        },
+        Leaf {
+            region: 85,
+            checks: [196, 202, 224],
+        },
+        Leaf {
+            region: 23,
+            checks: [224, 235, 252],
+        },
+        Leaf {
+            region: 61,
+            checks: [252, 259, 280],
+        },
+        Leaf {
+            region: 85,
+            checks: [280, 286, 308],
+        },
+        Leaf {
+            region: 52,
+            checks: [308, 315, 315],
+        },
+        Leaf {
+            region: 23,
+            checks: [315, 322, 322],
+        },
+        Leaf {
+            region: 13,
+            checks: [322, 329, 329],
+        },
+        Leaf {
+            region: 23,
+            checks: [329, 340, 340],
+        },
+        Leaf {
+            region: 0,
+            checks: [340, 351, 351],
+        },
+        Leaf {
+            region: 52,
+            checks: [351, 354, 354],
+        },
+        Leaf {
+            region: 71,
+            checks: [354, 357, 382],
+        },
+        Leaf {
+            region: 61,
+            checks: [382, 385, 410],
+        },
+        Leaf {
+            region: 23,
+            checks: [410, 413, 413],
+        },
+        Leaf {
+            region: 61,
+            checks: [413, 416, 416],
+        },
+        Leaf {
+            region: 51,
+            checks: [416, 423, 444],
+        },
+        Leaf {
+            region: 81,
+            checks: [444, 450, 472],
+        },
+        Leaf {
+            region: 52,
+            checks: [472, 475, 475],
+        },
+        Leaf {
+            region: 23,
+            checks: [475, 478, 478],
+        },
+        Leaf {
+            region: 13,
+            checks: [478, 481, 481],
+        },
+        Leaf {
+            region: 23,
+            checks: [481, 484, 484],
+        },
+        Leaf {
+            region: 0,
+            checks: [484, 487, 487],
+        },
+        Leaf {
+            region: 23,
+            checks: [487, 494, 494],
+        },
+        Leaf {
+            region: 61,
+            checks: [494, 501, 522],
+        },
+        Leaf {
+            region: 19,
+            checks: [522, 532, 550],
+        },
+        Leaf {
+            region: 23,
+            checks: [550, 557, 557],
+        },
+        Leaf {
+            region: 0,
+            checks: [557, 564, 564],
+        },
+        Leaf {
+            region: 59,
+            checks: [564, 574, 592],
+        },
+        Leaf {
+            region: 81,
+            checks: [592, 598, 620],
+        },
+        Leaf {
+            region: 86,
+            checks: [620, 627, 648],
+        },
+        Leaf {
+            region: 68,
+            checks: [648, 655, 655],
+        },
+        Leaf {
+            region: 26,
+            checks: [655, 666, 669],
+        },
+        Leaf {
+            region: 0,
+            checks: [669, 680, 680],
+        },
+        Leaf {
+            region: 86,
+            checks: [680, 687, 708],
+        },
+        Leaf {
+            region: 65,
+            checks: [708, 719, 736],
+        },
+        Leaf {
+            region: 84,
+            checks: [736, 742, 764],
+        },
+        Leaf {
+            region: 22,
+            checks: [764, 778, 792],
+        },
+        Leaf {
+            region: 0,
+            checks: [792, 806, 806],
+        },
+        Leaf {
+            region: 84,
+            checks: [806, 812, 834],
+        },
+        Leaf {
+            region: 63,
+            checks: [834, 844, 862],
+        },
+        Leaf {
+            region: 85,
+            checks: [862, 868, 890],
+        },
+        Leaf {
+            region: 84,
+            checks: [890, 896, 896],
+        },
+        Leaf {
+            region: 21,
+            checks: [896, 902, 902],
+        },
+        Leaf {
+            region: 58,
+            checks: [902, 908, 908],
+        },
+        Leaf {
+            region: 17,
+            checks: [908, 914, 914],
+        },
+        Leaf {
+            region: 21,
+            checks: [914, 924, 924],
+        },
+        Leaf {
+            region: 0,
+            checks: [924, 934, 934],
+        },
+        Leaf {
+            region: 86,
+            checks: [934, 941, 962],
+        },
+        Leaf {
+            region: 52,
+            checks: [962, 970, 990],
+        },
+        Leaf {
+            region: 71,
+            checks: [990, 993, 1018],
+        },
+        Leaf {
+            region: 25,
+            checks: [1018, 1025, 1025],
+        },
+        Leaf {
+            region: 34,
+            checks: [1025, 1032, 1032],
+        },
+        Leaf {
+            region: 52,
+            checks: [1032, 1035, 1060],
+        },
+        Leaf {
+            region: 71,
+            checks: [1060, 1063, 1088],
+        },
+        Leaf {
+            region: 51,
+            checks: [1088, 1095, 1116],
+        },
+        Leaf {
+            region: 81,
+            checks: [1116, 1122, 1144],
+        },
+        Leaf {
+            region: 52,
+            checks: [1144, 1152, 1172],
+        },
+        Leaf {
+            region: 13,
+            checks: [1172, 1183, 1200],
+        },
+        Leaf {
+            region: 40,
+            checks: [1200, 1211, 1228],
+        },
+        Leaf {
+            region: 81,
+            checks: [1228, 1234, 1256],
+        },
+        Leaf {
+            region: 51,
+            checks: [1256, 1262, 1262],
+        },
+        Leaf {
+            region: 19,
+            checks: [1262, 1268, 1268],
+        },
+        Leaf {
+            region: 59,
+            checks: [1268, 1274, 1274],
+        },
+        Leaf {
+            region: 0,
+            checks: [1274, 1280, 1280],
+        },
+        Leaf {
+            region: 13,
+            checks: [1280, 1291, 1291],
+        },
+        Leaf {
+            region: 40,
+            checks: [1291, 1302, 1303],
+        },
+        Leaf {
+            region: 0,
+            checks: [1303, 1314, 1314],
+        },
+        Leaf {
+            region: 40,
+            checks: [1314, 1320, 1342],
+        },
+        Leaf {
+            region: 59,
+            checks: [1342, 1348, 1348],
+        },
+        Leaf {
+            region: 81,
+            checks: [1348, 1354, 1376],
+        },
+        Leaf {
+            region: 36,
+            checks: [1376, 1386, 1404],
+        },
+        Leaf {
+            region: 79,
+            checks: [1404, 1410, 1432],
+        },
+        Leaf {
+            region: 86,
+            checks: [1432, 1439, 1439],
+        },
+        Leaf {
+            region: 25,
+            checks: [1439, 1446, 1446],
+        },
+        Leaf {
+            region: 34,
+            checks: [1446, 1453, 1453],
+        },
+        Leaf {
+            region: 2,
+            checks: [1453, 1460, 1460],
+        },
+        Leaf {
+            region: 25,
+            checks: [1460, 1467, 1467],
+        },
+        Leaf {
+            region: 0,
+            checks: [1467, 1474, 1474],
+        },
+        Leaf {
+            region: 86,
+            checks: [1474, 1481, 1502],
+        },
+        Leaf {
+            region: 33,
+            checks: [1502, 1512, 1530],
+        },
+        Leaf {
+            region: 75,
+            checks: [1530, 1535, 1558],
+        },
+        Leaf {
+            region: 5,
+            checks: [1558, 1571, 1586],
+        },
+        Leaf {
+            region: 0,
+            checks: [1586, 1597, 1597],
+        },
+        Leaf {
+            region: 0,
+            checks: [1597, 1603, 1603],
+        },
+        Leaf {
+            region: 81,
+            checks: [1603, 1609, 1631],
+        },
+        Leaf {
+            region: 39,
+            checks: [1631, 1640, 1659],
+        },
+        Leaf {
+            region: 75,
+            checks: [1659, 1664, 1687],
+        },
+        Leaf {
+            region: 6,
+            checks: [1687, 1699, 1715],
+        },
+        Leaf {
+            region: 81,
+            checks: [1715, 1721, 1743],
+        },
+        Leaf {
+            region: 36,
+            checks: [1743, 1753, 1771],
+        },
+        Leaf {
+            region: 79,
+            checks: [1771, 1777, 1799],
+        },
+        Leaf {
+            region: 75,
+            checks: [1799, 1804, 1827],
+        },
+        Leaf {
+            region: 30,
+            checks: [1827, 1836, 1855],
+        },
+        Leaf {
+            region: 79,
+            checks: [1855, 1861, 1883],
+        },
+        Leaf {
+            region: 63,
+            checks: [1883, 1889, 1889],
+        },
+        Leaf {
+            region: 21,
+            checks: [1889, 1897, 1897],
+        },
+        Leaf {
+            region: 0,
+            checks: [1897, 1905, 1905],
+        },
+        Leaf {
+            region: 63,
+            checks: [1905, 1911, 1911],
+        },
+        Leaf {
+            region: 85,
+            checks: [1911, 1917, 1917],
+        },
+        Leaf {
+            region: 62,
+            checks: [1917, 1925, 1925],
+        },
+        Leaf {
+            region: 85,
+            checks: [1925, 1931, 1931],
+        },
+        Leaf {
+            region: 20,
+            checks: [1931, 1941, 1941],
+        },
+        Leaf {
+            region: 60,
+            checks: [1941, 1950, 1950],
+        },
+        Leaf {
+            region: 18,
+            checks: [1950, 1959, 1959],
+        },
+        Leaf {
+            region: 20,
+            checks: [1959, 1969, 1969],
+        },
+        Leaf {
+            region: 0,
+            checks: [1969, 1979, 1979],
+        },
+        Leaf {
+            region: 84,
+            checks: [1979, 1985, 2007],
+        },
+        Leaf {
+            region: 63,
+            checks: [2007, 2017, 2035],
+        },
+        Leaf {
+            region: 21,
+            checks: [2035, 2046, 2063],
+        },
+        Leaf {
+            region: 84,
+            checks: [2063, 2069, 2091],
+        },
+        Leaf {
+            region: 58,
+            checks: [2091, 2099, 2119],
+        },
+        Leaf {
+            region: 84,
+            checks: [2119, 2147, 2147],
+        },
+        Leaf {
+            region: 63,
+            checks: [2147, 2153, 2175],
+        },
+        Leaf {
+            region: 85,
+            checks: [2175, 2181, 2203],
+        },
+        Leaf {
+            region: 62,
+            checks: [2203, 2211, 2231],
+        },
+        Leaf {
+            region: 85,
+            checks: [2231, 2237, 2259],
+        },
+        Leaf {
+            region: 62,
+            checks: [2259, 2267, 2287],
+        },
+        Leaf {
+            region: 74,
+            checks: [2287, 2291, 2315],
+        },
+        Leaf {
+            region: 57,
+            checks: [2315, 2322, 2343],
+        },
+        Leaf {
+            region: 84,
+            checks: [2343, 2349, 2349],
+        },
+        Leaf {
+            region: 63,
+            checks: [2349, 2355, 2355],
+        },
+        Leaf {
+            region: 21,
+            checks: [2355, 2363, 2363],
+        },
+        Leaf {
+            region: 0,
+            checks: [2363, 2367, 2367],
+        },
+        Leaf {
+            region: 84,
+            checks: [2367, 2373, 2395],
+        },
+        Leaf {
+            region: 58,
+            checks: [2395, 2403, 2423],
+        },
+        Leaf {
+            region: 17,
+            checks: [2423, 2431, 2451],
+        },
+        Leaf {
+            region: 0,
+            checks: [2451, 2456, 2456],
+        },
+        Leaf {
+            region: 74,
+            checks: [2456, 2460, 2484],
+        },
+        Leaf {
+            region: 17,
+            checks: [2484, 2492, 2512],
+        },
+        Leaf {
+            region: 56,
+            checks: [2512, 2520, 2540],
+        },
+        Leaf {
+            region: 16,
+            checks: [2540, 2550, 2568],
+        },
+        Leaf {
+            region: 17,
+            checks: [2568, 2576, 2576],
+        },
+        Leaf {
+            region: 0,
+            checks: [2576, 2586, 2586],
+        },
+        Leaf {
+            region: 82,
+            checks: [2586, 2592, 2614],
+        },
+        Leaf {
+            region: 85,
+            checks: [2614, 2620, 2642],
+        },
+        Leaf {
+            region: 62,
+            checks: [2642, 2650, 2670],
+        },
+        Leaf {
+            region: 20,
+            checks: [2670, 2680, 2698],
+        },
+        Leaf {
+            region: 85,
+            checks: [2698, 2704, 2726],
+        },
+        Leaf {
+            region: 60,
+            checks: [2726, 2735, 2754],
+        },
+        Leaf {
+            region: 18,
+            checks: [2754, 2763, 2782],
+        },
+        Leaf {
+            region: 18,
+            checks: [2782, 2787, 2810],
+        },
+        Leaf {
+            region: 76,
+            checks: [2810, 2815, 2838],
+        },
+        Leaf {
+            region: 38,
+            checks: [2838, 2843, 2866],
+        },
+        Leaf {
+            region: 81,
+            checks: [2866, 2894, 2894],
+        },
+        Leaf {
+            region: 85,
+            checks: [2894, 2900, 2922],
+        },
+        Leaf {
+            region: 62,
+            checks: [2922, 2930, 2950],
+        },
+        Leaf {
+            region: 74,
+            checks: [2950, 2954, 2978],
+        },
+        Leaf {
+            region: 57,
+            checks: [2978, 2985, 3006],
+        },
+        Leaf {
+            region: 76,
+            checks: [3006, 3011, 3034],
+        },
+        Leaf {
+            region: 42,
+            checks: [3034, 3043, 3062],
+        },
+        Leaf {
+            region: 82,
+            checks: [3062, 3068, 3090],
+        },
+        Leaf {
+            region: 41,
+            checks: [3090, 3096, 3118],
+        },
+        Leaf {
+            region: 79,
+            checks: [3118, 3146, 3146],
+        },
+        Leaf {
+            region: 18,
+            checks: [3146, 3155, 3155],
+        },
+        Leaf {
+            region: 0,
+            checks: [3155, 3167, 3167],
+        },
+        Leaf {
+            region: 1,
+            checks: [3167, 3173, 3173],
+        },
+        Leaf {
+            region: 6,
+            checks: [3173, 3183, 3183],
+        },
+        Leaf {
+            region: 36,
+            checks: [3183, 3193, 3193],
+        },
+        Leaf {
+            region: 79,
+            checks: [3193, 3199, 3199],
+        },
+        Leaf {
+            region: 1,
+            checks: [3199, 3205, 3205],
+        },
+        Leaf {
+            region: 30,
+            checks: [3205, 3211, 3211],
+        },
+        Leaf {
+            region: 79,
+            checks: [3211, 3217, 3217],
+        },
+        Leaf {
+            region: 18,
+            checks: [3217, 3226, 3228],
+        },
+        Leaf {
+            region: 76,
+            checks: [3228, 3233, 3256],
+        },
+        Leaf {
+            region: 38,
+            checks: [3256, 3265, 3284],
+        },
+        Leaf {
+            region: 81,
+            checks: [3284, 3290, 3312],
+        },
+        Leaf {
+            region: 36,
+            checks: [3312, 3318, 3340],
+        },
+        Leaf {
+            region: 79,
+            checks: [3340, 3368, 3368],
+        },
+        Leaf {
+            region: 4,
+            checks: [3368, 3380, 3396],
+        },
+        Leaf {
+            region: 36,
+            checks: [3396, 3406, 3424],
+        },
+        Leaf {
+            region: 79,
+            checks: [3424, 3430, 3452],
+        },
+        Leaf {
+            region: 76,
+            checks: [3452, 3457, 3480],
+        },
+        Leaf {
+            region: 37,
+            checks: [3480, 3489, 3508],
+        },
+        Leaf {
+            region: 79,
+            checks: [3508, 3514, 3536],
+        },
+        Leaf {
+            region: 0,
+            checks: [3536, 3542, 3542],
+        },
+        Leaf {
+            region: 1,
+            checks: [3542, 3548, 3548],
+        },
+        Leaf {
+            region: 30,
+            checks: [3548, 3554, 3554],
+        },
+        Leaf {
+            region: 79,
+            checks: [3554, 3560, 3582],
+        },
+        Leaf {
+            region: 0,
+            checks: [3582, 3588, 3588],
+        },
+        Leaf {
+            region: 10,
+            checks: [3588, 3594, 3594],
+        },
+        Leaf {
+            region: 31,
+            checks: [3594, 3600, 3600],
+        },
+        Leaf {
+            region: 79,
+            checks: [3600, 3606, 3628],
+        },
+        Leaf {
+            region: 0,
+            checks: [3628, 3640, 3640],
+        },
+        Leaf {
+            region: 7,
+            checks: [3640, 3652, 3668],
+        },
+        Leaf {
+            region: 41,
+            checks: [3668, 3678, 3696],
+        },
+        Leaf {
+            region: 79,
+            checks: [3696, 3702, 3724],
+        },
+        Leaf {
+            region: 48,
+            checks: [3724, 3730, 3730],
+        },
+        Leaf {
+            region: 79,
+            checks: [3730, 3736, 3736],
+        },
+        Leaf {
+            region: 11,
+            checks: [3736, 3746, 3746],
+        },
+        Leaf {
+            region: 41,
+            checks: [3746, 3756, 3756],
+        },
+        Leaf {
+            region: 79,
+            checks: [3756, 3762, 3784],
+        },
+        Leaf {
+            region: 86,
+            checks: [3784, 3791, 3812],
+        },
+        Leaf {
+            region: 68,
+            checks: [3812, 3822, 3840],
+        },
+        Leaf {
+            region: 26,
+            checks: [3840, 3845, 3845],
+        },
+        Leaf {
+            region: 0,
+            checks: [3845, 3850, 3850],
+        },
+        Leaf {
+            region: 25,
+            checks: [3850, 3860, 3878],
+        },
+        Leaf {
+            region: 0,
+            checks: [3878, 3883, 3883],
+        },
+        Leaf {
+            region: 86,
+            checks: [3883, 3890, 3911],
+        },
+        Leaf {
+            region: 34,
+            checks: [3911, 3918, 3939],
+        },
+        Leaf {
+            region: 86,
+            checks: [3939, 3946, 3967],
+        },
+        Leaf {
+            region: 68,
+            checks: [3967, 3977, 3995],
+        },
+        Leaf {
+            region: 78,
+            checks: [3995, 4000, 4023],
+        },
+        Leaf {
+            region: 26,
+            checks: [4023, 4032, 4051],
+        },
+        Leaf {
+            region: 78,
+            checks: [4051, 4056, 4079],
+        },
+        Leaf {
+            region: 69,
+            checks: [4079, 4088, 4107],
+        },
+        Leaf {
+            region: 86,
+            checks: [4107, 4135, 4135],
+        },
+        Leaf {
+            region: 65,
+            checks: [4135, 4141, 4163],
+        },
+        Leaf {
+            region: 78,
+            checks: [4163, 4168, 4191],
+        },
+        Leaf {
+            region: 69,
+            checks: [4191, 4200, 4219],
+        },
+        Leaf {
+            region: 84,
+            checks: [4219, 4225, 4247],
+        },
+        Leaf {
+            region: 25,
+            checks: [4247, 4256, 4275],
+        },
+        Leaf {
+            region: 0,
+            checks: [4275, 4284, 4284],
+        },
+        Leaf {
+            region: 86,
+            checks: [4284, 4291, 4312],
+        },
+        Leaf {
+            region: 34,
+            checks: [4312, 4323, 4340],
+        },
+        Leaf {
+            region: 80,
+            checks: [4340, 4346, 4368],
+        },
+        Leaf {
+            region: 66,
+            checks: [4368, 4377, 4396],
+        },
+        Leaf {
+            region: 80,
+            checks: [4396, 4402, 4424],
+        },
+        Leaf {
+            region: 55,
+            checks: [4424, 4432, 4452],
+        },
+        Leaf {
+            region: 66,
+            checks: [4452, 4461, 4480],
+        },
+        Leaf {
+            region: 24,
+            checks: [4480, 4490, 4508],
+        },
+        Leaf {
+            region: 0,
+            checks: [4508, 4518, 4518],
+        },
+        Leaf {
+            region: 78,
+            checks: [4518, 4523, 4546],
+        },
+        Leaf {
+            region: 67,
+            checks: [4546, 4553, 4574],
+        },
+        Leaf {
+            region: 28,
+            checks: [4574, 4581, 4602],
+        },
+        Leaf {
+            region: 0,
+            checks: [4602, 4609, 4609],
+        },
+        Leaf {
+            region: 78,
+            checks: [4609, 4614, 4637],
+        },
+        Leaf {
+            region: 70,
+            checks: [4637, 4645, 4665],
+        },
+        Leaf {
+            region: 77,
+            checks: [4665, 4670, 4693],
+        },
+        Leaf {
+            region: 27,
+            checks: [4693, 4701, 4721],
+        },
+        Leaf {
+            region: 0,
+            checks: [4721, 4727, 4727],
+        },
+        Leaf {
+            region: 26,
+            checks: [4727, 4736, 4736],
+        },
+        Leaf {
+            region: 69,
+            checks: [4736, 4745, 4764],
+        },
+        Leaf {
+            region: 27,
+            checks: [4764, 4773, 4792],
+        },
+        Leaf {
+            region: 27,
+            checks: [4792, 4801, 4801],
+        },
+        Leaf {
+            region: 0,
+            checks: [4801, 4810, 4810],
+        },
+        Leaf {
+            region: 26,
+            checks: [4810, 4816, 4816],
+        },
+        Leaf {
+            region: 65,
+            checks: [4816, 4822, 4822],
+        },
+        Leaf {
+            region: 84,
+            checks: [4822, 4828, 4850],
+        },
+        Leaf {
+            region: 84,
+            checks: [4850, 4856, 4878],
+        },
+        Leaf {
+            region: 49,
+            checks: [4878, 4888, 4906],
+        },
+        Leaf {
+            region: 82,
+            checks: [4906, 4912, 4934],
+        },
+        Leaf {
+            region: 84,
+            checks: [4934, 4940, 4962],
+        },
+        Leaf {
+            region: 50,
+            checks: [4962, 4971, 4990],
+        },
+        Leaf {
+            region: 12,
+            checks: [4990, 5002, 5018],
+        },
+        Leaf {
+            region: 0,
+            checks: [5018, 5024, 5024],
+        },
+        Leaf {
+            region: 84,
+            checks: [5024, 5052, 5052],
+        },
+        Leaf {
+            region: 50,
+            checks: [5052, 5057, 5080],
+        },
+        Leaf {
+            region: 77,
+            checks: [5080, 5085, 5108],
+        },
+        Leaf {
+            region: 46,
+            checks: [5108, 5117, 5136],
+        },
+        Leaf {
+            region: 82,
+            checks: [5136, 5142, 5164],
+        },
+        Leaf {
+            region: 80,
+            checks: [5164, 5170, 5192],
+        },
+        Leaf {
+            region: 55,
+            checks: [5192, 5200, 5220],
+        },
+        Leaf {
+            region: 73,
+            checks: [5220, 5224, 5248],
+        },
+        Leaf {
+            region: 53,
+            checks: [5248, 5256, 5276],
+        },
+        Leaf {
+            region: 83,
+            checks: [5276, 5282, 5304],
+        },
+        Leaf {
+            region: 14,
+            checks: [5304, 5312, 5332],
+        },
+        Leaf {
+            region: 28,
+            checks: [5332, 5339, 5360],
+        },
+        Leaf {
+            region: 54,
+            checks: [5360, 5367, 5388],
+        },
+        Leaf {
+            region: 14,
+            checks: [5388, 5395, 5416],
+        },
+        Leaf {
+            region: 28,
+            checks: [5416, 5423, 5423],
+        },
+        Leaf {
+            region: 0,
+            checks: [5423, 5430, 5430],
+        },
+        Leaf {
+            region: 77,
+            checks: [5430, 5435, 5458],
+        },
+        Leaf {
+            region: 70,
+            checks: [5458, 5463, 5465],
+        },
+        Leaf {
+            region: 27,
+            checks: [5465, 5470, 5470],
+        },
+        Leaf {
+            region: 0,
+            checks: [5470, 5475, 5475],
+        },
+        Leaf {
+            region: 50,
+            checks: [5475, 5480, 5480],
+        },
+        Leaf {
+            region: 12,
+            checks: [5480, 5485, 5485],
+        },
+        Leaf {
+            region: 0,
+            checks: [5485, 5490, 5490],
+        },
+        Leaf {
+            region: 70,
+            checks: [5490, 5495, 5518],
+        },
+        Leaf {
+            region: 77,
+            checks: [5518, 5523, 5546],
+        },
+        Leaf {
+            region: 12,
+            checks: [5546, 5551, 5551],
+        },
+        Leaf {
+            region: 46,
+            checks: [5551, 5560, 5579],
+        },
+        Leaf {
+            region: 82,
+            checks: [5579, 5585, 5607],
+        },
+        Leaf {
+            region: 77,
+            checks: [5607, 5612, 5635],
+        },
+        Leaf {
+            region: 47,
+            checks: [5635, 5644, 5663],
+        },
+        Leaf {
+            region: 83,
+            checks: [5663, 5669, 5691],
+        },
+        Leaf {
+            region: 0,
+            checks: [5691, 5696, 5696],
+        },
+        Leaf {
+            region: 9,
+            checks: [5696, 5705, 5724],
+        },
+        Leaf {
+            region: 49,
+            checks: [5724, 5730, 5730],
+        },
+        Leaf {
+            region: 82,
+            checks: [5730, 5736, 5736],
+        },
+        Leaf {
+            region: 12,
+            checks: [5736, 5745, 5745],
+        },
+        Leaf {
+            region: 0,
+            checks: [5745, 5754, 5754],
+        },
+        Leaf {
+            region: 46,
+            checks: [5754, 5763, 5782],
+        },
+        Leaf {
+            region: 82,
+            checks: [5782, 5788, 5810],
+        },
+        Leaf {
+            region: 0,
+            checks: [5810, 5819, 5819],
+        },
+        Leaf {
+            region: 9,
+            checks: [5819, 5828, 5847],
+        },
+        Leaf {
+            region: 83,
+            checks: [5847, 5853, 5875],
+        },
+        Leaf {
+            region: 45,
+            checks: [5875, 5885, 5903],
+        },
+        Leaf {
+            region: 82,
+            checks: [5903, 5909, 5931],
+        },
+        Leaf {
+            region: 0,
+            checks: [5931, 5937, 5937],
+        },
+        Leaf {
+            region: 11,
+            checks: [5937, 5943, 5943],
+        },
+        Leaf {
+            region: 82,
+            checks: [5943, 5949, 5971],
+        },
+        Leaf {
+            region: 41,
+            checks: [5971, 5981, 5999],
+        },
+        Leaf {
+            region: 79,
+            checks: [5999, 6005, 6027],
+        },
+        Leaf {
+            region: 86,
+            checks: [6027, 6034, 6055],
+        },
+        Leaf {
+            region: 25,
+            checks: [6055, 6061, 6061],
+        },
+        Leaf {
+            region: 34,
+            checks: [6061, 6072, 6089],
+        },
+        Leaf {
+            region: 2,
+            checks: [6089, 6100, 6117],
+        },
+        Leaf {
+            region: 25,
+            checks: [6117, 6123, 6123],
+        },
+        Leaf {
+            region: 0,
+            checks: [6123, 6129, 6129],
+        },
+        Leaf {
+            region: 80,
+            checks: [6129, 6135, 6157],
+        },
+        Leaf {
+            region: 35,
+            checks: [6157, 6163, 6185],
+        },
+        Leaf {
+            region: 2,
+            checks: [6185, 6194, 6213],
+        },
+        Leaf {
+            region: 32,
+            checks: [6213, 6222, 6241],
+        },
+        Leaf {
+            region: 75,
+            checks: [6241, 6246, 6269],
+        },
+        Leaf {
+            region: 3,
+            checks: [6269, 6279, 6297],
+        },
+        Leaf {
+            region: 35,
+            checks: [6297, 6305, 6325],
+        },
+        Leaf {
+            region: 2,
+            checks: [6325, 6334, 6334],
+        },
+        Leaf {
+            region: 0,
+            checks: [6334, 6344, 6344],
+        },
+        Leaf {
+            region: 10,
+            checks: [6344, 6348, 6348],
+        },
+        Leaf {
+            region: 86,
+            checks: [6348, 6355, 6376],
+        },
+        Leaf {
+            region: 33,
+            checks: [6376, 6386, 6404],
+        },
+        Leaf {
+            region: 75,
+            checks: [6404, 6409, 6432],
+        },
+        Leaf {
+            region: 5,
+            checks: [6432, 6437, 6437],
+        },
+        Leaf {
+            region: 0,
+            checks: [6437, 6442, 6442],
+        },
+        Leaf {
+            region: 0,
+            checks: [6442, 6448, 6448],
+        },
+        Leaf {
+            region: 10,
+            checks: [6448, 6449, 6449],
+        },
+        Leaf {
+            region: 39,
+            checks: [6449, 6454, 6454],
+        },
+        Leaf {
+            region: 75,
+            checks: [6454, 6459, 6482],
+        },
+        Leaf {
+            region: 6,
+            checks: [6482, 6487, 6487],
+        },
+        Leaf {
+            region: 80,
+            checks: [6487, 6493, 6515],
+        },
+        Leaf {
+            region: 35,
+            checks: [6515, 6523, 6543],
+        },
+        Leaf {
+            region: 72,
+            checks: [6543, 6547, 6571],
+        },
+        Leaf {
+            region: 29,
+            checks: [6571, 6578, 6599],
+        },
+        Leaf {
+            region: 39,
+            checks: [6599, 6604, 6604],
+        },
+        Leaf {
+            region: 75,
+            checks: [6604, 6609, 6632],
+        },
+        Leaf {
+            region: 6,
+            checks: [6632, 6637, 6637],
+        },
+        Leaf {
+            region: 75,
+            checks: [6637, 6642, 6665],
+        },
+        Leaf {
+            region: 30,
+            checks: [6665, 6674, 6693],
+        },
+        Leaf {
+            region: 79,
+            checks: [6693, 6699, 6721],
+        },
+        Leaf {
+            region: 0,
+            checks: [6721, 6728, 6728],
+        },
+        Leaf {
+            region: 10,
+            checks: [6728, 6732, 6732],
+        },
+        Leaf {
+            region: 1,
+            checks: [6732, 6739, 6739],
+        },
+        Leaf {
+            region: 10,
+            checks: [6739, 6743, 6743],
+        },
+        Leaf {
+            region: 31,
+            checks: [6743, 6747, 6747],
+        },
+        Leaf {
+            region: 0,
+            checks: [6747, 6752, 6752],
+        },
+        Leaf {
+            region: 6,
+            checks: [6752, 6757, 6757],
+        },
+        Leaf {
+            region: 30,
+            checks: [6757, 6766, 6766],
+        },
+        Leaf {
+            region: 79,
+            checks: [6766, 6772, 6794],
+        },
+        Leaf {
+            region: 15,
+            checks: [6794, 6805, 6822],
+        },
+        Leaf {
+            region: 53,
+            checks: [6822, 6830, 6850],
+        },
+        Leaf {
+            region: 80,
+            checks: [6850, 6856, 6878],
+        },
+        Leaf {
+            region: 44,
+            checks: [6878, 6888, 6906],
+        },
+        Leaf {
+            region: 8,
+            checks: [6906, 6916, 6934],
+        },
+        Leaf {
+            region: 0,
+            checks: [6934, 6941, 6941],
+        },
+        Leaf {
+            region: 53,
+            checks: [6941, 6947, 6969],
+        },
+        Leaf {
+            region: 83,
+            checks: [6969, 6975, 6997],
+        },
+        Leaf {
+            region: 8,
+            checks: [6997, 7005, 7025],
+        },
+        Leaf {
+            region: 43,
+            checks: [7025, 7033, 7053],
+        },
+        Leaf {
+            region: 10,
+            checks: [7053, 7061, 7081],
+        },
+        Leaf {
+            region: 0,
+            checks: [7081, 7089, 7089],
+        },
+        Leaf {
+            region: 10,
+            checks: [7089, 7097, 7097],
+        },
+        Leaf {
+            region: 72,
+            checks: [7097, 7101, 7125],
+        },
+        Leaf {
+            region: 29,
+            checks: [7125, 7132, 7153],
+        },
+        Leaf {
+            region: 1,
+            checks: [7153, 7160, 7181],
+        },
+        Leaf {
+            region: 1,
+            checks: [7181, 7190, 7209],
+        },
+        Leaf {
+            region: 75,
+            checks: [7209, 7214, 7237],
+        },
+        Leaf {
+            region: 30,
+            checks: [7237, 7246, 7265],
+        },
+        Leaf {
+            region: 79,
+            checks: [7265, 7271, 7293],
+        },
+        Leaf {
+            region: 0,
+            checks: [7293, 7298, 7298],
+        },
+        Leaf {
+            region: 10,
+            checks: [7298, 7306, 7326],
+        },
+        Leaf {
+            region: 72,
+            checks: [7326, 7330, 7354],
+        },
+        Leaf {
+            region: 31,
+            checks: [7354, 7362, 7382],
+        },
+        Leaf {
+            region: 79,
+            checks: [7382, 7388, 7410],
+        },
+        Leaf {
+            region: 15,
+            checks: [7410, 7418, 7418],
+        },
+        Leaf {
+            region: 53,
+            checks: [7418, 7426, 7426],
+        },
+        Leaf {
+            region: 83,
+            checks: [7426, 7432, 7432],
+        },
+        Leaf {
+            region: 14,
+            checks: [7432, 7440, 7440],
+        },
+        Leaf {
+            region: 47,
+            checks: [7440, 7446, 7446],
+        },
+        Leaf {
+            region: 83,
+            checks: [7446, 7452, 7452],
+        },
+        Leaf {
+            region: 80,
+            checks: [7452, 7458, 7458],
+        },
+        Leaf {
+            region: 15,
+            checks: [7458, 7468, 7468],
+        },
+        Leaf {
+            region: 44,
+            checks: [7468, 7478, 7478],
+        },
+        Leaf {
+            region: 8,
+            checks: [7478, 7488, 7488],
+        },
+        Leaf {
+            region: 15,
+            checks: [7488, 7499, 7499],
+        },
+        Leaf {
+            region: 0,
+            checks: [7499, 7510, 7510],
+        },
+        Leaf {
+            region: 0,
+            checks: [7510, 7516, 7516],
+        },
+        Leaf {
+            region: 9,
+            checks: [7516, 7522, 7522],
+        },
+        Leaf {
+            region: 83,
+            checks: [7522, 7528, 7550],
+        },
+        Leaf {
+            region: 45,
+            checks: [7550, 7560, 7578],
+        },
+        Leaf {
+            region: 82,
+            checks: [7578, 7584, 7606],
+        },
+        Leaf {
+            region: 83,
+            checks: [7606, 7612, 7634],
+        },
+        Leaf {
+            region: 48,
+            checks: [7634, 7644, 7662],
+        },
+        Leaf {
+            region: 79,
+            checks: [7662, 7668, 7690],
+        },
+        Leaf {
+            region: 0,
+            checks: [7690, 7696, 7696],
+        },
+        Leaf {
+            region: 11,
+            checks: [7696, 7709, 7724],
+        },
+        Leaf {
+            region: 82,
+            checks: [7724, 7730, 7752],
+        },
+        Leaf {
+            region: 41,
+            checks: [7752, 7762, 7780],
+        },
+        Leaf {
+            region: 79,
+            checks: [7780, 7786, 7808],
+        },
+    ];
+    /// The leaves' check lists, one after the other: the rows that the answer for an input
+    /// walking to the leaf can violate (every other row is computed as satisfied there).
+    #[allow(clippy::large_const_arrays)]
+    const CHECKS: [u16; 7808] = [
+        1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18,
+        19, 20, 23, 26, 27, 1, 4, 12, 18, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11,
+        13, 14, 15, 16, 17, 19, 20, 23, 26, 27, 12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24, 25, 26, 27, 12, 17, 18, 19, 20,
+        21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27,
+        17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
+        23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 17, 18, 19, 20, 21, 22, 24, 25,
+        0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 26, 27, 17, 18, 19, 20, 21,
+        22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27,
+        1, 4, 12, 17, 18, 19, 20, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14,
+        15, 16, 23, 26, 27, 12, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5,
+        6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24,
+        25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 17, 18, 19, 20,
+        21, 22, 24, 25, 1, 4, 12, 17, 18, 19, 20, 21, 22, 24, 25, 12, 18, 22, 12, 18, 22,
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24, 25,
+        26, 27, 12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19,
+        20, 21, 23, 24, 25, 26, 27, 12, 18, 22, 12, 18, 22, 3, 4, 5, 12, 17, 18, 22, 0,
+        1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 23, 24, 25, 26, 27, 3, 4,
+        5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 12, 18, 22, 12, 18, 22, 12, 18, 22, 12, 18, 22, 12, 18, 22, 12,
+        17, 18, 19, 20, 21, 22, 12, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22,
+        0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 12, 17, 18, 19,
+        20, 21, 22, 12, 17, 18, 19, 20, 21, 22, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22, 0,
+        1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17,
+        18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17,
+        18, 19, 20, 23, 26, 27, 1, 4, 12, 21, 22, 24, 25, 1, 4, 11, 12, 16, 20, 21, 22,
+        24, 25, 26, 2, 23, 27, 1, 4, 11, 12, 16, 20, 21, 22, 24, 25, 26, 1, 4, 12, 21,
+        22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23,
+        26, 27, 1, 4, 11, 12, 16, 20, 21, 22, 24, 25, 26, 0, 2, 3, 5, 6, 7, 8, 9, 10, 13,
+        14, 15, 17, 18, 19, 23, 27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 1, 4, 11, 12, 16, 17, 18, 19, 20,
+        21, 22, 24, 25, 26, 0, 2, 3, 5, 6, 7, 8, 9, 10, 13, 14, 15, 23, 27, 1, 4, 11, 12,
+        16, 17, 18, 19, 20, 21, 22, 24, 25, 26, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5,
+        6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 11, 16, 17, 18, 19,
+        20, 21, 22, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 23, 24, 27,
+        17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
+        23, 24, 25, 26, 27, 11, 16, 20, 21, 25, 26, 11, 16, 20, 21, 25, 26, 11, 16, 20,
+        21, 25, 26, 11, 16, 20, 21, 25, 26, 11, 16, 17, 18, 19, 20, 21, 22, 25, 26, 11,
+        16, 17, 18, 19, 20, 21, 22, 25, 26, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7,
+        8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 18, 21, 22,
+        24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 23, 26, 27,
+        12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21,
+        23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 12, 18,
+        22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24,
+        25, 26, 27, 12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17,
+        19, 20, 21, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 22, 0, 1, 2, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 19, 20, 21, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2,
+        6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 1, 4, 12,
+        18, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20,
+        23, 26, 27, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 0, 2, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 19, 20, 23, 26, 27, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 0, 2, 6,
+        7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 23, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1,
+        2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4,
+        5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 1,
+        3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 2,
+        1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18,
+        3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18, 1, 2, 7, 8, 11, 13, 14, 15,
+        16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24,
+        25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25,
+        1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 0,
+        2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 0, 1, 2,
+        4, 5, 12, 21, 22, 24, 25, 3, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20,
+        23, 26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 6,
+        7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 23, 26, 27, 1, 3, 4, 5, 12, 17, 18, 21,
+        22, 24, 25, 3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 12, 17,
+        18, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1,
+        2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 12, 17, 18, 7, 8, 11, 13, 14, 15, 16,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 9, 10, 12,
+        17, 18, 1, 2, 7, 8, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3,
+        5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 7, 8, 11, 12, 13,
+        14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2,
+        4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 17,
+        18, 19, 20, 21, 22, 15, 16, 17, 18, 19, 20, 21, 22, 15, 16, 17, 18, 19, 20, 21,
+        22, 17, 18, 19, 20, 21, 22, 17, 18, 19, 20, 21, 22, 15, 16, 17, 18, 19, 20, 21,
+        22, 17, 18, 19, 20, 21, 22, 3, 6, 15, 16, 17, 18, 19, 20, 21, 22, 3, 6, 15, 17,
+        18, 19, 20, 21, 22, 3, 6, 15, 17, 18, 19, 20, 21, 22, 3, 6, 15, 16, 17, 18, 19,
+        20, 21, 22, 3, 6, 15, 16, 17, 18, 19, 20, 21, 22, 11, 16, 20, 21, 25, 26, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 11, 16,
+        17, 18, 19, 20, 21, 22, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15,
+        23, 24, 27, 11, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7,
+        8, 9, 10, 12, 13, 14, 23, 24, 27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7,
+        8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 11, 15, 16, 19, 20, 21, 25,
+        26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 17, 18, 22, 23, 24, 27, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 15, 16, 23, 24, 25, 26, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 15, 16, 17, 18, 19, 20,
+        21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 23, 24, 25, 26, 27, 17,
+        18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23,
+        24, 25, 26, 27, 15, 16, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        11, 12, 13, 14, 23, 24, 25, 26, 27, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 11, 12, 13, 14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 16, 17, 19, 20,
+        0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 18, 21, 22, 23, 24, 25, 26, 27, 11,
+        16, 20, 21, 25, 26, 11, 16, 20, 21, 25, 26, 11, 15, 16, 19, 20, 21, 25, 26, 15,
+        16, 19, 20, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14,
+        15, 17, 18, 19, 22, 23, 24, 27, 11, 15, 16, 19, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5,
+        6, 7, 8, 9, 10, 12, 13, 14, 17, 18, 22, 23, 24, 27, 11, 15, 16, 19, 20, 21, 25,
+        26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 17, 18, 22, 23, 24, 27, 11, 15,
+        16, 19, 20, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 17,
+        18, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5,
+        7, 9, 12, 13, 14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 19,
+        20, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6,
+        8, 10, 11, 15, 16, 17, 19, 20, 0, 1, 2, 4, 5, 7, 9, 12, 13, 14, 18, 21, 22, 23,
+        24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 19, 20, 3, 6, 8, 10, 11, 15, 16, 17, 19,
+        20, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 15, 16, 17, 18, 19, 20, 21, 22, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 23, 24, 25, 26, 27, 3, 6, 15, 16, 17,
+        18, 19, 20, 21, 22, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 23, 24, 25, 26,
+        27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+        16, 23, 24, 25, 26, 27, 3, 6, 15, 17, 18, 19, 20, 21, 22, 0, 1, 2, 4, 5, 7, 8, 9,
+        10, 11, 12, 13, 14, 16, 23, 24, 25, 26, 27, 3, 6, 15, 17, 18, 19, 20, 21, 22, 0,
+        1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 23, 24, 25, 26, 27, 3, 6, 15, 17,
+        19, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25,
+        26, 27, 3, 6, 15, 17, 19, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20,
+        21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 17, 19, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12,
+        13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 17, 18, 19,
+        20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25,
+        26, 27, 15, 16, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 23, 24, 25, 26, 27, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11,
+        12, 13, 14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 16, 17, 19, 20, 0, 1,
+        2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15,
+        17, 19, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24,
+        25, 26, 27, 3, 6, 8, 10, 11, 15, 16, 17, 19, 0, 1, 2, 4, 5, 7, 9, 12, 13, 14, 18,
+        20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12,
+        13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 0, 1,
+        2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 3, 4, 5, 6, 12, 15, 17, 18, 19, 0, 3, 4, 5, 6, 9, 10, 12, 15, 17,
+        18, 19, 0, 3, 5, 6, 9, 10, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18, 0, 3, 4, 5, 6, 9,
+        10, 12, 17, 18, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5,
+        6, 9, 10, 3, 4, 5, 6, 12, 15, 17, 18, 19, 21, 22, 3, 6, 15, 17, 19, 0, 1, 2, 4,
+        5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5,
+        6, 12, 15, 17, 18, 19, 0, 1, 2, 7, 8, 9, 10, 11, 13, 14, 16, 20, 21, 22, 23, 24,
+        25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11,
+        13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 4,
+        5, 6, 9, 10, 12, 15, 17, 18, 19, 1, 2, 7, 8, 11, 13, 14, 16, 20, 21, 22, 23, 24,
+        25, 26, 27, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18, 1, 2, 7, 8, 11, 13, 14, 15, 16, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14,
+        15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 17, 19, 0, 1, 2, 4,
+        5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5,
+        6, 9, 10, 15, 17, 19, 1, 2, 4, 7, 8, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24,
+        25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6,
+        9, 10, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9,
+        10, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 17, 19, 0, 3, 5, 6, 8,
+        9, 10, 11, 15, 16, 17, 19, 1, 2, 4, 7, 12, 13, 14, 18, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 1, 2, 4, 7, 12, 13, 14, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15,
+        16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9,
+        10, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 0, 3, 5,
+        6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24,
+        25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15,
+        16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 21, 22, 23, 24, 25, 26, 27, 0, 2, 3, 5,
+        6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 24, 25, 26, 27, 23, 24,
+        25, 26, 27, 1, 4, 12, 21, 22, 23, 24, 25, 26, 27, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11,
+        13, 14, 15, 16, 17, 18, 19, 20, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0,
+        2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4,
+        12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19,
+        20, 23, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14,
+        15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 21, 22, 23, 24, 25, 26, 27, 0, 2,
+        3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 24, 25, 26, 27, 0,
+        1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14,
+        15, 17, 18, 19, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18,
+        19, 22, 23, 24, 27, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 11, 16, 20, 21, 25,
+        26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27,
+        1, 2, 7, 14, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17,
+        18, 19, 20, 21, 22, 1, 2, 7, 14, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0,
+        2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 2, 4,
+        7, 12, 14, 21, 22, 23, 24, 25, 0, 3, 5, 6, 8, 9, 10, 11, 13, 15, 16, 17, 18, 19,
+        20, 26, 27, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17,
+        18, 19, 20, 21, 22, 25, 26, 27, 1, 2, 7, 14, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6,
+        8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 1, 2, 7, 14, 23, 24, 0, 3,
+        4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 1, 2,
+        7, 13, 14, 23, 24, 27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20,
+        21, 22, 25, 26, 1, 2, 7, 14, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12,
+        13, 15, 16, 17, 18, 19, 20, 21, 22, 1, 2, 7, 13, 14, 23, 24, 25, 26, 27, 0, 3, 4,
+        5, 6, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 1, 2, 7, 13, 14, 23, 24,
+        25, 26, 27, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
+        15, 16, 17, 18, 19, 20, 21, 22, 13, 14, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 13, 14, 23, 24, 25, 26, 27,
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 13, 14,
+        23, 24, 25, 26, 27, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 8, 11, 13, 23, 24, 25, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 8, 11, 13, 26, 27,
+        0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24,
+        25, 8, 11, 13, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 11, 23, 24, 25, 26, 27, 11, 16, 20, 21, 23, 24, 25, 26,
+        27, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13,
+        14, 15, 17, 18, 19, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27,
+        11, 16, 20, 21, 23, 24, 25, 26, 27, 11, 16, 20, 21, 25, 26, 11, 16, 20, 21, 25,
+        26, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17,
+        18, 19, 22, 23, 24, 27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 6, 8, 10, 11, 15, 16, 20, 21, 25, 26,
+        0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 22, 23, 24, 27, 6, 8, 10, 11, 15,
+        16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17,
+        18, 19, 22, 23, 24, 27, 8, 11, 13, 16, 20, 21, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        7, 9, 10, 12, 14, 15, 17, 18, 19, 22, 23, 24, 6, 8, 10, 11, 13, 15, 16, 20, 21,
+        25, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 22, 23, 24, 11, 16, 20,
+        21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10,
+        12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 6, 8,
+        10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10,
+        11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 1, 2, 7, 13, 14, 23, 24,
+        27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 13,
+        14, 23, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21,
+        22, 24, 25, 26, 7, 8, 9, 10, 13, 14, 23, 27, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16,
+        17, 18, 19, 20, 21, 22, 24, 25, 26, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11,
+        12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 23,
+        27, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 24, 25, 26, 8,
+        11, 13, 14, 23, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 15, 16, 17, 18, 19,
+        20, 21, 22, 24, 25, 8, 11, 13, 14, 23, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12,
+        15, 16, 17, 18, 19, 20, 21, 22, 24, 25, 8, 11, 13, 14, 23, 26, 27, 0, 1, 2, 3, 4,
+        5, 6, 7, 9, 10, 12, 15, 16, 17, 18, 19, 20, 21, 22, 24, 25, 8, 11, 13, 14, 23,
+        26, 27, 8, 11, 13, 14, 23, 26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9,
+        10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 9, 10,
+        8, 11, 13, 26, 27, 8, 11, 13, 26, 27, 8, 11, 13, 26, 27, 8, 11, 13, 26, 27, 8,
+        11, 13, 26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9,
+        10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 6, 8,
+        10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9,
+        10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 7, 8, 9, 10, 11, 13, 14,
+        26, 27, 0, 1, 2, 3, 4, 5, 6, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 7,
+        8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 8, 11, 13, 26, 27, 7, 8, 9, 10, 11, 13, 14, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 6, 8, 10, 11, 15, 16,
+        6, 8, 10, 11, 15, 16, 6, 8, 10, 11, 13, 15, 16, 26, 27, 6, 8, 10, 11, 13, 15, 16,
+        26, 27, 6, 8, 10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13,
+        14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 13, 15, 16, 26, 27,
+        6, 8, 10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 0, 1,
+        2, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16,
+        0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        6, 8, 10, 11, 15, 16, 6, 8, 10, 11, 15, 16, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4,
+        5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 8,
+        9, 10, 11, 15, 16, 1, 2, 4, 7, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 2, 7, 14, 23, 24, 1, 2, 4, 7,
+        12, 14, 21, 22, 23, 24, 25, 0, 3, 5, 6, 8, 9, 10, 11, 13, 15, 16, 17, 18, 19, 20,
+        26, 27, 1, 2, 4, 7, 12, 14, 21, 22, 23, 24, 25, 0, 3, 5, 6, 8, 9, 10, 11, 13, 15,
+        16, 17, 18, 19, 20, 26, 27, 1, 2, 7, 14, 23, 24, 1, 2, 7, 14, 23, 24, 1, 2, 7,
+        14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22,
+        25, 26, 27, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17,
+        18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4, 5, 7, 14, 23, 24, 3, 6, 8, 9, 10, 11,
+        12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4, 5, 7, 14, 23, 24,
+        3, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2,
+        4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24,
+        25, 26, 27, 0, 1, 2, 4, 5, 7, 9, 14, 23, 24, 3, 6, 8, 10, 11, 12, 13, 15, 16, 17,
+        18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 7, 9, 14, 23, 24, 3, 4, 5, 6, 8, 10, 11,
+        12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4, 5, 7, 14, 23, 24,
+        0, 1, 2, 4, 5, 7, 9, 14, 23, 24, 0, 2, 7, 9, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3,
+        5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 0, 1, 2, 4, 5,
+        12, 21, 22, 24, 25, 3, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23,
+        26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 9, 9, 0,
+        1, 2, 4, 5, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5,
+        6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 7,
+        9, 14, 23, 24, 3, 4, 5, 6, 8, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25,
+        26, 27, 0, 2, 7, 9, 1, 3, 4, 5, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 7, 9, 3, 6, 8, 10, 11, 12, 13, 14, 15,
+        16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 3,
+        6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 7, 8, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1,
+        2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        0, 1, 2, 4, 5, 7, 9, 0, 2, 7, 9, 0, 1, 2, 4, 5, 7, 9, 0, 2, 7, 9, 0, 2, 7, 9, 0,
+        1, 2, 4, 5, 0, 1, 2, 4, 5, 0, 1, 2, 3, 4, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 1, 2,
+        4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 1,
+        2, 7, 8, 9, 10, 13, 14, 23, 24, 27, 0, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19,
+        20, 21, 22, 25, 26, 7, 8, 9, 10, 13, 14, 23, 27, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15,
+        16, 17, 18, 19, 20, 21, 22, 24, 25, 26, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9,
+        10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 1, 2, 7, 8, 9, 10,
+        13, 14, 23, 24, 0, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26,
+        27, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 0, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19,
+        20, 21, 22, 25, 26, 27, 2, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3,
+        4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 7, 8, 9, 10,
+        13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 2, 7, 8, 9, 10, 13, 14, 1, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 8, 9, 10, 13, 14, 1, 3, 4, 5, 6, 11, 12, 15,
+        16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 8, 9, 10, 13, 14, 1, 3,
+        4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 8,
+        9, 10, 13, 14, 0, 2, 7, 8, 9, 10, 13, 14, 0, 2, 7, 9, 1, 3, 4, 5, 6, 8, 10, 11,
+        12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 7,
+        9, 3, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 1, 2, 4, 5, 7, 9, 3, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 7, 8, 11, 12, 13, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11,
+        12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5,
+        6, 9, 10, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 2, 7, 9, 10, 0, 2, 3, 5, 6, 7, 9, 10, 1, 4, 8, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 9, 1, 3, 4,
+        5, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        0, 2, 3, 5, 6, 7, 9, 10, 1, 4, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 23, 27, 7, 8, 9, 10,
+        13, 14, 23, 27, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 23, 27, 7, 8, 9, 10,
+        13, 14, 7, 8, 9, 10, 13, 14, 1, 2, 7, 14, 23, 24, 1, 2, 7, 8, 9, 10, 13, 14, 23,
+        24, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 1, 2,
+        7, 8, 9, 10, 13, 14, 23, 24, 27, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 27, 7, 8, 9,
+        10, 13, 14, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11,
+        12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 0, 1, 2, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6,
+        8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 7, 8, 9, 10, 13, 14, 1, 2, 4,
+        11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1,
+        2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        7, 8, 9, 10, 13, 14, 0, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 1, 2, 4, 12,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4,
+        5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 8,
+        9, 10, 11, 15, 16, 1, 2, 4, 7, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27,
+    ];
     /// This module's piecewise-affine solution, as the algorithm takes it.
     const TREE: Tree<'static> = Tree {
         nodes: &NODES,
+        leaves: &LEAVES,
         regions: &REGIONS,
+        checks: &CHECKS,
+        near_norm: NEAR_NORM,
         depth: MAX_ITERATIONS,
         unchecked_norm: UNCHECKED_NORM,
     };
@@ -5072,6 +7020,16 @@ pub mod hull28_explicit {
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
+    }
+    /// The violation `normal . z - offset` of one row at `z`.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn row_violation(normal: &[Real; N_VARS], offset: Real, z: &[Real; N_VARS]) -> Real {
+        let mut violation = -offset;
+        for (a, zk) in normal.iter().zip(z) {
+            violation += a * zk;
+        }
+        violation
     }
     /// Dot product. The sum starts from `-0.0`, the identity of `+` (`-0.0 + x` is `x` for
     /// every `x`, `+0.0 + x` is not for `x = -0.0`), so the compiler drops the first addition.
@@ -5171,13 +7129,7 @@ pub mod hull28_explicit {
             self.normals
                 .iter()
                 .zip(self.offsets)
-                .map(move |(normal, offset)| {
-                    let mut violation = -offset;
-                    for (a, zk) in normal.iter().zip(z) {
-                        violation += a * zk;
-                    }
-                    violation
-                })
+                .map(move |(normal, offset)| row_violation(normal, *offset, z))
         }
         /// Whether every row holds within `tol` at `z` (not when a violation is NaN). It has no
         /// branches, so it vectorises over the rows.
@@ -5216,6 +7168,27 @@ pub mod hull28_explicit {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_on(
+                z,
+                status,
+                violation,
+                self.normals.iter().zip(self.offsets),
+            )
+        }
+        /// [`Problem::make_feasible`] whose first scan visits only `rows` (normals and offsets of
+        /// this problem's rows): the caller guarantees that every other row's violation, as
+        /// [`Problem::violations`] computes it at `z`, is at most 0 (the explicit method's check
+        /// lists). Such a row neither fails the tolerance nor limits the step in the full scan, so
+        /// the result is the same, bit for bit; after the pull-back it holds by convexity (the
+        /// safe point satisfies every row strictly: the bound above counts it as a row that
+        /// holds), and the second scan, where it runs, visits every row.
+        fn make_feasible_on<'r>(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+            rows: impl Iterator<Item = (&'r [Real; N_VARS], &'r Real)>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
@@ -5225,7 +7198,8 @@ pub mod hull28_explicit {
             }
             let mut within = true;
             let mut t: Real = 1.0;
-            for (violation, offset) in self.violations(z).zip(self.offsets) {
+            for (normal, offset) in rows {
+                let violation = row_violation(normal, *offset, z);
                 if violation > 0.0 {
                     within &= violation <= self.feas_tol;
                     let ratio = offset / (violation + offset);
@@ -5295,8 +7269,20 @@ pub mod hull28_explicit {
         /// Its offset.
         pub offset: Real,
         /// Where to go when `normal . z <= offset` and otherwise: the node `child` when it is
-        /// below the number of nodes, else the region `child - ` that number.
+        /// below the number of nodes, else the leaf `child - ` that number.
         pub child: [u32; 2],
+    }
+    /// A leaf of the point-location tree: a region, and the rows that the answers of inputs
+    /// walking to it can violate.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Leaf {
+        /// Its region.
+        pub region: u32,
+        /// Its check list `Tree::checks[start..end]`, `[start, near, end]`: up to `near` for
+        /// inputs with `|z0|_inf <= Tree::near_norm`, up to `end` beyond. Every other row is
+        /// computed as satisfied (violation at most 0) at the point returned for any input that
+        /// walks to this leaf (the generator's argument: `qpgen::math::explicit::check_lists`).
+        pub checks: [u32; 3],
     }
     /// The affine solution on one region: `z* = map z + offset`.
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -5315,8 +7301,14 @@ pub mod hull28_explicit {
     pub struct Tree<'a> {
         /// The nodes; node 0 is the root.
         pub nodes: &'a [Node],
+        /// The leaves.
+        pub leaves: &'a [Leaf],
         /// The regions, region 0 the interior.
         pub regions: &'a [Region],
+        /// The leaves' check lists, one after the other: row indices.
+        pub checks: &'a [u16],
+        /// Inputs with `|z0|_inf` at most this use their leaf's near check list.
+        pub near_norm: Real,
         /// The depth of the tree: the most hyperplane tests of one call.
         pub depth: u32,
         /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
@@ -5339,10 +7331,10 @@ pub mod hull28_explicit {
         pub unchecked_norm: Real,
     }
     impl Tree<'_> {
-        /// The region of `z` (solver coordinates) and the number of hyperplane tests made; `None`
-        /// when the walk does not end in a region within `depth` tests (not for a tree the
+        /// The leaf of `z` (solver coordinates) and the number of hyperplane tests made; `None`
+        /// when the walk does not end in a leaf within `depth` tests (not for a tree the
         /// generator built).
-        fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Region>, u32) {
+        fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Leaf>, u32) {
             let mut next: usize = 0;
             let mut tests: u32 = 0;
             while tests < self.depth {
@@ -5358,7 +7350,17 @@ pub mod hull28_explicit {
                 };
                 next = child as usize;
             }
-            (self.regions.get(next.wrapping_sub(self.nodes.len())), tests)
+            (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
+        }
+        /// The region of `leaf` and its check list for an input of max norm `norm`; `None` when
+        /// an index is out of range (not for a tree the generator built).
+        fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, &[u16])> {
+            let [start, near, end] = leaf.checks;
+            let end = if norm <= self.near_norm { near } else { end };
+            Some((
+                self.regions.get(leaf.region as usize)?,
+                self.checks.get(start as usize..end as usize)?,
+            ))
         }
     }
     impl Region {
@@ -5386,8 +7388,9 @@ pub mod hull28_explicit {
             if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
                 return Solution::inside(y);
             }
-            let (region, iterations) = tree.locate(&z0);
-            let Some(region) = region else {
+            let (leaf, iterations) = tree.locate(&z0);
+            let Some((region, checks)) = leaf.and_then(|leaf| tree.parts(leaf, norm))
+            else {
                 return Solution {
                     x: problem.safe_point,
                     status: Status::NumericalError,
@@ -5406,7 +7409,13 @@ pub mod hull28_explicit {
             let status = if unchecked {
                 Status::Solved
             } else {
-                problem.make_feasible(&mut z, Status::Solved, None)
+                let rows = checks
+                    .iter()
+                    .filter_map(|&i| {
+                        let i = usize::from(i);
+                        Some((problem.normals.get(i)?, problem.offsets.get(i)?))
+                    });
+                problem.make_feasible_on(&mut z, Status::Solved, None, rows)
             };
             if interior && status == Status::Solved
                 && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())
