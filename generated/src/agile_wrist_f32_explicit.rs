@@ -8313,14 +8313,15 @@ pub mod agile_wrist_f32_explicit {
             }
             (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
         }
-        /// The region of `leaf` and its check list for an input of max norm `norm`; `None` when
-        /// an index is out of range (not for a tree the generator built).
-        fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, &[u16])> {
+        /// The region of `leaf` (`None` when out of range) and its check list for an input of max
+        /// norm `norm` (`None`, check every row, when out of range); never `None` for a tree the
+        /// generator built.
+        fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, Option<&[u16]>)> {
             let [start, near, end] = leaf.checks;
             let end = if norm <= self.near_norm { near } else { end };
             Some((
                 self.regions.get(leaf.region as usize)?,
-                self.checks.get(start as usize..end as usize)?,
+                self.checks.get(start as usize..end as usize),
             ))
         }
     }
@@ -8370,13 +8371,18 @@ pub mod agile_wrist_f32_explicit {
             let status = if unchecked {
                 Status::Solved
             } else {
-                let rows = checks
-                    .iter()
-                    .filter_map(|&i| {
-                        let i = usize::from(i);
-                        Some((problem.normals.get(i)?, problem.offsets.get(i)?))
-                    });
-                problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                match checks {
+                    Some(checks) => {
+                        let rows = checks
+                            .iter()
+                            .filter_map(|&i| {
+                                let i = usize::from(i);
+                                Some((problem.normals.get(i)?, problem.offsets.get(i)?))
+                            });
+                        problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                    }
+                    None => problem.make_feasible(&mut z, Status::Solved, None),
+                }
             };
             if interior && status == Status::Solved
                 && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())

@@ -105,14 +105,15 @@ impl Tree<'_> {
         (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
     }
 
-    /// The region of `leaf` and its check list for an input of max norm `norm`; `None` when
-    /// an index is out of range (not for a tree the generator built).
-    fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, &[u16])> {
+    /// The region of `leaf` (`None` when out of range) and its check list for an input of max
+    /// norm `norm` (`None`, check every row, when out of range); never `None` for a tree the
+    /// generator built.
+    fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, Option<&[u16]>)> {
         let [start, near, end] = leaf.checks;
         let end = if norm <= self.near_norm { near } else { end };
         Some((
             self.regions.get(leaf.region as usize)?,
-            self.checks.get(start as usize..end as usize)?,
+            self.checks.get(start as usize..end as usize),
         ))
     }
 }
@@ -167,11 +168,16 @@ impl Solver {
             // Rounding can leave the mapped point just outside: the same pull-back towards
             // the safe point as the iterative methods, on the rows of the leaf's check list
             // (every other row holds at `z`).
-            let rows = checks.iter().filter_map(|&i| {
-                let i = usize::from(i);
-                Some((problem.normals.get(i)?, problem.offsets.get(i)?))
-            });
-            problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+            match checks {
+                Some(checks) => {
+                    let rows = checks.iter().filter_map(|&i| {
+                        let i = usize::from(i);
+                        Some((problem.normals.get(i)?, problem.offsets.get(i)?))
+                    });
+                    problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                }
+                None => problem.make_feasible(&mut z, Status::Solved, None),
+            }
         };
         // The interior's input, checked and not pulled back (a pull-back scales every entry
         // by less than 1, so a nonzero point changes): the input itself.

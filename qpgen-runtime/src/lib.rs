@@ -461,15 +461,12 @@ mod tests {
         };
         assert_eq!(project(&p, &partial, &[3.0, 0.5]).x, [6.0, 1.0]);
         assert_eq!(project(&p, &partial, &[5.0, 0.5]).x[0], sol.x[0]);
-        // A list beyond the table: no region, the safe point.
+        // A list beyond the table: every row is checked.
         let beyond = Tree {
             checks: &[1, 2],
             ..partial
         };
-        assert_eq!(
-            project(&p, &beyond, &[3.0, 0.5]).status,
-            Status::NumericalError
-        );
+        assert_eq!(project(&p, &beyond, &[3.0, 0.5]).x[0], sol.x[0]);
     }
 
     #[test]
