@@ -11,6 +11,8 @@
 ///
 /// Worst case (exact, computed at generation): 141 regions (the interior, 46 vertices, 69 edges, 25 facets; 0 degenerate vertices), tree of 677 nodes and 678 leaves, depth 12: at most 12 hyperplane tests per query.
 ///
+/// Each leaf checks only the rows its answer can violate (computed at generation): at most 7 of the 25 rows for inputs within [`NEAR_NORM`](agile_wrist_f32_explicit::NEAR_NORM) of the safe point, at most 11 beyond.
+///
 /// On a Cortex-M4F: at most 727 instructions per call ([`WORST_CASE_INSTRUCTIONS_CORTEX_M4F`](agile_wrist_f32_explicit::WORST_CASE_INSTRUCTIONS_CORTEX_M4F)),
 /// the most over the tree's root-to-leaf paths of the measured cost of each step of the path (`qpgen::codegen::M4fCosts`);
 /// [`HARD_INPUTS`](agile_wrist_f32_explicit::HARD_INPUTS) end on the costliest and deepest paths, for timing on the target.
@@ -195,7 +197,7 @@ pub mod agile_wrist_f32_explicit {
     pub const N_LEAVES: usize = 678;
     /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) check the rows of
     /// their leaf's near list, the others those of its full list.
-    pub const NEAR_NORM: Real = 594.7694f32;
+    pub const NEAR_NORM: Real = 148692.36f32;
     /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
     /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
     /// input is checked).
@@ -6177,7 +6179,7 @@ pub mod agile_wrist_f32_explicit {
         },
         Leaf {
             region: 39,
-            checks: [1131, 1134, 1136],
+            checks: [1131, 1135, 1136],
         },
         Leaf {
             region: 9,
@@ -6389,1409 +6391,1409 @@ pub mod agile_wrist_f32_explicit {
         },
         Leaf {
             region: 17,
-            checks: [1330, 1333, 1335],
+            checks: [1330, 1333, 1333],
         },
         Leaf {
             region: 0,
-            checks: [1335, 1340, 1340],
+            checks: [1333, 1338, 1338],
         },
         Leaf {
             region: 17,
-            checks: [1340, 1343, 1343],
+            checks: [1338, 1341, 1341],
         },
         Leaf {
             region: 58,
-            checks: [1343, 1346, 1348],
+            checks: [1341, 1345, 1346],
         },
         Leaf {
             region: 17,
-            checks: [1348, 1353, 1353],
+            checks: [1346, 1349, 1351],
         },
         Leaf {
             region: 116,
-            checks: [1353, 1356, 1356],
+            checks: [1351, 1354, 1354],
         },
         Leaf {
             region: 59,
-            checks: [1356, 1360, 1361],
+            checks: [1354, 1358, 1359],
         },
         Leaf {
             region: 119,
-            checks: [1361, 1364, 1364],
+            checks: [1359, 1362, 1362],
         },
         Leaf {
             region: 9,
-            checks: [1364, 1369, 1372],
+            checks: [1362, 1367, 1370],
         },
         Leaf {
             region: 55,
-            checks: [1372, 1376, 1376],
+            checks: [1370, 1374, 1374],
         },
         Leaf {
             region: 11,
-            checks: [1376, 1380, 1380],
+            checks: [1374, 1378, 1378],
         },
         Leaf {
             region: 11,
-            checks: [1380, 1384, 1384],
+            checks: [1378, 1382, 1382],
         },
         Leaf {
             region: 0,
-            checks: [1384, 1389, 1389],
+            checks: [1382, 1387, 1387],
         },
         Leaf {
             region: 56,
-            checks: [1389, 1393, 1395],
+            checks: [1387, 1391, 1393],
         },
         Leaf {
             region: 55,
-            checks: [1395, 1399, 1399],
+            checks: [1393, 1397, 1397],
         },
         Leaf {
             region: 117,
-            checks: [1399, 1402, 1402],
+            checks: [1397, 1400, 1400],
         },
         Leaf {
             region: 63,
-            checks: [1402, 1405, 1405],
+            checks: [1400, 1403, 1403],
         },
         Leaf {
             region: 11,
-            checks: [1405, 1410, 1411],
+            checks: [1403, 1408, 1409],
         },
         Leaf {
             region: 63,
-            checks: [1411, 1415, 1415],
+            checks: [1409, 1413, 1413],
         },
         Leaf {
             region: 10,
-            checks: [1415, 1418, 1418],
+            checks: [1413, 1416, 1416],
         },
         Leaf {
             region: 59,
-            checks: [1418, 1421, 1421],
+            checks: [1416, 1419, 1419],
         },
         Leaf {
             region: 0,
-            checks: [1421, 1424, 1424],
+            checks: [1419, 1422, 1422],
         },
         Leaf {
             region: 11,
-            checks: [1424, 1428, 1428],
+            checks: [1422, 1426, 1426],
         },
         Leaf {
             region: 63,
-            checks: [1428, 1432, 1432],
+            checks: [1426, 1430, 1430],
         },
         Leaf {
             region: 19,
-            checks: [1432, 1437, 1437],
+            checks: [1430, 1435, 1435],
         },
         Leaf {
             region: 0,
-            checks: [1437, 1442, 1442],
+            checks: [1435, 1440, 1440],
         },
         Leaf {
             region: 19,
-            checks: [1442, 1447, 1447],
+            checks: [1440, 1445, 1445],
         },
         Leaf {
             region: 11,
-            checks: [1447, 1450, 1451],
+            checks: [1445, 1448, 1449],
         },
         Leaf {
             region: 0,
-            checks: [1451, 1454, 1454],
+            checks: [1449, 1452, 1452],
         },
         Leaf {
             region: 123,
-            checks: [1454, 1457, 1457],
+            checks: [1452, 1455, 1455],
         },
         Leaf {
             region: 64,
-            checks: [1457, 1460, 1460],
+            checks: [1455, 1458, 1458],
         },
         Leaf {
             region: 123,
-            checks: [1460, 1463, 1463],
+            checks: [1458, 1461, 1461],
         },
         Leaf {
             region: 0,
-            checks: [1463, 1466, 1466],
+            checks: [1461, 1464, 1464],
         },
         Leaf {
             region: 22,
-            checks: [1466, 1469, 1469],
+            checks: [1464, 1467, 1467],
         },
         Leaf {
             region: 19,
-            checks: [1469, 1472, 1472],
+            checks: [1467, 1470, 1470],
         },
         Leaf {
             region: 86,
-            checks: [1472, 1475, 1475],
+            checks: [1470, 1473, 1473],
         },
         Leaf {
             region: 22,
-            checks: [1475, 1478, 1478],
+            checks: [1473, 1476, 1476],
         },
         Leaf {
             region: 10,
-            checks: [1478, 1481, 1481],
+            checks: [1476, 1479, 1479],
         },
         Leaf {
             region: 58,
-            checks: [1481, 1484, 1485],
+            checks: [1479, 1482, 1482],
         },
         Leaf {
             region: 17,
-            checks: [1485, 1488, 1489],
+            checks: [1482, 1485, 1485],
         },
         Leaf {
             region: 0,
-            checks: [1489, 1492, 1492],
+            checks: [1485, 1488, 1488],
         },
         Leaf {
             region: 17,
-            checks: [1492, 1495, 1495],
+            checks: [1488, 1491, 1491],
         },
         Leaf {
             region: 116,
-            checks: [1495, 1498, 1498],
+            checks: [1491, 1494, 1494],
         },
         Leaf {
             region: 59,
-            checks: [1498, 1502, 1503],
+            checks: [1494, 1498, 1499],
         },
         Leaf {
             region: 58,
-            checks: [1503, 1506, 1507],
+            checks: [1499, 1502, 1503],
         },
         Leaf {
             region: 119,
-            checks: [1507, 1510, 1510],
+            checks: [1503, 1506, 1506],
         },
         Leaf {
             region: 81,
-            checks: [1510, 1514, 1515],
+            checks: [1506, 1510, 1511],
         },
         Leaf {
             region: 17,
-            checks: [1515, 1519, 1520],
+            checks: [1511, 1515, 1516],
         },
         Leaf {
             region: 81,
-            checks: [1520, 1524, 1524],
+            checks: [1516, 1520, 1520],
         },
         Leaf {
             region: 116,
-            checks: [1524, 1527, 1527],
+            checks: [1520, 1523, 1523],
         },
         Leaf {
             region: 56,
-            checks: [1527, 1531, 1533],
+            checks: [1523, 1527, 1529],
         },
         Leaf {
             region: 0,
-            checks: [1533, 1537, 1537],
+            checks: [1529, 1533, 1533],
         },
         Leaf {
             region: 17,
-            checks: [1537, 1541, 1541],
+            checks: [1533, 1537, 1537],
         },
         Leaf {
             region: 81,
-            checks: [1541, 1545, 1546],
+            checks: [1537, 1541, 1542],
         },
         Leaf {
             region: 0,
-            checks: [1546, 1550, 1550],
+            checks: [1542, 1546, 1546],
         },
         Leaf {
             region: 24,
-            checks: [1550, 1553, 1553],
+            checks: [1546, 1549, 1549],
         },
         Leaf {
             region: 19,
-            checks: [1553, 1559, 1563],
+            checks: [1549, 1555, 1559],
         },
         Leaf {
             region: 87,
-            checks: [1563, 1566, 1569],
+            checks: [1559, 1562, 1565],
         },
         Leaf {
             region: 24,
-            checks: [1569, 1572, 1572],
+            checks: [1565, 1568, 1568],
         },
         Leaf {
             region: 117,
-            checks: [1572, 1575, 1575],
+            checks: [1568, 1571, 1571],
         },
         Leaf {
             region: 63,
-            checks: [1575, 1579, 1580],
+            checks: [1571, 1575, 1576],
         },
         Leaf {
             region: 19,
-            checks: [1580, 1584, 1589],
+            checks: [1576, 1580, 1585],
         },
         Leaf {
             region: 11,
-            checks: [1589, 1591, 1591],
+            checks: [1585, 1587, 1587],
         },
         Leaf {
             region: 0,
-            checks: [1591, 1592, 1592],
+            checks: [1587, 1589, 1589],
         },
         Leaf {
             region: 123,
+            checks: [1589, 1592, 1592],
+        },
+        Leaf {
+            region: 64,
             checks: [1592, 1595, 1595],
         },
         Leaf {
-            region: 64,
+            region: 11,
             checks: [1595, 1598, 1598],
         },
         Leaf {
-            region: 11,
-            checks: [1598, 1601, 1601],
+            region: 64,
+            checks: [1598, 1602, 1602],
         },
         Leaf {
-            region: 64,
-            checks: [1601, 1605, 1605],
+            region: 0,
+            checks: [1602, 1605, 1605],
         },
         Leaf {
             region: 0,
             checks: [1605, 1608, 1608],
         },
         Leaf {
-            region: 0,
+            region: 24,
             checks: [1608, 1611, 1611],
         },
         Leaf {
-            region: 24,
-            checks: [1611, 1614, 1614],
-        },
-        Leaf {
             region: 19,
-            checks: [1614, 1618, 1622],
+            checks: [1611, 1615, 1619],
         },
         Leaf {
             region: 87,
-            checks: [1622, 1625, 1628],
+            checks: [1619, 1622, 1625],
         },
         Leaf {
             region: 24,
-            checks: [1628, 1631, 1631],
+            checks: [1625, 1628, 1628],
         },
         Leaf {
             region: 86,
-            checks: [1631, 1635, 1637],
+            checks: [1628, 1632, 1634],
         },
         Leaf {
             region: 138,
+            checks: [1634, 1637, 1637],
+        },
+        Leaf {
+            region: 87,
             checks: [1637, 1640, 1640],
         },
         Leaf {
-            region: 87,
+            region: 24,
             checks: [1640, 1643, 1643],
         },
         Leaf {
-            region: 24,
+            region: 138,
             checks: [1643, 1646, 1646],
         },
         Leaf {
-            region: 138,
+            region: 87,
             checks: [1646, 1649, 1649],
         },
         Leaf {
-            region: 87,
+            region: 0,
             checks: [1649, 1652, 1652],
         },
         Leaf {
-            region: 0,
+            region: 24,
             checks: [1652, 1655, 1655],
         },
         Leaf {
-            region: 24,
-            checks: [1655, 1658, 1658],
-        },
-        Leaf {
             region: 0,
-            checks: [1658, 1662, 1662],
+            checks: [1655, 1659, 1659],
         },
         Leaf {
             region: 24,
-            checks: [1662, 1666, 1666],
+            checks: [1659, 1663, 1663],
         },
         Leaf {
             region: 22,
-            checks: [1666, 1670, 1670],
+            checks: [1663, 1667, 1667],
         },
         Leaf {
             region: 92,
-            checks: [1670, 1674, 1674],
+            checks: [1667, 1671, 1671],
         },
         Leaf {
             region: 24,
-            checks: [1674, 1678, 1678],
+            checks: [1671, 1675, 1675],
         },
         Leaf {
             region: 123,
-            checks: [1678, 1681, 1681],
+            checks: [1675, 1678, 1678],
         },
         Leaf {
             region: 64,
-            checks: [1681, 1685, 1687],
+            checks: [1678, 1682, 1684],
         },
         Leaf {
             region: 123,
-            checks: [1687, 1690, 1690],
+            checks: [1684, 1687, 1687],
         },
         Leaf {
             region: 86,
-            checks: [1690, 1694, 1697],
+            checks: [1687, 1691, 1694],
         },
         Leaf {
             region: 22,
-            checks: [1697, 1701, 1704],
+            checks: [1694, 1698, 1701],
         },
         Leaf {
             region: 92,
-            checks: [1704, 1708, 1711],
+            checks: [1701, 1705, 1708],
         },
         Leaf {
             region: 138,
-            checks: [1711, 1714, 1714],
+            checks: [1708, 1711, 1711],
         },
         Leaf {
             region: 92,
-            checks: [1714, 1718, 1721],
+            checks: [1711, 1715, 1718],
         },
         Leaf {
             region: 87,
-            checks: [1721, 1725, 1727],
+            checks: [1718, 1722, 1724],
         },
         Leaf {
             region: 135,
-            checks: [1727, 1730, 1730],
+            checks: [1724, 1727, 1727],
         },
         Leaf {
             region: 0,
-            checks: [1730, 1734, 1734],
+            checks: [1727, 1731, 1731],
         },
         Leaf {
             region: 92,
-            checks: [1734, 1738, 1741],
+            checks: [1731, 1735, 1738],
         },
         Leaf {
             region: 24,
-            checks: [1741, 1747, 1752],
+            checks: [1738, 1744, 1749],
         },
         Leaf {
             region: 0,
-            checks: [1752, 1754, 1754],
+            checks: [1749, 1751, 1751],
         },
         Leaf {
             region: 94,
-            checks: [1754, 1756, 1756],
+            checks: [1751, 1753, 1753],
         },
         Leaf {
             region: 25,
-            checks: [1756, 1758, 1758],
+            checks: [1753, 1755, 1755],
         },
         Leaf {
             region: 0,
-            checks: [1758, 1762, 1762],
+            checks: [1755, 1759, 1759],
         },
         Leaf {
             region: 17,
-            checks: [1762, 1766, 1768],
+            checks: [1759, 1763, 1765],
         },
         Leaf {
             region: 82,
-            checks: [1768, 1772, 1774],
+            checks: [1765, 1769, 1771],
+        },
+        Leaf {
+            region: 136,
+            checks: [1771, 1774, 1774],
         },
         Leaf {
             region: 136,
             checks: [1774, 1777, 1777],
         },
         Leaf {
-            region: 136,
-            checks: [1777, 1780, 1780],
-        },
-        Leaf {
             region: 0,
-            checks: [1780, 1784, 1784],
+            checks: [1777, 1781, 1781],
         },
         Leaf {
             region: 25,
-            checks: [1784, 1787, 1787],
+            checks: [1781, 1784, 1784],
         },
         Leaf {
             region: 24,
-            checks: [1787, 1791, 1794],
+            checks: [1784, 1788, 1791],
         },
         Leaf {
             region: 94,
-            checks: [1794, 1797, 1798],
+            checks: [1791, 1794, 1795],
         },
         Leaf {
             region: 25,
-            checks: [1798, 1801, 1801],
+            checks: [1795, 1798, 1798],
         },
         Leaf {
             region: 0,
-            checks: [1801, 1806, 1806],
+            checks: [1798, 1803, 1803],
         },
         Leaf {
             region: 25,
-            checks: [1806, 1810, 1810],
+            checks: [1803, 1807, 1807],
         },
         Leaf {
             region: 17,
-            checks: [1810, 1815, 1815],
+            checks: [1807, 1812, 1812],
         },
         Leaf {
             region: 83,
-            checks: [1815, 1819, 1819],
+            checks: [1812, 1816, 1816],
         },
         Leaf {
             region: 25,
-            checks: [1819, 1823, 1823],
+            checks: [1816, 1820, 1820],
         },
         Leaf {
             region: 12,
-            checks: [1823, 1827, 1827],
+            checks: [1820, 1824, 1824],
         },
         Leaf {
             region: 68,
-            checks: [1827, 1831, 1831],
+            checks: [1824, 1828, 1828],
         },
         Leaf {
             region: 68,
-            checks: [1831, 1835, 1835],
+            checks: [1828, 1832, 1832],
         },
         Leaf {
             region: 127,
+            checks: [1832, 1835, 1835],
+        },
+        Leaf {
+            region: 71,
             checks: [1835, 1838, 1838],
         },
         Leaf {
-            region: 71,
-            checks: [1838, 1841, 1841],
-        },
-        Leaf {
             region: 17,
-            checks: [1841, 1846, 1848],
+            checks: [1838, 1843, 1845],
         },
         Leaf {
             region: 83,
-            checks: [1848, 1852, 1852],
+            checks: [1845, 1849, 1849],
         },
         Leaf {
             region: 127,
+            checks: [1849, 1852, 1852],
+        },
+        Leaf {
+            region: 71,
             checks: [1852, 1855, 1855],
         },
         Leaf {
-            region: 71,
-            checks: [1855, 1858, 1858],
-        },
-        Leaf {
             region: 11,
-            checks: [1858, 1862, 1862],
+            checks: [1855, 1859, 1859],
         },
         Leaf {
             region: 61,
-            checks: [1862, 1866, 1866],
+            checks: [1859, 1863, 1863],
         },
         Leaf {
             region: 16,
+            checks: [1863, 1866, 1866],
+        },
+        Leaf {
+            region: 0,
             checks: [1866, 1869, 1869],
         },
         Leaf {
-            region: 0,
+            region: 16,
             checks: [1869, 1872, 1872],
         },
         Leaf {
-            region: 16,
+            region: 113,
             checks: [1872, 1875, 1875],
         },
         Leaf {
-            region: 113,
-            checks: [1875, 1878, 1878],
-        },
-        Leaf {
             region: 60,
-            checks: [1878, 1882, 1882],
+            checks: [1875, 1879, 1879],
         },
         Leaf {
             region: 120,
-            checks: [1882, 1885, 1885],
+            checks: [1879, 1882, 1882],
         },
         Leaf {
             region: 61,
-            checks: [1885, 1889, 1889],
+            checks: [1882, 1886, 1886],
         },
         Leaf {
             region: 16,
-            checks: [1889, 1892, 1895],
+            checks: [1886, 1889, 1892],
         },
         Leaf {
             region: 16,
-            checks: [1895, 1899, 1900],
+            checks: [1892, 1896, 1897],
         },
         Leaf {
             region: 121,
-            checks: [1900, 1903, 1903],
+            checks: [1897, 1900, 1900],
         },
         Leaf {
             region: 79,
-            checks: [1903, 1907, 1908],
+            checks: [1900, 1904, 1905],
         },
         Leaf {
             region: 134,
-            checks: [1908, 1911, 1911],
+            checks: [1905, 1908, 1908],
         },
         Leaf {
             region: 11,
-            checks: [1911, 1915, 1916],
+            checks: [1908, 1912, 1913],
         },
         Leaf {
             region: 62,
-            checks: [1916, 1920, 1921],
+            checks: [1913, 1917, 1918],
         },
         Leaf {
             region: 0,
-            checks: [1921, 1925, 1925],
+            checks: [1918, 1922, 1922],
         },
         Leaf {
             region: 0,
-            checks: [1925, 1929, 1929],
+            checks: [1922, 1926, 1926],
         },
         Leaf {
             region: 16,
-            checks: [1929, 1933, 1933],
+            checks: [1926, 1930, 1930],
         },
         Leaf {
             region: 79,
-            checks: [1933, 1937, 1938],
+            checks: [1930, 1934, 1935],
         },
         Leaf {
             region: 134,
-            checks: [1938, 1941, 1941],
+            checks: [1935, 1938, 1938],
         },
         Leaf {
             region: 0,
-            checks: [1941, 1946, 1946],
+            checks: [1938, 1943, 1943],
         },
         Leaf {
             region: 25,
-            checks: [1946, 1950, 1950],
+            checks: [1943, 1947, 1947],
         },
         Leaf {
             region: 18,
-            checks: [1950, 1955, 1956],
+            checks: [1947, 1952, 1953],
         },
         Leaf {
             region: 25,
-            checks: [1956, 1960, 1960],
+            checks: [1953, 1957, 1957],
         },
         Leaf {
             region: 85,
-            checks: [1960, 1964, 1964],
+            checks: [1957, 1961, 1961],
         },
         Leaf {
             region: 134,
-            checks: [1964, 1967, 1967],
+            checks: [1961, 1964, 1964],
         },
         Leaf {
             region: 0,
-            checks: [1967, 1971, 1971],
+            checks: [1964, 1968, 1968],
         },
         Leaf {
             region: 84,
-            checks: [1971, 1975, 1975],
+            checks: [1968, 1972, 1972],
         },
         Leaf {
             region: 24,
-            checks: [1975, 1979, 1979],
+            checks: [1972, 1976, 1976],
         },
         Leaf {
             region: 0,
+            checks: [1976, 1979, 1979],
+        },
+        Leaf {
+            region: 94,
             checks: [1979, 1982, 1982],
         },
         Leaf {
-            region: 94,
-            checks: [1982, 1985, 1986],
-        },
-        Leaf {
             region: 25,
-            checks: [1986, 1990, 1991],
+            checks: [1982, 1986, 1986],
         },
         Leaf {
             region: 71,
-            checks: [1991, 1993, 1993],
+            checks: [1986, 1988, 1988],
         },
         Leaf {
             region: 84,
-            checks: [1993, 1997, 1999],
+            checks: [1988, 1992, 1994],
         },
         Leaf {
             region: 137,
-            checks: [1999, 2002, 2002],
+            checks: [1994, 1997, 1997],
         },
         Leaf {
             region: 25,
-            checks: [2002, 2006, 2006],
+            checks: [1997, 2001, 2001],
         },
         Leaf {
             region: 85,
-            checks: [2006, 2010, 2010],
+            checks: [2001, 2005, 2005],
         },
         Leaf {
             region: 134,
-            checks: [2010, 2013, 2013],
+            checks: [2005, 2008, 2008],
         },
         Leaf {
             region: 117,
-            checks: [2013, 2016, 2016],
+            checks: [2008, 2011, 2011],
         },
         Leaf {
             region: 63,
-            checks: [2016, 2020, 2021],
+            checks: [2011, 2015, 2016],
         },
         Leaf {
             region: 123,
-            checks: [2021, 2024, 2024],
+            checks: [2016, 2019, 2019],
         },
         Leaf {
             region: 11,
-            checks: [2024, 2027, 2029],
+            checks: [2019, 2022, 2024],
         },
         Leaf {
             region: 0,
-            checks: [2029, 2032, 2032],
+            checks: [2024, 2027, 2027],
         },
         Leaf {
             region: 64,
-            checks: [2032, 2036, 2038],
+            checks: [2027, 2031, 2033],
         },
         Leaf {
             region: 124,
-            checks: [2038, 2041, 2041],
+            checks: [2033, 2036, 2036],
         },
         Leaf {
             region: 11,
-            checks: [2041, 2045, 2045],
+            checks: [2036, 2040, 2040],
         },
         Leaf {
             region: 0,
-            checks: [2045, 2049, 2049],
+            checks: [2040, 2044, 2044],
         },
         Leaf {
             region: 65,
-            checks: [2049, 2053, 2055],
+            checks: [2044, 2048, 2050],
         },
         Leaf {
             region: 122,
-            checks: [2055, 2058, 2058],
+            checks: [2050, 2053, 2053],
         },
         Leaf {
             region: 84,
-            checks: [2058, 2062, 2065],
+            checks: [2053, 2057, 2060],
         },
         Leaf {
             region: 0,
-            checks: [2065, 2069, 2069],
+            checks: [2060, 2064, 2064],
         },
         Leaf {
             region: 84,
-            checks: [2069, 2073, 2076],
+            checks: [2064, 2068, 2071],
         },
         Leaf {
             region: 24,
-            checks: [2076, 2081, 2084],
+            checks: [2071, 2076, 2079],
         },
         Leaf {
             region: 94,
-            checks: [2084, 2087, 2091],
+            checks: [2079, 2082, 2086],
         },
         Leaf {
             region: 136,
-            checks: [2091, 2094, 2094],
+            checks: [2086, 2089, 2089],
         },
         Leaf {
             region: 94,
-            checks: [2094, 2098, 2103],
+            checks: [2089, 2093, 2098],
         },
         Leaf {
             region: 137,
-            checks: [2103, 2106, 2106],
+            checks: [2098, 2101, 2101],
         },
         Leaf {
             region: 25,
-            checks: [2106, 2109, 2114],
+            checks: [2101, 2105, 2109],
         },
         Leaf {
             region: 25,
-            checks: [2114, 2118, 2118],
+            checks: [2109, 2113, 2113],
         },
         Leaf {
             region: 85,
-            checks: [2118, 2122, 2122],
+            checks: [2113, 2117, 2117],
         },
         Leaf {
             region: 134,
-            checks: [2122, 2125, 2125],
+            checks: [2117, 2120, 2120],
         },
         Leaf {
             region: 83,
-            checks: [2125, 2129, 2129],
+            checks: [2120, 2124, 2124],
         },
         Leaf {
             region: 25,
-            checks: [2129, 2133, 2133],
+            checks: [2124, 2128, 2128],
         },
         Leaf {
             region: 83,
-            checks: [2133, 2136, 2137],
+            checks: [2128, 2132, 2132],
         },
         Leaf {
             region: 127,
-            checks: [2137, 2140, 2140],
+            checks: [2132, 2135, 2135],
         },
         Leaf {
             region: 71,
-            checks: [2140, 2143, 2143],
+            checks: [2135, 2138, 2138],
         },
         Leaf {
             region: 113,
-            checks: [2143, 2146, 2146],
+            checks: [2138, 2141, 2141],
         },
         Leaf {
             region: 49,
-            checks: [2146, 2150, 2151],
+            checks: [2141, 2145, 2146],
         },
         Leaf {
             region: 113,
-            checks: [2151, 2154, 2154],
+            checks: [2146, 2149, 2149],
         },
         Leaf {
             region: 60,
-            checks: [2154, 2158, 2158],
+            checks: [2149, 2153, 2153],
         },
         Leaf {
             region: 15,
-            checks: [2158, 2163, 2164],
+            checks: [2153, 2158, 2159],
         },
         Leaf {
             region: 11,
-            checks: [2164, 2167, 2167],
+            checks: [2159, 2162, 2162],
         },
         Leaf {
             region: 60,
-            checks: [2167, 2170, 2170],
+            checks: [2162, 2165, 2165],
         },
         Leaf {
             region: 15,
+            checks: [2165, 2170, 2170],
+        },
+        Leaf {
+            region: 0,
             checks: [2170, 2173, 2173],
         },
         Leaf {
-            region: 0,
+            region: 15,
             checks: [2173, 2176, 2176],
         },
         Leaf {
-            region: 15,
+            region: 11,
             checks: [2176, 2179, 2179],
         },
         Leaf {
-            region: 11,
+            region: 0,
             checks: [2179, 2182, 2182],
         },
         Leaf {
-            region: 0,
+            region: 120,
             checks: [2182, 2185, 2185],
         },
         Leaf {
-            region: 120,
+            region: 61,
             checks: [2185, 2188, 2188],
         },
         Leaf {
-            region: 61,
+            region: 120,
             checks: [2188, 2191, 2191],
         },
         Leaf {
-            region: 120,
+            region: 0,
             checks: [2191, 2194, 2194],
         },
         Leaf {
-            region: 0,
+            region: 16,
             checks: [2194, 2197, 2197],
         },
         Leaf {
-            region: 16,
-            checks: [2197, 2200, 2200],
-        },
-        Leaf {
             region: 15,
-            checks: [2200, 2203, 2204],
+            checks: [2197, 2200, 2201],
         },
         Leaf {
             region: 78,
+            checks: [2201, 2204, 2204],
+        },
+        Leaf {
+            region: 16,
             checks: [2204, 2207, 2207],
         },
         Leaf {
-            region: 16,
+            region: 111,
             checks: [2207, 2210, 2210],
         },
         Leaf {
-            region: 111,
+            region: 7,
             checks: [2210, 2213, 2213],
         },
         Leaf {
-            region: 7,
-            checks: [2213, 2216, 2216],
-        },
-        Leaf {
             region: 51,
-            checks: [2216, 2220, 2220],
+            checks: [2213, 2217, 2217],
         },
         Leaf {
             region: 15,
-            checks: [2220, 2224, 2226],
+            checks: [2217, 2221, 2223],
         },
         Leaf {
             region: 0,
+            checks: [2223, 2226, 2226],
+        },
+        Leaf {
+            region: 15,
             checks: [2226, 2229, 2229],
         },
         Leaf {
-            region: 15,
+            region: 114,
             checks: [2229, 2232, 2232],
         },
         Leaf {
-            region: 114,
+            region: 103,
             checks: [2232, 2235, 2235],
         },
         Leaf {
-            region: 103,
+            region: 37,
             checks: [2235, 2238, 2238],
         },
         Leaf {
-            region: 37,
-            checks: [2238, 2241, 2241],
-        },
-        Leaf {
             region: 50,
-            checks: [2241, 2245, 2246],
+            checks: [2238, 2242, 2243],
         },
         Leaf {
             region: 114,
+            checks: [2243, 2246, 2246],
+        },
+        Leaf {
+            region: 0,
             checks: [2246, 2249, 2249],
         },
         Leaf {
-            region: 0,
+            region: 37,
             checks: [2249, 2252, 2252],
         },
         Leaf {
-            region: 37,
-            checks: [2252, 2255, 2255],
-        },
-        Leaf {
             region: 13,
-            checks: [2255, 2259, 2260],
+            checks: [2252, 2256, 2257],
         },
         Leaf {
             region: 0,
-            checks: [2260, 2264, 2264],
+            checks: [2257, 2261, 2261],
         },
         Leaf {
             region: 15,
-            checks: [2264, 2268, 2268],
+            checks: [2261, 2265, 2265],
         },
         Leaf {
             region: 13,
-            checks: [2268, 2272, 2272],
+            checks: [2265, 2269, 2269],
         },
         Leaf {
             region: 72,
-            checks: [2272, 2276, 2276],
+            checks: [2269, 2273, 2273],
         },
         Leaf {
             region: 15,
-            checks: [2276, 2280, 2281],
+            checks: [2273, 2277, 2278],
         },
         Leaf {
             region: 130,
+            checks: [2278, 2281, 2281],
+        },
+        Leaf {
+            region: 120,
             checks: [2281, 2284, 2284],
         },
         Leaf {
-            region: 120,
-            checks: [2284, 2287, 2287],
-        },
-        Leaf {
             region: 78,
-            checks: [2287, 2291, 2291],
+            checks: [2284, 2288, 2288],
         },
         Leaf {
             region: 130,
-            checks: [2291, 2294, 2294],
+            checks: [2288, 2291, 2291],
         },
         Leaf {
             region: 120,
-            checks: [2294, 2297, 2297],
+            checks: [2291, 2294, 2294],
         },
         Leaf {
             region: 61,
+            checks: [2294, 2297, 2297],
+        },
+        Leaf {
+            region: 0,
             checks: [2297, 2300, 2300],
         },
         Leaf {
-            region: 0,
-            checks: [2300, 2303, 2303],
-        },
-        Leaf {
             region: 16,
-            checks: [2303, 2307, 2308],
+            checks: [2300, 2304, 2305],
         },
         Leaf {
             region: 0,
-            checks: [2308, 2314, 2314],
+            checks: [2305, 2311, 2311],
         },
         Leaf {
             region: 25,
-            checks: [2314, 2319, 2319],
+            checks: [2311, 2316, 2316],
         },
         Leaf {
             region: 16,
-            checks: [2319, 2324, 2324],
+            checks: [2316, 2321, 2321],
         },
         Leaf {
             region: 25,
-            checks: [2324, 2329, 2331],
+            checks: [2321, 2326, 2328],
         },
         Leaf {
             region: 80,
-            checks: [2331, 2335, 2335],
+            checks: [2328, 2332, 2332],
         },
         Leaf {
             region: 13,
-            checks: [2335, 2340, 2341],
+            checks: [2332, 2337, 2338],
         },
         Leaf {
             region: 73,
-            checks: [2341, 2345, 2345],
+            checks: [2338, 2342, 2342],
         },
         Leaf {
             region: 73,
-            checks: [2345, 2349, 2349],
+            checks: [2342, 2346, 2346],
         },
         Leaf {
             region: 131,
-            checks: [2349, 2352, 2352],
+            checks: [2346, 2349, 2349],
         },
         Leaf {
             region: 76,
-            checks: [2352, 2356, 2358],
+            checks: [2349, 2353, 2355],
         },
         Leaf {
             region: 16,
-            checks: [2358, 2363, 2364],
+            checks: [2355, 2360, 2361],
         },
         Leaf {
             region: 80,
-            checks: [2364, 2368, 2368],
+            checks: [2361, 2365, 2365],
         },
         Leaf {
             region: 131,
-            checks: [2368, 2371, 2371],
+            checks: [2365, 2368, 2368],
         },
         Leaf {
             region: 76,
-            checks: [2371, 2375, 2377],
+            checks: [2368, 2372, 2374],
         },
         Leaf {
             region: 0,
+            checks: [2374, 2377, 2377],
+        },
+        Leaf {
+            region: 13,
             checks: [2377, 2380, 2380],
         },
         Leaf {
-            region: 13,
-            checks: [2380, 2383, 2383],
-        },
-        Leaf {
             region: 12,
-            checks: [2383, 2387, 2389],
+            checks: [2380, 2384, 2386],
         },
         Leaf {
             region: 66,
-            checks: [2389, 2392, 2393],
+            checks: [2386, 2389, 2390],
         },
         Leaf {
             region: 105,
-            checks: [2393, 2396, 2396],
+            checks: [2390, 2393, 2393],
         },
         Leaf {
             region: 66,
-            checks: [2396, 2400, 2401],
+            checks: [2393, 2397, 2398],
         },
         Leaf {
             region: 125,
-            checks: [2401, 2404, 2404],
+            checks: [2398, 2401, 2401],
         },
         Leaf {
             region: 69,
-            checks: [2404, 2408, 2410],
+            checks: [2401, 2405, 2407],
         },
         Leaf {
             region: 12,
-            checks: [2410, 2415, 2416],
+            checks: [2407, 2412, 2413],
         },
         Leaf {
             region: 68,
-            checks: [2416, 2420, 2420],
+            checks: [2413, 2417, 2417],
         },
         Leaf {
             region: 68,
-            checks: [2420, 2423, 2424],
+            checks: [2417, 2421, 2421],
         },
         Leaf {
             region: 127,
-            checks: [2424, 2427, 2427],
+            checks: [2421, 2424, 2424],
         },
         Leaf {
             region: 71,
-            checks: [2427, 2431, 2432],
+            checks: [2424, 2428, 2429],
         },
         Leaf {
             region: 12,
-            checks: [2432, 2436, 2436],
+            checks: [2429, 2433, 2433],
         },
         Leaf {
             region: 128,
-            checks: [2436, 2439, 2439],
+            checks: [2433, 2436, 2436],
         },
         Leaf {
             region: 70,
-            checks: [2439, 2443, 2444],
+            checks: [2436, 2440, 2441],
         },
         Leaf {
             region: 129,
-            checks: [2444, 2447, 2447],
+            checks: [2441, 2444, 2444],
         },
         Leaf {
             region: 103,
-            checks: [2447, 2450, 2450],
+            checks: [2444, 2447, 2447],
         },
         Leaf {
             region: 37,
-            checks: [2450, 2454, 2454],
+            checks: [2447, 2451, 2451],
         },
         Leaf {
             region: 105,
-            checks: [2454, 2457, 2457],
+            checks: [2451, 2454, 2454],
         },
         Leaf {
             region: 13,
-            checks: [2457, 2460, 2463],
+            checks: [2454, 2457, 2460],
         },
         Leaf {
             region: 0,
-            checks: [2463, 2466, 2466],
+            checks: [2460, 2463, 2463],
         },
         Leaf {
             region: 13,
-            checks: [2466, 2470, 2471],
+            checks: [2463, 2467, 2468],
         },
         Leaf {
             region: 66,
-            checks: [2471, 2475, 2476],
+            checks: [2468, 2472, 2473],
         },
         Leaf {
             region: 125,
-            checks: [2476, 2479, 2479],
+            checks: [2473, 2476, 2476],
         },
         Leaf {
             region: 0,
-            checks: [2479, 2483, 2483],
+            checks: [2476, 2480, 2480],
         },
         Leaf {
             region: 20,
-            checks: [2483, 2487, 2487],
+            checks: [2480, 2484, 2484],
         },
         Leaf {
             region: 13,
-            checks: [2487, 2491, 2491],
+            checks: [2484, 2488, 2488],
         },
         Leaf {
             region: 74,
-            checks: [2491, 2495, 2496],
+            checks: [2488, 2492, 2493],
         },
         Leaf {
             region: 20,
-            checks: [2496, 2500, 2501],
+            checks: [2493, 2497, 2498],
         },
         Leaf {
             region: 0,
-            checks: [2501, 2504, 2504],
+            checks: [2498, 2501, 2501],
         },
         Leaf {
             region: 13,
-            checks: [2504, 2508, 2510],
+            checks: [2501, 2505, 2507],
         },
         Leaf {
             region: 132,
-            checks: [2510, 2513, 2513],
+            checks: [2507, 2510, 2510],
         },
         Leaf {
             region: 75,
-            checks: [2513, 2517, 2519],
+            checks: [2510, 2514, 2516],
         },
         Leaf {
             region: 133,
-            checks: [2519, 2522, 2522],
+            checks: [2516, 2519, 2519],
         },
         Leaf {
             region: 0,
-            checks: [2522, 2524, 2524],
+            checks: [2519, 2521, 2521],
         },
         Leaf {
             region: 12,
-            checks: [2524, 2526, 2526],
+            checks: [2521, 2523, 2523],
         },
         Leaf {
             region: 69,
-            checks: [2526, 2529, 2532],
+            checks: [2523, 2526, 2529],
         },
         Leaf {
             region: 128,
-            checks: [2532, 2535, 2535],
+            checks: [2529, 2532, 2532],
         },
         Leaf {
             region: 0,
-            checks: [2535, 2540, 2540],
+            checks: [2532, 2537, 2537],
         },
         Leaf {
             region: 20,
-            checks: [2540, 2545, 2546],
+            checks: [2537, 2542, 2543],
         },
         Leaf {
             region: 89,
-            checks: [2546, 2550, 2552],
+            checks: [2543, 2547, 2549],
         },
         Leaf {
             region: 128,
-            checks: [2552, 2555, 2555],
+            checks: [2549, 2552, 2552],
         },
         Leaf {
             region: 88,
-            checks: [2555, 2559, 2561],
+            checks: [2552, 2556, 2558],
         },
         Leaf {
             region: 139,
-            checks: [2561, 2564, 2564],
+            checks: [2558, 2561, 2561],
         },
         Leaf {
             region: 90,
-            checks: [2564, 2568, 2570],
+            checks: [2561, 2565, 2567],
         },
         Leaf {
             region: 140,
-            checks: [2570, 2573, 2573],
+            checks: [2567, 2570, 2570],
         },
         Leaf {
             region: 89,
-            checks: [2573, 2577, 2579],
+            checks: [2570, 2574, 2576],
         },
         Leaf {
             region: 128,
-            checks: [2579, 2582, 2582],
+            checks: [2576, 2579, 2579],
         },
         Leaf {
             region: 0,
-            checks: [2582, 2586, 2586],
+            checks: [2579, 2583, 2583],
         },
         Leaf {
             region: 13,
-            checks: [2586, 2590, 2590],
+            checks: [2583, 2587, 2587],
         },
         Leaf {
             region: 75,
-            checks: [2590, 2594, 2596],
+            checks: [2587, 2591, 2593],
         },
         Leaf {
             region: 133,
-            checks: [2596, 2599, 2599],
+            checks: [2593, 2596, 2596],
         },
         Leaf {
             region: 0,
-            checks: [2599, 2604, 2604],
+            checks: [2596, 2601, 2601],
         },
         Leaf {
             region: 21,
-            checks: [2604, 2609, 2610],
+            checks: [2601, 2606, 2607],
         },
         Leaf {
             region: 90,
-            checks: [2610, 2614, 2616],
+            checks: [2607, 2611, 2613],
         },
         Leaf {
             region: 0,
-            checks: [2616, 2620, 2620],
+            checks: [2613, 2617, 2617],
         },
         Leaf {
             region: 25,
-            checks: [2620, 2624, 2624],
+            checks: [2617, 2621, 2621],
         },
         Leaf {
             region: 90,
-            checks: [2624, 2627, 2629],
+            checks: [2621, 2624, 2626],
         },
         Leaf {
             region: 140,
-            checks: [2629, 2632, 2632],
+            checks: [2626, 2629, 2629],
         },
         Leaf {
             region: 91,
-            checks: [2632, 2636, 2637],
+            checks: [2629, 2633, 2634],
         },
         Leaf {
             region: 133,
+            checks: [2634, 2637, 2637],
+        },
+        Leaf {
+            region: 0,
             checks: [2637, 2640, 2640],
         },
         Leaf {
-            region: 0,
+            region: 12,
             checks: [2640, 2643, 2643],
         },
         Leaf {
-            region: 12,
+            region: 69,
             checks: [2643, 2646, 2646],
         },
         Leaf {
-            region: 69,
+            region: 128,
             checks: [2646, 2649, 2649],
         },
         Leaf {
-            region: 128,
-            checks: [2649, 2652, 2652],
-        },
-        Leaf {
             region: 0,
-            checks: [2652, 2657, 2657],
+            checks: [2649, 2654, 2654],
         },
         Leaf {
             region: 23,
-            checks: [2657, 2662, 2662],
+            checks: [2654, 2659, 2659],
         },
         Leaf {
             region: 20,
-            checks: [2662, 2666, 2666],
+            checks: [2659, 2663, 2663],
         },
         Leaf {
             region: 89,
-            checks: [2666, 2670, 2671],
+            checks: [2663, 2667, 2668],
         },
         Leaf {
             region: 23,
-            checks: [2671, 2676, 2677],
+            checks: [2668, 2673, 2674],
         },
         Leaf {
             region: 128,
-            checks: [2677, 2680, 2680],
+            checks: [2674, 2677, 2677],
         },
         Leaf {
             region: 0,
-            checks: [2680, 2684, 2684],
+            checks: [2677, 2681, 2681],
         },
         Leaf {
             region: 23,
-            checks: [2684, 2688, 2688],
+            checks: [2681, 2685, 2685],
         },
         Leaf {
             region: 12,
-            checks: [2688, 2692, 2692],
+            checks: [2685, 2689, 2689],
         },
         Leaf {
             region: 70,
-            checks: [2692, 2696, 2696],
+            checks: [2689, 2693, 2693],
         },
         Leaf {
             region: 23,
-            checks: [2696, 2700, 2700],
+            checks: [2693, 2697, 2697],
         },
         Leaf {
             region: 70,
-            checks: [2700, 2704, 2705],
+            checks: [2697, 2701, 2702],
         },
         Leaf {
             region: 23,
-            checks: [2705, 2709, 2710],
+            checks: [2702, 2706, 2707],
         },
         Leaf {
             region: 127,
-            checks: [2710, 2713, 2713],
+            checks: [2707, 2710, 2710],
         },
         Leaf {
             region: 71,
-            checks: [2713, 2717, 2718],
+            checks: [2710, 2714, 2715],
         },
         Leaf {
             region: 129,
+            checks: [2715, 2718, 2718],
+        },
+        Leaf {
+            region: 0,
             checks: [2718, 2721, 2721],
         },
         Leaf {
-            region: 0,
-            checks: [2721, 2724, 2724],
-        },
-        Leaf {
             region: 25,
-            checks: [2724, 2727, 2729],
+            checks: [2721, 2724, 2726],
         },
         Leaf {
             region: 12,
-            checks: [2729, 2732, 2732],
+            checks: [2726, 2729, 2729],
         },
         Leaf {
             region: 127,
-            checks: [2732, 2735, 2735],
+            checks: [2729, 2732, 2732],
         },
         Leaf {
             region: 71,
-            checks: [2735, 2739, 2740],
+            checks: [2732, 2736, 2737],
         },
         Leaf {
             region: 129,
-            checks: [2740, 2743, 2743],
+            checks: [2737, 2740, 2740],
         },
         Leaf {
             region: 0,
-            checks: [2743, 2747, 2747],
+            checks: [2740, 2744, 2744],
         },
         Leaf {
             region: 25,
-            checks: [2747, 2752, 2753],
+            checks: [2744, 2749, 2750],
         },
         Leaf {
             region: 93,
-            checks: [2753, 2757, 2758],
+            checks: [2750, 2754, 2755],
         },
         Leaf {
             region: 93,
-            checks: [2758, 2762, 2764],
+            checks: [2755, 2759, 2761],
         },
         Leaf {
             region: 140,
-            checks: [2764, 2767, 2767],
+            checks: [2761, 2764, 2764],
         },
         Leaf {
             region: 91,
-            checks: [2767, 2771, 2772],
+            checks: [2764, 2768, 2769],
         },
         Leaf {
             region: 133,
-            checks: [2772, 2775, 2775],
+            checks: [2769, 2772, 2772],
         },
     ];
     /// The leaves' check lists, one after the other: the rows that the answer for an input
     /// walking to the leaf can violate (every other row is computed as satisfied there).
     #[allow(clippy::large_const_arrays)]
-    const CHECKS: [u16; 2775] = [
+    const CHECKS: [u16; 2772] = [
         0, 2, 8, 0, 1, 2, 8, 4, 7, 0, 2, 8, 9, 18, 2, 8, 9, 0, 1, 2, 0, 1, 2, 4, 7, 1, 2,
         4, 0, 2, 8, 0, 2, 5, 8, 0, 5, 8, 0, 2, 8, 0, 2, 8, 0, 2, 5, 8, 0, 1, 2, 0, 1, 2,
         5, 6, 8, 3, 4, 0, 5, 8, 3, 6, 0, 1, 2, 6, 3, 4, 0, 1, 2, 6, 0, 2, 8, 0, 2, 5, 8,
@@ -7845,77 +7847,77 @@ pub mod agile_wrist_f32_explicit {
         10, 14, 5, 6, 10, 14, 5, 6, 10, 14, 5, 6, 10, 14, 2, 8, 9, 2, 8, 9, 2, 8, 9, 2,
         8, 9, 2, 8, 9, 2, 8, 9, 2, 8, 9, 2, 8, 9, 2, 8, 9, 2, 8, 9, 0, 2, 8, 9, 2, 8, 9,
         0, 5, 13, 18, 2, 8, 9, 2, 8, 9, 18, 0, 5, 2, 8, 9, 18, 2, 8, 9, 18, 13, 2, 8, 9,
-        18, 2, 8, 9, 18, 8, 9, 13, 16, 18, 23, 9, 13, 16, 18, 23, 9, 13, 16, 18, 23, 8,
-        9, 13, 16, 18, 9, 13, 16, 9, 16, 18, 13, 23, 9, 13, 16, 18, 23, 8, 9, 18, 8, 9,
-        16, 18, 23, 9, 16, 18, 5, 8, 9, 10, 18, 0, 2, 21, 5, 8, 10, 18, 5, 8, 10, 18, 5,
-        8, 10, 18, 5, 8, 9, 10, 18, 8, 9, 10, 18, 2, 5, 5, 8, 10, 18, 8, 10, 18, 8, 10,
-        18, 5, 8, 10, 18, 21, 23, 8, 10, 18, 21, 8, 9, 18, 8, 9, 18, 8, 9, 18, 8, 10, 18,
-        21, 8, 10, 18, 21, 8, 9, 10, 18, 21, 8, 9, 10, 18, 21, 8, 9, 10, 18, 21, 10, 18,
-        21, 23, 10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18, 21,
-        10, 18, 21, 10, 18, 21, 10, 18, 21, 9, 16, 18, 9, 16, 18, 23, 9, 16, 18, 23, 9,
-        16, 18, 9, 16, 18, 8, 9, 18, 8, 9, 16, 18, 23, 9, 16, 18, 23, 9, 16, 18, 9, 16,
-        18, 23, 21, 9, 16, 18, 23, 21, 9, 16, 18, 23, 8, 9, 18, 8, 9, 10, 18, 2, 5, 9,
-        16, 18, 23, 9, 16, 18, 23, 9, 16, 18, 23, 21, 9, 16, 18, 23, 16, 18, 23, 8, 9,
-        10, 16, 18, 23, 2, 5, 13, 21, 16, 18, 23, 9, 13, 21, 16, 18, 23, 8, 10, 18, 8,
-        10, 18, 21, 23, 8, 10, 18, 21, 5, 14, 15, 17, 23, 10, 21, 10, 10, 18, 21, 10, 18,
-        21, 10, 21, 23, 10, 18, 21, 23, 10, 21, 23, 18, 21, 23, 18, 21, 23, 10, 18, 21,
-        23, 8, 14, 15, 17, 18, 21, 23, 10, 15, 17, 18, 21, 23, 10, 18, 21, 23, 15, 17,
-        18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21,
-        23, 10, 18, 21, 23, 10, 18, 21, 23, 10, 18, 21, 23, 10, 18, 21, 23, 10, 18, 21,
-        23, 10, 18, 21, 10, 18, 21, 23, 15, 17, 10, 18, 21, 10, 18, 21, 23, 14, 15, 17,
-        10, 18, 21, 23, 14, 15, 17, 10, 18, 21, 23, 14, 15, 17, 18, 21, 23, 10, 18, 21,
-        23, 14, 15, 17, 16, 18, 21, 23, 9, 13, 16, 18, 23, 16, 18, 23, 24, 10, 18, 21,
-        23, 14, 15, 17, 10, 16, 18, 21, 23, 24, 9, 13, 14, 15, 17, 23, 24, 23, 24, 23,
-        24, 16, 18, 23, 24, 16, 18, 23, 24, 9, 21, 16, 18, 23, 24, 9, 21, 16, 23, 24, 16,
-        23, 24, 16, 18, 23, 24, 16, 23, 24, 16, 18, 23, 24, 9, 13, 21, 16, 23, 24, 13,
-        16, 23, 24, 11, 13, 16, 23, 24, 11, 16, 23, 24, 11, 13, 16, 23, 24, 11, 16, 23,
-        24, 11, 16, 23, 24, 11, 13, 16, 24, 11, 13, 16, 24, 11, 13, 16, 24, 11, 16, 24,
-        11, 16, 24, 11, 13, 16, 23, 24, 4, 7, 11, 16, 23, 24, 11, 16, 24, 11, 16, 24, 10,
-        14, 15, 17, 10, 14, 15, 17, 10, 15, 17, 10, 15, 17, 10, 15, 17, 5, 10, 14, 5, 10,
-        14, 15, 10, 14, 15, 10, 14, 15, 17, 10, 15, 17, 5, 14, 24, 10, 15, 17, 24, 23,
-        10, 15, 17, 10, 15, 17, 24, 23, 15, 17, 24, 10, 15, 17, 23, 21, 10, 15, 17, 23,
-        21, 10, 15, 17, 23, 10, 15, 17, 24, 10, 15, 17, 24, 10, 15, 17, 24, 23, 15, 17,
-        24, 10, 15, 17, 23, 24, 15, 17, 23, 24, 10, 15, 17, 23, 24, 21, 15, 17, 23, 24,
-        15, 17, 23, 24, 15, 17, 24, 10, 17, 23, 24, 10, 17, 23, 24, 10, 17, 23, 24, 17,
-        23, 24, 17, 23, 24, 15, 11, 17, 23, 24, 15, 11, 24, 10, 17, 23, 24, 15, 21, 17,
-        23, 24, 15, 17, 23, 24, 15, 17, 23, 24, 15, 17, 24, 8, 10, 18, 8, 10, 18, 21, 23,
-        10, 18, 21, 10, 21, 23, 17, 18, 10, 21, 23, 10, 18, 21, 23, 15, 17, 10, 21, 23,
-        10, 17, 21, 23, 10, 17, 21, 23, 10, 17, 21, 23, 15, 18, 10, 17, 23, 10, 17, 23,
-        24, 15, 18, 21, 10, 17, 21, 23, 10, 17, 23, 24, 15, 18, 21, 10, 17, 21, 23, 24,
-        14, 15, 18, 17, 23, 24, 10, 14, 15, 21, 16, 23, 24, 16, 17, 23, 24, 10, 13, 14,
-        15, 21, 17, 23, 24, 16, 23, 24, 10, 13, 14, 15, 17, 15, 17, 23, 24, 15, 17, 23,
-        24, 15, 17, 24, 11, 16, 23, 24, 11, 16, 23, 24, 11, 16, 24, 23, 11, 16, 24, 11,
-        16, 24, 5, 10, 14, 5, 6, 10, 14, 15, 5, 10, 14, 5, 10, 14, 15, 5, 6, 10, 14, 15,
-        3, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10,
-        14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15,
-        6, 10, 14, 15, 10, 14, 15, 5, 6, 14, 6, 12, 14, 5, 6, 12, 14, 5, 6, 12, 14, 3,
-        15, 6, 12, 14, 6, 12, 14, 6, 12, 14, 1, 6, 12, 1, 6, 12, 1, 6, 12, 14, 15, 6, 12,
-        14, 6, 12, 14, 1, 6, 12, 1, 6, 12, 14, 15, 6, 12, 14, 15, 6, 12, 14, 15, 6, 12,
-        14, 15, 6, 12, 14, 15, 6, 12, 14, 15, 10, 12, 14, 15, 10, 14, 15, 10, 12, 14, 15,
-        12, 14, 15, 10, 14, 15, 10, 14, 15, 12, 14, 15, 10, 12, 14, 15, 17, 12, 14, 15,
-        17, 20, 24, 12, 15, 17, 20, 24, 12, 14, 15, 17, 24, 12, 15, 17, 20, 24, 14, 22,
-        12, 15, 17, 24, 12, 14, 15, 20, 24, 22, 12, 14, 15, 24, 12, 14, 15, 24, 12, 15,
-        24, 12, 15, 20, 24, 14, 22, 12, 14, 15, 17, 24, 23, 12, 15, 17, 24, 12, 15, 24,
-        12, 15, 20, 24, 14, 22, 11, 12, 19, 11, 12, 19, 11, 12, 19, 22, 20, 24, 11, 12,
-        19, 20, 1, 11, 12, 1, 11, 12, 19, 20, 11, 12, 19, 11, 12, 19, 22, 20, 24, 11, 13,
-        16, 22, 24, 19, 11, 13, 16, 24, 11, 16, 24, 13, 11, 16, 24, 11, 16, 22, 24, 19,
-        11, 19, 22, 24, 11, 19, 22, 11, 19, 22, 24, 20, 11, 22, 24, 1, 6, 12, 1, 6, 11,
-        12, 1, 11, 12, 1, 11, 12, 4, 6, 7, 11, 12, 19, 1, 11, 12, 19, 20, 1, 11, 12, 19,
-        20, 11, 12, 19, 11, 12, 19, 20, 11, 12, 19, 20, 11, 12, 19, 20, 11, 12, 19, 20,
-        22, 11, 12, 19, 20, 22, 12, 19, 20, 12, 19, 20, 24, 11, 22, 12, 19, 20, 12, 19,
-        20, 24, 11, 22, 12, 20, 24, 11, 19, 11, 19, 11, 19, 22, 12, 20, 24, 11, 19, 22,
-        11, 12, 19, 20, 22, 11, 12, 19, 20, 22, 24, 11, 19, 20, 22, 12, 24, 11, 19, 22,
-        12, 19, 20, 22, 11, 24, 19, 20, 22, 19, 20, 22, 24, 11, 12, 20, 22, 24, 11, 19,
-        20, 22, 12, 24, 11, 19, 22, 12, 19, 20, 24, 12, 19, 20, 24, 12, 19, 20, 24, 11,
-        22, 12, 20, 24, 12, 19, 20, 22, 24, 12, 19, 20, 22, 24, 11, 19, 20, 22, 24, 11,
-        12, 12, 20, 22, 24, 12, 20, 22, 24, 20, 22, 24, 11, 19, 20, 22, 24, 12, 20, 22,
-        24, 19, 12, 20, 24, 11, 19, 22, 11, 19, 22, 11, 19, 22, 11, 19, 22, 11, 19, 20,
-        22, 24, 11, 19, 20, 22, 24, 11, 19, 20, 22, 11, 19, 20, 22, 12, 11, 19, 20, 22,
-        24, 12, 11, 19, 22, 11, 19, 22, 24, 11, 19, 22, 24, 11, 19, 22, 24, 11, 19, 22,
-        24, 11, 19, 22, 24, 11, 19, 22, 24, 20, 11, 19, 22, 24, 20, 11, 16, 24, 11, 16,
-        22, 24, 19, 11, 22, 24, 11, 22, 24, 11, 22, 24, 19, 20, 11, 22, 24, 11, 16, 24,
-        11, 16, 22, 24, 19, 11, 22, 24, 11, 20, 22, 24, 11, 12, 20, 22, 24, 19, 11, 20,
-        22, 24, 12, 11, 20, 22, 24, 12, 19, 20, 22, 24, 12, 20, 22, 24, 19, 12, 20, 24,
+        18, 2, 8, 9, 18, 8, 9, 13, 16, 18, 23, 9, 13, 16, 18, 23, 9, 13, 16, 8, 9, 13,
+        16, 18, 9, 13, 16, 9, 13, 16, 18, 23, 9, 13, 16, 18, 23, 8, 9, 18, 8, 9, 16, 18,
+        23, 9, 16, 18, 5, 8, 9, 10, 18, 0, 2, 21, 5, 8, 10, 18, 5, 8, 10, 18, 5, 8, 10,
+        18, 5, 8, 9, 10, 18, 8, 9, 10, 18, 2, 5, 5, 8, 10, 18, 8, 10, 18, 8, 10, 18, 5,
+        8, 10, 18, 21, 23, 8, 10, 18, 21, 8, 9, 18, 8, 9, 18, 8, 9, 18, 8, 10, 18, 21, 8,
+        10, 18, 21, 8, 9, 10, 18, 21, 8, 9, 10, 18, 21, 8, 9, 10, 18, 21, 10, 18, 21, 23,
+        10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18, 21, 10, 18,
+        21, 10, 18, 21, 10, 18, 21, 9, 16, 18, 9, 16, 18, 9, 16, 18, 9, 16, 18, 9, 16,
+        18, 8, 9, 18, 8, 9, 16, 18, 23, 9, 16, 18, 23, 9, 16, 18, 9, 16, 18, 23, 21, 9,
+        16, 18, 23, 21, 9, 16, 18, 23, 8, 9, 18, 8, 9, 10, 18, 2, 5, 9, 16, 18, 23, 9,
+        16, 18, 23, 9, 16, 18, 23, 21, 9, 16, 18, 23, 16, 18, 23, 8, 9, 10, 16, 18, 23,
+        2, 5, 13, 21, 16, 18, 23, 9, 13, 21, 16, 18, 23, 8, 10, 18, 8, 10, 18, 21, 23, 8,
+        10, 18, 21, 5, 14, 15, 17, 23, 10, 21, 10, 21, 10, 18, 21, 10, 18, 21, 10, 21,
+        23, 10, 18, 21, 23, 10, 21, 23, 18, 21, 23, 18, 21, 23, 10, 18, 21, 23, 8, 14,
+        15, 17, 18, 21, 23, 10, 15, 17, 18, 21, 23, 10, 18, 21, 23, 15, 17, 18, 21, 23,
+        18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21, 23, 18, 21, 23, 10, 18,
+        21, 23, 10, 18, 21, 23, 10, 18, 21, 23, 10, 18, 21, 23, 10, 18, 21, 23, 10, 18,
+        21, 10, 18, 21, 23, 15, 17, 10, 18, 21, 10, 18, 21, 23, 14, 15, 17, 10, 18, 21,
+        23, 14, 15, 17, 10, 18, 21, 23, 14, 15, 17, 18, 21, 23, 10, 18, 21, 23, 14, 15,
+        17, 16, 18, 21, 23, 9, 13, 16, 18, 23, 16, 18, 23, 24, 10, 18, 21, 23, 14, 15,
+        17, 10, 16, 18, 21, 23, 24, 9, 13, 14, 15, 17, 23, 24, 23, 24, 23, 24, 16, 18,
+        23, 24, 16, 18, 23, 24, 9, 21, 16, 18, 23, 24, 9, 21, 16, 23, 24, 16, 23, 24, 16,
+        18, 23, 24, 16, 23, 24, 16, 18, 23, 24, 9, 13, 21, 16, 23, 24, 13, 16, 23, 24,
+        11, 13, 16, 23, 24, 11, 16, 23, 24, 11, 13, 16, 23, 24, 11, 16, 23, 24, 11, 16,
+        23, 24, 11, 13, 16, 24, 11, 13, 16, 24, 11, 13, 16, 24, 11, 16, 24, 11, 16, 24,
+        11, 13, 16, 23, 24, 4, 7, 11, 16, 23, 24, 11, 16, 24, 11, 16, 24, 10, 14, 15, 17,
+        10, 14, 15, 17, 10, 15, 17, 10, 15, 17, 10, 15, 17, 5, 10, 14, 5, 10, 14, 15, 10,
+        14, 15, 10, 14, 15, 17, 10, 15, 17, 5, 14, 24, 10, 15, 17, 24, 23, 10, 15, 17,
+        10, 15, 17, 24, 23, 15, 17, 24, 10, 15, 17, 23, 21, 10, 15, 17, 23, 21, 10, 15,
+        17, 23, 10, 15, 17, 24, 10, 15, 17, 24, 10, 15, 17, 24, 23, 15, 17, 24, 10, 15,
+        17, 23, 24, 15, 17, 23, 24, 10, 15, 17, 23, 24, 21, 15, 17, 23, 24, 15, 17, 23,
+        24, 15, 17, 24, 10, 17, 23, 24, 10, 17, 23, 24, 10, 17, 23, 24, 17, 23, 24, 17,
+        23, 24, 11, 17, 23, 24, 11, 24, 10, 17, 23, 24, 15, 21, 17, 23, 24, 15, 17, 23,
+        24, 15, 17, 23, 24, 15, 17, 24, 8, 10, 18, 8, 10, 18, 21, 23, 10, 18, 21, 10, 21,
+        23, 17, 18, 10, 21, 23, 10, 18, 21, 23, 15, 17, 10, 21, 23, 10, 17, 21, 23, 10,
+        17, 21, 23, 10, 17, 21, 23, 15, 18, 10, 17, 23, 10, 17, 23, 24, 15, 18, 21, 10,
+        17, 21, 23, 10, 17, 23, 24, 15, 18, 21, 10, 17, 21, 23, 24, 14, 15, 18, 17, 23,
+        24, 10, 14, 15, 21, 16, 23, 24, 16, 17, 23, 24, 10, 13, 14, 15, 21, 17, 23, 24,
+        16, 17, 23, 24, 10, 13, 14, 15, 15, 17, 23, 24, 15, 17, 23, 24, 15, 17, 24, 11,
+        16, 23, 24, 11, 16, 23, 24, 11, 16, 23, 24, 11, 16, 24, 11, 16, 24, 5, 10, 14, 5,
+        6, 10, 14, 15, 5, 10, 14, 5, 10, 14, 15, 5, 6, 10, 14, 15, 3, 10, 14, 15, 10, 14,
+        15, 5, 6, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15,
+        10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 10, 14, 15, 6, 10, 14, 15, 10,
+        14, 15, 5, 6, 14, 6, 12, 14, 5, 6, 12, 14, 5, 6, 12, 14, 3, 15, 6, 12, 14, 6, 12,
+        14, 6, 12, 14, 1, 6, 12, 1, 6, 12, 1, 6, 12, 14, 15, 6, 12, 14, 6, 12, 14, 1, 6,
+        12, 1, 6, 12, 14, 15, 6, 12, 14, 15, 6, 12, 14, 15, 6, 12, 14, 15, 6, 12, 14, 15,
+        6, 12, 14, 15, 10, 12, 14, 15, 10, 14, 15, 10, 12, 14, 15, 12, 14, 15, 10, 14,
+        15, 10, 14, 15, 12, 14, 15, 10, 12, 14, 15, 17, 12, 14, 15, 17, 20, 24, 12, 15,
+        17, 20, 24, 12, 14, 15, 17, 24, 12, 15, 17, 20, 24, 14, 22, 12, 15, 17, 24, 12,
+        14, 15, 20, 24, 22, 12, 14, 15, 24, 12, 14, 15, 24, 12, 15, 24, 12, 15, 20, 24,
+        14, 22, 12, 14, 15, 17, 24, 23, 12, 15, 17, 24, 12, 15, 24, 12, 15, 20, 24, 14,
+        22, 11, 12, 19, 11, 12, 19, 11, 12, 19, 22, 20, 24, 11, 12, 19, 20, 1, 11, 12, 1,
+        11, 12, 19, 20, 11, 12, 19, 11, 12, 19, 22, 20, 24, 11, 13, 16, 22, 24, 19, 11,
+        13, 16, 24, 11, 13, 16, 24, 11, 16, 24, 11, 16, 22, 24, 19, 11, 19, 22, 24, 11,
+        19, 22, 11, 19, 22, 24, 20, 11, 22, 24, 1, 6, 12, 1, 6, 11, 12, 1, 11, 12, 1, 11,
+        12, 4, 6, 7, 11, 12, 19, 1, 11, 12, 19, 20, 1, 11, 12, 19, 20, 11, 12, 19, 11,
+        12, 19, 20, 11, 12, 19, 20, 11, 12, 19, 20, 11, 12, 19, 20, 22, 11, 12, 19, 20,
+        22, 12, 19, 20, 12, 19, 20, 24, 11, 22, 12, 19, 20, 12, 19, 20, 24, 11, 22, 12,
+        20, 24, 11, 19, 11, 19, 11, 19, 22, 12, 20, 24, 11, 19, 22, 11, 12, 19, 20, 22,
+        11, 12, 19, 20, 22, 24, 11, 19, 20, 22, 12, 24, 11, 19, 22, 12, 19, 20, 22, 11,
+        24, 19, 20, 22, 19, 20, 22, 24, 11, 12, 20, 22, 24, 11, 19, 20, 22, 12, 24, 11,
+        19, 22, 12, 19, 20, 24, 12, 19, 20, 24, 12, 19, 20, 24, 11, 22, 12, 20, 24, 12,
+        19, 20, 22, 24, 12, 19, 20, 22, 24, 11, 19, 20, 22, 24, 11, 12, 12, 20, 22, 24,
+        12, 20, 22, 24, 20, 22, 24, 11, 19, 20, 22, 24, 12, 20, 22, 24, 19, 12, 20, 24,
+        11, 19, 22, 11, 19, 22, 11, 19, 22, 11, 19, 22, 11, 19, 20, 22, 24, 11, 19, 20,
+        22, 24, 11, 19, 20, 22, 11, 19, 20, 22, 12, 11, 19, 20, 22, 24, 12, 11, 19, 22,
+        11, 19, 22, 24, 11, 19, 22, 24, 11, 19, 22, 24, 11, 19, 22, 24, 11, 19, 22, 24,
+        11, 19, 22, 24, 20, 11, 19, 22, 24, 20, 11, 16, 24, 11, 16, 22, 24, 19, 11, 22,
+        24, 11, 22, 24, 11, 22, 24, 19, 20, 11, 22, 24, 11, 16, 24, 11, 16, 22, 24, 19,
+        11, 22, 24, 11, 20, 22, 24, 11, 12, 20, 22, 24, 19, 11, 20, 22, 24, 12, 11, 20,
+        22, 24, 12, 19, 20, 22, 24, 12, 20, 22, 24, 19, 12, 20, 24,
     ];
     /// This module's piecewise-affine solution, as the algorithm takes it.
     const TREE: Tree<'static> = Tree {

@@ -209,6 +209,13 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
             e.summary()
         ),
         String::new(),
+        format!(
+            " Each leaf checks only the rows its answer can violate (computed at generation): at most {} of the {} rows for inputs within [`NEAR_NORM`]({module}::NEAR_NORM) of the safe point, at most {} beyond.",
+            e.paths.iter().map(|l| l.near).max().unwrap_or(0),
+            data.m,
+            e.paths.iter().map(|l| l.checks.len()).max().unwrap_or(0),
+        ),
+        String::new(),
     ];
     if let Some((bound, _)) = m4f_worst_case(data, e) {
         lines.extend([

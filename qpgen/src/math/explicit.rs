@@ -525,7 +525,7 @@ pub fn build(
 const LIST_SLACK: f64 = 4.0 * SIDE_TOL;
 
 /// The near norm of the check lists, times `SCALE` plus the largest vertex norm (max norm).
-const NEAR_FACTOR: f64 = 4.0;
+const NEAR_FACTOR: f64 = 1e3;
 
 /// The rows of `normals . z <= offsets` (the solver's rows, as rounded to `scalar`) that the
 /// point the solver returns for an input walking to each leaf can violate, for inputs within
