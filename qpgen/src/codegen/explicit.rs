@@ -64,27 +64,28 @@ fn second_scan_possible(data: &SolverData, e: &Explicit) -> bool {
 /// Instructions of the steps of the explicit solver on a Cortex-M4F: `f32`, `n = 3`, built
 /// as the firmware is (release, fat LTO, one codegen unit, `opt-level = 3`).
 ///
-/// Measured once under QEMU (`mps2-an386`, `-icount shift=5`, which counts instructions) on
+/// Measured under QEMU (`mps2-an386`, `-icount shift=5`, which counts instructions) on
 /// `agile_wrist_f32_explicit` (25 rows), and read off its disassembly
 /// (`arm-none-eabi-objdump -d` of the firmware, function `Solver::project`): a tree node is
-/// a straight 20-instruction loop body; a scan row is 13 to 14 instructions (`within`,
-/// unrolled by five), and one row of `make_feasible`'s scan 13 when it holds and 25 when it
-/// is violated (the step's division and minimum), plus the loop's 6 per five rows. The
-/// firmware times its `HARD_INPUTS` and prints a `hard <i> proj=<instructions>
-/// tests=<hyperplane tests> <status>` line each: an input answered without a scan costs
-/// `base + 20 tests` (+ the map): 100 to 106 + 20 tests for the interior and at most 142 +
-/// 20 tests for a map; an input beyond the unchecked norm adds `make_feasible`, 359 (25
-/// rows) when no row is violated and 36 more with one. The constants below are those
-/// figures with a margin (the clamp of a far input adds about 5), and count every row as
-/// violated. To re-measure (another compiler, another layout of the
-/// runtime): `cargo run --release -p spm-firmware --config firmware/.cargo/config.toml |
-/// grep -E '^(hard|summary)'`, fit `proj` against `tests` per status, and check the loop
-/// bodies in the disassembly; the QEMU test (`firmware/tests/test_qemu.rs`) fails when a
-/// count exceeds the bound.
+/// a straight 20-instruction loop body; a row of the check list's scan (`make_feasible_on`:
+/// the index, its range check, the violation) 21 instructions when it holds and 33 when it
+/// is violated (the step's division and minimum); a row of a plain scan (`within`) 13 to 14.
+/// The firmware times its `HARD_INPUTS` and prints a `hard <i> proj=<instructions>
+/// tests=<hyperplane tests> <status>` line each: an input answered without a scan costs at
+/// most `133 + 20 tests` for the interior and `172 + 20 tests` for a map (the leaf, its
+/// region and its list looked up); a checked map costs `210` to `218 + 20 tests + 21` per
+/// listed row, `+ 12` per violated row and about 18 for the pull-back. The constants below
+/// are those figures with a margin (the clamp of a far input adds about 5), and count every
+/// listed row as violated. To re-measure (another compiler, another layout of the runtime):
+/// `cargo run --release -p spm-firmware --config firmware/.cargo/config.toml | grep -E
+/// '^(hard|summary)'`, fit `proj` against `tests` and the leaf's list length per status, and
+/// check the loop bodies in the disassembly; the QEMU test (`firmware/tests/test_qemu.rs`)
+/// fails when a count exceeds the bound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct M4fCosts {
     /// Every call: the input check, the change of coordinates (with the clamp of far
-    /// inputs), the walk's start, the result in the original coordinates.
+    /// inputs), the walk's start, the leaf's region and list, the result in the original
+    /// coordinates.
     pub base: u32,
     /// One hyperplane test of the walk.
     pub node: u32,
@@ -93,21 +94,21 @@ pub struct M4fCosts {
     /// One row of a plain row scan (`within`): the second scan of the feasibility guarantee,
     /// where it can run.
     pub scan_row: u32,
-    /// One row of the feasibility guarantee's scan (`make_feasible`: the check and the
-    /// pull-back's step), every row violated.
+    /// One row of the feasibility guarantee's scan of a check list (`make_feasible_on`: the
+    /// index, the check and the pull-back's step), every listed row violated.
     pub pull_row: u32,
-    /// The fixed part of `make_feasible` (the finite check, the scaling, the norm).
+    /// The fixed part of `make_feasible_on` (the finite check, the scaling, the norm).
     pub feasible: u32,
 }
 
 /// The measured costs (see [`M4fCosts`]).
 pub const M4F_COSTS: M4fCosts = M4fCosts {
-    base: 110,
+    base: 140,
     node: 20,
     map: 40,
     scan_row: 15,
-    pull_row: 27,
-    feasible: 60,
+    pull_row: 35,
+    feasible: 80,
 };
 
 impl M4fCosts {
@@ -466,11 +467,15 @@ mod tests {
         let (bound, hard) = m4f_worst_case(&data, &e).unwrap();
         let c = M4F_COSTS;
         let deepest = u32::try_from(e.depth).unwrap();
-        // A checked leaf of the deepest paths pays the walk, the map and the full scan.
+        // A checked leaf pays at most the deepest walk, the map and the longest check list,
+        // which is shorter than the rows: every row scanned would cost more.
         let m = u32::try_from(data.m).unwrap();
-        assert!(
-            bound <= c.base + deepest * c.node + c.map + c.feasible + m * (c.pull_row + c.scan_row)
-        );
+        let longest = e.paths.iter().map(|l| l.checks.len()).max().unwrap();
+        let longest = u32::try_from(longest).unwrap();
+        assert!(longest < m, "{longest} of {m} rows");
+        let listed = c.base + deepest * c.node + c.map + c.feasible + longest * c.pull_row;
+        assert!(bound <= listed, "{bound} > {listed}");
+        assert!(bound < c.base + deepest * c.node + c.map + c.feasible + m * c.pull_row);
         assert!(bound >= c.base + deepest * c.node);
         // The hard inputs cover every kind of leaf the tree has and the deepest ones, each
         // leaf once.
