@@ -8315,16 +8315,12 @@ pub mod agile_wrist_f32_explicit {
             }
             (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
         }
-        /// The region of `leaf` (`None` when out of range) and its check list for an input of max
-        /// norm `norm` (`None`, check every row, when out of range); never `None` for a tree the
-        /// generator built.
-        fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, Option<&[u16]>)> {
+        /// The check list of `leaf` for an input of max norm `norm`; `None` (check every row)
+        /// when out of range, never for a tree the generator built.
+        fn checks(&self, leaf: &Leaf, norm: Real) -> Option<&[u16]> {
             let [start, near, end] = leaf.checks;
             let end = if norm <= self.near_norm { near } else { end };
-            Some((
-                self.regions.get(leaf.region as usize)?,
-                self.checks.get(start as usize..end as usize),
-            ))
+            self.checks.get(start as usize..end as usize)
         }
     }
     impl Region {
@@ -8353,7 +8349,8 @@ pub mod agile_wrist_f32_explicit {
                 return Solution::inside(y);
             }
             let (leaf, iterations) = tree.locate(&z0);
-            let Some((region, checks)) = leaf.and_then(|leaf| tree.parts(leaf, norm))
+            let Some((leaf, region)) = leaf
+                .and_then(|leaf| Some((leaf, tree.regions.get(leaf.region as usize)?)))
             else {
                 return Solution {
                     x: problem.safe_point,
@@ -8373,7 +8370,7 @@ pub mod agile_wrist_f32_explicit {
             let status = if unchecked {
                 Status::Solved
             } else {
-                match checks {
+                match tree.checks(leaf, norm) {
                     Some(checks) => {
                         let rows = checks
                             .iter()

@@ -105,16 +105,12 @@ impl Tree<'_> {
         (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
     }
 
-    /// The region of `leaf` (`None` when out of range) and its check list for an input of max
-    /// norm `norm` (`None`, check every row, when out of range); never `None` for a tree the
-    /// generator built.
-    fn parts(&self, leaf: &Leaf, norm: Real) -> Option<(&Region, Option<&[u16]>)> {
+    /// The check list of `leaf` for an input of max norm `norm`; `None` (check every row)
+    /// when out of range, never for a tree the generator built.
+    fn checks(&self, leaf: &Leaf, norm: Real) -> Option<&[u16]> {
         let [start, near, end] = leaf.checks;
         let end = if norm <= self.near_norm { near } else { end };
-        Some((
-            self.regions.get(leaf.region as usize)?,
-            self.checks.get(start as usize..end as usize),
-        ))
+        self.checks.get(start as usize..end as usize)
     }
 }
 
@@ -138,13 +134,17 @@ impl Solver {
         };
         // A module that checks every input (`unchecked_norm` negative: the `f64` solvers, whose
         // `FEAS_TOL` is below the point location's accuracy) answers an input inside `P` with
-        // one branch-free scan, cheaper than the walk on a superscalar host; elsewhere the tree
-        // decides whether the input is inside (region 0) and no scan comes first.
+        // one branch-free scan (on a superscalar host about as fast as the walk and the
+        // interior leaf's short list for one repeated input, faster over distinct inputs:
+        // measured both ways); elsewhere the tree decides whether the input is inside
+        // (region 0) and no scan comes first.
         if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
             return Solution::inside(y);
         }
         let (leaf, iterations) = tree.locate(&z0);
-        let Some((region, checks)) = leaf.and_then(|leaf| tree.parts(leaf, norm)) else {
+        let Some((leaf, region)) =
+            leaf.and_then(|leaf| Some((leaf, tree.regions.get(leaf.region as usize)?)))
+        else {
             return Solution {
                 x: problem.safe_point,
                 status: Status::NumericalError,
@@ -168,7 +168,7 @@ impl Solver {
             // Rounding can leave the mapped point just outside: the same pull-back towards
             // the safe point as the iterative methods, on the rows of the leaf's check list
             // (every other row holds at `z`).
-            match checks {
+            match tree.checks(leaf, norm) {
                 Some(checks) => {
                     let rows = checks.iter().filter_map(|&i| {
                         let i = usize::from(i);
