@@ -325,9 +325,9 @@ mod tests {
             region: 0,
             checks: [0, 4, 4],
         }; 9];
-        let mut i = 0;
+        let mut i: u32 = 0;
         while i < 9 {
-            leaves[i].region = i as u32;
+            leaves[i as usize].region = i;
             i += 1;
         }
         leaves

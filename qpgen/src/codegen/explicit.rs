@@ -284,6 +284,28 @@ fn m4f_items(data: &SolverData, e: &Explicit) -> Option<TokenStream> {
     })
 }
 
+/// The `LEAVES` entries (each leaf's region and the range of its check list) and the
+/// `CHECKS` table (the lists one after the other).
+fn leaf_tables(e: &Explicit) -> (Vec<TokenStream>, Vec<Literal>) {
+    let mut checks: Vec<Literal> = Vec::new();
+    let leaves: Vec<TokenStream> = e
+        .paths
+        .iter()
+        .map(|leaf| {
+            let start = checks.len();
+            checks.extend(
+                leaf.checks
+                    .iter()
+                    .map(|&j| Literal::u16_unsuffixed(u16::try_from(j).unwrap_or(u16::MAX))),
+            );
+            let region = index(leaf.region);
+            let bounds = [start, start + leaf.near, checks.len()].map(index);
+            quote! { Leaf { region: #region, checks: [#(#bounds),*] } }
+        })
+        .collect();
+    (leaves, checks)
+}
+
 /// The solver items: the tables and constants in solver coordinates, the algorithm (embedded
 /// from `qpgen-runtime`) and the module's `project` functions.
 pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
@@ -302,22 +324,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         Child::Node(i) => index(i),
         Child::Leaf(l) => index(n_nodes + l),
     };
-    let mut checks: Vec<Literal> = Vec::new();
-    let leaves: Vec<TokenStream> = e
-        .paths
-        .iter()
-        .map(|leaf| {
-            let start = checks.len();
-            checks.extend(
-                leaf.checks
-                    .iter()
-                    .map(|&j| Literal::u16_unsuffixed(u16::try_from(j).unwrap_or(u16::MAX))),
-            );
-            let region = index(leaf.region);
-            let bounds = [start, start + leaf.near, checks.len()].map(index);
-            quote! { Leaf { region: #region, checks: [#(#bounds),*] } }
-        })
-        .collect();
+    let (leaves, checks) = leaf_tables(e);
     let n_leaves_lit = Literal::usize_unsuffixed(leaves.len());
     let n_checks_lit = Literal::usize_unsuffixed(checks.len());
     let near_norm = lit(s, e.near_norm);

@@ -598,7 +598,7 @@ pub fn check_lists(
         cells.descend(
             &e.nodes,
             Child::Node(0),
-            [cells.cube(near_norm), cells.cube(far_norm)],
+            [Some(cells.cube(near_norm)), Some(cells.cube(far_norm))],
             [near_norm, far_norm],
             &mut vertices,
         );
@@ -634,19 +634,19 @@ pub fn check_lists(
                     value += a[k] * w;
                     size += a[k].abs() * h;
                 }
-                value
-                    + g * (offsets[j].abs() + 2.01 * size)
-                    + LIST_SLACK * (scale + norm_inf(z))
+                value + g * (offsets[j].abs() + 2.01 * size) + LIST_SLACK * (scale + norm_inf(z))
             };
             (0..m)
                 .filter(|&j| points.iter().any(|z| bound(j, z) > 0.0))
                 .collect()
         };
         let far_rows = far.as_ref().map_or_else(|| all.clone(), |v| rows_of(v));
-        let near_rows = near.as_ref().map_or_else(|| far_rows.clone(), |v| rows_of(v));
-        let reaches_beyond = far.as_ref().is_none_or(|v| {
-            v.iter().any(|z| norm_inf(z) > near_norm)
-        });
+        let near_rows = near
+            .as_ref()
+            .map_or_else(|| far_rows.clone(), |v| rows_of(v));
+        let reaches_beyond = far
+            .as_ref()
+            .is_none_or(|v| v.iter().any(|z| norm_inf(z) > near_norm));
         let mut checks = near_rows.clone();
         if reaches_beyond {
             checks.extend(far_rows.iter().filter(|j| !near_rows.contains(j)));
@@ -689,7 +689,7 @@ impl Cells<'_> {
     }
 
     /// The box `|z|_inf <= radius` as a piece.
-    fn cube(&self, radius: f64) -> Option<Piece> {
+    fn cube(&self, radius: f64) -> Piece {
         let n = self.n;
         let tree = self.tree();
         let vertices: Vec<Vec<f64>> = (0..1_usize << n)
@@ -700,12 +700,12 @@ impl Cells<'_> {
             })
             .collect();
         let tols = vertices.iter().map(|v| tree.tol(v)).collect();
-        Some(Piece {
+        Piece {
             region: 0,
             cons: box_constraints(n, radius),
             vertices,
             tols,
-        })
+        }
     }
 
     /// Walks the subtree `child` with the pieces of its cell for the radii `radii`, and
@@ -733,8 +733,7 @@ impl Cells<'_> {
                 };
                 for (side, &next) in node.children.iter().enumerate() {
                     let mut parts = [None, None];
-                    for (part, (piece, radius)) in parts.iter_mut().zip(pieces.iter().zip(radii))
-                    {
+                    for (part, (piece, radius)) in parts.iter_mut().zip(pieces.iter().zip(radii)) {
                         let widen = self.walk * l1 * radius;
                         let (h, d): (Vec<f64>, f64) = if side == 0 {
                             (g.clone(), c + widen)
@@ -1829,7 +1828,9 @@ mod lists {
     use crate::options::{Method, Options};
 
     /// The scalar types of the generated solvers.
-    trait Real: Copy + PartialOrd + Add<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
+    trait Real:
+        Copy + PartialOrd + Add<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
+    {
         fn of(v: f64) -> Self;
         fn abs(self) -> Self;
     }
@@ -1967,7 +1968,9 @@ mod lists {
     }
 
     fn solver(file: &str, scalar: Scalar) -> (SolverData, Explicit) {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../polytopes").join(file);
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../polytopes")
+            .join(file);
         let text = crate::read(&path).unwrap();
         let poly = crate::validate(&text, &path).unwrap();
         let options = Options::default().method(Method::Explicit).scalar(scalar);
@@ -1997,7 +2000,11 @@ mod lists {
             let (data, e) = solver(file, scalar);
             let z = inputs(&e, &data.normals, &data.offsets, data.input_limit);
             let found = all_misses(&data, &e, &z);
-            assert!(found.is_empty(), "{file} {scalar:?}: {:?}", &found[..found.len().min(5)]);
+            assert!(
+                found.is_empty(),
+                "{file} {scalar:?}: {:?}",
+                &found[..found.len().min(5)]
+            );
             // A listed row computed as violated somewhere: drop it from its leaf's list.
             let mut listed = None;
             'search: for z in &z {
@@ -2006,7 +2013,8 @@ mod lists {
                     leaf.checks.clear();
                     leaf.near = 0;
                 }
-                if let Some(&(l, j, _)) = all_misses(&data, &none, std::slice::from_ref(z)).first() {
+                if let Some(&(l, j, _)) = all_misses(&data, &none, std::slice::from_ref(z)).first()
+                {
                     listed = Some((l, j));
                     break 'search;
                 }
