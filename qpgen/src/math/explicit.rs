@@ -544,7 +544,7 @@ const NEAR_FACTOR: f64 = 1e3;
 ///   is computed to `g_{n+1} h_k` per entry, `h = |map| |z0| + |offset|`; row `j`'s violation
 ///   `-b_j + a_j . w` as the solver computes it (`Problem::violations`) is then at most
 ///   `B_j(z0) = a_j . (map z0 + offset) - b_j + g_{n+2} (|b_j| + 2.01 |a_j| . h)`, the slack
-///   [`LIST_SLACK`] added.
+///   `LIST_SLACK` added.
 /// * `B_j` is convex, so its largest value on `E` is at a vertex of `E`. A row whose largest
 ///   value is at most 0 is computed as satisfied (violation `<= 0`) at every such input: the
 ///   feasibility scan skips it and decides the same, bit for bit, as if it had scanned it.
@@ -574,10 +574,11 @@ pub fn check_lists(
         .iter()
         .filter(|r| r.dim == 0)
         .fold(0.0_f64, |a, r| a.max(norm_inf(&r.offset)));
-    let near_norm = (NEAR_FACTOR * (scale + reach)).min(limit / 2.0);
+    let r = |v: f64| round(scalar, v);
+    // As the solver holds it (the solver compares the norm with the rounded constant).
+    let near_norm = r((NEAR_FACTOR * (scale + reach)).min(limit / 2.0));
     // The clamp leaves every entry within `limit (1 + u)^2`.
     let far_norm = limit * (1.0 + 4.0 * u);
-    let r = |v: f64| round(scalar, v);
     let nodes: Vec<(Vec<f64>, f64, f64)> = e
         .nodes
         .iter()
