@@ -10,6 +10,8 @@
 ///
 /// Worst case (exact, computed at generation): 87 regions (the interior, 16 vertices, 42 edges, 28 facets; 15 degenerate vertices), tree of 394 nodes and 395 leaves, depth 11: at most 11 hyperplane tests per query.
 ///
+/// Each leaf checks only the rows its answer can violate (computed at generation): at most 14 of the 28 rows for inputs within [`NEAR_NORM`](hull28_explicit::NEAR_NORM) of the safe point, at most 28 beyond.
+///
 /// # Contract
 ///
 /// For every input, NaN and infinities included, [`Solver::project`](hull28_explicit::Solver::project) returns a point `x`
@@ -195,6 +197,11 @@ pub mod hull28_explicit {
     pub const N_REGIONS: usize = 87;
     /// Number of nodes of the point-location tree.
     pub const N_NODES: usize = 394;
+    /// Number of leaves of the point-location tree.
+    pub const N_LEAVES: usize = 395;
+    /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) check the rows of
+    /// their leaf's near list, the others those of its full list.
+    pub const NEAR_NORM: Real = 76881.7527967521f64;
     /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
     /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
     /// input is checked).
@@ -297,7 +304,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -12.24090747254465f64,
-            child: [480, 446],
+            child: [394, 395],
         },
         Node {
             normal: [
@@ -306,7 +313,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -12.283314637536364f64,
-            child: [465, 10],
+            child: [396, 10],
         },
         Node {
             normal: [
@@ -315,7 +322,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -1.1560959906589794f64,
-            child: [455, 479],
+            child: [397, 398],
         },
         Node {
             normal: [
@@ -333,7 +340,7 @@ pub mod hull28_explicit {
                 -0.8289396318952422f64,
             ],
             offset: 0.8166999103676744f64,
-            child: [13, 479],
+            child: [13, 401],
         },
         Node {
             normal: [
@@ -342,7 +349,7 @@ pub mod hull28_explicit {
                 -0.8289396318952422f64,
             ],
             offset: -17.321933947103236f64,
-            child: [480, 458],
+            child: [399, 400],
         },
         Node {
             normal: [
@@ -351,7 +358,7 @@ pub mod hull28_explicit {
                 -0.5016271633068176f64,
             ],
             offset: 2.558935146891888f64,
-            child: [417, 15],
+            child: [402, 15],
         },
         Node {
             normal: [
@@ -360,7 +367,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -1.1560959906589794f64,
-            child: [455, 479],
+            child: [403, 404],
         },
         Node {
             normal: [
@@ -387,7 +394,7 @@ pub mod hull28_explicit {
                 -0.5450597905482155f64,
             ],
             offset: -12.547003156068612f64,
-            child: [446, 417],
+            child: [405, 406],
         },
         Node {
             normal: [
@@ -396,7 +403,7 @@ pub mod hull28_explicit {
                 0.5561829147318231f64,
             ],
             offset: -35.53021811563835f64,
-            child: [417, 394],
+            child: [408, 409],
         },
         Node {
             normal: [
@@ -437,7 +444,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -0.026064770936278236f64,
-            child: [446, 25],
+            child: [410, 25],
         },
         Node {
             normal: [
@@ -446,7 +453,7 @@ pub mod hull28_explicit {
                 -0.6625939589168943f64,
             ],
             offset: -12.283314637536364f64,
-            child: [465, 455],
+            child: [411, 412],
         },
         Node {
             normal: [
@@ -455,12 +462,12 @@ pub mod hull28_explicit {
                 -0.5016271633068176f64,
             ],
             offset: 2.558935146891888f64,
-            child: [417, 455],
+            child: [413, 414],
         },
         Node {
             normal: [0.8800928036184867f64, 0.4639944993702396f64, 0.100726171242197f64],
             offset: 19.494063753832084f64,
-            child: [445, 475],
+            child: [415, 416],
         },
         Node {
             normal: [
@@ -478,7 +485,7 @@ pub mod hull28_explicit {
                 0.6626962598040415f64,
             ],
             offset: -31.888263126602986f64,
-            child: [30, 407],
+            child: [30, 419],
         },
         Node {
             normal: [
@@ -487,7 +494,7 @@ pub mod hull28_explicit {
                 -0.5450597905482155f64,
             ],
             offset: -12.547003156068612f64,
-            child: [446, 417],
+            child: [417, 418],
         },
         Node {
             normal: [
@@ -496,7 +503,7 @@ pub mod hull28_explicit {
                 0.5561829147318231f64,
             ],
             offset: -35.53021811563835f64,
-            child: [417, 394],
+            child: [420, 421],
         },
         Node {
             normal: [
@@ -523,7 +530,7 @@ pub mod hull28_explicit {
                 0.07975059441141806f64,
             ],
             offset: -24.763449657149017f64,
-            child: [35, 413],
+            child: [35, 424],
         },
         Node {
             normal: [
@@ -532,7 +539,7 @@ pub mod hull28_explicit {
                 -0.5016271633068176f64,
             ],
             offset: 2.558935146891888f64,
-            child: [417, 455],
+            child: [422, 423],
         },
         Node {
             normal: [
@@ -541,7 +548,7 @@ pub mod hull28_explicit {
                 0.5561829147318231f64,
             ],
             offset: -35.53021811563835f64,
-            child: [417, 394],
+            child: [425, 426],
         },
         Node {
             normal: [
@@ -550,7 +557,7 @@ pub mod hull28_explicit {
                 0.25863759190885666f64,
             ],
             offset: 22.091887483921624f64,
-            child: [453, 475],
+            child: [427, 428],
         },
         Node {
             normal: [
@@ -586,7 +593,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: -11.126089723846617f64,
-            child: [480, 462],
+            child: [429, 430],
         },
         Node {
             normal: [
@@ -595,7 +602,7 @@ pub mod hull28_explicit {
                 0.1370927515863553f64,
             ],
             offset: -37.985493055997885f64,
-            child: [420, 394],
+            child: [431, 432],
         },
         Node {
             normal: [
@@ -613,7 +620,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: 7.8232880405276655f64,
-            child: [45, 478],
+            child: [45, 435],
         },
         Node {
             normal: [
@@ -622,7 +629,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: -11.191851376409254f64,
-            child: [480, 459],
+            child: [433, 434],
         },
         Node {
             normal: [
@@ -631,7 +638,7 @@ pub mod hull28_explicit {
                 0.5584070160161502f64,
             ],
             offset: -34.615082721407674f64,
-            child: [416, 394],
+            child: [436, 437],
         },
         Node {
             normal: [
@@ -649,7 +656,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 49],
+            child: [438, 49],
         },
         Node {
             normal: [
@@ -658,7 +665,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: 7.109116709420302f64,
-            child: [457, 479],
+            child: [439, 440],
         },
         Node {
             normal: [
@@ -667,7 +674,7 @@ pub mod hull28_explicit {
                 -0.6773056414578649f64,
             ],
             offset: -21.64320924294569f64,
-            child: [478, 51],
+            child: [441, 51],
         },
         Node {
             normal: [
@@ -685,7 +692,7 @@ pub mod hull28_explicit {
                 0.21268019657297701f64,
             ],
             offset: -20.38006816402337f64,
-            child: [53, 411],
+            child: [53, 444],
         },
         Node {
             normal: [
@@ -694,12 +701,12 @@ pub mod hull28_explicit {
                 -0.15216736576042714f64,
             ],
             offset: -5.879056547127517f64,
-            child: [415, 452],
+            child: [442, 443],
         },
         Node {
             normal: [0.6444978583149172f64, 0.2579153926786882f64, 0.719793137538059f64],
             offset: -31.664143595079338f64,
-            child: [415, 394],
+            child: [445, 446],
         },
         Node {
             normal: [
@@ -744,7 +751,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -0.026064770936278236f64,
-            child: [60, 465],
+            child: [60, 449],
         },
         Node {
             normal: [
@@ -753,7 +760,7 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -12.24090747254465f64,
-            child: [480, 446],
+            child: [447, 448],
         },
         Node {
             normal: [
@@ -762,7 +769,7 @@ pub mod hull28_explicit {
                 0.8773090691079977f64,
             ],
             offset: -6.733324275716902f64,
-            child: [419, 428],
+            child: [450, 451],
         },
         Node {
             normal: [
@@ -785,12 +792,12 @@ pub mod hull28_explicit {
                 -0.6273518869724883f64,
             ],
             offset: -0.026064770936278236f64,
-            child: [446, 465],
+            child: [452, 453],
         },
         Node {
             normal: [0.8800928036184867f64, 0.4639944993702396f64, 0.100726171242197f64],
             offset: 19.494063753832084f64,
-            child: [445, 475],
+            child: [454, 455],
         },
         Node {
             normal: [
@@ -808,7 +815,7 @@ pub mod hull28_explicit {
                 0.6626962598040415f64,
             ],
             offset: -31.888263126602986f64,
-            child: [446, 407],
+            child: [456, 457],
         },
         Node {
             normal: [
@@ -817,7 +824,7 @@ pub mod hull28_explicit {
                 -0.06172896989539059f64,
             ],
             offset: 22.834389457680217f64,
-            child: [434, 475],
+            child: [458, 459],
         },
         Node {
             normal: [0.8800928036184867f64, 0.4639944993702396f64, 0.100726171242197f64],
@@ -840,7 +847,7 @@ pub mod hull28_explicit {
                 0.7447208123168417f64,
             ],
             offset: -25.60695431926023f64,
-            child: [72, 394],
+            child: [72, 463],
         },
         Node {
             normal: [
@@ -849,7 +856,7 @@ pub mod hull28_explicit {
                 -0.6597311195699587f64,
             ],
             offset: -13.062564770552937f64,
-            child: [445, 73],
+            child: [460, 73],
         },
         Node {
             normal: [
@@ -858,7 +865,7 @@ pub mod hull28_explicit {
                 -0.6152215111272817f64,
             ],
             offset: -7.911866241354655f64,
-            child: [413, 453],
+            child: [461, 462],
         },
         Node {
             normal: [
@@ -867,7 +874,7 @@ pub mod hull28_explicit {
                 -0.40897833335494116f64,
             ],
             offset: -20.073922444598683f64,
-            child: [75, 394],
+            child: [75, 466],
         },
         Node {
             normal: [
@@ -876,7 +883,7 @@ pub mod hull28_explicit {
                 0.9104538742417806f64,
             ],
             offset: -16.792662841707426f64,
-            child: [407, 434],
+            child: [464, 465],
         },
         Node {
             normal: [
@@ -894,7 +901,7 @@ pub mod hull28_explicit {
                 -0.06172896989539059f64,
             ],
             offset: 22.834389457680217f64,
-            child: [434, 78],
+            child: [467, 78],
         },
         Node {
             normal: [
@@ -903,7 +910,7 @@ pub mod hull28_explicit {
                 0.25863759190885666f64,
             ],
             offset: 22.091887483921624f64,
-            child: [453, 475],
+            child: [468, 469],
         },
         Node {
             normal: [
@@ -912,7 +919,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [430, 473],
+            child: [470, 471],
         },
         Node {
             normal: [
@@ -939,7 +946,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 83],
+            child: [472, 83],
         },
         Node {
             normal: [
@@ -957,7 +964,7 @@ pub mod hull28_explicit {
                 0.36368504871069895f64,
             ],
             offset: -33.529696013488106f64,
-            child: [85, 396],
+            child: [85, 475],
         },
         Node {
             normal: [
@@ -966,7 +973,7 @@ pub mod hull28_explicit {
                 0.8773090691079977f64,
             ],
             offset: -6.733324275716902f64,
-            child: [419, 428],
+            child: [473, 474],
         },
         Node {
             normal: [
@@ -975,7 +982,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [476, 477],
         },
         Node {
             normal: [
@@ -993,7 +1000,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: 27.651712439816006f64,
-            child: [89, 469],
+            child: [89, 480],
         },
         Node {
             normal: [
@@ -1002,7 +1009,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: -36.26703550270563f64,
-            child: [480, 427],
+            child: [478, 479],
         },
         Node {
             normal: [
@@ -1011,7 +1018,7 @@ pub mod hull28_explicit {
                 -0.6493696624047224f64,
             ],
             offset: -14.516729348635709f64,
-            child: [399, 394],
+            child: [481, 482],
         },
         Node {
             normal: [
@@ -1020,7 +1027,7 @@ pub mod hull28_explicit {
                 0.4974500204319136f64,
             ],
             offset: 23.425284755436934f64,
-            child: [394, 92],
+            child: [483, 92],
         },
         Node {
             normal: [
@@ -1047,7 +1054,7 @@ pub mod hull28_explicit {
                 -0.42454443323221397f64,
             ],
             offset: 1.8682149336003453f64,
-            child: [95, 400],
+            child: [95, 487],
         },
         Node {
             normal: [
@@ -1056,7 +1063,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: 21.604366389296516f64,
-            child: [96, 469],
+            child: [96, 486],
         },
         Node {
             normal: [
@@ -1065,7 +1072,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: -25.575985545441046f64,
-            child: [475, 433],
+            child: [484, 485],
         },
         Node {
             normal: [
@@ -1074,7 +1081,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [98, 473],
+            child: [98, 490],
         },
         Node {
             normal: [
@@ -1083,7 +1090,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: -16.65040004915671f64,
-            child: [475, 430],
+            child: [488, 489],
         },
         Node {
             normal: [
@@ -1092,7 +1099,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: -9.359894628866986f64,
-            child: [469, 100],
+            child: [491, 100],
         },
         Node {
             normal: [
@@ -1101,7 +1108,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [492, 493],
         },
         Node {
             normal: [
@@ -1160,7 +1167,7 @@ pub mod hull28_explicit {
         Node {
             normal: [0.6444978583149172f64, 0.2579153926786882f64, 0.719793137538059f64],
             offset: -31.664143595079338f64,
-            child: [108, 394],
+            child: [108, 496],
         },
         Node {
             normal: [
@@ -1169,7 +1176,7 @@ pub mod hull28_explicit {
                 -0.4324994611970302f64,
             ],
             offset: -14.735113721057402f64,
-            child: [457, 415],
+            child: [494, 495],
         },
         Node {
             normal: [
@@ -1178,7 +1185,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [110, 456],
+            child: [110, 499],
         },
         Node {
             normal: [
@@ -1187,7 +1194,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: 7.109116709420302f64,
-            child: [457, 479],
+            child: [497, 498],
         },
         Node {
             normal: [
@@ -1196,7 +1203,7 @@ pub mod hull28_explicit {
                 -0.4531269998081487f64,
             ],
             offset: -16.87471283290175f64,
-            child: [479, 112],
+            child: [500, 112],
         },
         Node {
             normal: [
@@ -1214,7 +1221,7 @@ pub mod hull28_explicit {
                 0.47305066701420634f64,
             ],
             offset: -18.363712229896173f64,
-            child: [114, 412],
+            child: [114, 503],
         },
         Node {
             normal: [
@@ -1223,7 +1230,7 @@ pub mod hull28_explicit {
                 0.1329629435668912f64,
             ],
             offset: -6.702866390252423f64,
-            child: [414, 454],
+            child: [501, 502],
         },
         Node {
             normal: [
@@ -1232,7 +1239,7 @@ pub mod hull28_explicit {
                 0.881474207043451f64,
             ],
             offset: -30.669149895814783f64,
-            child: [414, 394],
+            child: [504, 505],
         },
         Node {
             normal: [
@@ -1268,7 +1275,7 @@ pub mod hull28_explicit {
                 -0.4324994611970302f64,
             ],
             offset: -14.735113721057402f64,
-            child: [120, 415],
+            child: [120, 508],
         },
         Node {
             normal: [
@@ -1277,7 +1284,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 457],
+            child: [506, 507],
         },
         Node {
             normal: [
@@ -1286,7 +1293,7 @@ pub mod hull28_explicit {
                 -0.6773056414578649f64,
             ],
             offset: -21.64320924294569f64,
-            child: [478, 452],
+            child: [509, 510],
         },
         Node {
             normal: [
@@ -1304,7 +1311,7 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 457],
+            child: [511, 512],
         },
         Node {
             normal: [
@@ -1313,7 +1320,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [513, 514],
         },
         Node {
             normal: [
@@ -1331,7 +1338,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [515, 516],
         },
         Node {
             normal: [
@@ -1340,7 +1347,7 @@ pub mod hull28_explicit {
                 -0.31186173462833905f64,
             ],
             offset: -9.955263094228211f64,
-            child: [468, 451],
+            child: [517, 518],
         },
         Node {
             normal: [
@@ -1376,12 +1383,12 @@ pub mod hull28_explicit {
                 -0.5429936051348917f64,
             ],
             offset: -16.907638387598702f64,
-            child: [478, 457],
+            child: [519, 520],
         },
         Node {
             normal: [0.6444978583149172f64, 0.2579153926786882f64, 0.719793137538059f64],
             offset: -31.664143595079338f64,
-            child: [415, 394],
+            child: [521, 522],
         },
         Node {
             normal: [
@@ -1399,7 +1406,7 @@ pub mod hull28_explicit {
                 -0.6773056414578649f64,
             ],
             offset: -21.64320924294569f64,
-            child: [478, 452],
+            child: [523, 524],
         },
         Node {
             normal: [
@@ -1408,7 +1415,7 @@ pub mod hull28_explicit {
                 0.704289856547026f64,
             ],
             offset: -24.936601956238633f64,
-            child: [411, 394],
+            child: [525, 526],
         },
         Node {
             normal: [
@@ -1417,7 +1424,7 @@ pub mod hull28_explicit {
                 0.14455632496742496f64,
             ],
             offset: -19.67917257740501f64,
-            child: [468, 137],
+            child: [527, 137],
         },
         Node {
             normal: [
@@ -1426,7 +1433,7 @@ pub mod hull28_explicit {
                 0.14455632496742496f64,
             ],
             offset: 20.725706796170762f64,
-            child: [138, 476],
+            child: [138, 533],
         },
         Node {
             normal: [
@@ -1440,7 +1447,7 @@ pub mod hull28_explicit {
         Node {
             normal: [0.5668624404481f64, 0.6910202330072692f64, -0.4485064226784312f64],
             offset: 0.10594130621543503f64,
-            child: [140, 410],
+            child: [140, 530],
         },
         Node {
             normal: [
@@ -1449,7 +1456,7 @@ pub mod hull28_explicit {
                 -0.6950390398221383f64,
             ],
             offset: 8.053995993331332f64,
-            child: [411, 450],
+            child: [528, 529],
         },
         Node {
             normal: [
@@ -1458,7 +1465,7 @@ pub mod hull28_explicit {
                 0.704289856547026f64,
             ],
             offset: -24.936601956238633f64,
-            child: [411, 394],
+            child: [531, 532],
         },
         Node {
             normal: [
@@ -1494,7 +1501,7 @@ pub mod hull28_explicit {
                 -0.006168613028589665f64,
             ],
             offset: -11.368880307629384f64,
-            child: [146, 414],
+            child: [146, 536],
         },
         Node {
             normal: [
@@ -1503,7 +1510,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [534, 535],
         },
         Node {
             normal: [
@@ -1512,7 +1519,7 @@ pub mod hull28_explicit {
                 0.47305066701420634f64,
             ],
             offset: -18.363712229896173f64,
-            child: [148, 412],
+            child: [148, 539],
         },
         Node {
             normal: [
@@ -1521,7 +1528,7 @@ pub mod hull28_explicit {
                 -0.4531269998081487f64,
             ],
             offset: -16.87471283290175f64,
-            child: [479, 454],
+            child: [537, 538],
         },
         Node {
             normal: [
@@ -1530,7 +1537,7 @@ pub mod hull28_explicit {
                 -0.4594692938830475f64,
             ],
             offset: 0.6015388278602648f64,
-            child: [412, 150],
+            child: [540, 150],
         },
         Node {
             normal: [
@@ -1539,7 +1546,7 @@ pub mod hull28_explicit {
                 0.4668928993852279f64,
             ],
             offset: -18.357266305181327f64,
-            child: [470, 151],
+            child: [541, 151],
         },
         Node {
             normal: [
@@ -1548,7 +1555,7 @@ pub mod hull28_explicit {
                 0.4668928993852279f64,
             ],
             offset: 23.615760293827506f64,
-            child: [432, 475],
+            child: [542, 543],
         },
         Node {
             normal: [
@@ -1575,7 +1582,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -2.0304204329695725f64,
-            child: [155, 468],
+            child: [155, 546],
         },
         Node {
             normal: [
@@ -1584,7 +1591,7 @@ pub mod hull28_explicit {
                 -0.47219187893315434f64,
             ],
             offset: -14.157433086165678f64,
-            child: [479, 456],
+            child: [544, 545],
         },
         Node {
             normal: [
@@ -1593,7 +1600,7 @@ pub mod hull28_explicit {
                 -0.31186173462833905f64,
             ],
             offset: -3.2843238018485135f64,
-            child: [451, 470],
+            child: [547, 548],
         },
         Node {
             normal: [
@@ -1611,7 +1618,7 @@ pub mod hull28_explicit {
                 0.211562785026954f64,
             ],
             offset: 20.464800326679047f64,
-            child: [436, 476],
+            child: [549, 550],
         },
         Node {
             normal: [
@@ -1620,7 +1627,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [435, 473],
+            child: [551, 552],
         },
         Node {
             normal: [
@@ -1656,7 +1663,7 @@ pub mod hull28_explicit {
                 0.5891559901535066f64,
             ],
             offset: 26.833924197259023f64,
-            child: [164, 395],
+            child: [164, 555],
         },
         Node {
             normal: [
@@ -1665,7 +1672,7 @@ pub mod hull28_explicit {
                 0.7555785786285019f64,
             ],
             offset: -25.461721197026474f64,
-            child: [412, 394],
+            child: [553, 554],
         },
         Node {
             normal: [
@@ -1683,7 +1690,7 @@ pub mod hull28_explicit {
                 -0.8364862489704452f64,
             ],
             offset: 19.503472559054075f64,
-            child: [400, 167],
+            child: [556, 167],
         },
         Node {
             normal: [
@@ -1692,7 +1699,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [430, 473],
+            child: [557, 558],
         },
         Node {
             normal: [
@@ -1701,7 +1708,7 @@ pub mod hull28_explicit {
                 0.3010101153477697f64,
             ],
             offset: 14.536702676558448f64,
-            child: [395, 169],
+            child: [559, 169],
         },
         Node {
             normal: [
@@ -1710,7 +1717,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [560, 561],
         },
         Node {
             normal: [
@@ -1737,7 +1744,7 @@ pub mod hull28_explicit {
                 -0.4594692938830475f64,
             ],
             offset: 0.6015388278602648f64,
-            child: [412, 173],
+            child: [562, 173],
         },
         Node {
             normal: [
@@ -1746,7 +1753,7 @@ pub mod hull28_explicit {
                 0.4668928993852279f64,
             ],
             offset: -18.357266305181327f64,
-            child: [470, 432],
+            child: [563, 564],
         },
         Node {
             normal: [
@@ -1755,7 +1762,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [175, 473],
+            child: [175, 567],
         },
         Node {
             normal: [
@@ -1764,7 +1771,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: -16.65040004915671f64,
-            child: [475, 430],
+            child: [565, 566],
         },
         Node {
             normal: [
@@ -1782,7 +1789,7 @@ pub mod hull28_explicit {
                 0.4579915645741267f64,
             ],
             offset: 24.307365530748186f64,
-            child: [398, 178],
+            child: [568, 178],
         },
         Node {
             normal: [
@@ -1791,7 +1798,7 @@ pub mod hull28_explicit {
                 0.22985698261232612f64,
             ],
             offset: 25.39484194663912f64,
-            child: [430, 473],
+            child: [569, 570],
         },
         Node {
             normal: [
@@ -1800,7 +1807,7 @@ pub mod hull28_explicit {
                 0.48288689087147707f64,
             ],
             offset: -25.443427335755437f64,
-            child: [470, 180],
+            child: [571, 180],
         },
         Node {
             normal: [
@@ -1809,7 +1816,7 @@ pub mod hull28_explicit {
                 0.48288689087147707f64,
             ],
             offset: 35.15316597895365f64,
-            child: [431, 473],
+            child: [572, 573],
         },
         Node {
             normal: [
@@ -1845,7 +1852,7 @@ pub mod hull28_explicit {
                 0.5891559901535066f64,
             ],
             offset: 26.833924197259023f64,
-            child: [394, 395],
+            child: [574, 575],
         },
         Node {
             normal: [
@@ -1854,7 +1861,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [576, 577],
         },
         Node {
             normal: [
@@ -1872,7 +1879,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [578, 579],
         },
         Node {
             normal: [
@@ -1881,7 +1888,7 @@ pub mod hull28_explicit {
                 -0.636108661070652f64,
             ],
             offset: 28.399573949141452f64,
-            child: [425, 473],
+            child: [580, 581],
         },
         Node {
             normal: [
@@ -1908,7 +1915,7 @@ pub mod hull28_explicit {
                 -0.8665747161775978f64,
             ],
             offset: 18.368448461268233f64,
-            child: [394, 401],
+            child: [582, 583],
         },
         Node {
             normal: [
@@ -1917,7 +1924,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [435, 473],
+            child: [584, 585],
         },
         Node {
             normal: [
@@ -1935,7 +1942,7 @@ pub mod hull28_explicit {
                 -0.9428823959122454f64,
             ],
             offset: -3.6787838320298123f64,
-            child: [195, 405],
+            child: [195, 588],
         },
         Node {
             normal: [
@@ -1944,7 +1951,7 @@ pub mod hull28_explicit {
                 -0.21414778227360903f64,
             ],
             offset: 34.22116960253575f64,
-            child: [442, 473],
+            child: [586, 587],
         },
         Node {
             normal: [
@@ -1953,7 +1960,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [435, 473],
+            child: [589, 590],
         },
         Node {
             normal: [
@@ -2025,7 +2032,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: -11.126089723846617f64,
-            child: [480, 462],
+            child: [591, 592],
         },
         Node {
             normal: [
@@ -2034,7 +2041,7 @@ pub mod hull28_explicit {
                 0.1370927515863553f64,
             ],
             offset: -37.985493055997885f64,
-            child: [420, 394],
+            child: [593, 594],
         },
         Node {
             normal: [
@@ -2052,7 +2059,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [595, 596],
         },
         Node {
             normal: [
@@ -2061,7 +2068,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 428],
+            child: [597, 598],
         },
         Node {
             normal: [
@@ -2088,7 +2095,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: 9.264084024848538f64,
-            child: [212, 472],
+            child: [212, 601],
         },
         Node {
             normal: [
@@ -2097,7 +2104,7 @@ pub mod hull28_explicit {
                 0.15489061575343843f64,
             ],
             offset: -11.126089723846617f64,
-            child: [480, 462],
+            child: [599, 600],
         },
         Node {
             normal: [
@@ -2106,7 +2113,7 @@ pub mod hull28_explicit {
                 -0.22812372089525923f64,
             ],
             offset: 7.915667419255568f64,
-            child: [420, 214],
+            child: [602, 214],
         },
         Node {
             normal: [
@@ -2115,7 +2122,7 @@ pub mod hull28_explicit {
                 -0.9639321269816079f64,
             ],
             offset: -5.1128671185131775f64,
-            child: [472, 463],
+            child: [603, 604],
         },
         Node {
             normal: [
@@ -2133,7 +2140,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: -11.191851376409254f64,
-            child: [480, 459],
+            child: [605, 606],
         },
         Node {
             normal: [
@@ -2142,7 +2149,7 @@ pub mod hull28_explicit {
                 -0.9639321269816079f64,
             ],
             offset: -5.1128671185131775f64,
-            child: [472, 218],
+            child: [607, 218],
         },
         Node {
             normal: [
@@ -2151,7 +2158,7 @@ pub mod hull28_explicit {
                 -0.9639321269816079f64,
             ],
             offset: 0.23308459544571303f64,
-            child: [463, 478],
+            child: [608, 609],
         },
         Node {
             normal: [
@@ -2178,7 +2185,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [610, 611],
         },
         Node {
             normal: [
@@ -2187,7 +2194,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: 10.773543979269252f64,
-            child: [223, 474],
+            child: [223, 614],
         },
         Node {
             normal: [
@@ -2196,7 +2203,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 428],
+            child: [612, 613],
         },
         Node {
             normal: [
@@ -2214,7 +2221,7 @@ pub mod hull28_explicit {
                 0.08388770950392621f64,
             ],
             offset: -17.37531174467519f64,
-            child: [226, 449],
+            child: [226, 617],
         },
         Node {
             normal: [
@@ -2223,7 +2230,7 @@ pub mod hull28_explicit {
                 0.9570400710065349f64,
             ],
             offset: 1.7367098534929308f64,
-            child: [460, 474],
+            child: [615, 616],
         },
         Node {
             normal: [
@@ -2232,7 +2239,7 @@ pub mod hull28_explicit {
                 0.04660620702827537f64,
             ],
             offset: -33.42120900889182f64,
-            child: [228, 394],
+            child: [228, 620],
         },
         Node {
             normal: [
@@ -2241,7 +2248,7 @@ pub mod hull28_explicit {
                 -0.2861855411340985f64,
             ],
             offset: -19.353247285497243f64,
-            child: [460, 418],
+            child: [618, 619],
         },
         Node {
             normal: [
@@ -2286,7 +2293,7 @@ pub mod hull28_explicit {
                 0.3380870752165238f64,
             ],
             offset: -19.334987537715275f64,
-            child: [472, 461],
+            child: [621, 622],
         },
         Node {
             normal: [
@@ -2295,7 +2302,7 @@ pub mod hull28_explicit {
                 0.16433408962290416f64,
             ],
             offset: -32.35307905918979f64,
-            child: [422, 394],
+            child: [623, 624],
         },
         Node {
             normal: [
@@ -2313,7 +2320,7 @@ pub mod hull28_explicit {
                 0.05485582311944285f64,
             ],
             offset: 13.133361723153847f64,
-            child: [237, 471],
+            child: [237, 627],
         },
         Node {
             normal: [
@@ -2322,7 +2329,7 @@ pub mod hull28_explicit {
                 0.05485582311944285f64,
             ],
             offset: -21.56114723813585f64,
-            child: [472, 464],
+            child: [625, 626],
         },
         Node {
             normal: [
@@ -2331,7 +2338,7 @@ pub mod hull28_explicit {
                 0.26018183906389997f64,
             ],
             offset: -31.757111706304613f64,
-            child: [421, 394],
+            child: [628, 629],
         },
         Node {
             normal: [
@@ -2358,7 +2365,7 @@ pub mod hull28_explicit {
                 -0.22812372089525923f64,
             ],
             offset: 7.915667419255568f64,
-            child: [420, 242],
+            child: [630, 242],
         },
         Node {
             normal: [
@@ -2367,7 +2374,7 @@ pub mod hull28_explicit {
                 -0.05603806914895586f64,
             ],
             offset: -22.294423730449427f64,
-            child: [463, 421],
+            child: [631, 632],
         },
         Node {
             normal: [
@@ -2376,7 +2383,7 @@ pub mod hull28_explicit {
                 0.26018183906389997f64,
             ],
             offset: -31.757111706304613f64,
-            child: [421, 394],
+            child: [633, 634],
         },
         Node {
             normal: [
@@ -2385,7 +2392,7 @@ pub mod hull28_explicit {
                 -0.9849869855155051f64,
             ],
             offset: 1.2281218814871429f64,
-            child: [420, 245],
+            child: [635, 245],
         },
         Node {
             normal: [
@@ -2394,7 +2401,7 @@ pub mod hull28_explicit {
                 -0.10491051342729131f64,
             ],
             offset: 7.8232880405276655f64,
-            child: [459, 478],
+            child: [636, 637],
         },
         Node {
             normal: [
@@ -2421,7 +2428,7 @@ pub mod hull28_explicit {
                 -0.25243873837082104f64,
             ],
             offset: 21.8013032200407f64,
-            child: [249, 476],
+            child: [249, 640],
         },
         Node {
             normal: [
@@ -2430,7 +2437,7 @@ pub mod hull28_explicit {
                 -0.25243873837082104f64,
             ],
             offset: -29.40494402536566f64,
-            child: [478, 443],
+            child: [638, 639],
         },
         Node {
             normal: [
@@ -2448,7 +2455,7 @@ pub mod hull28_explicit {
                 0.1976306331424003f64,
             ],
             offset: -21.581678089219906f64,
-            child: [478, 444],
+            child: [641, 642],
         },
         Node {
             normal: [
@@ -2457,7 +2464,7 @@ pub mod hull28_explicit {
                 0.6863724434323705f64,
             ],
             offset: -25.044207551817692f64,
-            child: [406, 394],
+            child: [643, 644],
         },
         Node {
             normal: [
@@ -2475,7 +2482,7 @@ pub mod hull28_explicit {
                 0.1976306331424003f64,
             ],
             offset: 14.122961120681568f64,
-            child: [255, 471],
+            child: [255, 647],
         },
         Node {
             normal: [
@@ -2484,7 +2491,7 @@ pub mod hull28_explicit {
                 0.1976306331424003f64,
             ],
             offset: -21.581678089219906f64,
-            child: [478, 444],
+            child: [645, 646],
         },
         Node {
             normal: [
@@ -2493,7 +2500,7 @@ pub mod hull28_explicit {
                 -0.651202373564907f64,
             ],
             offset: 13.338104417906187f64,
-            child: [440, 476],
+            child: [648, 649],
         },
         Node {
             normal: [
@@ -2534,7 +2541,7 @@ pub mod hull28_explicit {
                 0.08388770950392621f64,
             ],
             offset: 7.7828659974690675f64,
-            child: [262, 467],
+            child: [262, 652],
         },
         Node {
             normal: [
@@ -2543,7 +2550,7 @@ pub mod hull28_explicit {
                 0.08388770950392621f64,
             ],
             offset: -17.37531174467519f64,
-            child: [474, 449],
+            child: [650, 651],
         },
         Node {
             normal: [
@@ -2552,12 +2559,12 @@ pub mod hull28_explicit {
                 -0.6810598436940895f64,
             ],
             offset: -6.814756310748676f64,
-            child: [264, 408],
+            child: [264, 655],
         },
         Node {
             normal: [0.726396351086466f64, 0.1320664793276065f64, 0.6744677799319094f64],
             offset: 0.35956194566953315f64,
-            child: [447, 477],
+            child: [653, 654],
         },
         Node {
             normal: [
@@ -2566,7 +2573,7 @@ pub mod hull28_explicit {
                 -0.7303265713835083f64,
             ],
             offset: 4.792322717438246f64,
-            child: [266, 471],
+            child: [266, 661],
         },
         Node {
             normal: [
@@ -2584,7 +2591,7 @@ pub mod hull28_explicit {
                 0.620783695009864f64,
             ],
             offset: -9.996656748604293f64,
-            child: [268, 408],
+            child: [268, 658],
         },
         Node {
             normal: [
@@ -2593,7 +2600,7 @@ pub mod hull28_explicit {
                 0.6630365043638332f64,
             ],
             offset: 13.023475797933758f64,
-            child: [422, 448],
+            child: [656, 657],
         },
         Node {
             normal: [
@@ -2602,7 +2609,7 @@ pub mod hull28_explicit {
                 0.16433408962290416f64,
             ],
             offset: -32.35307905918979f64,
-            child: [422, 394],
+            child: [659, 660],
         },
         Node {
             normal: [
@@ -2629,7 +2636,7 @@ pub mod hull28_explicit {
                 0.26018183906389997f64,
             ],
             offset: -31.757111706304613f64,
-            child: [273, 394],
+            child: [273, 664],
         },
         Node {
             normal: [
@@ -2638,7 +2645,7 @@ pub mod hull28_explicit {
                 -0.9640001293004146f64,
             ],
             offset: -7.635422019755553f64,
-            child: [464, 421],
+            child: [662, 663],
         },
         Node {
             normal: [
@@ -2647,7 +2654,7 @@ pub mod hull28_explicit {
                 0.6863724434323705f64,
             ],
             offset: -25.044207551817692f64,
-            child: [275, 394],
+            child: [275, 667],
         },
         Node {
             normal: [
@@ -2656,7 +2663,7 @@ pub mod hull28_explicit {
                 -0.6998821341771977f64,
             ],
             offset: -20.31326268187495f64,
-            child: [444, 406],
+            child: [665, 666],
         },
         Node {
             normal: [
@@ -2674,7 +2681,7 @@ pub mod hull28_explicit {
                 0.05485582311944285f64,
             ],
             offset: 13.133361723153847f64,
-            child: [464, 471],
+            child: [668, 669],
         },
         Node {
             normal: [
@@ -2683,7 +2690,7 @@ pub mod hull28_explicit {
                 0.3237720456742923f64,
             ],
             offset: 17.639119292749044f64,
-            child: [406, 279],
+            child: [670, 279],
         },
         Node {
             normal: [
@@ -2692,7 +2699,7 @@ pub mod hull28_explicit {
                 -0.651202373564907f64,
             ],
             offset: 13.338104417906187f64,
-            child: [440, 476],
+            child: [671, 672],
         },
         Node {
             normal: [
@@ -2728,7 +2735,7 @@ pub mod hull28_explicit {
                 0.9585126307020296f64,
             ],
             offset: -10.1178585214361f64,
-            child: [471, 284],
+            child: [673, 284],
         },
         Node {
             normal: [
@@ -2737,7 +2744,7 @@ pub mod hull28_explicit {
                 0.9585126307020296f64,
             ],
             offset: 5.103111428332452f64,
-            child: [441, 477],
+            child: [674, 675],
         },
         Node {
             normal: [
@@ -2746,7 +2753,7 @@ pub mod hull28_explicit {
                 0.21008598490697755f64,
             ],
             offset: 21.409797074098446f64,
-            child: [394, 403],
+            child: [676, 677],
         },
         Node {
             normal: [
@@ -2773,7 +2780,7 @@ pub mod hull28_explicit {
                 -0.25243873837082104f64,
             ],
             offset: 21.8013032200407f64,
-            child: [443, 476],
+            child: [678, 679],
         },
         Node {
             normal: [
@@ -2782,7 +2789,7 @@ pub mod hull28_explicit {
                 0.6863724434323705f64,
             ],
             offset: -25.044207551817692f64,
-            child: [406, 394],
+            child: [680, 681],
         },
         Node {
             normal: [
@@ -2800,7 +2807,7 @@ pub mod hull28_explicit {
                 -0.651202373564907f64,
             ],
             offset: 13.338104417906187f64,
-            child: [440, 476],
+            child: [682, 683],
         },
         Node {
             normal: [
@@ -2809,7 +2816,7 @@ pub mod hull28_explicit {
                 0.21008598490697755f64,
             ],
             offset: 21.409797074098446f64,
-            child: [394, 403],
+            child: [684, 685],
         },
         Node {
             normal: [
@@ -2836,7 +2843,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: 19.70977981390268f64,
-            child: [296, 476],
+            child: [296, 688],
         },
         Node {
             normal: [
@@ -2845,7 +2852,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: -20.86118928093519f64,
-            child: [477, 439],
+            child: [686, 687],
         },
         Node {
             normal: [
@@ -2854,7 +2861,7 @@ pub mod hull28_explicit {
                 0.2551734994588372f64,
             ],
             offset: 19.733360225302697f64,
-            child: [394, 405],
+            child: [689, 690],
         },
         Node {
             normal: [
@@ -2863,7 +2870,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [299, 473],
+            child: [299, 693],
         },
         Node {
             normal: [
@@ -2872,7 +2879,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: -18.41101872513195f64,
-            child: [476, 435],
+            child: [691, 692],
         },
         Node {
             normal: [
@@ -2926,7 +2933,7 @@ pub mod hull28_explicit {
                 0.4425136820879167f64,
             ],
             offset: -13.827190601965922f64,
-            child: [480, 306],
+            child: [694, 306],
         },
         Node {
             normal: [
@@ -2944,7 +2951,7 @@ pub mod hull28_explicit {
                 0.36368504871069895f64,
             ],
             offset: -33.529696013488106f64,
-            child: [308, 396],
+            child: [308, 697],
         },
         Node {
             normal: [
@@ -2953,7 +2960,7 @@ pub mod hull28_explicit {
                 0.8773090691079977f64,
             ],
             offset: -6.733324275716902f64,
-            child: [419, 428],
+            child: [695, 696],
         },
         Node {
             normal: [
@@ -2962,7 +2969,7 @@ pub mod hull28_explicit {
                 -0.1857698533828055f64,
             ],
             offset: -36.512116448510895f64,
-            child: [419, 394],
+            child: [698, 699],
         },
         Node {
             normal: [
@@ -2971,7 +2978,7 @@ pub mod hull28_explicit {
                 0.4403281117452443f64,
             ],
             offset: -30.75834045816429f64,
-            child: [474, 429],
+            child: [700, 701],
         },
         Node {
             normal: [
@@ -2998,7 +3005,7 @@ pub mod hull28_explicit {
                 0.4402644852505963f64,
             ],
             offset: 10.979928267652928f64,
-            child: [396, 314],
+            child: [702, 314],
         },
         Node {
             normal: [
@@ -3007,7 +3014,7 @@ pub mod hull28_explicit {
                 0.3664046349566531f64,
             ],
             offset: 25.3809421936407f64,
-            child: [426, 469],
+            child: [703, 704],
         },
         Node {
             normal: [
@@ -3016,7 +3023,7 @@ pub mod hull28_explicit {
                 0.3323966935767758f64,
             ],
             offset: 16.81135875150875f64,
-            child: [397, 429],
+            child: [705, 706],
         },
         Node {
             normal: [
@@ -3025,7 +3032,7 @@ pub mod hull28_explicit {
                 -0.8197041091206675f64,
             ],
             offset: -15.944647647240783f64,
-            child: [396, 317],
+            child: [707, 317],
         },
         Node {
             normal: [
@@ -3034,7 +3041,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [708, 709],
         },
         Node {
             normal: [
@@ -3061,7 +3068,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: 27.651712439816006f64,
-            child: [321, 469],
+            child: [321, 712],
         },
         Node {
             normal: [
@@ -3070,7 +3077,7 @@ pub mod hull28_explicit {
                 0.5076247349129507f64,
             ],
             offset: -36.26703550270563f64,
-            child: [480, 427],
+            child: [710, 711],
         },
         Node {
             normal: [
@@ -3079,7 +3086,7 @@ pub mod hull28_explicit {
                 -0.6493696624047224f64,
             ],
             offset: -14.516729348635709f64,
-            child: [399, 394],
+            child: [713, 714],
         },
         Node {
             normal: [
@@ -3097,7 +3104,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [715, 716],
         },
         Node {
             normal: [
@@ -3106,7 +3113,7 @@ pub mod hull28_explicit {
                 -0.42454443323221397f64,
             ],
             offset: 1.8682149336003453f64,
-            child: [326, 400],
+            child: [326, 719],
         },
         Node {
             normal: [
@@ -3115,7 +3122,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: 21.604366389296516f64,
-            child: [433, 469],
+            child: [717, 718],
         },
         Node {
             normal: [
@@ -3151,7 +3158,7 @@ pub mod hull28_explicit {
                 0.4403281117452443f64,
             ],
             offset: -30.75834045816429f64,
-            child: [474, 429],
+            child: [720, 721],
         },
         Node {
             normal: [
@@ -3160,7 +3167,7 @@ pub mod hull28_explicit {
                 -0.07250576650660898f64,
             ],
             offset: -4.590545960057851f64,
-            child: [466, 423],
+            child: [722, 723],
         },
         Node {
             normal: [
@@ -3178,7 +3185,7 @@ pub mod hull28_explicit {
                 -0.42454443323221397f64,
             ],
             offset: 1.8682149336003453f64,
-            child: [334, 400],
+            child: [334, 726],
         },
         Node {
             normal: [
@@ -3187,7 +3194,7 @@ pub mod hull28_explicit {
                 0.7565087582994832f64,
             ],
             offset: 21.604366389296516f64,
-            child: [433, 469],
+            child: [724, 725],
         },
         Node {
             normal: [
@@ -3196,7 +3203,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: -9.359894628866986f64,
-            child: [469, 336],
+            child: [727, 336],
         },
         Node {
             normal: [
@@ -3205,7 +3212,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [728, 729],
         },
         Node {
             normal: [
@@ -3232,7 +3239,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [730, 731],
         },
         Node {
             normal: [
@@ -3241,7 +3248,7 @@ pub mod hull28_explicit {
                 -0.49825795585935584f64,
             ],
             offset: -6.887097858522477f64,
-            child: [395, 341],
+            child: [732, 341],
         },
         Node {
             normal: [
@@ -3250,7 +3257,7 @@ pub mod hull28_explicit {
                 0.7266950707921699f64,
             ],
             offset: 19.427940413682514f64,
-            child: [404, 425],
+            child: [733, 734],
         },
         Node {
             normal: [
@@ -3268,7 +3275,7 @@ pub mod hull28_explicit {
                 0.4974500204319136f64,
             ],
             offset: 23.425284755436934f64,
-            child: [394, 400],
+            child: [735, 736],
         },
         Node {
             normal: [
@@ -3277,7 +3284,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [737, 738],
         },
         Node {
             normal: [
@@ -3331,7 +3338,7 @@ pub mod hull28_explicit {
                 -0.3501319644594329f64,
             ],
             offset: 15.720268222614516f64,
-            child: [409, 447],
+            child: [739, 740],
         },
         Node {
             normal: [
@@ -3340,7 +3347,7 @@ pub mod hull28_explicit {
                 0.27630679980142075f64,
             ],
             offset: -21.086932128945413f64,
-            child: [474, 438],
+            child: [741, 742],
         },
         Node {
             normal: [
@@ -3349,7 +3356,7 @@ pub mod hull28_explicit {
                 -0.8878680187681502f64,
             ],
             offset: -22.556503447004495f64,
-            child: [402, 394],
+            child: [743, 744],
         },
         Node {
             normal: [
@@ -3363,7 +3370,7 @@ pub mod hull28_explicit {
         Node {
             normal: [0.726396351086466f64, 0.1320664793276065f64, 0.6744677799319094f64],
             offset: 0.35956194566953315f64,
-            child: [447, 477],
+            child: [745, 746],
         },
         Node {
             normal: [
@@ -3381,7 +3388,7 @@ pub mod hull28_explicit {
                 0.1528163084144816f64,
             ],
             offset: 17.140115976919642f64,
-            child: [402, 357],
+            child: [747, 357],
         },
         Node {
             normal: [
@@ -3390,7 +3397,7 @@ pub mod hull28_explicit {
                 -0.8627759833650009f64,
             ],
             offset: -20.310900704731687f64,
-            child: [437, 404],
+            child: [748, 749],
         },
         Node {
             normal: [
@@ -3399,7 +3406,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [750, 751],
         },
         Node {
             normal: [
@@ -3426,7 +3433,7 @@ pub mod hull28_explicit {
                 -0.8047596741198769f64,
             ],
             offset: -14.942268355856918f64,
-            child: [362, 395],
+            child: [362, 754],
         },
         Node {
             normal: [
@@ -3435,7 +3442,7 @@ pub mod hull28_explicit {
                 -0.07250576650660898f64,
             ],
             offset: -4.590545960057851f64,
-            child: [466, 423],
+            child: [752, 753],
         },
         Node {
             normal: [
@@ -3444,7 +3451,7 @@ pub mod hull28_explicit {
                 0.3010101153477697f64,
             ],
             offset: 14.536702676558448f64,
-            child: [395, 364],
+            child: [755, 364],
         },
         Node {
             normal: [
@@ -3453,7 +3460,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: -9.359894628866986f64,
-            child: [469, 365],
+            child: [756, 365],
         },
         Node {
             normal: [
@@ -3462,7 +3469,7 @@ pub mod hull28_explicit {
                 -0.7498587398467538f64,
             ],
             offset: 25.350585648046895f64,
-            child: [424, 473],
+            child: [757, 758],
         },
         Node {
             normal: [
@@ -3480,7 +3487,7 @@ pub mod hull28_explicit {
                 0.25938397289976467f64,
             ],
             offset: 19.749600907854102f64,
-            child: [394, 404],
+            child: [759, 760],
         },
         Node {
             normal: [
@@ -3489,7 +3496,7 @@ pub mod hull28_explicit {
                 -0.636108661070652f64,
             ],
             offset: -14.032547128621388f64,
-            child: [466, 369],
+            child: [761, 369],
         },
         Node {
             normal: [
@@ -3498,7 +3505,7 @@ pub mod hull28_explicit {
                 -0.636108661070652f64,
             ],
             offset: 28.399573949141452f64,
-            child: [425, 473],
+            child: [762, 763],
         },
         Node {
             normal: [
@@ -3534,12 +3541,12 @@ pub mod hull28_explicit {
                 -0.3501319644594329f64,
             ],
             offset: 15.720268222614516f64,
-            child: [409, 374],
+            child: [764, 374],
         },
         Node {
             normal: [0.726396351086466f64, 0.1320664793276065f64, 0.6744677799319094f64],
             offset: 0.35956194566953315f64,
-            child: [447, 477],
+            child: [765, 766],
         },
         Node {
             normal: [
@@ -3548,7 +3555,7 @@ pub mod hull28_explicit {
                 0.0016833429775698905f64,
             ],
             offset: -4.530832386845423f64,
-            child: [408, 376],
+            child: [767, 376],
         },
         Node {
             normal: [
@@ -3557,7 +3564,7 @@ pub mod hull28_explicit {
                 0.9585126307020296f64,
             ],
             offset: 5.103111428332452f64,
-            child: [441, 477],
+            child: [768, 769],
         },
         Node {
             normal: [
@@ -3566,7 +3573,7 @@ pub mod hull28_explicit {
                 0.27630679980142075f64,
             ],
             offset: -21.086932128945413f64,
-            child: [474, 378],
+            child: [770, 378],
         },
         Node {
             normal: [
@@ -3584,7 +3591,7 @@ pub mod hull28_explicit {
                 0.36789255718512576f64,
             ],
             offset: -23.26127681059912f64,
-            child: [380, 402],
+            child: [380, 773],
         },
         Node {
             normal: [
@@ -3593,7 +3600,7 @@ pub mod hull28_explicit {
                 0.7079221221900007f64,
             ],
             offset: -11.583146192203236f64,
-            child: [409, 438],
+            child: [771, 772],
         },
         Node {
             normal: [
@@ -3602,7 +3609,7 @@ pub mod hull28_explicit {
                 -0.6500006317669978f64,
             ],
             offset: -30.260759589013713f64,
-            child: [409, 394],
+            child: [774, 775],
         },
         Node {
             normal: [
@@ -3629,7 +3636,7 @@ pub mod hull28_explicit {
                 0.21008598490697755f64,
             ],
             offset: 21.409797074098446f64,
-            child: [394, 403],
+            child: [776, 777],
         },
         Node {
             normal: [
@@ -3638,7 +3645,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: 19.70977981390268f64,
-            child: [386, 476],
+            child: [386, 780],
         },
         Node {
             normal: [
@@ -3647,7 +3654,7 @@ pub mod hull28_explicit {
                 -0.8521428899586374f64,
             ],
             offset: -20.86118928093519f64,
-            child: [477, 439],
+            child: [778, 779],
         },
         Node {
             normal: [
@@ -3674,7 +3681,7 @@ pub mod hull28_explicit {
                 -0.21414778227360903f64,
             ],
             offset: 34.22116960253575f64,
-            child: [390, 473],
+            child: [390, 783],
         },
         Node {
             normal: [
@@ -3683,7 +3690,7 @@ pub mod hull28_explicit {
                 -0.21414778227360903f64,
             ],
             offset: -27.568654889628952f64,
-            child: [477, 442],
+            child: [781, 782],
         },
         Node {
             normal: [
@@ -3692,7 +3699,7 @@ pub mod hull28_explicit {
                 0.2551734994588372f64,
             ],
             offset: 19.733360225302697f64,
-            child: [394, 405],
+            child: [784, 785],
         },
         Node {
             normal: [
@@ -3701,7 +3708,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: 28.22653228686963f64,
-            child: [393, 473],
+            child: [393, 788],
         },
         Node {
             normal: [
@@ -3710,7 +3717,7 @@ pub mod hull28_explicit {
                 0.45757353265255063f64,
             ],
             offset: -18.41101872513195f64,
-            child: [476, 435],
+            child: [786, 787],
         },
     ];
     /// The regions, one per face: 16, 42, 28, 1 (by face dimension 0 to n), region 0 the interior.
@@ -5011,10 +5018,1953 @@ pub mod hull28_explicit {
             rank: 3,
         },
     ];
+    /// The leaves of the tree: each one's region and check list in `CHECKS`.
+    #[allow(clippy::large_const_arrays)]
+    const LEAVES: [Leaf; N_LEAVES] = [
+        Leaf {
+            region: 86,
+            checks: [0, 7, 28],
+        },
+        Leaf {
+            region: 52,
+            checks: [28, 36, 56],
+        },
+        Leaf {
+            region: 71,
+            checks: [56, 59, 84],
+        },
+        Leaf {
+            region: 61,
+            checks: [84, 91, 112],
+        },
+        Leaf {
+            region: 85,
+            checks: [112, 118, 140],
+        },
+        Leaf {
+            region: 86,
+            checks: [140, 147, 168],
+        },
+        Leaf {
+            region: 64,
+            checks: [168, 179, 196],
+        },
+        Leaf {
+            region: 85,
+            checks: [196, 202, 224],
+        },
+        Leaf {
+            region: 23,
+            checks: [224, 235, 252],
+        },
+        Leaf {
+            region: 61,
+            checks: [252, 259, 280],
+        },
+        Leaf {
+            region: 85,
+            checks: [280, 286, 308],
+        },
+        Leaf {
+            region: 52,
+            checks: [308, 315, 315],
+        },
+        Leaf {
+            region: 23,
+            checks: [315, 322, 322],
+        },
+        Leaf {
+            region: 13,
+            checks: [322, 329, 329],
+        },
+        Leaf {
+            region: 23,
+            checks: [329, 340, 340],
+        },
+        Leaf {
+            region: 0,
+            checks: [340, 351, 351],
+        },
+        Leaf {
+            region: 52,
+            checks: [351, 354, 354],
+        },
+        Leaf {
+            region: 71,
+            checks: [354, 357, 382],
+        },
+        Leaf {
+            region: 61,
+            checks: [382, 385, 410],
+        },
+        Leaf {
+            region: 23,
+            checks: [410, 413, 413],
+        },
+        Leaf {
+            region: 61,
+            checks: [413, 416, 416],
+        },
+        Leaf {
+            region: 51,
+            checks: [416, 423, 444],
+        },
+        Leaf {
+            region: 81,
+            checks: [444, 450, 472],
+        },
+        Leaf {
+            region: 52,
+            checks: [472, 475, 475],
+        },
+        Leaf {
+            region: 23,
+            checks: [475, 478, 478],
+        },
+        Leaf {
+            region: 13,
+            checks: [478, 481, 481],
+        },
+        Leaf {
+            region: 23,
+            checks: [481, 484, 484],
+        },
+        Leaf {
+            region: 0,
+            checks: [484, 487, 487],
+        },
+        Leaf {
+            region: 23,
+            checks: [487, 494, 494],
+        },
+        Leaf {
+            region: 61,
+            checks: [494, 501, 522],
+        },
+        Leaf {
+            region: 19,
+            checks: [522, 532, 550],
+        },
+        Leaf {
+            region: 23,
+            checks: [550, 557, 557],
+        },
+        Leaf {
+            region: 0,
+            checks: [557, 564, 564],
+        },
+        Leaf {
+            region: 59,
+            checks: [564, 574, 592],
+        },
+        Leaf {
+            region: 81,
+            checks: [592, 598, 620],
+        },
+        Leaf {
+            region: 86,
+            checks: [620, 627, 648],
+        },
+        Leaf {
+            region: 68,
+            checks: [648, 655, 655],
+        },
+        Leaf {
+            region: 26,
+            checks: [655, 666, 666],
+        },
+        Leaf {
+            region: 0,
+            checks: [666, 677, 677],
+        },
+        Leaf {
+            region: 86,
+            checks: [677, 684, 705],
+        },
+        Leaf {
+            region: 65,
+            checks: [705, 716, 733],
+        },
+        Leaf {
+            region: 84,
+            checks: [733, 739, 761],
+        },
+        Leaf {
+            region: 22,
+            checks: [761, 775, 789],
+        },
+        Leaf {
+            region: 0,
+            checks: [789, 803, 803],
+        },
+        Leaf {
+            region: 84,
+            checks: [803, 809, 831],
+        },
+        Leaf {
+            region: 63,
+            checks: [831, 841, 859],
+        },
+        Leaf {
+            region: 85,
+            checks: [859, 865, 887],
+        },
+        Leaf {
+            region: 84,
+            checks: [887, 893, 893],
+        },
+        Leaf {
+            region: 21,
+            checks: [893, 899, 899],
+        },
+        Leaf {
+            region: 58,
+            checks: [899, 905, 905],
+        },
+        Leaf {
+            region: 17,
+            checks: [905, 911, 911],
+        },
+        Leaf {
+            region: 21,
+            checks: [911, 921, 921],
+        },
+        Leaf {
+            region: 0,
+            checks: [921, 931, 931],
+        },
+        Leaf {
+            region: 86,
+            checks: [931, 938, 959],
+        },
+        Leaf {
+            region: 52,
+            checks: [959, 967, 987],
+        },
+        Leaf {
+            region: 71,
+            checks: [987, 990, 1015],
+        },
+        Leaf {
+            region: 25,
+            checks: [1015, 1022, 1022],
+        },
+        Leaf {
+            region: 34,
+            checks: [1022, 1029, 1029],
+        },
+        Leaf {
+            region: 52,
+            checks: [1029, 1032, 1057],
+        },
+        Leaf {
+            region: 71,
+            checks: [1057, 1060, 1085],
+        },
+        Leaf {
+            region: 51,
+            checks: [1085, 1092, 1113],
+        },
+        Leaf {
+            region: 81,
+            checks: [1113, 1119, 1141],
+        },
+        Leaf {
+            region: 52,
+            checks: [1141, 1149, 1169],
+        },
+        Leaf {
+            region: 13,
+            checks: [1169, 1180, 1197],
+        },
+        Leaf {
+            region: 40,
+            checks: [1197, 1208, 1225],
+        },
+        Leaf {
+            region: 81,
+            checks: [1225, 1231, 1253],
+        },
+        Leaf {
+            region: 51,
+            checks: [1253, 1259, 1259],
+        },
+        Leaf {
+            region: 19,
+            checks: [1259, 1265, 1265],
+        },
+        Leaf {
+            region: 59,
+            checks: [1265, 1271, 1271],
+        },
+        Leaf {
+            region: 0,
+            checks: [1271, 1277, 1277],
+        },
+        Leaf {
+            region: 13,
+            checks: [1277, 1288, 1288],
+        },
+        Leaf {
+            region: 40,
+            checks: [1288, 1299, 1299],
+        },
+        Leaf {
+            region: 0,
+            checks: [1299, 1310, 1310],
+        },
+        Leaf {
+            region: 40,
+            checks: [1310, 1321, 1338],
+        },
+        Leaf {
+            region: 59,
+            checks: [1338, 1344, 1344],
+        },
+        Leaf {
+            region: 81,
+            checks: [1344, 1350, 1372],
+        },
+        Leaf {
+            region: 36,
+            checks: [1372, 1382, 1400],
+        },
+        Leaf {
+            region: 79,
+            checks: [1400, 1406, 1428],
+        },
+        Leaf {
+            region: 86,
+            checks: [1428, 1435, 1435],
+        },
+        Leaf {
+            region: 25,
+            checks: [1435, 1442, 1442],
+        },
+        Leaf {
+            region: 34,
+            checks: [1442, 1449, 1449],
+        },
+        Leaf {
+            region: 2,
+            checks: [1449, 1456, 1456],
+        },
+        Leaf {
+            region: 25,
+            checks: [1456, 1463, 1463],
+        },
+        Leaf {
+            region: 0,
+            checks: [1463, 1470, 1470],
+        },
+        Leaf {
+            region: 86,
+            checks: [1470, 1477, 1498],
+        },
+        Leaf {
+            region: 33,
+            checks: [1498, 1508, 1526],
+        },
+        Leaf {
+            region: 75,
+            checks: [1526, 1531, 1554],
+        },
+        Leaf {
+            region: 5,
+            checks: [1554, 1567, 1582],
+        },
+        Leaf {
+            region: 0,
+            checks: [1582, 1593, 1593],
+        },
+        Leaf {
+            region: 0,
+            checks: [1593, 1599, 1599],
+        },
+        Leaf {
+            region: 81,
+            checks: [1599, 1605, 1627],
+        },
+        Leaf {
+            region: 39,
+            checks: [1627, 1636, 1655],
+        },
+        Leaf {
+            region: 75,
+            checks: [1655, 1660, 1683],
+        },
+        Leaf {
+            region: 6,
+            checks: [1683, 1695, 1711],
+        },
+        Leaf {
+            region: 81,
+            checks: [1711, 1717, 1739],
+        },
+        Leaf {
+            region: 36,
+            checks: [1739, 1749, 1767],
+        },
+        Leaf {
+            region: 79,
+            checks: [1767, 1773, 1795],
+        },
+        Leaf {
+            region: 75,
+            checks: [1795, 1800, 1823],
+        },
+        Leaf {
+            region: 30,
+            checks: [1823, 1832, 1851],
+        },
+        Leaf {
+            region: 79,
+            checks: [1851, 1857, 1879],
+        },
+        Leaf {
+            region: 63,
+            checks: [1879, 1885, 1885],
+        },
+        Leaf {
+            region: 21,
+            checks: [1885, 1893, 1893],
+        },
+        Leaf {
+            region: 0,
+            checks: [1893, 1901, 1901],
+        },
+        Leaf {
+            region: 63,
+            checks: [1901, 1907, 1907],
+        },
+        Leaf {
+            region: 85,
+            checks: [1907, 1913, 1913],
+        },
+        Leaf {
+            region: 62,
+            checks: [1913, 1921, 1921],
+        },
+        Leaf {
+            region: 85,
+            checks: [1921, 1927, 1927],
+        },
+        Leaf {
+            region: 20,
+            checks: [1927, 1937, 1937],
+        },
+        Leaf {
+            region: 60,
+            checks: [1937, 1946, 1946],
+        },
+        Leaf {
+            region: 18,
+            checks: [1946, 1955, 1955],
+        },
+        Leaf {
+            region: 20,
+            checks: [1955, 1965, 1965],
+        },
+        Leaf {
+            region: 0,
+            checks: [1965, 1975, 1975],
+        },
+        Leaf {
+            region: 84,
+            checks: [1975, 1981, 2003],
+        },
+        Leaf {
+            region: 63,
+            checks: [2003, 2013, 2031],
+        },
+        Leaf {
+            region: 21,
+            checks: [2031, 2042, 2059],
+        },
+        Leaf {
+            region: 84,
+            checks: [2059, 2065, 2087],
+        },
+        Leaf {
+            region: 58,
+            checks: [2087, 2095, 2115],
+        },
+        Leaf {
+            region: 84,
+            checks: [2115, 2121, 2143],
+        },
+        Leaf {
+            region: 63,
+            checks: [2143, 2153, 2171],
+        },
+        Leaf {
+            region: 85,
+            checks: [2171, 2177, 2199],
+        },
+        Leaf {
+            region: 62,
+            checks: [2199, 2207, 2227],
+        },
+        Leaf {
+            region: 85,
+            checks: [2227, 2233, 2255],
+        },
+        Leaf {
+            region: 62,
+            checks: [2255, 2263, 2283],
+        },
+        Leaf {
+            region: 74,
+            checks: [2283, 2287, 2311],
+        },
+        Leaf {
+            region: 57,
+            checks: [2311, 2318, 2339],
+        },
+        Leaf {
+            region: 84,
+            checks: [2339, 2345, 2345],
+        },
+        Leaf {
+            region: 63,
+            checks: [2345, 2351, 2351],
+        },
+        Leaf {
+            region: 21,
+            checks: [2351, 2359, 2359],
+        },
+        Leaf {
+            region: 0,
+            checks: [2359, 2363, 2363],
+        },
+        Leaf {
+            region: 84,
+            checks: [2363, 2369, 2391],
+        },
+        Leaf {
+            region: 58,
+            checks: [2391, 2399, 2419],
+        },
+        Leaf {
+            region: 17,
+            checks: [2419, 2427, 2447],
+        },
+        Leaf {
+            region: 0,
+            checks: [2447, 2452, 2452],
+        },
+        Leaf {
+            region: 74,
+            checks: [2452, 2456, 2480],
+        },
+        Leaf {
+            region: 17,
+            checks: [2480, 2488, 2508],
+        },
+        Leaf {
+            region: 56,
+            checks: [2508, 2516, 2536],
+        },
+        Leaf {
+            region: 16,
+            checks: [2536, 2546, 2564],
+        },
+        Leaf {
+            region: 17,
+            checks: [2564, 2572, 2572],
+        },
+        Leaf {
+            region: 0,
+            checks: [2572, 2582, 2582],
+        },
+        Leaf {
+            region: 82,
+            checks: [2582, 2588, 2610],
+        },
+        Leaf {
+            region: 85,
+            checks: [2610, 2616, 2638],
+        },
+        Leaf {
+            region: 62,
+            checks: [2638, 2646, 2666],
+        },
+        Leaf {
+            region: 20,
+            checks: [2666, 2676, 2694],
+        },
+        Leaf {
+            region: 85,
+            checks: [2694, 2700, 2722],
+        },
+        Leaf {
+            region: 60,
+            checks: [2722, 2731, 2750],
+        },
+        Leaf {
+            region: 18,
+            checks: [2750, 2759, 2778],
+        },
+        Leaf {
+            region: 18,
+            checks: [2778, 2787, 2806],
+        },
+        Leaf {
+            region: 76,
+            checks: [2806, 2811, 2834],
+        },
+        Leaf {
+            region: 38,
+            checks: [2834, 2843, 2862],
+        },
+        Leaf {
+            region: 81,
+            checks: [2862, 2868, 2890],
+        },
+        Leaf {
+            region: 85,
+            checks: [2890, 2896, 2918],
+        },
+        Leaf {
+            region: 62,
+            checks: [2918, 2926, 2946],
+        },
+        Leaf {
+            region: 74,
+            checks: [2946, 2950, 2974],
+        },
+        Leaf {
+            region: 57,
+            checks: [2974, 2981, 3002],
+        },
+        Leaf {
+            region: 76,
+            checks: [3002, 3007, 3030],
+        },
+        Leaf {
+            region: 42,
+            checks: [3030, 3039, 3058],
+        },
+        Leaf {
+            region: 82,
+            checks: [3058, 3064, 3086],
+        },
+        Leaf {
+            region: 41,
+            checks: [3086, 3096, 3114],
+        },
+        Leaf {
+            region: 79,
+            checks: [3114, 3120, 3142],
+        },
+        Leaf {
+            region: 18,
+            checks: [3142, 3151, 3151],
+        },
+        Leaf {
+            region: 0,
+            checks: [3151, 3163, 3163],
+        },
+        Leaf {
+            region: 1,
+            checks: [3163, 3169, 3169],
+        },
+        Leaf {
+            region: 6,
+            checks: [3169, 3179, 3179],
+        },
+        Leaf {
+            region: 36,
+            checks: [3179, 3189, 3189],
+        },
+        Leaf {
+            region: 79,
+            checks: [3189, 3195, 3195],
+        },
+        Leaf {
+            region: 1,
+            checks: [3195, 3201, 3201],
+        },
+        Leaf {
+            region: 30,
+            checks: [3201, 3207, 3207],
+        },
+        Leaf {
+            region: 79,
+            checks: [3207, 3213, 3213],
+        },
+        Leaf {
+            region: 18,
+            checks: [3213, 3222, 3222],
+        },
+        Leaf {
+            region: 76,
+            checks: [3222, 3227, 3250],
+        },
+        Leaf {
+            region: 38,
+            checks: [3250, 3259, 3278],
+        },
+        Leaf {
+            region: 81,
+            checks: [3278, 3284, 3306],
+        },
+        Leaf {
+            region: 36,
+            checks: [3306, 3316, 3334],
+        },
+        Leaf {
+            region: 79,
+            checks: [3334, 3340, 3362],
+        },
+        Leaf {
+            region: 4,
+            checks: [3362, 3374, 3390],
+        },
+        Leaf {
+            region: 36,
+            checks: [3390, 3400, 3418],
+        },
+        Leaf {
+            region: 79,
+            checks: [3418, 3424, 3446],
+        },
+        Leaf {
+            region: 76,
+            checks: [3446, 3451, 3474],
+        },
+        Leaf {
+            region: 37,
+            checks: [3474, 3483, 3502],
+        },
+        Leaf {
+            region: 79,
+            checks: [3502, 3508, 3530],
+        },
+        Leaf {
+            region: 0,
+            checks: [3530, 3536, 3536],
+        },
+        Leaf {
+            region: 1,
+            checks: [3536, 3542, 3542],
+        },
+        Leaf {
+            region: 30,
+            checks: [3542, 3548, 3548],
+        },
+        Leaf {
+            region: 79,
+            checks: [3548, 3554, 3576],
+        },
+        Leaf {
+            region: 0,
+            checks: [3576, 3582, 3582],
+        },
+        Leaf {
+            region: 10,
+            checks: [3582, 3588, 3588],
+        },
+        Leaf {
+            region: 31,
+            checks: [3588, 3594, 3594],
+        },
+        Leaf {
+            region: 79,
+            checks: [3594, 3600, 3622],
+        },
+        Leaf {
+            region: 0,
+            checks: [3622, 3634, 3634],
+        },
+        Leaf {
+            region: 7,
+            checks: [3634, 3646, 3662],
+        },
+        Leaf {
+            region: 41,
+            checks: [3662, 3672, 3690],
+        },
+        Leaf {
+            region: 79,
+            checks: [3690, 3696, 3718],
+        },
+        Leaf {
+            region: 48,
+            checks: [3718, 3724, 3724],
+        },
+        Leaf {
+            region: 79,
+            checks: [3724, 3730, 3730],
+        },
+        Leaf {
+            region: 11,
+            checks: [3730, 3740, 3740],
+        },
+        Leaf {
+            region: 41,
+            checks: [3740, 3750, 3750],
+        },
+        Leaf {
+            region: 79,
+            checks: [3750, 3756, 3778],
+        },
+        Leaf {
+            region: 86,
+            checks: [3778, 3785, 3806],
+        },
+        Leaf {
+            region: 68,
+            checks: [3806, 3816, 3834],
+        },
+        Leaf {
+            region: 26,
+            checks: [3834, 3839, 3839],
+        },
+        Leaf {
+            region: 0,
+            checks: [3839, 3844, 3844],
+        },
+        Leaf {
+            region: 25,
+            checks: [3844, 3854, 3872],
+        },
+        Leaf {
+            region: 0,
+            checks: [3872, 3877, 3877],
+        },
+        Leaf {
+            region: 86,
+            checks: [3877, 3884, 3905],
+        },
+        Leaf {
+            region: 34,
+            checks: [3905, 3912, 3933],
+        },
+        Leaf {
+            region: 86,
+            checks: [3933, 3940, 3961],
+        },
+        Leaf {
+            region: 68,
+            checks: [3961, 3971, 3989],
+        },
+        Leaf {
+            region: 78,
+            checks: [3989, 3994, 4017],
+        },
+        Leaf {
+            region: 26,
+            checks: [4017, 4030, 4045],
+        },
+        Leaf {
+            region: 78,
+            checks: [4045, 4050, 4073],
+        },
+        Leaf {
+            region: 69,
+            checks: [4073, 4082, 4101],
+        },
+        Leaf {
+            region: 86,
+            checks: [4101, 4108, 4129],
+        },
+        Leaf {
+            region: 65,
+            checks: [4129, 4140, 4157],
+        },
+        Leaf {
+            region: 78,
+            checks: [4157, 4162, 4185],
+        },
+        Leaf {
+            region: 69,
+            checks: [4185, 4194, 4213],
+        },
+        Leaf {
+            region: 84,
+            checks: [4213, 4219, 4241],
+        },
+        Leaf {
+            region: 25,
+            checks: [4241, 4250, 4269],
+        },
+        Leaf {
+            region: 0,
+            checks: [4269, 4278, 4278],
+        },
+        Leaf {
+            region: 86,
+            checks: [4278, 4285, 4306],
+        },
+        Leaf {
+            region: 34,
+            checks: [4306, 4317, 4334],
+        },
+        Leaf {
+            region: 80,
+            checks: [4334, 4340, 4362],
+        },
+        Leaf {
+            region: 66,
+            checks: [4362, 4371, 4390],
+        },
+        Leaf {
+            region: 80,
+            checks: [4390, 4396, 4418],
+        },
+        Leaf {
+            region: 55,
+            checks: [4418, 4426, 4446],
+        },
+        Leaf {
+            region: 66,
+            checks: [4446, 4455, 4474],
+        },
+        Leaf {
+            region: 24,
+            checks: [4474, 4484, 4502],
+        },
+        Leaf {
+            region: 0,
+            checks: [4502, 4512, 4512],
+        },
+        Leaf {
+            region: 78,
+            checks: [4512, 4517, 4540],
+        },
+        Leaf {
+            region: 67,
+            checks: [4540, 4547, 4568],
+        },
+        Leaf {
+            region: 28,
+            checks: [4568, 4575, 4596],
+        },
+        Leaf {
+            region: 0,
+            checks: [4596, 4603, 4603],
+        },
+        Leaf {
+            region: 78,
+            checks: [4603, 4608, 4631],
+        },
+        Leaf {
+            region: 70,
+            checks: [4631, 4639, 4659],
+        },
+        Leaf {
+            region: 77,
+            checks: [4659, 4664, 4687],
+        },
+        Leaf {
+            region: 27,
+            checks: [4687, 4695, 4715],
+        },
+        Leaf {
+            region: 0,
+            checks: [4715, 4721, 4721],
+        },
+        Leaf {
+            region: 26,
+            checks: [4721, 4730, 4730],
+        },
+        Leaf {
+            region: 69,
+            checks: [4730, 4739, 4758],
+        },
+        Leaf {
+            region: 27,
+            checks: [4758, 4767, 4786],
+        },
+        Leaf {
+            region: 27,
+            checks: [4786, 4795, 4795],
+        },
+        Leaf {
+            region: 0,
+            checks: [4795, 4804, 4804],
+        },
+        Leaf {
+            region: 26,
+            checks: [4804, 4810, 4810],
+        },
+        Leaf {
+            region: 65,
+            checks: [4810, 4816, 4816],
+        },
+        Leaf {
+            region: 84,
+            checks: [4816, 4822, 4844],
+        },
+        Leaf {
+            region: 84,
+            checks: [4844, 4850, 4872],
+        },
+        Leaf {
+            region: 49,
+            checks: [4872, 4882, 4900],
+        },
+        Leaf {
+            region: 82,
+            checks: [4900, 4906, 4928],
+        },
+        Leaf {
+            region: 84,
+            checks: [4928, 4934, 4956],
+        },
+        Leaf {
+            region: 50,
+            checks: [4956, 4965, 4984],
+        },
+        Leaf {
+            region: 12,
+            checks: [4984, 4996, 5012],
+        },
+        Leaf {
+            region: 0,
+            checks: [5012, 5018, 5018],
+        },
+        Leaf {
+            region: 84,
+            checks: [5018, 5024, 5046],
+        },
+        Leaf {
+            region: 50,
+            checks: [5046, 5055, 5074],
+        },
+        Leaf {
+            region: 77,
+            checks: [5074, 5079, 5102],
+        },
+        Leaf {
+            region: 46,
+            checks: [5102, 5111, 5130],
+        },
+        Leaf {
+            region: 82,
+            checks: [5130, 5136, 5158],
+        },
+        Leaf {
+            region: 80,
+            checks: [5158, 5164, 5186],
+        },
+        Leaf {
+            region: 55,
+            checks: [5186, 5194, 5214],
+        },
+        Leaf {
+            region: 73,
+            checks: [5214, 5218, 5242],
+        },
+        Leaf {
+            region: 53,
+            checks: [5242, 5250, 5270],
+        },
+        Leaf {
+            region: 83,
+            checks: [5270, 5276, 5298],
+        },
+        Leaf {
+            region: 14,
+            checks: [5298, 5306, 5326],
+        },
+        Leaf {
+            region: 28,
+            checks: [5326, 5333, 5354],
+        },
+        Leaf {
+            region: 54,
+            checks: [5354, 5361, 5382],
+        },
+        Leaf {
+            region: 14,
+            checks: [5382, 5389, 5410],
+        },
+        Leaf {
+            region: 28,
+            checks: [5410, 5417, 5417],
+        },
+        Leaf {
+            region: 0,
+            checks: [5417, 5424, 5424],
+        },
+        Leaf {
+            region: 77,
+            checks: [5424, 5429, 5452],
+        },
+        Leaf {
+            region: 70,
+            checks: [5452, 5457, 5457],
+        },
+        Leaf {
+            region: 27,
+            checks: [5457, 5462, 5462],
+        },
+        Leaf {
+            region: 0,
+            checks: [5462, 5467, 5467],
+        },
+        Leaf {
+            region: 50,
+            checks: [5467, 5472, 5472],
+        },
+        Leaf {
+            region: 12,
+            checks: [5472, 5477, 5477],
+        },
+        Leaf {
+            region: 0,
+            checks: [5477, 5482, 5482],
+        },
+        Leaf {
+            region: 70,
+            checks: [5482, 5487, 5510],
+        },
+        Leaf {
+            region: 77,
+            checks: [5510, 5515, 5538],
+        },
+        Leaf {
+            region: 12,
+            checks: [5538, 5543, 5543],
+        },
+        Leaf {
+            region: 46,
+            checks: [5543, 5552, 5571],
+        },
+        Leaf {
+            region: 82,
+            checks: [5571, 5577, 5599],
+        },
+        Leaf {
+            region: 77,
+            checks: [5599, 5604, 5627],
+        },
+        Leaf {
+            region: 47,
+            checks: [5627, 5636, 5655],
+        },
+        Leaf {
+            region: 83,
+            checks: [5655, 5661, 5683],
+        },
+        Leaf {
+            region: 0,
+            checks: [5683, 5688, 5688],
+        },
+        Leaf {
+            region: 9,
+            checks: [5688, 5697, 5716],
+        },
+        Leaf {
+            region: 49,
+            checks: [5716, 5722, 5722],
+        },
+        Leaf {
+            region: 82,
+            checks: [5722, 5728, 5728],
+        },
+        Leaf {
+            region: 12,
+            checks: [5728, 5737, 5737],
+        },
+        Leaf {
+            region: 0,
+            checks: [5737, 5746, 5746],
+        },
+        Leaf {
+            region: 46,
+            checks: [5746, 5755, 5774],
+        },
+        Leaf {
+            region: 82,
+            checks: [5774, 5780, 5802],
+        },
+        Leaf {
+            region: 0,
+            checks: [5802, 5811, 5811],
+        },
+        Leaf {
+            region: 9,
+            checks: [5811, 5820, 5839],
+        },
+        Leaf {
+            region: 83,
+            checks: [5839, 5845, 5867],
+        },
+        Leaf {
+            region: 45,
+            checks: [5867, 5877, 5895],
+        },
+        Leaf {
+            region: 82,
+            checks: [5895, 5901, 5923],
+        },
+        Leaf {
+            region: 0,
+            checks: [5923, 5929, 5929],
+        },
+        Leaf {
+            region: 11,
+            checks: [5929, 5935, 5935],
+        },
+        Leaf {
+            region: 82,
+            checks: [5935, 5941, 5963],
+        },
+        Leaf {
+            region: 41,
+            checks: [5963, 5973, 5991],
+        },
+        Leaf {
+            region: 79,
+            checks: [5991, 5997, 6019],
+        },
+        Leaf {
+            region: 86,
+            checks: [6019, 6026, 6047],
+        },
+        Leaf {
+            region: 25,
+            checks: [6047, 6053, 6053],
+        },
+        Leaf {
+            region: 34,
+            checks: [6053, 6064, 6081],
+        },
+        Leaf {
+            region: 2,
+            checks: [6081, 6092, 6109],
+        },
+        Leaf {
+            region: 25,
+            checks: [6109, 6115, 6115],
+        },
+        Leaf {
+            region: 0,
+            checks: [6115, 6121, 6121],
+        },
+        Leaf {
+            region: 80,
+            checks: [6121, 6127, 6149],
+        },
+        Leaf {
+            region: 35,
+            checks: [6149, 6155, 6177],
+        },
+        Leaf {
+            region: 2,
+            checks: [6177, 6186, 6205],
+        },
+        Leaf {
+            region: 32,
+            checks: [6205, 6214, 6233],
+        },
+        Leaf {
+            region: 75,
+            checks: [6233, 6238, 6261],
+        },
+        Leaf {
+            region: 3,
+            checks: [6261, 6271, 6289],
+        },
+        Leaf {
+            region: 35,
+            checks: [6289, 6297, 6317],
+        },
+        Leaf {
+            region: 2,
+            checks: [6317, 6326, 6326],
+        },
+        Leaf {
+            region: 0,
+            checks: [6326, 6336, 6336],
+        },
+        Leaf {
+            region: 10,
+            checks: [6336, 6340, 6340],
+        },
+        Leaf {
+            region: 86,
+            checks: [6340, 6347, 6368],
+        },
+        Leaf {
+            region: 33,
+            checks: [6368, 6378, 6396],
+        },
+        Leaf {
+            region: 75,
+            checks: [6396, 6401, 6424],
+        },
+        Leaf {
+            region: 5,
+            checks: [6424, 6429, 6429],
+        },
+        Leaf {
+            region: 0,
+            checks: [6429, 6434, 6434],
+        },
+        Leaf {
+            region: 0,
+            checks: [6434, 6440, 6440],
+        },
+        Leaf {
+            region: 10,
+            checks: [6440, 6441, 6441],
+        },
+        Leaf {
+            region: 39,
+            checks: [6441, 6446, 6446],
+        },
+        Leaf {
+            region: 75,
+            checks: [6446, 6451, 6474],
+        },
+        Leaf {
+            region: 6,
+            checks: [6474, 6479, 6479],
+        },
+        Leaf {
+            region: 80,
+            checks: [6479, 6485, 6507],
+        },
+        Leaf {
+            region: 35,
+            checks: [6507, 6515, 6535],
+        },
+        Leaf {
+            region: 72,
+            checks: [6535, 6539, 6563],
+        },
+        Leaf {
+            region: 29,
+            checks: [6563, 6570, 6591],
+        },
+        Leaf {
+            region: 39,
+            checks: [6591, 6596, 6596],
+        },
+        Leaf {
+            region: 75,
+            checks: [6596, 6601, 6624],
+        },
+        Leaf {
+            region: 6,
+            checks: [6624, 6629, 6629],
+        },
+        Leaf {
+            region: 75,
+            checks: [6629, 6634, 6657],
+        },
+        Leaf {
+            region: 30,
+            checks: [6657, 6666, 6685],
+        },
+        Leaf {
+            region: 79,
+            checks: [6685, 6691, 6713],
+        },
+        Leaf {
+            region: 0,
+            checks: [6713, 6720, 6720],
+        },
+        Leaf {
+            region: 10,
+            checks: [6720, 6724, 6724],
+        },
+        Leaf {
+            region: 1,
+            checks: [6724, 6731, 6731],
+        },
+        Leaf {
+            region: 10,
+            checks: [6731, 6735, 6735],
+        },
+        Leaf {
+            region: 31,
+            checks: [6735, 6739, 6739],
+        },
+        Leaf {
+            region: 0,
+            checks: [6739, 6744, 6744],
+        },
+        Leaf {
+            region: 6,
+            checks: [6744, 6749, 6749],
+        },
+        Leaf {
+            region: 30,
+            checks: [6749, 6758, 6758],
+        },
+        Leaf {
+            region: 79,
+            checks: [6758, 6764, 6786],
+        },
+        Leaf {
+            region: 15,
+            checks: [6786, 6797, 6814],
+        },
+        Leaf {
+            region: 53,
+            checks: [6814, 6822, 6842],
+        },
+        Leaf {
+            region: 80,
+            checks: [6842, 6848, 6870],
+        },
+        Leaf {
+            region: 44,
+            checks: [6870, 6880, 6898],
+        },
+        Leaf {
+            region: 8,
+            checks: [6898, 6908, 6926],
+        },
+        Leaf {
+            region: 0,
+            checks: [6926, 6933, 6933],
+        },
+        Leaf {
+            region: 53,
+            checks: [6933, 6939, 6961],
+        },
+        Leaf {
+            region: 83,
+            checks: [6961, 6967, 6989],
+        },
+        Leaf {
+            region: 8,
+            checks: [6989, 6997, 7017],
+        },
+        Leaf {
+            region: 43,
+            checks: [7017, 7025, 7045],
+        },
+        Leaf {
+            region: 10,
+            checks: [7045, 7053, 7073],
+        },
+        Leaf {
+            region: 0,
+            checks: [7073, 7081, 7081],
+        },
+        Leaf {
+            region: 10,
+            checks: [7081, 7089, 7089],
+        },
+        Leaf {
+            region: 72,
+            checks: [7089, 7093, 7117],
+        },
+        Leaf {
+            region: 29,
+            checks: [7117, 7124, 7145],
+        },
+        Leaf {
+            region: 1,
+            checks: [7145, 7152, 7173],
+        },
+        Leaf {
+            region: 1,
+            checks: [7173, 7182, 7201],
+        },
+        Leaf {
+            region: 75,
+            checks: [7201, 7206, 7229],
+        },
+        Leaf {
+            region: 30,
+            checks: [7229, 7238, 7257],
+        },
+        Leaf {
+            region: 79,
+            checks: [7257, 7263, 7285],
+        },
+        Leaf {
+            region: 0,
+            checks: [7285, 7290, 7290],
+        },
+        Leaf {
+            region: 10,
+            checks: [7290, 7298, 7318],
+        },
+        Leaf {
+            region: 72,
+            checks: [7318, 7322, 7346],
+        },
+        Leaf {
+            region: 31,
+            checks: [7346, 7354, 7374],
+        },
+        Leaf {
+            region: 79,
+            checks: [7374, 7380, 7402],
+        },
+        Leaf {
+            region: 15,
+            checks: [7402, 7410, 7410],
+        },
+        Leaf {
+            region: 53,
+            checks: [7410, 7418, 7418],
+        },
+        Leaf {
+            region: 83,
+            checks: [7418, 7424, 7424],
+        },
+        Leaf {
+            region: 14,
+            checks: [7424, 7432, 7432],
+        },
+        Leaf {
+            region: 47,
+            checks: [7432, 7438, 7438],
+        },
+        Leaf {
+            region: 83,
+            checks: [7438, 7444, 7444],
+        },
+        Leaf {
+            region: 80,
+            checks: [7444, 7450, 7450],
+        },
+        Leaf {
+            region: 15,
+            checks: [7450, 7460, 7460],
+        },
+        Leaf {
+            region: 44,
+            checks: [7460, 7470, 7470],
+        },
+        Leaf {
+            region: 8,
+            checks: [7470, 7480, 7480],
+        },
+        Leaf {
+            region: 15,
+            checks: [7480, 7491, 7491],
+        },
+        Leaf {
+            region: 0,
+            checks: [7491, 7502, 7502],
+        },
+        Leaf {
+            region: 0,
+            checks: [7502, 7508, 7508],
+        },
+        Leaf {
+            region: 9,
+            checks: [7508, 7514, 7514],
+        },
+        Leaf {
+            region: 83,
+            checks: [7514, 7520, 7542],
+        },
+        Leaf {
+            region: 45,
+            checks: [7542, 7552, 7570],
+        },
+        Leaf {
+            region: 82,
+            checks: [7570, 7576, 7598],
+        },
+        Leaf {
+            region: 83,
+            checks: [7598, 7604, 7626],
+        },
+        Leaf {
+            region: 48,
+            checks: [7626, 7636, 7654],
+        },
+        Leaf {
+            region: 79,
+            checks: [7654, 7660, 7682],
+        },
+        Leaf {
+            region: 0,
+            checks: [7682, 7688, 7688],
+        },
+        Leaf {
+            region: 11,
+            checks: [7688, 7701, 7716],
+        },
+        Leaf {
+            region: 82,
+            checks: [7716, 7722, 7744],
+        },
+        Leaf {
+            region: 41,
+            checks: [7744, 7754, 7772],
+        },
+        Leaf {
+            region: 79,
+            checks: [7772, 7778, 7800],
+        },
+    ];
+    /// The leaves' check lists, one after the other: the rows that the answer for an input
+    /// walking to the leaf can violate (every other row is computed as satisfied there).
+    #[allow(clippy::large_const_arrays)]
+    const CHECKS: [u16; 7800] = [
+        1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18,
+        19, 20, 23, 26, 27, 1, 4, 12, 18, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11,
+        13, 14, 15, 16, 17, 19, 20, 23, 26, 27, 12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24, 25, 26, 27, 12, 17, 18, 19, 20,
+        21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27,
+        17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
+        23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 17, 18, 19, 20, 21, 22, 24, 25,
+        0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 26, 27, 17, 18, 19, 20, 21,
+        22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27,
+        1, 4, 12, 17, 18, 19, 20, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14,
+        15, 16, 23, 26, 27, 12, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5,
+        6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24,
+        25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 17, 18, 19, 20,
+        21, 22, 24, 25, 1, 4, 12, 17, 18, 19, 20, 21, 22, 24, 25, 12, 18, 22, 12, 18, 22,
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24, 25,
+        26, 27, 12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19,
+        20, 21, 23, 24, 25, 26, 27, 12, 18, 22, 12, 18, 22, 3, 4, 5, 12, 17, 18, 22, 0,
+        1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 23, 24, 25, 26, 27, 3, 4,
+        5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 12, 18, 22, 12, 18, 22, 12, 18, 22, 12, 18, 22, 12, 18, 22, 12,
+        17, 18, 19, 20, 21, 22, 12, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22,
+        0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 12, 17, 18, 19,
+        20, 21, 22, 12, 17, 18, 19, 20, 21, 22, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22, 0,
+        1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17,
+        18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17,
+        18, 19, 20, 23, 26, 27, 1, 4, 12, 21, 22, 24, 25, 1, 4, 11, 12, 16, 20, 21, 22,
+        24, 25, 26, 1, 4, 11, 12, 16, 20, 21, 22, 24, 25, 26, 1, 4, 12, 21, 22, 24, 25,
+        0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4,
+        11, 12, 16, 20, 21, 22, 24, 25, 26, 0, 2, 3, 5, 6, 7, 8, 9, 10, 13, 14, 15, 17,
+        18, 19, 23, 27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13,
+        14, 15, 17, 18, 19, 22, 23, 24, 27, 1, 4, 11, 12, 16, 17, 18, 19, 20, 21, 22, 24,
+        25, 26, 0, 2, 3, 5, 6, 7, 8, 9, 10, 13, 14, 15, 23, 27, 1, 4, 11, 12, 16, 17, 18,
+        19, 20, 21, 22, 24, 25, 26, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 11, 16, 17, 18, 19, 20, 21, 22,
+        25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 23, 24, 27, 17, 18, 19,
+        20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25,
+        26, 27, 11, 16, 20, 21, 25, 26, 11, 16, 20, 21, 25, 26, 11, 16, 20, 21, 25, 26,
+        11, 16, 20, 21, 25, 26, 11, 16, 17, 18, 19, 20, 21, 22, 25, 26, 11, 16, 17, 18,
+        19, 20, 21, 22, 25, 26, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11,
+        13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 18, 21, 22, 24, 25, 0, 2,
+        3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 23, 26, 27, 12, 18, 22, 0,
+        1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24, 25,
+        26, 27, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 12, 18, 22, 0, 1, 2,
+        3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21, 23, 24, 25, 26, 27,
+        12, 18, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 21,
+        23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 22, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14,
+        15, 16, 19, 20, 21, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 1, 4, 12, 18, 21, 22,
+        24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 19, 20, 23, 26, 27,
+        1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 0, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16,
+        19, 20, 23, 26, 27, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 0, 2, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 19, 20, 23, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18,
+        3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 1, 3, 4, 5, 12,
+        17, 18, 21, 22, 24, 25, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 1, 3, 4, 5, 12,
+        17, 18, 21, 22, 24, 25, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 0, 2, 6, 7, 8, 9,
+        10, 11, 13, 14, 15, 16, 19, 20, 23, 26, 27, 3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17,
+        18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18, 1, 2, 7, 8, 11, 13, 14, 15, 16, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12,
+        21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21,
+        22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7,
+        8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 0, 1, 2, 4, 5, 12, 21,
+        22, 24, 25, 3, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 0,
+        1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 19, 20, 23, 26, 27, 1, 3, 4, 5, 12, 17, 18, 21, 22, 24, 25,
+        3, 4, 5, 12, 17, 18, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14,
+        15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 12, 17, 18, 6, 7,
+        8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5,
+        3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 12, 17, 18, 7, 8, 11, 13, 14, 15, 16, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18,
+        1, 2, 7, 8, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6,
+        9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 7, 8, 11, 12, 13, 14, 15,
+        16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8,
+        11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 17, 18, 19,
+        20, 21, 22, 15, 16, 17, 18, 19, 20, 21, 22, 15, 16, 17, 18, 19, 20, 21, 22, 17,
+        18, 19, 20, 21, 22, 17, 18, 19, 20, 21, 22, 15, 16, 17, 18, 19, 20, 21, 22, 17,
+        18, 19, 20, 21, 22, 3, 6, 15, 16, 17, 18, 19, 20, 21, 22, 3, 6, 15, 17, 18, 19,
+        20, 21, 22, 3, 6, 15, 17, 18, 19, 20, 21, 22, 3, 6, 15, 16, 17, 18, 19, 20, 21,
+        22, 3, 6, 15, 16, 17, 18, 19, 20, 21, 22, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4,
+        5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 11, 16, 17, 18,
+        19, 20, 21, 22, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 23, 24,
+        27, 11, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        12, 13, 14, 23, 24, 27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 11, 15, 16, 19, 20, 21, 25, 26, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 17, 18, 22, 23, 24, 27, 11, 16, 20, 21,
+        25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24,
+        27, 11, 16, 17, 18, 19, 20, 21, 22, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12,
+        13, 14, 15, 23, 24, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 15, 16, 17, 18, 19, 20, 21, 22, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 23, 24, 25, 26, 27, 17, 18, 19, 20,
+        21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26,
+        27, 15, 16, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13,
+        14, 23, 24, 25, 26, 27, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 16, 17, 19, 20, 0, 1, 2, 4,
+        5, 7, 8, 9, 10, 11, 12, 13, 14, 18, 21, 22, 23, 24, 25, 26, 27, 11, 16, 20, 21,
+        25, 26, 11, 16, 20, 21, 25, 26, 11, 15, 16, 19, 20, 21, 25, 26, 15, 16, 19, 20,
+        11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18,
+        19, 22, 23, 24, 27, 11, 15, 16, 19, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9,
+        10, 12, 13, 14, 17, 18, 22, 23, 24, 27, 11, 15, 16, 19, 20, 21, 25, 26, 0, 1, 2,
+        3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 17, 18, 22, 23, 24, 27, 11, 15, 16, 19, 20,
+        15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 17, 18, 21, 22,
+        23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13,
+        14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 19, 20, 0, 1, 2, 3,
+        4, 5, 7, 9, 12, 13, 14, 17, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 8, 10, 11, 15,
+        16, 17, 19, 20, 0, 1, 2, 4, 5, 7, 9, 12, 13, 14, 18, 21, 22, 23, 24, 25, 26, 27,
+        6, 8, 10, 11, 15, 16, 19, 20, 3, 6, 8, 10, 11, 15, 16, 17, 19, 20, 6, 8, 10, 11,
+        15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
+        15, 16, 23, 24, 25, 26, 27, 15, 16, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 11, 12, 13, 14, 23, 24, 25, 26, 27, 3, 6, 15, 16, 17, 18, 19, 20,
+        21, 22, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 23, 24, 25, 26, 27, 17, 18,
+        19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24,
+        25, 26, 27, 3, 6, 15, 17, 18, 19, 20, 21, 22, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12,
+        13, 14, 16, 23, 24, 25, 26, 27, 3, 6, 15, 17, 18, 19, 20, 21, 22, 0, 1, 2, 4, 5,
+        7, 8, 9, 10, 11, 12, 13, 14, 16, 23, 24, 25, 26, 27, 3, 4, 5, 6, 12, 15, 17, 18,
+        19, 0, 1, 2, 7, 8, 9, 10, 11, 13, 14, 16, 20, 21, 22, 23, 24, 25, 26, 27, 3, 6,
+        15, 17, 19, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23,
+        24, 25, 26, 27, 3, 4, 5, 6, 12, 15, 17, 18, 19, 0, 1, 2, 7, 8, 9, 10, 11, 13, 14,
+        16, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10,
+        11, 13, 14, 15, 16, 19, 20, 21, 22, 23, 24, 25, 26, 27, 17, 18, 19, 20, 21, 22,
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 15,
+        16, 17, 18, 19, 20, 21, 22, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 23,
+        24, 25, 26, 27, 15, 16, 19, 20, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
+        17, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 16, 17, 19, 20, 0, 1, 2, 4, 5, 7,
+        8, 9, 10, 11, 12, 13, 14, 18, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 17, 19, 0, 1,
+        2, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 3,
+        6, 8, 10, 11, 15, 16, 17, 19, 0, 1, 2, 4, 5, 7, 9, 12, 13, 14, 18, 20, 21, 22,
+        23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 1, 2,
+        4, 7, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10,
+        1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 3, 4, 5, 6, 12, 15, 17, 18, 19, 0, 3, 4, 5, 6, 9, 10, 12, 15, 17, 18, 19, 0,
+        3, 5, 6, 9, 10, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18, 0, 3, 4, 5, 6, 9, 10, 12, 17,
+        18, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10,
+        3, 4, 5, 6, 12, 15, 17, 18, 19, 3, 6, 15, 17, 19, 0, 1, 2, 4, 5, 7, 8, 9, 10, 11,
+        12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4, 5, 6, 12, 15, 17, 18,
+        19, 0, 1, 2, 7, 8, 9, 10, 11, 13, 14, 16, 20, 21, 22, 23, 24, 25, 26, 27, 3, 4,
+        5, 12, 17, 18, 0, 1, 2, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 0, 3, 4, 5, 6, 9, 10, 12, 17, 18, 1, 2, 7, 8, 11, 13, 14, 15, 16,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13,
+        14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 9, 10, 12,
+        15, 17, 18, 19, 1, 2, 7, 8, 11, 13, 14, 16, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3,
+        4, 5, 6, 9, 10, 12, 17, 18, 1, 2, 7, 8, 11, 13, 14, 15, 16, 19, 20, 21, 22, 23,
+        24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 3, 6, 15, 17, 19, 0, 1, 2, 4, 5, 7, 8, 9, 10,
+        11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 15,
+        17, 19, 1, 2, 4, 7, 8, 11, 12, 13, 14, 16, 18, 20, 21, 22, 23, 24, 25, 26, 27, 0,
+        3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0,
+        3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 0,
+        3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 17, 19, 0, 3, 5, 6, 8, 9,
+        10, 11, 15, 16, 17, 19, 1, 2, 4, 7, 12, 13, 14, 18, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 1, 2, 4, 7, 12, 13, 14, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10,
+        0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 0, 3, 5, 6, 8, 9, 10, 11, 15, 16, 0, 3, 5, 6,
+        9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16,
+        17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 21, 22, 23, 24, 25, 26, 27, 0, 2, 3, 5, 6,
+        7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 24, 25, 26, 27, 23, 24, 25,
+        26, 27, 1, 4, 12, 21, 22, 23, 24, 25, 26, 27, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 17, 18, 19, 20, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2,
+        3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12,
+        21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20,
+        23, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15,
+        16, 17, 18, 19, 20, 23, 26, 27, 1, 4, 12, 21, 22, 23, 24, 25, 26, 27, 0, 2, 3, 5,
+        6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 24, 25, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 1, 4,
+        11, 12, 16, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 3, 5, 6, 7, 8, 9, 10, 13, 14,
+        15, 17, 18, 19, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13,
+        14, 15, 16, 17, 18, 19, 20, 21, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 1, 4, 12, 21, 22, 24,
+        25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27,
+        1, 4, 11, 12, 16, 20, 21, 22, 24, 25, 26, 0, 2, 3, 5, 6, 7, 8, 9, 10, 13, 14, 15,
+        17, 18, 19, 23, 27, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1,
+        2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 11, 16, 20, 21, 25,
+        26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27,
+        1, 2, 7, 14, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17,
+        18, 19, 20, 21, 22, 1, 2, 7, 14, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0,
+        2, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 2, 4,
+        7, 12, 14, 21, 22, 23, 24, 25, 0, 3, 5, 6, 8, 9, 10, 11, 13, 15, 16, 17, 18, 19,
+        20, 26, 27, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17,
+        18, 19, 20, 21, 22, 25, 26, 27, 1, 2, 7, 14, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6,
+        8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 1, 2, 7, 14, 23, 24, 0, 3,
+        4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 1, 2,
+        7, 13, 14, 23, 24, 27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20,
+        21, 22, 25, 26, 1, 2, 7, 14, 23, 24, 25, 26, 27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12,
+        13, 15, 16, 17, 18, 19, 20, 21, 22, 1, 2, 7, 13, 14, 23, 24, 25, 26, 27, 0, 3, 4,
+        5, 6, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 1, 2, 7, 13, 14, 23, 24,
+        25, 26, 27, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
+        15, 16, 17, 18, 19, 20, 21, 22, 13, 14, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 13, 14, 23, 24, 25, 26, 27,
+        0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 13, 14,
+        23, 24, 25, 26, 27, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 8, 11, 13, 23, 24, 25, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 8, 11, 13, 26, 27,
+        0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24,
+        25, 8, 11, 13, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 11, 23, 24, 25, 26, 27, 11, 16, 20, 21, 23, 24, 25, 26,
+        27, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13,
+        14, 15, 17, 18, 19, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        7, 8, 9, 10, 12, 13, 14, 15, 17, 18, 19, 22, 11, 16, 20, 21, 23, 24, 25, 26, 27,
+        11, 16, 20, 21, 23, 24, 25, 26, 27, 11, 16, 20, 21, 25, 26, 11, 16, 20, 21, 25,
+        26, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17,
+        18, 19, 22, 23, 24, 27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
+        12, 13, 14, 15, 17, 18, 19, 22, 23, 24, 27, 6, 8, 10, 11, 15, 16, 20, 21, 25, 26,
+        0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 22, 23, 24, 27, 6, 8, 10, 11, 15,
+        16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 15, 17,
+        18, 19, 22, 23, 24, 27, 8, 11, 13, 16, 20, 21, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        7, 9, 10, 12, 14, 15, 17, 18, 19, 22, 23, 24, 6, 8, 10, 11, 13, 15, 16, 20, 21,
+        25, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 22, 23, 24, 11, 16, 20,
+        21, 25, 26, 11, 16, 20, 21, 25, 26, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14,
+        15, 17, 18, 19, 22, 23, 24, 27, 8, 11, 13, 16, 20, 21, 25, 26, 27, 0, 1, 2, 3, 4,
+        5, 6, 7, 9, 10, 12, 14, 15, 17, 18, 19, 22, 23, 24, 8, 11, 13, 26, 27, 0, 1, 2,
+        3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 6, 8,
+        10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10,
+        11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 1, 2, 7, 13, 14, 23, 24,
+        27, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 13,
+        14, 23, 27, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21,
+        22, 24, 25, 26, 7, 8, 9, 10, 13, 14, 23, 27, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16,
+        17, 18, 19, 20, 21, 22, 24, 25, 26, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11,
+        12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 23,
+        27, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 24, 25, 26, 8,
+        11, 13, 14, 23, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 15, 16, 17, 18, 19,
+        20, 21, 22, 24, 25, 8, 11, 13, 14, 23, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12,
+        15, 16, 17, 18, 19, 20, 21, 22, 24, 25, 8, 11, 13, 14, 23, 26, 27, 0, 1, 2, 3, 4,
+        5, 6, 7, 9, 10, 12, 15, 16, 17, 18, 19, 20, 21, 22, 24, 25, 8, 11, 13, 14, 23,
+        26, 27, 8, 11, 13, 14, 23, 26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9,
+        10, 12, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 8, 11,
+        13, 26, 27, 8, 11, 13, 26, 27, 8, 11, 13, 26, 27, 8, 11, 13, 26, 27, 8, 11, 13,
+        26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12,
+        14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 8, 11, 13, 26, 27, 6, 8, 10, 11,
+        13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20, 21, 22, 23,
+        24, 25, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 8, 11, 13, 26, 27, 0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 12,
+        14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 7, 8, 9, 10, 11, 13, 14, 26, 27,
+        0, 1, 2, 3, 4, 5, 6, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 7, 8, 9, 10,
+        13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 8, 11, 13, 26, 27, 7, 8, 9, 10, 11, 13, 14, 26, 27, 0, 1, 2, 3, 4, 5, 6,
+        12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 6, 8, 10, 11, 15, 16, 6, 8, 10,
+        11, 15, 16, 6, 8, 10, 11, 13, 15, 16, 26, 27, 6, 8, 10, 11, 13, 15, 16, 26, 27,
+        6, 8, 10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 13, 15, 16, 26, 27, 6, 8,
+        10, 11, 13, 15, 16, 26, 27, 0, 1, 2, 3, 4, 5, 7, 9, 12, 14, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18,
+        19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 0, 1, 2,
+        3, 4, 5, 12, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 0,
+        1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6,
+        8, 10, 11, 15, 16, 6, 8, 10, 11, 15, 16, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5,
+        7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 8, 9,
+        10, 11, 15, 16, 1, 2, 4, 7, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5, 6, 7, 8, 9, 10, 11,
+        13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 1, 2, 7, 14, 23, 24, 1, 2, 4, 7, 12,
+        14, 21, 22, 23, 24, 25, 0, 3, 5, 6, 8, 9, 10, 11, 13, 15, 16, 17, 18, 19, 20, 26,
+        27, 1, 2, 4, 7, 12, 14, 21, 22, 23, 24, 25, 0, 3, 5, 6, 8, 9, 10, 11, 13, 15, 16,
+        17, 18, 19, 20, 26, 27, 1, 2, 7, 14, 23, 24, 1, 2, 7, 14, 23, 24, 1, 2, 7, 14,
+        23, 24, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25,
+        26, 27, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18,
+        19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4, 5, 7, 14, 23, 24, 3, 6, 8, 9, 10, 11, 12,
+        13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4, 5, 7, 14, 23, 24, 3,
+        6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4,
+        5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 1, 2, 4, 5, 7, 9, 14, 23, 24, 3, 6, 8, 10, 11, 12, 13, 15, 16, 17, 18,
+        19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 7, 9, 14, 23, 24, 3, 4, 5, 6, 8, 10, 11, 12,
+        13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 4, 5, 7, 14, 23, 24, 0,
+        1, 2, 4, 5, 7, 9, 14, 23, 24, 0, 2, 7, 9, 1, 4, 12, 21, 22, 24, 25, 0, 2, 3, 5,
+        6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23, 26, 27, 0, 1, 2, 4, 5,
+        12, 21, 22, 24, 25, 3, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19, 20, 23,
+        26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 9, 9, 0,
+        1, 2, 4, 5, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+        20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5,
+        6, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 0, 1, 2, 7,
+        9, 14, 23, 24, 3, 4, 5, 6, 8, 10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25,
+        26, 27, 0, 2, 7, 9, 1, 3, 4, 5, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 7, 9, 3, 6, 8, 10, 11, 12, 13, 14, 15,
+        16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 3,
+        6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 1, 2, 4, 5, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 7, 8, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1,
+        2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        0, 1, 2, 4, 5, 7, 9, 0, 2, 7, 9, 0, 1, 2, 4, 5, 7, 9, 0, 2, 7, 9, 0, 2, 7, 9, 0,
+        1, 2, 4, 5, 0, 1, 2, 4, 5, 0, 1, 2, 3, 4, 5, 6, 9, 10, 0, 3, 5, 6, 9, 10, 1, 2,
+        4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 1,
+        2, 7, 8, 9, 10, 13, 14, 23, 24, 27, 0, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19,
+        20, 21, 22, 25, 26, 7, 8, 9, 10, 13, 14, 23, 27, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15,
+        16, 17, 18, 19, 20, 21, 22, 24, 25, 26, 1, 2, 7, 14, 23, 24, 0, 3, 4, 5, 6, 8, 9,
+        10, 11, 12, 13, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26, 27, 1, 2, 7, 8, 9, 10,
+        13, 14, 23, 24, 0, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 25, 26,
+        27, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 0, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19,
+        20, 21, 22, 25, 26, 27, 2, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3,
+        4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 7, 8, 9, 10,
+        13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 2, 7, 8, 9, 10, 13, 14, 1, 3, 4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 8, 9, 10, 13, 14, 1, 3, 4, 5, 6, 11, 12, 15,
+        16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 8, 9, 10, 13, 14, 1, 3,
+        4, 5, 6, 11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 8,
+        9, 10, 13, 14, 0, 2, 7, 8, 9, 10, 13, 14, 0, 2, 7, 9, 1, 3, 4, 5, 6, 8, 10, 11,
+        12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 7,
+        9, 3, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 1, 2, 4, 5, 7, 9, 3, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5, 6, 9, 10, 7, 8, 11, 12, 13, 14, 15, 16,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11,
+        12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 1, 2, 3, 4, 5,
+        6, 9, 10, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26,
+        27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+        22, 23, 24, 25, 26, 27, 0, 2, 7, 9, 10, 0, 2, 3, 5, 6, 7, 9, 10, 1, 4, 8, 11, 12,
+        13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 2, 7, 9, 1, 3, 4,
+        5, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        0, 2, 3, 5, 6, 7, 9, 10, 1, 4, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 23, 27, 7, 8, 9, 10,
+        13, 14, 23, 27, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 23, 27, 7, 8, 9, 10,
+        13, 14, 7, 8, 9, 10, 13, 14, 1, 2, 7, 14, 23, 24, 1, 2, 7, 8, 9, 10, 13, 14, 23,
+        24, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 1, 2,
+        7, 8, 9, 10, 13, 14, 23, 24, 27, 1, 2, 7, 8, 9, 10, 13, 14, 23, 24, 27, 7, 8, 9,
+        10, 13, 14, 7, 8, 9, 10, 13, 14, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11,
+        12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 7, 8, 9, 10, 11, 13,
+        14, 15, 16, 0, 1, 2, 3, 4, 5, 12, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6,
+        8, 10, 11, 15, 16, 0, 1, 2, 3, 4, 5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22,
+        23, 24, 25, 26, 27, 7, 8, 9, 10, 13, 14, 0, 1, 2, 3, 4, 5, 6, 11, 12, 15, 16, 17,
+        18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 7, 8, 9, 10, 13, 14, 1, 2, 4,
+        11, 12, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 9, 10, 1,
+        2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27,
+        7, 8, 9, 10, 13, 14, 0, 3, 5, 6, 7, 8, 9, 10, 11, 13, 14, 15, 16, 1, 2, 4, 12,
+        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 6, 8, 10, 11, 15, 16, 0, 1, 2, 3, 4,
+        5, 7, 9, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 0, 3, 5, 6, 8,
+        9, 10, 11, 15, 16, 1, 2, 4, 7, 12, 13, 14, 17, 18, 19, 20, 21, 22, 23, 24, 25,
+        26, 27, 0, 3, 5, 6, 9, 10, 1, 2, 4, 7, 8, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
+        21, 22, 23, 24, 25, 26, 27,
+    ];
     /// This module's piecewise-affine solution, as the algorithm takes it.
     const TREE: Tree<'static> = Tree {
         nodes: &NODES,
+        leaves: &LEAVES,
         regions: &REGIONS,
+        checks: &CHECKS,
+        near_norm: NEAR_NORM,
         depth: MAX_ITERATIONS,
         unchecked_norm: UNCHECKED_NORM,
     };
@@ -5072,6 +7022,16 @@ pub mod hull28_explicit {
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
         if v < 0.0 { -v } else { v }
+    }
+    /// The violation `normal . z - offset` of one row at `z`.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn row_violation(normal: &[Real; N_VARS], offset: Real, z: &[Real; N_VARS]) -> Real {
+        let mut violation = -offset;
+        for (a, zk) in normal.iter().zip(z) {
+            violation += a * zk;
+        }
+        violation
     }
     /// Dot product. The sum starts from `-0.0`, the identity of `+` (`-0.0 + x` is `x` for
     /// every `x`, `+0.0 + x` is not for `x = -0.0`), so the compiler drops the first addition.
@@ -5171,13 +7131,7 @@ pub mod hull28_explicit {
             self.normals
                 .iter()
                 .zip(self.offsets)
-                .map(move |(normal, offset)| {
-                    let mut violation = -offset;
-                    for (a, zk) in normal.iter().zip(z) {
-                        violation += a * zk;
-                    }
-                    violation
-                })
+                .map(move |(normal, offset)| row_violation(normal, *offset, z))
         }
         /// Whether every row holds within `tol` at `z` (not when a violation is NaN). It has no
         /// branches, so it vectorises over the rows.
@@ -5216,6 +7170,27 @@ pub mod hull28_explicit {
             status: Status,
             violation: Option<Real>,
         ) -> Status {
+            self.make_feasible_on(
+                z,
+                status,
+                violation,
+                self.normals.iter().zip(self.offsets),
+            )
+        }
+        /// [`Problem::make_feasible`] whose first scan visits only `rows` (normals and offsets of
+        /// this problem's rows): the caller guarantees that every other row's violation, as
+        /// [`Problem::violations`] computes it at `z`, is at most 0 (the explicit method's check
+        /// lists). Such a row neither fails the tolerance nor limits the step in the full scan, so
+        /// the result is the same, bit for bit; after the pull-back it holds by convexity (the
+        /// safe point satisfies every row strictly: the bound above counts it as a row that
+        /// holds), and the second scan, where it runs, visits every row.
+        fn make_feasible_on<'r>(
+            &self,
+            z: &mut [Real; N_VARS],
+            status: Status,
+            violation: Option<Real>,
+            rows: impl Iterator<Item = (&'r [Real; N_VARS], &'r Real)>,
+        ) -> Status {
             if !z.iter().all(|v| v.is_finite()) {
                 *z = [0.0; N_VARS];
                 return Status::NumericalError;
@@ -5225,7 +7200,8 @@ pub mod hull28_explicit {
             }
             let mut within = true;
             let mut t: Real = 1.0;
-            for (violation, offset) in self.violations(z).zip(self.offsets) {
+            for (normal, offset) in rows {
+                let violation = row_violation(normal, *offset, z);
                 if violation > 0.0 {
                     within &= violation <= self.feas_tol;
                     let ratio = offset / (violation + offset);
@@ -5295,8 +7271,20 @@ pub mod hull28_explicit {
         /// Its offset.
         pub offset: Real,
         /// Where to go when `normal . z <= offset` and otherwise: the node `child` when it is
-        /// below the number of nodes, else the region `child - ` that number.
+        /// below the number of nodes, else the leaf `child - ` that number.
         pub child: [u32; 2],
+    }
+    /// A leaf of the point-location tree: a region, and the rows that the answers of inputs
+    /// walking to it can violate.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub struct Leaf {
+        /// Its region.
+        pub region: u32,
+        /// Its check list `Tree::checks[start..end]`, `[start, near, end]`: up to `near` for
+        /// inputs with `|z0|_inf <= Tree::near_norm`, up to `end` beyond. Every other row is
+        /// computed as satisfied (violation at most 0) at the point returned for any input that
+        /// walks to this leaf (the generator's argument: `qpgen::math::explicit::check_lists`).
+        pub checks: [u32; 3],
     }
     /// The affine solution on one region: `z* = map z + offset`.
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -5315,8 +7303,14 @@ pub mod hull28_explicit {
     pub struct Tree<'a> {
         /// The nodes; node 0 is the root.
         pub nodes: &'a [Node],
+        /// The leaves.
+        pub leaves: &'a [Leaf],
         /// The regions, region 0 the interior.
         pub regions: &'a [Region],
+        /// The leaves' check lists, one after the other: row indices.
+        pub checks: &'a [u16],
+        /// Inputs with `|z0|_inf` at most this use their leaf's near check list.
+        pub near_norm: Real,
         /// The depth of the tree: the most hyperplane tests of one call.
         pub depth: u32,
         /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
@@ -5339,10 +7333,10 @@ pub mod hull28_explicit {
         pub unchecked_norm: Real,
     }
     impl Tree<'_> {
-        /// The region of `z` (solver coordinates) and the number of hyperplane tests made; `None`
-        /// when the walk does not end in a region within `depth` tests (not for a tree the
+        /// The leaf of `z` (solver coordinates) and the number of hyperplane tests made; `None`
+        /// when the walk does not end in a leaf within `depth` tests (not for a tree the
         /// generator built).
-        fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Region>, u32) {
+        fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Leaf>, u32) {
             let mut next: usize = 0;
             let mut tests: u32 = 0;
             while tests < self.depth {
@@ -5358,7 +7352,14 @@ pub mod hull28_explicit {
                 };
                 next = child as usize;
             }
-            (self.regions.get(next.wrapping_sub(self.nodes.len())), tests)
+            (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
+        }
+        /// The check list of `leaf` for an input of max norm `norm`; `None` (check every row)
+        /// when out of range, never for a tree the generator built.
+        fn checks(&self, leaf: &Leaf, norm: Real) -> Option<&[u16]> {
+            let [start, near, end] = leaf.checks;
+            let end = if norm <= self.near_norm { near } else { end };
+            self.checks.get(start as usize..end as usize)
         }
     }
     impl Region {
@@ -5386,8 +7387,10 @@ pub mod hull28_explicit {
             if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
                 return Solution::inside(y);
             }
-            let (region, iterations) = tree.locate(&z0);
-            let Some(region) = region else {
+            let (leaf, iterations) = tree.locate(&z0);
+            let Some((leaf, region)) = leaf
+                .and_then(|leaf| Some((leaf, tree.regions.get(leaf.region as usize)?)))
+            else {
                 return Solution {
                     x: problem.safe_point,
                     status: Status::NumericalError,
@@ -5406,7 +7409,18 @@ pub mod hull28_explicit {
             let status = if unchecked {
                 Status::Solved
             } else {
-                problem.make_feasible(&mut z, Status::Solved, None)
+                match tree.checks(leaf, norm) {
+                    Some(checks) => {
+                        let rows = checks
+                            .iter()
+                            .filter_map(|&i| {
+                                let i = usize::from(i);
+                                Some((problem.normals.get(i)?, problem.offsets.get(i)?))
+                            });
+                        problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                    }
+                    None => problem.make_feasible(&mut z, Status::Solved, None),
+                }
             };
             if interior && status == Status::Solved
                 && z.iter().zip(&z0).all(|(a, b)| a.to_bits() == b.to_bits())

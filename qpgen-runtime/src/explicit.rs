@@ -1,12 +1,13 @@
 // The explicit method: the projection is piecewise affine, one affine map per face of the
-// polytope. A point-location tree finds the region of the input by hyperplane tests, the
+// polytope. A point-location tree finds the leaf of the input by hyperplane tests, the leaf's
 // region's map gives the projection, and the feasibility guarantee of `common.rs` absorbs the
-// rounding of the map where the accuracy bound does not already (`Tree::unchecked_norm`).
+// rounding of the map where the accuracy bound does not already (`Tree::unchecked_norm`),
+// scanning only the rows the leaf's answers can violate (`Leaf::checks`).
 //
 // Part of the algorithm source that qpgen embeds in generated modules; it uses `common.rs` and
 // the `Solver` of `active_rows.rs`.
-// The generator builds the regions and the tree (`qpgen::codegen::explicit_regions`) and
-// passes them as data in a `Tree`.
+// The generator builds the regions, the tree and the check lists
+// (`qpgen::codegen::explicit_regions`) and passes them as data in a `Tree`.
 
 /// A node of the point-location tree.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -16,8 +17,21 @@ pub struct Node {
     /// Its offset.
     pub offset: Real,
     /// Where to go when `normal . z <= offset` and otherwise: the node `child` when it is
-    /// below the number of nodes, else the region `child - ` that number.
+    /// below the number of nodes, else the leaf `child - ` that number.
     pub child: [u32; 2],
+}
+
+/// A leaf of the point-location tree: a region, and the rows that the answers of inputs
+/// walking to it can violate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Leaf {
+    /// Its region.
+    pub region: u32,
+    /// Its check list `Tree::checks[start..end]`, `[start, near, end]`: up to `near` for
+    /// inputs with `|z0|_inf <= Tree::near_norm`, up to `end` beyond. Every other row is
+    /// computed as satisfied (violation at most 0) at the point returned for any input that
+    /// walks to this leaf (the generator's argument: `qpgen::math::explicit::check_lists`).
+    pub checks: [u32; 3],
 }
 
 /// The affine solution on one region: `z* = map z + offset`.
@@ -38,8 +52,14 @@ pub struct Region {
 pub struct Tree<'a> {
     /// The nodes; node 0 is the root.
     pub nodes: &'a [Node],
+    /// The leaves.
+    pub leaves: &'a [Leaf],
     /// The regions, region 0 the interior.
     pub regions: &'a [Region],
+    /// The leaves' check lists, one after the other: row indices.
+    pub checks: &'a [u16],
+    /// Inputs with `|z0|_inf` at most this use their leaf's near check list.
+    pub near_norm: Real,
     /// The depth of the tree: the most hyperplane tests of one call.
     pub depth: u32,
     /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
@@ -63,10 +83,10 @@ pub struct Tree<'a> {
 }
 
 impl Tree<'_> {
-    /// The region of `z` (solver coordinates) and the number of hyperplane tests made; `None`
-    /// when the walk does not end in a region within `depth` tests (not for a tree the
+    /// The leaf of `z` (solver coordinates) and the number of hyperplane tests made; `None`
+    /// when the walk does not end in a leaf within `depth` tests (not for a tree the
     /// generator built).
-    fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Region>, u32) {
+    fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Leaf>, u32) {
         let mut next: usize = 0;
         let mut tests: u32 = 0;
         while tests < self.depth {
@@ -82,7 +102,15 @@ impl Tree<'_> {
             };
             next = child as usize;
         }
-        (self.regions.get(next.wrapping_sub(self.nodes.len())), tests)
+        (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
+    }
+
+    /// The check list of `leaf` for an input of max norm `norm`; `None` (check every row)
+    /// when out of range, never for a tree the generator built.
+    fn checks(&self, leaf: &Leaf, norm: Real) -> Option<&[u16]> {
+        let [start, near, end] = leaf.checks;
+        let end = if norm <= self.near_norm { near } else { end };
+        self.checks.get(start as usize..end as usize)
     }
 }
 
@@ -106,13 +134,17 @@ impl Solver {
         };
         // A module that checks every input (`unchecked_norm` negative: the `f64` solvers, whose
         // `FEAS_TOL` is below the point location's accuracy) answers an input inside `P` with
-        // one branch-free scan, cheaper than the walk on a superscalar host; elsewhere the tree
-        // decides whether the input is inside (region 0) and no scan comes first.
+        // one branch-free scan (on a superscalar host about as fast as the walk and the
+        // interior leaf's short list for one repeated input, faster over distinct inputs:
+        // measured both ways); elsewhere the tree decides whether the input is inside
+        // (region 0) and no scan comes first.
         if tree.unchecked_norm < 0.0 && problem.within(&z0, 0.0) {
             return Solution::inside(y);
         }
-        let (region, iterations) = tree.locate(&z0);
-        let Some(region) = region else {
+        let (leaf, iterations) = tree.locate(&z0);
+        let Some((leaf, region)) =
+            leaf.and_then(|leaf| Some((leaf, tree.regions.get(leaf.region as usize)?)))
+        else {
             return Solution {
                 x: problem.safe_point,
                 status: Status::NumericalError,
@@ -134,8 +166,18 @@ impl Solver {
             Status::Solved
         } else {
             // Rounding can leave the mapped point just outside: the same pull-back towards
-            // the safe point as the iterative methods.
-            problem.make_feasible(&mut z, Status::Solved, None)
+            // the safe point as the iterative methods, on the rows of the leaf's check list
+            // (every other row holds at `z`).
+            match tree.checks(leaf, norm) {
+                Some(checks) => {
+                    let rows = checks.iter().filter_map(|&i| {
+                        let i = usize::from(i);
+                        Some((problem.normals.get(i)?, problem.offsets.get(i)?))
+                    });
+                    problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                }
+                None => problem.make_feasible(&mut z, Status::Solved, None),
+            }
         };
         // The interior's input, checked and not pulled back (a pull-back scales every entry
         // by less than 1, so a nonzero point changes): the input itself.

@@ -64,27 +64,28 @@ fn second_scan_possible(data: &SolverData, e: &Explicit) -> bool {
 /// Instructions of the steps of the explicit solver on a Cortex-M4F: `f32`, `n = 3`, built
 /// as the firmware is (release, fat LTO, one codegen unit, `opt-level = 3`).
 ///
-/// Measured once under QEMU (`mps2-an386`, `-icount shift=5`, which counts instructions) on
+/// Measured under QEMU (`mps2-an386`, `-icount shift=5`, which counts instructions) on
 /// `agile_wrist_f32_explicit` (25 rows), and read off its disassembly
 /// (`arm-none-eabi-objdump -d` of the firmware, function `Solver::project`): a tree node is
-/// a straight 20-instruction loop body; a scan row is 13 to 14 instructions (`within`,
-/// unrolled by five), and one row of `make_feasible`'s scan 13 when it holds and 25 when it
-/// is violated (the step's division and minimum), plus the loop's 6 per five rows. The
-/// firmware times its `HARD_INPUTS` and prints a `hard <i> proj=<instructions>
-/// tests=<hyperplane tests> <status>` line each: an input answered without a scan costs
-/// `base + 20 tests` (+ the map): 100 to 106 + 20 tests for the interior and at most 142 +
-/// 20 tests for a map; an input beyond the unchecked norm adds `make_feasible`, 359 (25
-/// rows) when no row is violated and 36 more with one. The constants below are those
-/// figures with a margin (the clamp of a far input adds about 5), and count every row as
-/// violated. To re-measure (another compiler, another layout of the
-/// runtime): `cargo run --release -p spm-firmware --config firmware/.cargo/config.toml |
-/// grep -E '^(hard|summary)'`, fit `proj` against `tests` per status, and check the loop
-/// bodies in the disassembly; the QEMU test (`firmware/tests/test_qemu.rs`) fails when a
-/// count exceeds the bound.
+/// a straight 20-instruction loop body; a row of the check list's scan (`make_feasible_on`:
+/// the index, its range check, the violation) 21 instructions when it holds and 33 when it
+/// is violated (the step's division and minimum); a row of a plain scan (`within`) 13 to 14.
+/// The firmware times its `HARD_INPUTS` and prints a `hard <i> proj=<instructions>
+/// tests=<hyperplane tests> <status>` line each: an input answered without a scan costs at
+/// most `133 + 20 tests` for the interior and `172 + 20 tests` for a map (the leaf, its
+/// region and its list looked up); a checked map costs `210` to `218 + 20 tests + 21` per
+/// listed row, `+ 12` per violated row and about 18 for the pull-back. The constants below
+/// are those figures with a margin (the clamp of a far input adds about 5), and count every
+/// listed row as violated. To re-measure (another compiler, another layout of the runtime):
+/// `cargo run --release -p spm-firmware --config firmware/.cargo/config.toml | grep -E
+/// '^(hard|summary)'`, fit `proj` against `tests` and the leaf's list length per status, and
+/// check the loop bodies in the disassembly; the QEMU test (`firmware/tests/test_qemu.rs`)
+/// fails when a count exceeds the bound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct M4fCosts {
     /// Every call: the input check, the change of coordinates (with the clamp of far
-    /// inputs), the walk's start, the result in the original coordinates.
+    /// inputs), the walk's start, the leaf's region and list, the result in the original
+    /// coordinates.
     pub base: u32,
     /// One hyperplane test of the walk.
     pub node: u32,
@@ -93,27 +94,28 @@ pub struct M4fCosts {
     /// One row of a plain row scan (`within`): the second scan of the feasibility guarantee,
     /// where it can run.
     pub scan_row: u32,
-    /// One row of the feasibility guarantee's scan (`make_feasible`: the check and the
-    /// pull-back's step), every row violated.
+    /// One row of the feasibility guarantee's scan of a check list (`make_feasible_on`: the
+    /// index, the check and the pull-back's step), every listed row violated.
     pub pull_row: u32,
-    /// The fixed part of `make_feasible` (the finite check, the scaling, the norm).
+    /// The fixed part of `make_feasible_on` (the finite check, the scaling, the norm).
     pub feasible: u32,
 }
 
 /// The measured costs (see [`M4fCosts`]).
 pub const M4F_COSTS: M4fCosts = M4fCosts {
-    base: 110,
+    base: 140,
     node: 20,
     map: 40,
     scan_row: 15,
-    pull_row: 27,
-    feasible: 60,
+    pull_row: 35,
+    feasible: 80,
 };
 
 impl M4fCosts {
     /// The most instructions of a call whose walk ends at `leaf`, for `m` rows: an input
-    /// whose cell reaches beyond `unchecked` may take the feasibility guarantee's path (its
-    /// scan and pull-back, and the second scan if `second_scan`).
+    /// whose cell reaches beyond `unchecked` may take the feasibility guarantee's path (the
+    /// scan of the leaf's check list and the pull-back, and the second scan of every row if
+    /// `second_scan`).
     #[must_use]
     pub fn leaf(
         &self,
@@ -124,11 +126,13 @@ impl M4fCosts {
         second_scan: bool,
     ) -> u64 {
         let m = m as u64;
+        let listed = leaf.checks.len() as u64;
         let walk = u64::from(self.base) + leaf.depth as u64 * u64::from(self.node);
         // The cell's reach, widened for the rounding of the walk's tests.
         let checked = leaf.reach * (1.0 + 1e-4) > unchecked;
         let guarantee = u64::from(self.feasible)
-            + m * (u64::from(self.pull_row) + u64::from(second_scan) * u64::from(self.scan_row));
+            + listed * u64::from(self.pull_row)
+            + u64::from(second_scan) * m * u64::from(self.scan_row);
         let map = if interior { 0 } else { u64::from(self.map) };
         walk + map + if checked { guarantee } else { 0 }
     }
@@ -206,6 +210,13 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
             e.summary()
         ),
         String::new(),
+        format!(
+            " Each leaf checks only the rows its answer can violate (computed at generation): at most {} of the {} rows for inputs within [`NEAR_NORM`]({module}::NEAR_NORM) of the safe point, at most {} beyond.",
+            e.paths.iter().map(|l| l.near).max().unwrap_or(0),
+            data.m,
+            e.paths.iter().map(|l| l.checks.len()).max().unwrap_or(0),
+        ),
+        String::new(),
     ];
     if let Some((bound, _)) = m4f_worst_case(data, e) {
         lines.extend([
@@ -273,6 +284,28 @@ fn m4f_items(data: &SolverData, e: &Explicit) -> Option<TokenStream> {
     })
 }
 
+/// The `LEAVES` entries (each leaf's region and the range of its check list) and the
+/// `CHECKS` table (the lists one after the other).
+fn leaf_tables(e: &Explicit) -> (Vec<TokenStream>, Vec<Literal>) {
+    let mut checks: Vec<Literal> = Vec::new();
+    let leaves: Vec<TokenStream> = e
+        .paths
+        .iter()
+        .map(|leaf| {
+            let start = checks.len();
+            checks.extend(
+                leaf.checks
+                    .iter()
+                    .map(|&j| Literal::u16_unsuffixed(u16::try_from(j).unwrap_or(u16::MAX))),
+            );
+            let region = index(leaf.region);
+            let bounds = [start, start + leaf.near, checks.len()].map(index);
+            quote! { Leaf { region: #region, checks: [#(#bounds),*] } }
+        })
+        .collect();
+    (leaves, checks)
+}
+
 /// The solver items: the tables and constants in solver coordinates, the algorithm (embedded
 /// from `qpgen-runtime`) and the module's `project` functions.
 pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
@@ -289,8 +322,12 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
     let pullback = lit(s, crate::math::run::pullback(s));
     let child = |c: Child| match c {
         Child::Node(i) => index(i),
-        Child::Region(r) => index(n_nodes + r),
+        Child::Leaf(l) => index(n_nodes + l),
     };
+    let (leaves, checks) = leaf_tables(e);
+    let n_leaves_lit = Literal::usize_unsuffixed(leaves.len());
+    let n_checks_lit = Literal::usize_unsuffixed(checks.len());
+    let near_norm = lit(s, e.near_norm);
     let nodes = e.nodes.iter().map(|node| {
         let normal = vector(s, &node.normal);
         let offset = lit(s, node.offset);
@@ -341,6 +378,11 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         pub const N_REGIONS: usize = #n_regions_lit;
         /// Number of nodes of the point-location tree.
         pub const N_NODES: usize = #n_nodes_lit;
+        /// Number of leaves of the point-location tree.
+        pub const N_LEAVES: usize = #n_leaves_lit;
+        /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) check the rows of
+        /// their leaf's near list, the others those of its full list.
+        pub const NEAR_NORM: Real = #near_norm;
         /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
         /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
         /// input is checked).
@@ -358,10 +400,22 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         // Used only as `&REGIONS` in `TREE`, as `NODES`.
         #[allow(clippy::large_const_arrays)]
         const REGIONS: [Region; N_REGIONS] = [#(#regions),*];
+        /// The leaves of the tree: each one's region and check list in `CHECKS`.
+        // Used only as `&LEAVES` in `TREE`, as `NODES`.
+        #[allow(clippy::large_const_arrays)]
+        const LEAVES: [Leaf; N_LEAVES] = [#(#leaves),*];
+        /// The leaves' check lists, one after the other: the rows that the answer for an input
+        /// walking to the leaf can violate (every other row is computed as satisfied there).
+        // Used only as `&CHECKS` in `TREE`, as `NODES`.
+        #[allow(clippy::large_const_arrays)]
+        const CHECKS: [u16; #n_checks_lit] = [#(#checks),*];
         /// This module's piecewise-affine solution, as the algorithm takes it.
         const TREE: Tree<'static> = Tree {
             nodes: &NODES,
+            leaves: &LEAVES,
             regions: &REGIONS,
+            checks: &CHECKS,
+            near_norm: NEAR_NORM,
             depth: MAX_ITERATIONS,
             unchecked_norm: UNCHECKED_NORM,
         };
@@ -420,11 +474,13 @@ mod tests {
         let (bound, hard) = m4f_worst_case(&data, &e).unwrap();
         let c = M4F_COSTS;
         let deepest = u32::try_from(e.depth).unwrap();
-        // A checked leaf of the deepest paths pays the walk, the map and the full scan.
+        // A checked leaf pays at most the deepest walk, the map and the longest check list.
         let m = u32::try_from(data.m).unwrap();
-        assert!(
-            bound <= c.base + deepest * c.node + c.map + c.feasible + m * (c.pull_row + c.scan_row)
-        );
+        let longest = e.paths.iter().map(|l| l.checks.len()).max().unwrap();
+        let longest = u32::try_from(longest).unwrap();
+        assert!(longest <= m, "{longest} of {m} rows");
+        let listed = c.base + deepest * c.node + c.map + c.feasible + longest * c.pull_row;
+        assert!(bound <= listed, "{bound} > {listed}");
         assert!(bound >= c.base + deepest * c.node);
         // The hard inputs cover every kind of leaf the tree has and the deepest ones, each
         // leaf once.
