@@ -40,7 +40,7 @@ build() {
     --config "profile.$profile.inherits=\"release\"" --config "profile.$profile.opt-level=$opt" \
     --config "profile.$profile.lto=\"fat\"" --config "profile.$profile.codegen-units=1" >&2
   local elf="$scratch/${solver:-list}-$profile-$stub.elf"
-  cp "target/$target/$profile/examples/memory" "$elf"
+  cp "${CARGO_TARGET_DIR:-target}/$target/$profile/examples/memory" "$elf"
   echo "$elf"
 }
 

@@ -15,7 +15,7 @@
 
 use qpgen::math::rng::SplitMix64;
 use qpgen::math::run::{Runner, Status};
-use qpgen::math::solver_data::{solver_data, SolverData};
+use qpgen::math::solver_data::SolverData;
 use qpgen::{Method, Options, PolytopeFile, Scalar};
 use qpgen_tests::reference::{least_violation_lp, ClarabelProjector, CLARABEL_TOL};
 use qpgen_tests::workspace_root;
@@ -369,87 +369,77 @@ fn invalid_and_huge_parameters() {
     }
 }
 
-/// The committed `arm6_velocity` module is the engine's code on the same constants: the same
-/// bits on random parameters (feasible and infeasible). Its warm start changes the path, not
-/// the answer: warm calls along a sequence agree with cold ones to the accuracy bound.
-#[test]
-fn committed_module_matches_the_engine_and_warm_matches_cold() {
-    use generated::arm6_velocity as m;
-    let file = read("polytopes/arm6_velocity.json");
-    let poly = qpgen::validate(&file, std::path::Path::new("arm6")).unwrap();
-    let data = solver_data(&poly, Scalar::F64, None).unwrap();
-    let runner = Runner::new(&data).unwrap();
-    let inside = |y: &[f64]| y.to_vec();
-    let mut rng = SplitMix64::new(0x5EED_0015);
-    let mut solver = m::Solver::new();
-    let mut statuses = std::collections::BTreeMap::new();
-    for q in 0..2000 {
-        let Query { y, b, .. } = query(&mut rng, &data, &file, &inside);
-        let ya: [f64; m::N_VARS] = core::array::from_fn(|k| y[k]);
-        let params = m::Params {
-            b: core::array::from_fn(|k| b[k]),
-        };
-        let cold = m::project_with(&ya, &params);
-        let run = runner.run_with(&y, &b, None);
-        assert_eq!(cold.x.to_vec(), run.x, "query {q}");
-        assert_eq!(
-            format!("{:?}", cold.status),
-            format!("{:?}", run.status),
-            "query {q}"
-        );
-        assert_eq!(cold.iterations, run.iterations, "query {q}");
-        *statuses.entry(format!("{:?}", cold.status)).or_insert(0) += 1;
-        let warm = solver.project_with(&ya, &params);
-        assert_eq!(warm.status, cold.status, "query {q}");
-        let mag = data.scale + ya.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        let bound = 4.0 * m::ACCURACY.unwrap() * mag;
+/// A committed module (`$m`, generated with `$method`) is the engine's code on the same
+/// constants: the same bits, status and iteration count on random parameters (feasible and
+/// infeasible, every status at least three kinds); `$warm` checks `Solver::project_with`
+/// against the cold call.
+macro_rules! committed_module_matches_the_engine {
+    ($name:ident, $m:path, $method:expr, $seed:expr, $warm:expr) => {
+        #[test]
+        fn $name() {
+            use $m as m;
+            let file = read("polytopes/arm6_velocity.json");
+            let poly = qpgen::validate(&file, std::path::Path::new("arm6")).unwrap();
+            let data = method_data(&poly, $method, Scalar::F64);
+            let runner = Runner::new(&data).unwrap();
+            let inside = |y: &[f64]| y.to_vec();
+            let mut rng = SplitMix64::new($seed);
+            let mut solver = m::Solver::new();
+            let mut statuses = std::collections::BTreeMap::new();
+            for q in 0..2000 {
+                let Query { y, b, .. } = query(&mut rng, &data, &file, &inside);
+                let ya: [f64; m::N_VARS] = core::array::from_fn(|k| y[k]);
+                let params = m::Params {
+                    b: core::array::from_fn(|k| b[k]),
+                };
+                let cold = m::project_with(&ya, &params);
+                let run = run_with(&runner, $method, &y, &b, None);
+                assert_eq!(cold.x.to_vec(), run.x, "query {q}");
+                assert_eq!(
+                    format!("{:?}", cold.status),
+                    format!("{:?}", run.status),
+                    "query {q}"
+                );
+                assert_eq!(cold.iterations, run.iterations, "query {q}");
+                *statuses.entry(format!("{:?}", cold.status)).or_insert(0) += 1;
+                let warm = solver.project_with(&ya, &params);
+                let check: fn(&m::Solution, &m::Solution, f64) = $warm;
+                check(
+                    &warm,
+                    &cold,
+                    data.scale + ya.iter().fold(0.0_f64, |a, v| a.max(v.abs())),
+                );
+            }
+            assert!(statuses.len() >= 3, "{statuses:?}");
+        }
+    };
+}
+
+// The active set's warm start may end on another face of the same answer: the same status,
+// within the accuracy bound.
+committed_module_matches_the_engine!(
+    committed_module_matches_the_engine_and_warm_matches_cold,
+    generated::arm6_velocity,
+    Method::ActiveSet,
+    0x5EED_0015,
+    |warm, cold, mag| {
+        assert_eq!(warm.status, cold.status);
+        let bound = 4.0 * generated::arm6_velocity::ACCURACY.unwrap() * mag;
         let dist = warm
             .x
             .iter()
             .zip(&cold.x)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(
-            dist <= bound,
-            "query {q}: warm {:?} cold {:?}",
-            warm.x,
-            cold.x
-        );
+        assert!(dist <= bound, "warm {:?} cold {:?}", warm.x, cold.x);
     }
-    assert!(statuses.len() >= 3, "{statuses:?}");
-}
+);
 
-/// The committed `arm6_velocity_ipm` module is the engine's interior-point code on the same
-/// constants: the same bits on random parameters (feasible and infeasible). It keeps nothing
-/// between calls: `Solver::project_with` gives the same bits as `project_with`.
-#[test]
-fn committed_ipm_module_matches_the_engine() {
-    use generated::arm6_velocity_ipm as m;
-    let file = read("polytopes/arm6_velocity.json");
-    let poly = qpgen::validate(&file, std::path::Path::new("arm6")).unwrap();
-    let data = method_data(&poly, Method::InteriorPoint, Scalar::F64);
-    let runner = Runner::new(&data).unwrap();
-    let inside = |y: &[f64]| y.to_vec();
-    let mut rng = SplitMix64::new(0x5EED_0016);
-    let mut solver = m::Solver::new();
-    let mut statuses = std::collections::BTreeMap::new();
-    for q in 0..2000 {
-        let Query { y, b, .. } = query(&mut rng, &data, &file, &inside);
-        let ya: [f64; m::N_VARS] = core::array::from_fn(|k| y[k]);
-        let params = m::Params {
-            b: core::array::from_fn(|k| b[k]),
-        };
-        let cold = m::project_with(&ya, &params);
-        let run = run_with(&runner, Method::InteriorPoint, &y, &b, None);
-        assert_eq!(cold.x.to_vec(), run.x, "query {q}");
-        assert_eq!(
-            format!("{:?}", cold.status),
-            format!("{:?}", run.status),
-            "query {q}"
-        );
-        assert_eq!(cold.iterations, run.iterations, "query {q}");
-        assert_eq!(solver.project_with(&ya, &params), cold, "query {q}");
-        *statuses.entry(format!("{:?}", cold.status)).or_insert(0) += 1;
-    }
-    assert!(statuses.len() >= 3, "{statuses:?}");
-}
+// The interior-point `Solver` keeps nothing between calls: the same bits.
+committed_module_matches_the_engine!(
+    committed_ipm_module_matches_the_engine,
+    generated::arm6_velocity_ipm,
+    Method::InteriorPoint,
+    0x5EED_0016,
+    |warm, cold, _| assert_eq!(warm, cold)
+);
