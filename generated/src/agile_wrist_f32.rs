@@ -497,37 +497,14 @@ pub mod agile_wrist_f32 {
         /// problem is a constant, the loop over the rows is fully unrolled.
         #[allow(clippy::inline_always)]
         #[inline(always)]
-        ///
-        /// Rows are dealt round-robin to `LANES` independent running maxima, merged at the end
-        /// (the first row on ties, as a single pass would find): one running maximum makes every
-        /// row's comparison wait for the previous row's, `LANES` of them let the processor
-        /// overlap them.
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
-            const LANES: usize = 4;
-            let mut lanes = [Violation {
-                index: usize::MAX,
-                violation: Real::NEG_INFINITY,
-            }; LANES];
-            let mut rows = self.violations(z).enumerate();
-            'rows: loop {
-                for lane in &mut lanes {
-                    let Some((index, violation)) = rows.next() else {
-                        break 'rows;
-                    };
-                    if violation > lane.violation {
-                        *lane = Violation { index, violation };
-                    }
-                }
-            }
             let mut most = Violation {
                 index: 0,
                 violation: Real::NEG_INFINITY,
             };
-            for lane in lanes {
-                if lane.violation > most.violation
-                    || (lane.violation >= most.violation && lane.index < most.index)
-                {
-                    most = lane;
+            for (index, violation) in self.violations(z).enumerate() {
+                if violation > most.violation {
+                    most = Violation { index, violation };
                 }
             }
             most
