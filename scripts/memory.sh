@@ -85,7 +85,7 @@ static_stack() {
           match(ops, /#(0x[0-9a-f]+|[0-9]+)/); frame[fn] += number(substr(ops, RSTART + 1, RLENGTH - 1))
         }
       }
-      if ((ins == "bl" || ins == "b" || ins == "b.w") && match(ops, /<[^>+$]*>/)) {
+      if ((ins == "bl" || ins == "b" || ins == "b.w") && match(ops, /<[^>+]*>/)) {
         callee = substr(ops, RSTART + 1, RLENGTH - 2)
         if (callee != fn) calls[fn] = calls[fn] " " callee
       }
