@@ -544,14 +544,14 @@ mod runtime_tests {
         [-1.0, 0.0],
     ];
     const OFFSETS: [f64; 7] = [1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
-    const RUNTIME: Runtime<'static> = Runtime {
+    pub(super) const RUNTIME: Runtime<'static> = Runtime {
         fixed: 4,
         scale: &[-1.0],
         shift: &[0.0],
         lp_limit: 20,
     };
 
-    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+    pub(super) fn close(a: [f64; 2], b: [f64; 2]) -> bool {
         a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= 1e-12)
     }
 
@@ -667,8 +667,9 @@ mod runtime_tests {
 #[cfg(test)]
 #[allow(clippy::float_cmp)]
 mod runtime_ipm_tests {
+    use super::runtime_tests::{close, RUNTIME};
     use crate::f64::d2::interior_point::{project_with, start_factors, Ipm, RowState, N_PAIRS};
-    use crate::f64::d2::{Problem, Runtime, Status};
+    use crate::f64::d2::{Problem, Status};
 
     /// The square `|x|, |y| <= 1`, the runtime row `x >= b`, then the box.
     const NORMALS: [[f64; 2]; 9] = [
@@ -682,17 +683,6 @@ mod runtime_ipm_tests {
         [0.0, 1.0],
         [0.0, -1.0],
     ];
-    const RUNTIME: Runtime<'static> = Runtime {
-        fixed: 4,
-        scale: &[-1.0],
-        shift: &[0.0],
-        lp_limit: 20,
-    };
-
-    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
-        a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= 1e-12)
-    }
-
     /// `project_with` on the square with the runtime row `x >= b` and the box `rate`.
     fn project(
         b: f64,

@@ -431,22 +431,7 @@ pub fn build(
         });
     }
 
-    let mut tree = Tree {
-        n,
-        scale,
-        planes: &planes.list,
-        regions: &regions,
-        nodes: Vec::new(),
-        depth: 0,
-        leaves: 0,
-        paths: Vec::new(),
-        inexact: 0,
-        unmerged: Vec::new(),
-        merged: 0,
-        merge_error: 0.0,
-        bx: box_constraints(n, limit),
-        stack: Vec::new(),
-    };
+    let mut tree = Tree::new(n, scale, &planes.list, &regions, box_constraints(n, limit));
     let mut pieces = Vec::with_capacity(regions.len());
     for r in 0..regions.len() {
         let cons = tree.region_constraints(r);
@@ -671,22 +656,7 @@ struct Cells<'a> {
 impl Cells<'_> {
     /// The clipping of [`Tree`] with the tree's side tolerance.
     fn tree(&self) -> Tree<'static> {
-        Tree {
-            n: self.n,
-            scale: self.scale,
-            planes: &[],
-            regions: &[],
-            nodes: Vec::new(),
-            depth: 0,
-            leaves: 0,
-            paths: Vec::new(),
-            inexact: 0,
-            unmerged: Vec::new(),
-            merged: 0,
-            merge_error: 0.0,
-            bx: Vec::new(),
-            stack: Vec::new(),
-        }
+        Tree::new(self.n, self.scale, &[], &[], Vec::new())
     }
 
     /// The box `|z|_inf <= radius` as a piece.
@@ -1016,7 +986,33 @@ fn box_constraints(n: usize, limit: f64) -> Vec<Constraint> {
     out
 }
 
-impl Tree<'_> {
+impl<'a> Tree<'a> {
+    /// A tree with no nodes yet over `regions`, whose bounds index `planes`, inside `bx`.
+    fn new(
+        n: usize,
+        scale: f64,
+        planes: &'a [(Vec<f64>, f64)],
+        regions: &'a [Region],
+        bx: Vec<Constraint>,
+    ) -> Self {
+        Tree {
+            n,
+            scale,
+            planes,
+            regions,
+            nodes: Vec::new(),
+            depth: 0,
+            leaves: 0,
+            paths: Vec::new(),
+            inexact: 0,
+            unmerged: Vec::new(),
+            merged: 0,
+            merge_error: 0.0,
+            bx,
+            stack: Vec::new(),
+        }
+    }
+
     fn region_constraints(&self, r: usize) -> Vec<Constraint> {
         let mut cons: Vec<Constraint> = self.regions[r]
             .bounds
