@@ -209,6 +209,7 @@ pub mod hull28 {
         input_limit: INPUT_LIMIT,
         feas_tol: FEAS_TOL,
         pullback: PULLBACK,
+        axis_box: false,
     };
     impl Solver {
         /// Projects `y` onto the polytope, warm-started from the previous call.
@@ -260,6 +261,12 @@ pub mod hull28 {
         pub feas_tol: Real,
         /// Factor applied when pulling a point back into the polytope, to absorb rounding.
         pub pullback: Real,
+        /// Whether the last `2 N_VARS` rows are a box, rows `z_k <= ..` and `-z_k <= ..` for each
+        /// variable `k` in turn (the rate box of `project_with`): the scan for the most violated
+        /// row computes their violations as `z_k - offset` and `-z_k - offset`, the values the
+        /// general formula gives for the normals `+-e_k` (its products by zero add zeros) without
+        /// the products.
+        pub axis_box: bool,
     }
     /// Absolute value (`core` has no `abs` for floats on every toolchain we support).
     fn abs(v: Real) -> Real {
@@ -503,17 +510,47 @@ pub mod hull28 {
             Start::Iterate(z0, norm, first)
         }
         /// Finds the most violated row at `z`. Inlined, so that in a generated module, where the
-        /// problem is a constant, the loop over the rows is fully unrolled.
+        /// problem is a constant, the rows' data are constants too; the rows go four to a loop
+        /// pass, in order (the first on ties), which halves the loop's own instructions per row.
+        /// The rows of an axis box (`Problem::axis_box`) come last, without products.
         #[allow(clippy::inline_always)]
         #[inline(always)]
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
+            const LANES: usize = 4;
             let mut most = Violation {
                 index: 0,
                 violation: Real::NEG_INFINITY,
             };
-            for (index, violation) in self.violations(z).enumerate() {
+            let mut visit = |index: usize, violation: Real| {
                 if violation > most.violation {
                     most = Violation { index, violation };
+                }
+            };
+            let general = if self.axis_box {
+                self.offsets.len().saturating_sub(2 * N_VARS)
+            } else {
+                self.offsets.len()
+            };
+            let normals = self.normals.get(..general).unwrap_or(self.normals);
+            let (offsets, box_offsets) = self.offsets.split_at(general);
+            let normal_chunks = normals.chunks_exact(LANES);
+            let offset_chunks = offsets.chunks_exact(LANES);
+            let rest = normal_chunks.remainder().iter().zip(offset_chunks.remainder());
+            let mut base = 0;
+            for (normals, offsets) in normal_chunks.zip(offset_chunks) {
+                for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
+                    visit(base + j, row_violation(normal, *offset, z));
+                }
+                base += LANES;
+            }
+            for (j, (normal, offset)) in rest.enumerate() {
+                visit(base + j, row_violation(normal, *offset, z));
+            }
+            for (k, (zk, pair)) in z.iter().zip(box_offsets.chunks_exact(2)).enumerate()
+            {
+                if let [upper, lower] = pair {
+                    visit(general + 2 * k, zk - upper);
+                    visit(general + 2 * k + 1, -zk - lower);
                 }
             }
             most
@@ -742,6 +779,8 @@ pub mod hull28 {
     /// `limits` are the stopping tolerance, the noise level of dependent rows and a bound on
     /// the squared distance of the iterates from the rows' intersections; `known` is the scan
     /// of `z` if the caller has it. Returns as `solve_from`.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
     fn dual_active_set(
         problem: &Problem<'_>,
         ws: &mut WorkingSet<N_VARS>,

@@ -44,6 +44,12 @@ pub struct Problem<'a> {
     pub feas_tol: Real,
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
     pub pullback: Real,
+    /// Whether the last `2 N_VARS` rows are a box, rows `z_k <= ..` and `-z_k <= ..` for each
+    /// variable `k` in turn (the rate box of `project_with`): the scan for the most violated
+    /// row computes their violations as `z_k - offset` and `-z_k - offset`, the values the
+    /// general formula gives for the normals `+-e_k` (its products by zero add zeros) without
+    /// the products.
+    pub axis_box: bool,
 }
 
 /// Absolute value (`core` has no `abs` for floats on every toolchain we support).

@@ -297,6 +297,7 @@ macro_rules! instance_engine {
                         input_limit,
                         feas_tol,
                         pullback,
+                        axis_box: false,
                     }
                 }
 

@@ -183,6 +183,7 @@ macro_rules! instance {
                         input_limit: 1e12,
                         feas_tol: 1e-9,
                         pullback: 1.0 - 16.0 * <$real>::EPSILON,
+                        axis_box: false,
                     }
                 }
             }

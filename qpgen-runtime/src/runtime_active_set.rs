@@ -15,8 +15,6 @@ struct DualRows<'s> {
     active: [usize; N_VARS],
     /// How many entries of `active` are in use.
     n_active: usize,
-    /// Whether the problem ends with a rate box (its last `2 N_VARS` rows).
-    has_box: bool,
 }
 
 /// Puts into the empty `ws` the rate box's rows that `z0` violates (at most one per
@@ -69,6 +67,8 @@ fn seed_box(
 }
 
 impl SolveRows for DualRows<'_> {
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
     fn solve_rows(
         &mut self,
         problem: &Problem<'_>,
@@ -85,7 +85,7 @@ impl SolveRows for DualRows<'_> {
         };
         // With a warm start, `warm_start` moves `z` (from `z0`) once it has every row.
         let mut seeded = *z0;
-        if self.has_box {
+        if problem.axis_box {
             seed_box(problem, mag_first.1.index, z0, &mut ws, &mut seeded);
         }
         if active.is_empty() {
@@ -127,7 +127,6 @@ impl Solver {
             limit,
             active: [0; N_VARS],
             n_active: 0,
-            has_box: parameters.rate.is_some(),
         };
         solve_with(&mut method, base, runtime, y, parameters, offsets)
     }

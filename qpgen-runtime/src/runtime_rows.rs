@@ -69,7 +69,9 @@ impl Runtime<'_> {
         };
         let (q, _) = problem.solver_coordinates(center)?;
         for (k, (qk, dk)) in q.iter().zip(delta).enumerate() {
-            if !dk.is_finite() || *dk < 0.0 {
+            // Two comparisons, both false for NaN.
+            let finite_non_negative = *dk >= 0.0 && *dk <= Real::MAX;
+            if !finite_non_negative {
                 return None;
             }
             let w = match &problem.weights {
@@ -309,6 +311,7 @@ fn solve_with<S: SolveRows>(
     };
     let problem = Problem {
         offsets: &*offsets,
+        axis_box: parameters.rate.is_some(),
         ..*base
     };
     let (z0, norm, first) = match problem.start(y) {
@@ -354,6 +357,7 @@ fn solve_with<S: SolveRows>(
             }
             let problem = Problem {
                 offsets: &*offsets,
+                axis_box: parameters.rate.is_some(),
                 ..*base
             };
             let first = problem.most_violated(&z0);

@@ -441,6 +441,7 @@ pub(crate) fn problem_const(
             input_limit: INPUT_LIMIT,
             feas_tol: FEAS_TOL,
             pullback: PULLBACK,
+            axis_box: false,
         };
     }
 }
