@@ -1,9 +1,9 @@
 //! DAQP 0.11 (D. Arnström's dual active-set QP solver, C) as a reference solver.
 //!
 //! `build.rs` (through `qpgen-daqp-build`) fetches DAQP's C sources (or takes them from `QPGEN_DAQP_SRC`), compiles them
-//! at `-O3` with our C interface `bench/daqp-build/shim.c` and sets `cfg(daqp)`. That interface has
-//! three functions and hands out one opaque pointer, so no DAQP struct layout is mirrored in
-//! Rust. Without `cfg(daqp)`, [`Daqp::new`] returns the reason the build script gave.
+//! at `-O3` with our C interface `bench/daqp-build/shim.c` and sets `cfg(daqp)`. That interface
+//! (declared for Rust once, in `bench/daqp-build/ffi.rs`) hands out one opaque pointer, so no
+//! DAQP struct layout is mirrored in Rust. Without `cfg(daqp)`, [`Daqp::new`] returns the reason the build script gave.
 //!
 //! The problem is `min 1/2 x' W x - (W y)' x  s.t.  A x <= b` (lower bounds `-inf`), set up
 //! once per polytope; a query writes `f = -W y`, updates the part of DAQP's LDP that depends
@@ -31,8 +31,7 @@ pub(super) const BUILD_NOTE: &str = env!("QPGEN_DAQP_BUILD");
 /// 1e-12 of the projection. With 1e-10 DAQP meets about the same bound.
 pub(super) const TIGHT_PRIMAL_TOL: f64 = 1e-10;
 
-/// DAQP's exit flag for an optimal solution.
-pub(super) const EXIT_OPTIMAL: i32 = 1;
+pub(super) use ffi::EXIT_OPTIMAL;
 
 /// Name of a DAQP exit flag (`DAQP_EXIT_*` in DAQP's `constants.h`).
 pub(super) fn flag_name(flag: i32) -> String {
@@ -54,47 +53,12 @@ pub(super) fn flag_name(flag: i32) -> String {
     }
 }
 
-/// The C interface of `bench/daqp-build/shim.c`.
-#[cfg(daqp)]
-#[allow(unsafe_code)]
+/// The C interface of `bench/daqp-build/shim.c` (`c_float` is `double`).
+#[allow(unsafe_code, dead_code)]
 mod ffi {
     use core::ffi::{c_int, c_void};
-
-    extern "C" {
-        /// Projects `y` (`n`) into `x` (`n`); returns the exit flag.
-        pub(super) fn qpgen_daqp_project(
-            handle: *mut c_void,
-            y: *const f64,
-            x: *mut f64,
-            warm: c_int,
-            iterations: *mut c_int,
-        ) -> c_int;
-        /// As `qpgen_daqp_setup`, with `ms` simple bounds on `x_0 .. x_ms` ahead of the rows,
-        /// given per query by `qpgen_daqp_project_bounds`.
-        #[allow(clippy::too_many_arguments)]
-        pub(super) fn qpgen_daqp_setup_bounded(
-            n: c_int,
-            ms: c_int,
-            m: c_int,
-            a: *const f64,
-            b: *const f64,
-            w: *const f64,
-            primal_tol: f64,
-            flag: *mut c_int,
-        ) -> *mut c_void;
-        /// `qpgen_daqp_project` with the simple bounds `lo`, `hi` (`ms` each) set first.
-        pub(super) fn qpgen_daqp_project_bounds(
-            handle: *mut c_void,
-            y: *const f64,
-            lo: *const f64,
-            hi: *const f64,
-            x: *mut f64,
-            warm: c_int,
-            iterations: *mut c_int,
-        ) -> c_int;
-        /// Frees a handle.
-        pub(super) fn qpgen_daqp_free(handle: *mut c_void);
-    }
+    type Float = f64;
+    include!(concat!(env!("CARGO_MANIFEST_DIR"), "/daqp-build/ffi.rs"));
 }
 
 /// DAQP set up for one polytope.

@@ -301,37 +301,17 @@ mod daqp {
     /// Where DAQP came from, or why it was skipped (the build script's note).
     pub const BUILD_NOTE: &str = env!("QPGEN_DAQP_BUILD");
 
-    /// DAQP's exit flag for an optimal solution.
-    const EXIT_OPTIMAL: i32 = 1;
+    use ffi::EXIT_OPTIMAL;
 
-    /// The C interface (`c_float` is `float`).
-    #[cfg(daqp)]
-    #[allow(unsafe_code)]
+    /// The C interface of `bench/daqp-build/shim.c` (`c_float` is `float`).
+    #[allow(unsafe_code, dead_code)]
     mod ffi {
         use core::ffi::{c_int, c_void};
-
-        extern "C" {
-            /// Sets DAQP up for `a` (`m x n`, row-major), `b` (`m`) and weights `w` (`n`), with
-            /// DAQP's default settings but `primal_tol` when that is positive; NULL on
-            /// failure, with DAQP's setup flag in `flag`.
-            pub(super) fn qpgen_daqp_setup(
-                n: c_int,
-                m: c_int,
-                a: *const f32,
-                b: *const f32,
-                w: *const f32,
-                primal_tol: f32,
-                flag: *mut c_int,
-            ) -> *mut c_void;
-            /// Projects `y` (`n`) into `x` (`n`); returns the exit flag.
-            pub(super) fn qpgen_daqp_project(
-                handle: *mut c_void,
-                y: *const f32,
-                x: *mut f32,
-                warm: c_int,
-                iterations: *mut c_int,
-            ) -> c_int;
-        }
+        type Float = f32;
+        include!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../bench/daqp-build/ffi.rs"
+        ));
     }
 
     /// DAQP set up for `agile_wrist` (never freed: the benchmark keeps it to the end).
