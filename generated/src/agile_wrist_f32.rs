@@ -522,27 +522,42 @@ pub mod agile_wrist_f32 {
             } else {
                 self.offsets.len()
             };
-            let normals = self.normals.get(..general).unwrap_or(self.normals);
-            let (offsets, box_offsets) = self.offsets.split_at(general);
-            let normal_chunks = normals.chunks_exact(LANES);
-            let offset_chunks = offsets.chunks_exact(LANES);
-            let rest = normal_chunks.remainder().iter().zip(offset_chunks.remainder());
+            let mut normals = self.normals.get(..general).unwrap_or(self.normals);
+            let mut offsets = self.offsets.get(..general).unwrap_or(self.offsets);
+            let mut box_offsets = self.offsets.get(general..).unwrap_or(&[]);
             let mut base = 0;
-            for (normals, offsets) in normal_chunks.zip(offset_chunks) {
-                for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
-                    visit(base + j, row_violation(normal, *offset, z));
-                }
+            while let (
+                [n0,
+                n1,
+                n2,
+                n3,
+                more_normals @ ..,
+                ],
+                [o0,
+                o1,
+                o2,
+                o3,
+                more_offsets @ ..,
+                ],
+            ) = (normals, offsets) {
+                visit(base, row_violation(n0, *o0, z));
+                visit(base + 1, row_violation(n1, *o1, z));
+                visit(base + 2, row_violation(n2, *o2, z));
+                visit(base + 3, row_violation(n3, *o3, z));
+                normals = more_normals;
+                offsets = more_offsets;
                 base += LANES;
             }
-            for (j, (normal, offset)) in rest.enumerate() {
+            for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
                 visit(base + j, row_violation(normal, *offset, z));
             }
-            for (k, (zk, pair)) in z.iter().zip(box_offsets.chunks_exact(2)).enumerate()
-            {
-                if let [upper, lower] = pair {
-                    visit(general + 2 * k, zk - upper);
-                    visit(general + 2 * k + 1, -zk - lower);
-                }
+            for (k, zk) in z.iter().enumerate() {
+                let [upper, lower, more @ ..] = box_offsets else {
+                    break;
+                };
+                visit(general + 2 * k, zk - upper);
+                visit(general + 2 * k + 1, -zk - lower);
+                box_offsets = more;
             }
             most
         }

@@ -854,27 +854,42 @@ pub mod hull28_ipm {
             } else {
                 self.offsets.len()
             };
-            let normals = self.normals.get(..general).unwrap_or(self.normals);
-            let (offsets, box_offsets) = self.offsets.split_at(general);
-            let normal_chunks = normals.chunks_exact(LANES);
-            let offset_chunks = offsets.chunks_exact(LANES);
-            let rest = normal_chunks.remainder().iter().zip(offset_chunks.remainder());
+            let mut normals = self.normals.get(..general).unwrap_or(self.normals);
+            let mut offsets = self.offsets.get(..general).unwrap_or(self.offsets);
+            let mut box_offsets = self.offsets.get(general..).unwrap_or(&[]);
             let mut base = 0;
-            for (normals, offsets) in normal_chunks.zip(offset_chunks) {
-                for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
-                    visit(base + j, row_violation(normal, *offset, z));
-                }
+            while let (
+                [n0,
+                n1,
+                n2,
+                n3,
+                more_normals @ ..,
+                ],
+                [o0,
+                o1,
+                o2,
+                o3,
+                more_offsets @ ..,
+                ],
+            ) = (normals, offsets) {
+                visit(base, row_violation(n0, *o0, z));
+                visit(base + 1, row_violation(n1, *o1, z));
+                visit(base + 2, row_violation(n2, *o2, z));
+                visit(base + 3, row_violation(n3, *o3, z));
+                normals = more_normals;
+                offsets = more_offsets;
                 base += LANES;
             }
-            for (j, (normal, offset)) in rest.enumerate() {
+            for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
                 visit(base + j, row_violation(normal, *offset, z));
             }
-            for (k, (zk, pair)) in z.iter().zip(box_offsets.chunks_exact(2)).enumerate()
-            {
-                if let [upper, lower] = pair {
-                    visit(general + 2 * k, zk - upper);
-                    visit(general + 2 * k + 1, -zk - lower);
-                }
+            for (k, zk) in z.iter().enumerate() {
+                let [upper, lower, more @ ..] = box_offsets else {
+                    break;
+                };
+                visit(general + 2 * k, zk - upper);
+                visit(general + 2 * k + 1, -zk - lower);
+                box_offsets = more;
             }
             most
         }
@@ -1344,12 +1359,10 @@ pub mod hull28_ipm {
         );
         match ipm.crossover_iterations {
             Some(limit) if status != Status::Solved || loose => {
-                let mut ws = WorkingSet::EMPTY;
                 z = *z0;
                 let active = active.get(..len).unwrap_or(&[]);
-                let (status, more, last) = solve_from(
+                let (status, more, last) = crossover(
                     problem,
-                    &mut ws,
                     &mut z,
                     (mag, first),
                     active,
@@ -1872,5 +1885,20 @@ pub mod hull28_ipm {
             }
             x[r] = acc;
         }
+    }
+    /// The crossover's active-set solve (`solve_from` from the empty working set), in a function of
+    /// its own: the dual iterations are inlined into the active-set method's calls, where the
+    /// rows are constants, but in an interior-point module they run only after the Newton steps
+    /// and are not worth a copy at every call site (on the Cortex-M4F, 30 % of the module's code).
+    #[inline(never)]
+    fn crossover(
+        problem: &Problem<'_>,
+        z: &mut [Real; N_VARS],
+        mag_first: (Real, Violation),
+        active: &[usize],
+        limit: u32,
+    ) -> (Status, u32, Option<Real>) {
+        let mut ws = WorkingSet::EMPTY;
+        solve_from(problem, &mut ws, z, mag_first, active, limit)
     }
 }

@@ -41,17 +41,16 @@ fn seed_box(
     if first < first_box {
         return;
     }
-    let rows = problem.normals.get(first_box..).unwrap_or(&[]);
-    let offsets = problem.offsets.get(first_box..).unwrap_or(&[]);
+    let mut rows = problem.normals.get(first_box..).unwrap_or(&[]);
+    let mut offsets = problem.offsets.get(first_box..).unwrap_or(&[]);
     let zero = [0.0; N_VARS];
-    for (k, (zk, (normals, offsets))) in z0
-        .iter()
-        .zip(rows.chunks_exact(2).zip(offsets.chunks_exact(2)))
-        .enumerate()
-    {
-        let ([upper, lower], [up, low]) = (normals, offsets) else {
-            continue;
+    // Slice patterns, not `chunks_exact`: no panic path where the compiler does not inline.
+    for (k, zk) in z0.iter().enumerate() {
+        let ([upper, lower, more_rows @ ..], [up, low, more_offsets @ ..]) = (rows, offsets) else {
+            break;
         };
+        rows = more_rows;
+        offsets = more_offsets;
         let (index, normal, offset, violation) = if zk - up > 0.0 {
             (first_box + 2 * k, upper, up, zk - up)
         } else if -zk - low > 0.0 {
