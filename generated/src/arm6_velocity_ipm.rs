@@ -2247,9 +2247,8 @@ pub mod arm6_velocity_ipm {
     }
     /// The crossover's active-set solve (`solve_from` from the empty working set), in a function of
     /// its own: the dual iterations are inlined into the active-set method's calls, where the
-    /// rows are constants, but in an interior-point module they run only after the Newton steps
-    /// and are not worth a copy at every call site (on the Cortex-M4F, 30 % of the module's code).
-    #[inline(never)]
+    /// rows are constants, but in an interior-point module they run only after the Newton steps;
+    /// the compiler decides whether a copy at each call site pays.
     fn crossover(
         problem: &Problem<'_>,
         z: &mut [Real; N_VARS],
