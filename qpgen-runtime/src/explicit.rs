@@ -9,16 +9,25 @@
 // The generator builds the regions, the tree and the check lists
 // (`qpgen::codegen::explicit_regions`) and passes them as data in a `Tree`.
 
-/// A node of the point-location tree.
+/// A node of the point-location tree: a complete binary subtree of `C - 1` hyperplane tests
+/// `normal . z <= offset` (`C` a power of two), made at once, and its `C` children.
+///
+/// The tests are in heap order: test 0 first, then after test `j` the test `2 j + 1` when
+/// `normal . z <= offset` and `2 j + 2` otherwise; the outcome after the last level picks the
+/// child (the `<=` sides first). `C = 2` is the plain binary tree, one test per node; wider
+/// nodes make the walk's chain of dependent steps shorter, their tests being independent of
+/// each other. A test below a leaf of the binary tree is padding (normal and offset zero: always
+/// `<=`, both its children that leaf), and so are the lanes from `C - 1` on.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Node {
-    /// Unit normal of the hyperplane (solver coordinates).
-    pub normal: [Real; N_VARS],
-    /// Its offset.
-    pub offset: Real,
-    /// Where to go when `normal . z <= offset` and otherwise: the node `child` when it is
-    /// below the number of nodes, else the leaf `child - ` that number.
-    pub child: [u32; 2],
+pub struct Node<const T: usize, const C: usize> {
+    /// The tests' unit normals (solver coordinates), by coordinate: `normals[k][j]` is entry
+    /// `k` of test `j`'s normal.
+    pub normals: [[Real; T]; N_VARS],
+    /// The tests' offsets.
+    pub offsets: [Real; T],
+    /// The children, by outcome: the node `child` when it is below the number of nodes, else
+    /// the leaf `child - ` that number.
+    pub child: [u32; C],
 }
 
 /// A leaf of the point-location tree: a region, and the rows that the answers of inputs
@@ -47,20 +56,26 @@ pub struct Region {
     pub rank: usize,
 }
 
-/// The piecewise-affine solution: the point-location tree over the regions.
+/// The piecewise-affine solution: the point-location tree over the regions, `C - 1` tests
+/// per node (see [`Node`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tree<'a> {
+pub struct Tree<'a, const T: usize, const C: usize> {
     /// The nodes; node 0 is the root.
-    pub nodes: &'a [Node],
+    pub nodes: &'a [Node<T, C>],
     /// The leaves.
     pub leaves: &'a [Leaf],
+    /// The hyperplane tests on the path to each leaf, where a walk counts them otherwise
+    /// (padding tests on its path: wider nodes); empty when every walk makes `C - 1` tests per
+    /// node, the binary tree.
+    pub tests: &'a [u8],
     /// The regions, region 0 the interior.
     pub regions: &'a [Region],
     /// The leaves' check lists, one after the other: row indices.
     pub checks: &'a [u16],
     /// Inputs with `|z0|_inf` at most this use their leaf's near check list.
     pub near_norm: Real,
-    /// The depth of the tree: the most hyperplane tests of one call.
+    /// The most nodes on the path to a leaf (for the binary tree its depth, the most
+    /// hyperplane tests of one call).
     pub depth: u32,
     /// Inputs with `|z0|_inf` at most this (solver coordinates) skip every row scan: the
     /// interior region's answer is the input (`Inside`), another region's is its map
@@ -82,27 +97,65 @@ pub struct Tree<'a> {
     pub unchecked_norm: Real,
 }
 
-impl Tree<'_> {
-    /// The leaf of `z` (solver coordinates) and the number of hyperplane tests made; `None`
-    /// when the walk does not end in a leaf within `depth` tests (not for a tree the
-    /// generator built).
+impl<const T: usize, const C: usize> Tree<'_, T, C> {
+    /// The levels of the binary tree that one node tests.
+    const LEVELS: u32 = {
+        assert!(C.is_power_of_two() && C >= 2 && C - 1 <= T && T <= 32);
+        C.trailing_zeros()
+    };
+
+    /// The leaf of `z` (solver coordinates) and the number of hyperplane tests on its path;
+    /// `None` when the walk does not end in a leaf within `depth` nodes (not for a tree the
+    /// generator built), with the tests made.
     fn locate(&self, z: &[Real; N_VARS]) -> (Option<&Leaf>, u32) {
         let mut next: usize = 0;
-        let mut tests: u32 = 0;
-        while tests < self.depth {
+        let mut nodes: u32 = 0;
+        while nodes < self.depth {
             let Some(node) = self.nodes.get(next) else {
                 break;
             };
-            tests += 1;
-            let [below, above] = node.child;
-            let child = if dot(&node.normal, z) <= node.offset {
-                below
-            } else {
-                above
+            nodes += 1;
+            // The node's tests, independent of each other: each is `dot(normal, z)`, the same
+            // operations in the same order, bit for bit.
+            let mut sums: [Real; T] = [-0.0; T];
+            for (column, zk) in node.normals.iter().zip(z) {
+                for (sum, a) in sums.iter_mut().zip(column) {
+                    *sum += a * zk;
+                }
+            }
+            // Down the node's levels: `path` the outcomes above (1 for `>`) picks the level's
+            // test among its `width` (heap positions from `width - 1`).
+            let mut path: u32 = 0;
+            let mut below = true;
+            for level in 0..Self::LEVELS {
+                if level > 0 {
+                    path = 2 * path + u32::from(!below);
+                }
+                let width: u32 = 1 << level;
+                let mut above: u32 = 0;
+                for j in 0..width {
+                    let i = (width - 1 + j) as usize;
+                    if let (Some(sum), Some(offset)) = (sums.get(i), node.offsets.get(i)) {
+                        above |= (u32::from(*sum <= *offset) ^ 1) << j;
+                    }
+                }
+                below = above.wrapping_shr(path) & 1 == 0;
+            }
+            // The last outcome picks one of the pair of children below `path`.
+            let pair = (2 * path) as usize;
+            let (Some(&left), Some(&right)) = (node.child.get(pair), node.child.get(pair + 1))
+            else {
+                break;
             };
-            next = child as usize;
+            next = if below { left } else { right } as usize;
         }
-        (self.leaves.get(next.wrapping_sub(self.nodes.len())), tests)
+        let index = next.wrapping_sub(self.nodes.len());
+        let leaf = self.leaves.get(index);
+        let tests = match (leaf, self.tests.get(index)) {
+            (Some(_), Some(&tests)) => u32::from(tests),
+            _ => nodes * Self::LEVELS,
+        };
+        (leaf, tests)
     }
 
     /// The check list of `leaf` for an input of max norm `norm`; `None` (check every row)
@@ -127,7 +180,12 @@ impl Region {
 
 impl Solver {
     /// Projects `y` onto `problem`, whose piecewise-affine solution is `tree`.
-    fn solve(&mut self, problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
+    fn solve<const T: usize, const C: usize>(
+        &mut self,
+        problem: &Problem<'_>,
+        tree: &Tree<'_, T, C>,
+        y: &[Real; N_VARS],
+    ) -> Solution {
         self.reset();
         let Some((z0, norm)) = problem.solver_coordinates(y) else {
             return problem.invalid_input();

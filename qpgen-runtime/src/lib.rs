@@ -104,13 +104,13 @@ macro_rules! instance {
 
                 /// One call of the explicit method on the data `problem` and `tree`.
                 #[must_use]
-                pub fn project(problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
+                pub fn project<const T: usize, const C: usize>(problem: &Problem<'_>, tree: &Tree<'_, T, C>, y: &[Real; N_VARS]) -> Solution {
                     Solver::new().solve(problem, tree, y)
                 }
 
                 impl Solver {
                     /// `Solver::project` of a generated module, on the data `problem` and `tree`.
-                    pub fn project_on(&mut self, problem: &Problem<'_>, tree: &Tree<'_>, y: &[Real; N_VARS]) -> Solution {
+                    pub fn project_on<const T: usize, const C: usize>(&mut self, problem: &Problem<'_>, tree: &Tree<'_, T, C>, y: &[Real; N_VARS]) -> Solution {
                         self.solve(problem, tree, y)
                     }
                 }
@@ -328,10 +328,10 @@ mod tests {
     const NORMALS: [[f64; 2]; 4] = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
     const OFFSETS: [f64; 4] = [1.0; 4];
 
-    const fn node(normal: [f64; 2], below: u32, above: u32) -> Node {
+    const fn node(normal: [f64; 2], below: u32, above: u32) -> Node<1, 2> {
         Node {
-            normal,
-            offset: 1.0,
+            normals: [[normal[0]], [normal[1]]],
+            offsets: [1.0],
             child: [below, above],
         }
     }
@@ -363,7 +363,7 @@ mod tests {
     /// 8 nodes: leaves start at child 8.
     const R: u32 = 8;
     /// Split on x first (right, middle, left column), then on y.
-    const NODES: [Node; 8] = [
+    const NODES: [Node<1, 2>; 8] = [
         node([1.0, 0.0], 1, 2),          // 0: x <= 1?
         node([-1.0, 0.0], 3, 4),         // 1: x >= -1?
         node([0.0, 1.0], 5, R + 5),      // 2 (x > 1): y <= 1?
@@ -384,9 +384,10 @@ mod tests {
         region([0.0, 0.0], [-1.0, 1.0], [1, 2], 2),  // 7: (-1, 1)
         region([0.0, 0.0], [-1.0, -1.0], [1, 3], 2), // 8: (-1, -1)
     ];
-    const TREE: Tree<'static> = Tree {
+    const TREE: Tree<'static, 1, 2> = Tree {
         nodes: &NODES,
         leaves: &LEAVES,
+        tests: &[],
         regions: &REGIONS,
         checks: &CHECKS,
         near_norm: 0.0,

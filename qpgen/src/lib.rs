@@ -36,7 +36,8 @@ pub use error::{Error, Num, NumVec, ValidationError};
 pub use math::worst_case::WorstCase;
 pub use model::PolytopeFile;
 pub use options::{
-    Method, Options, Scalar, DEFAULT_WORST_CASE_POINTS, RECOMMENDED_WORST_CASE_POINTS,
+    Method, Options, Scalar, DEFAULT_NODE_LEVELS_F32, DEFAULT_NODE_LEVELS_F64,
+    DEFAULT_WORST_CASE_POINTS, MAX_NODE_LEVELS, RECOMMENDED_WORST_CASE_POINTS,
 };
 pub use render::{render, Header};
 pub use validate::{validate, Polytope};

@@ -82,6 +82,16 @@ pub const DEFAULT_WORST_CASE_POINTS: u64 = 0;
 /// active-set method in an optimised generator.
 pub const RECOMMENDED_WORST_CASE_POINTS: u64 = 1_000_000;
 
+/// Default levels per node of the explicit solver's tree for `f32`: the binary tree. `f32`
+/// is the type of microcontrollers (the Cortex-M4F's FPU), whose in-order core makes a wider
+/// node's tests one after the other and would only make more of them.
+pub const DEFAULT_NODE_LEVELS_F32: u32 = 1;
+/// Default levels per node for `f64`, the type of hosts: superscalar cores make a node's
+/// tests in parallel (measured: `docs/methods.md`, explicit method).
+pub const DEFAULT_NODE_LEVELS_F64: u32 = 3;
+/// Most levels per node (`2^5 - 1` tests: the solver keeps their outcomes in a `u32`).
+pub const MAX_NODE_LEVELS: u32 = 5;
+
 /// What to generate. Start from [`Options::default`] and chain the setters.
 ///
 /// ```
@@ -96,6 +106,7 @@ pub struct Options {
     module_name: Option<String>,
     max_iterations: Option<u32>,
     max_regions: Option<usize>,
+    node_levels: Option<u32>,
     worst_case_points: Option<u64>,
     safe_point: Option<Vec<f64>>,
 }
@@ -170,6 +181,33 @@ impl Options {
     pub fn max_regions(mut self, limit: usize) -> Self {
         self.max_regions = Some(limit);
         self
+    }
+
+    /// Sets the levels of the explicit solver's binary point-location tree that one node tests
+    /// at once, 1 to [`MAX_NODE_LEVELS`] (default [`DEFAULT_NODE_LEVELS_F32`] for `f32`,
+    /// [`DEFAULT_NODE_LEVELS_F64`] for `f64`). The same tests on every path, so the same leaf
+    /// for every input; a node of `k` levels makes its `2^k - 1` tests (padded below leaves)
+    /// independently of each other, which shortens the walk's chain of dependent steps on a
+    /// superscalar core, at `(2^k - 1) / k` times the tests and more table space.
+    #[must_use]
+    pub fn node_levels(mut self, levels: u32) -> Self {
+        self.node_levels = Some(levels);
+        self
+    }
+
+    /// The levels per node, if set.
+    #[must_use]
+    pub fn node_levels_override(&self) -> Option<u32> {
+        self.node_levels
+    }
+
+    /// The levels per node in force: the option, else the default for the scalar type.
+    #[must_use]
+    pub fn node_levels_count(&self) -> u32 {
+        self.node_levels.unwrap_or(match self.scalar {
+            Scalar::F32 => DEFAULT_NODE_LEVELS_F32,
+            Scalar::F64 => DEFAULT_NODE_LEVELS_F64,
+        })
     }
 
     /// The region limit, if set.

@@ -5,7 +5,7 @@ use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
 use super::{lit, matrix, show, vector};
-use crate::math::explicit::{Child, Explicit, Leaf};
+use crate::math::explicit::{Explicit, Leaf};
 use crate::math::solver_data::{location_tol, SolverData};
 use crate::options::{Method, Scalar};
 
@@ -139,10 +139,11 @@ impl M4fCosts {
 }
 
 /// The stated worst case on a Cortex-M4F and the leaves that attain the most of it: `Some`
-/// only for the scalar and dimension the costs were measured for (`f32`, `n = 3`).
+/// only for the scalar, dimension and layout the costs were measured for (`f32`, `n = 3`, the
+/// binary tree: one level per node).
 #[must_use]
 pub fn m4f_worst_case(data: &SolverData, e: &Explicit) -> Option<(u32, Vec<usize>)> {
-    if data.scalar != Scalar::F32 || data.n != 3 {
+    if data.scalar != Scalar::F32 || data.n != 3 || e.packed.levels != 1 {
         return None;
     }
     let unchecked = unchecked_norm(data, e);
@@ -208,6 +209,17 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
         format!(
             " Worst case (exact, computed at generation): {}.",
             e.summary()
+        ),
+        String::new(),
+        format!(
+            " The tree is stored and walked {} per node ([`NODE_LEVELS`]({module}::NODE_LEVELS)): {} nodes, at most {} on a path ([`TREE_DEPTH`]({module}::TREE_DEPTH)){}.",
+            match e.packed.levels {
+                1 => "one level (one test)".to_string(),
+                k => format!("{k} levels ({} independent tests, padded below leaves)", (1 << k) - 1),
+            },
+            e.packed.nodes.len(),
+            e.packed.depth,
+            if e.packed.levels == 1 { "" } else { "; every input reaches the leaf of the binary tree" },
         ),
         String::new(),
         format!(
@@ -306,6 +318,37 @@ fn leaf_tables(e: &Explicit) -> (Vec<TokenStream>, Vec<Literal>) {
     (leaves, checks)
 }
 
+/// The `NODES` entries (each node's tests by coordinate, offsets and children), and where
+/// padding makes a leaf's tests fewer than the levels per node, the `LEAF_TESTS` item and the
+/// reference to it (`&[]` without).
+fn node_tables(data: &SolverData, e: &Explicit) -> (Vec<TokenStream>, TokenStream, TokenStream) {
+    let s = data.scalar;
+    let packed = &e.packed;
+    let nodes = packed.nodes.iter().map(|node| {
+        let (columns, offsets) = packed.columns(node, data.n);
+        let normals = columns.iter().map(|column| vector(s, column));
+        let offsets = vector(s, &offsets);
+        let children = node.children.iter().map(|&c| index(packed.child_index(c)));
+        quote! { Node { normals: [#(#normals),*], offsets: #offsets, child: [#(#children),*] } }
+    });
+    let nodes = nodes.collect();
+    // The tests on each leaf's path, where padding makes them fewer than `levels` per node.
+    let (tests_item, tests_ref) = match packed.leaf_tests(&e.paths) {
+        Some(tests) => {
+            let tests = tests.iter().map(|&t| Literal::u8_unsuffixed(t));
+            (
+                quote! {
+                    /// The hyperplane tests on the path to each leaf (padding tests not counted).
+                    const LEAF_TESTS: [u8; N_LEAVES] = [#(#tests),*];
+                },
+                quote! { &LEAF_TESTS },
+            )
+        }
+        None => (TokenStream::new(), quote! { &[] }),
+    };
+    (nodes, tests_item, tests_ref)
+}
+
 /// The solver items: the tables and constants in solver coordinates, the algorithm (embedded
 /// from `qpgen-runtime`) and the module's `project` functions.
 pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
@@ -316,25 +359,20 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
     let tol_rel = lit(s, location_tol(s));
     let input_limit = lit(s, data.input_limit);
     let depth = u32::try_from(e.depth).unwrap_or(u32::MAX);
-    let n_nodes = e.nodes.len();
-    let n_nodes_lit = Literal::usize_unsuffixed(n_nodes);
+    let packed = &e.packed;
+    let width = 1usize << packed.levels;
+    let lanes = Literal::usize_unsuffixed(packed.lanes());
+    let arity = Literal::usize_unsuffixed(width);
+    let levels = u32::try_from(packed.levels).unwrap_or(u32::MAX);
+    let node_depth = u32::try_from(packed.depth).unwrap_or(u32::MAX);
+    let n_nodes_lit = Literal::usize_unsuffixed(packed.nodes.len());
     let n_regions_lit = Literal::usize_unsuffixed(e.regions.len());
     let pullback = lit(s, crate::math::run::pullback(s));
-    let child = |c: Child| match c {
-        Child::Node(i) => index(i),
-        Child::Leaf(l) => index(n_nodes + l),
-    };
     let (leaves, checks) = leaf_tables(e);
     let n_leaves_lit = Literal::usize_unsuffixed(leaves.len());
     let n_checks_lit = Literal::usize_unsuffixed(checks.len());
     let near_norm = lit(s, e.near_norm);
-    let nodes = e.nodes.iter().map(|node| {
-        let normal = vector(s, &node.normal);
-        let offset = lit(s, node.offset);
-        let l = child(node.children[0]);
-        let r = child(node.children[1]);
-        quote! { Node { normal: #normal, offset: #offset, child: [#l, #r] } }
-    });
+    let (nodes, tests_item, tests_ref) = node_tables(data, e);
     let regions = e.regions.iter().map(|r| {
         let map = matrix(s, &r.map);
         let offset = vector(s, &r.offset);
@@ -376,8 +414,13 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         pub const MAX_ITERATIONS: u32 = #depth;
         /// Number of regions of the piecewise-affine solution (faces of the polytope, the interior included).
         pub const N_REGIONS: usize = #n_regions_lit;
+        /// Levels of the binary point-location tree that one node tests at once (its
+        /// `2^NODE_LEVELS - 1` tests independent of each other).
+        pub const NODE_LEVELS: u32 = #levels;
         /// Number of nodes of the point-location tree.
         pub const N_NODES: usize = #n_nodes_lit;
+        /// The most nodes on the path to a leaf.
+        pub const TREE_DEPTH: u32 = #node_depth;
         /// Number of leaves of the point-location tree.
         pub const N_LEAVES: usize = #n_leaves_lit;
         /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) check the rows of
@@ -395,7 +438,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         /// The point-location tree; node 0 is the root.
         // Used only as `&NODES` in `TREE`, which the compiler places in one static: never copied.
         #[allow(clippy::large_const_arrays)]
-        const NODES: [Node; N_NODES] = [#(#nodes),*];
+        const NODES: [Node<#lanes, #arity>; N_NODES] = [#(#nodes),*];
         #[doc = #regions_doc]
         // Used only as `&REGIONS` in `TREE`, as `NODES`.
         #[allow(clippy::large_const_arrays)]
@@ -409,14 +452,16 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
         // Used only as `&CHECKS` in `TREE`, as `NODES`.
         #[allow(clippy::large_const_arrays)]
         const CHECKS: [u16; #n_checks_lit] = [#(#checks),*];
+        #tests_item
         /// This module's piecewise-affine solution, as the algorithm takes it.
-        const TREE: Tree<'static> = Tree {
+        const TREE: Tree<'static, #lanes, #arity> = Tree {
             nodes: &NODES,
             leaves: &LEAVES,
+            tests: #tests_ref,
             regions: &REGIONS,
             checks: &CHECKS,
             near_norm: NEAR_NORM,
-            depth: MAX_ITERATIONS,
+            depth: TREE_DEPTH,
             unchecked_norm: UNCHECKED_NORM,
         };
 
@@ -460,6 +505,164 @@ mod tests {
         let data = super::super::method_data(&poly, &options).unwrap();
         let e = super::super::explicit_regions(&poly, &data, &options).unwrap();
         (data, e)
+    }
+
+    /// The leaf each point (solver coordinates) walks to in the runtime's walk
+    /// (`qpgen-runtime/src/explicit.rs`) over `e`'s tree packed `levels` levels per node, in
+    /// `T` lanes and `C` children as the generated tables hold it, and the tests counted. Each
+    /// leaf answers with its own index: leaf `l`'s region maps every input to `(l, 0, 0)`,
+    /// trusted without a scan.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_precision_loss,
+        clippy::cast_sign_loss
+    )]
+    fn walk<const T: usize, const C: usize>(
+        e: &Explicit,
+        levels: usize,
+        points: &[[f64; 3]],
+    ) -> Vec<(usize, u32)> {
+        use qpgen_runtime::f64::d3::explicit::{self as runtime, Node, Region, Tree};
+        use qpgen_runtime::f64::d3::{Problem, Status};
+        let packed = e.pack(levels);
+        assert_eq!((packed.lanes(), 1 << packed.levels), (T, C));
+        let nodes: Vec<Node<T, C>> = packed
+            .nodes
+            .iter()
+            .map(|node| {
+                let (columns, offsets) = packed.columns(node, 3);
+                Node {
+                    normals: std::array::from_fn(|k| std::array::from_fn(|j| columns[k][j])),
+                    offsets: std::array::from_fn(|j| offsets[j]),
+                    child: std::array::from_fn(|c| packed.child_index(node.children[c]) as u32),
+                }
+            })
+            .collect();
+        let leaves: Vec<runtime::Leaf> = (0..e.paths.len())
+            .map(|l| runtime::Leaf {
+                region: l as u32,
+                checks: [0; 3],
+            })
+            .collect();
+        let regions: Vec<Region> = (0..e.paths.len())
+            .map(|l| Region {
+                map: [[0.0; 3]; 3],
+                offset: [l as f64, 0.0, 0.0],
+                rows: [0; 3],
+                rank: 1,
+            })
+            .collect();
+        let tests = packed.leaf_tests(&e.paths).unwrap_or_default();
+        let tree = Tree {
+            nodes: &nodes,
+            leaves: &leaves,
+            tests: &tests,
+            regions: &regions,
+            checks: &[],
+            near_norm: 0.0,
+            depth: packed.depth as u32,
+            unchecked_norm: f64::MAX,
+        };
+        let problem = Problem::template();
+        points
+            .iter()
+            .map(|z| {
+                let s = runtime::project(&problem, &tree, z);
+                assert_eq!(s.status, Status::Solved, "{z:?}");
+                (s.x[0] as usize, s.iterations)
+            })
+            .collect()
+    }
+
+    /// A point inside every leaf's cell, random points, and points on and next to every
+    /// node's hyperplane (moved along its normal by tiny steps, and by one unit in the last
+    /// place per coordinate).
+    #[allow(clippy::many_single_char_names)]
+    fn walk_points(e: &Explicit, scale: f64) -> Vec<[f64; 3]> {
+        let mut rng = crate::math::rng::SplitMix64::new(0x001a_7e57);
+        let mut random =
+            |r: f64| -> [f64; 3] { std::array::from_fn(|_| r * rng.uniform(-1.0, 1.0)) };
+        let mut points: Vec<[f64; 3]> = e
+            .paths
+            .iter()
+            .map(|l| std::array::from_fn(|j| l.witness[j]))
+            .collect();
+        for i in 0..20_000 {
+            points.push(random(scale * [0.3, 1.0, 3.0, 30.0, 1e4][i % 5]));
+        }
+        let ulp = |v: f64, up: bool| {
+            let bits = v.to_bits();
+            let away = (v > 0.0) == up;
+            f64::from_bits(if v == 0.0 {
+                1
+            } else if away {
+                bits + 1
+            } else {
+                bits - 1
+            })
+        };
+        for node in &e.nodes {
+            let g = &node.normal;
+            for k in 0..4 {
+                let w = random(scale * [0.5, 1.0, 2.0, 10.0][k]);
+                let t = g.iter().zip(&w).map(|(a, b)| a * b).sum::<f64>() - node.offset;
+                let on: [f64; 3] = std::array::from_fn(|j| w[j] - t * g[j]);
+                points.push(on);
+                for step in [1e-15, 1e-12, 1e-9, 1e-6] {
+                    for sign in [-1.0, 1.0] {
+                        points.push(std::array::from_fn(|j| on[j] + sign * step * scale * g[j]));
+                    }
+                }
+                for j in 0..3 {
+                    for up in [false, true] {
+                        let mut p = on;
+                        p[j] = ulp(p[j], up);
+                        points.push(p);
+                    }
+                }
+            }
+        }
+        points
+    }
+
+    /// Every layout walks every input to the same leaf with the same count of hyperplane
+    /// tests, that of the binary tree: on the cut cube and on hull28, every number of levels
+    /// per node.
+    #[test]
+    fn every_layout_walks_to_the_same_leaf() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../polytopes/hull28.json");
+        let hull28 = crate::read(&path).unwrap();
+        let hull28 = crate::validate(&hull28, &path).unwrap();
+        for poly in [polytope(), hull28] {
+            let options = Options::default().method(Method::Explicit);
+            let data = super::super::method_data(&poly, &options).unwrap();
+            let e = super::super::explicit_regions(&poly, &data, &options).unwrap();
+            let points = walk_points(&e, data.scale);
+            let binary = walk::<1, 2>(&e, 1, &points);
+            for &(leaf, tests) in &binary {
+                assert_eq!(tests as usize, e.paths[leaf].depth);
+            }
+            let packed = [
+                walk::<4, 4>(&e, 2, &points),
+                walk::<8, 8>(&e, 3, &points),
+                walk::<16, 16>(&e, 4, &points),
+                walk::<32, 32>(&e, 5, &points),
+            ];
+            for (levels, leaves) in (2..).zip(&packed) {
+                for ((z, a), b) in points.iter().zip(&binary).zip(leaves) {
+                    assert_eq!(a, b, "{levels} levels, {z:?}");
+                }
+            }
+            // Nearly every leaf is reached (a few cells are slivers, thinner than the tree's
+            // side tolerance, whose witness rounds into a neighbour: 8 of hull28's 395).
+            let reached: std::collections::BTreeSet<usize> = binary.iter().map(|l| l.0).collect();
+            assert!(
+                reached.len() * 100 >= e.paths.len() * 97,
+                "{} of {} leaves",
+                reached.len(),
+                e.paths.len()
+            );
+        }
     }
 
     #[test]

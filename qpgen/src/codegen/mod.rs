@@ -170,6 +170,14 @@ pub fn explicit_regions(
             u16::MAX
         )));
     }
+    let levels = options.node_levels_count();
+    if !(1..=crate::options::MAX_NODE_LEVELS).contains(&levels) {
+        return Err(Error::Options(format!(
+            "--node-levels {levels}: the levels per node of the explicit solver's tree are 1 to {}",
+            crate::options::MAX_NODE_LEVELS
+        )));
+    }
+    e.packed = e.pack(levels as usize);
     crate::math::explicit::check_lists(
         &mut e,
         &data.normals,

@@ -161,9 +161,160 @@ pub struct Explicit {
     /// Inputs with `|z0|_inf` at most this use the leaves' near check lists (0 until
     /// [`check_lists`] ran).
     pub near_norm: f64,
+    /// The tree as the solver walks it: [`Explicit::nodes`] packed a number of levels per
+    /// node ([`Explicit::pack`]; one level, the binary tree itself, from [`build`]).
+    pub packed: Packed,
+}
+
+/// A node of the packed tree: `levels` levels of the binary tree ([`Explicit::nodes`]) whose
+/// tests the solver makes at once (the `Node` of `qpgen-runtime/src/explicit.rs`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PackedNode {
+    /// The `2^levels - 1` tests `normal . z <= offset` in heap order: test `j`'s sides are the
+    /// tests `2 j + 1` (`<=`) and `2 j + 2`. A test below a leaf of the binary tree is padding,
+    /// normal and offset zero: always `<=` for a finite `z`.
+    pub tests: Vec<(Vec<f64>, f64)>,
+    /// The `2^levels` children, by outcome (`<=` sides first): packed nodes or leaves.
+    pub children: Vec<Child>,
+}
+
+/// The point-location tree with `levels` levels of the binary tree per node: the same tests
+/// on every path, so every input walks to the same leaf.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Packed {
+    /// Levels of the binary tree per node (1: the binary tree).
+    pub levels: usize,
+    /// The nodes, in preorder (node 0 the root; for one level the order of
+    /// [`Explicit::nodes`]).
+    pub nodes: Vec<PackedNode>,
+    /// The most nodes on a root-to-leaf path: the walk's exact worst case in nodes.
+    pub depth: usize,
+    /// The nodes on each leaf's path.
+    pub leaf_nodes: Vec<usize>,
+}
+
+impl Packed {
+    /// Test lanes per node in the solver's table: one for the binary tree, else `2^levels`
+    /// (the `2^levels - 1` tests and one lane of padding: whole pairs of `f64` lanes for the
+    /// vector units, measured faster than odd lanes).
+    #[must_use]
+    pub fn lanes(&self) -> usize {
+        if self.levels == 1 {
+            1
+        } else {
+            1 << self.levels
+        }
+    }
+
+    /// `node`'s tests as the solver's table holds them: the normals by coordinate (`n`
+    /// columns of [`Packed::lanes`] entries) and the offsets, padded with zeros.
+    #[must_use]
+    pub fn columns(&self, node: &PackedNode, n: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let lanes = self.lanes();
+        let columns = (0..n)
+            .map(|k| {
+                (0..lanes)
+                    .map(|j| node.tests.get(j).map_or(0.0, |(g, _)| g[k]))
+                    .collect()
+            })
+            .collect();
+        let offsets = (0..lanes)
+            .map(|j| node.tests.get(j).map_or(0.0, |&(_, c)| c))
+            .collect();
+        (columns, offsets)
+    }
+
+    /// A child as the solver's table names it: a node's index, or the number of nodes plus
+    /// a leaf's.
+    #[must_use]
+    pub fn child_index(&self, child: Child) -> usize {
+        match child {
+            Child::Node(i) => i,
+            Child::Leaf(l) => self.nodes.len() + l,
+        }
+    }
+
+    /// The hyperplane tests on each leaf's path ([`Leaf::depth`]) where some path passes
+    /// padding tests, so that a walk cannot count them as `levels` per node; `None` when none
+    /// does (always for the binary tree).
+    #[must_use]
+    pub fn leaf_tests(&self, paths: &[Leaf]) -> Option<Vec<u8>> {
+        let padded = paths
+            .iter()
+            .zip(&self.leaf_nodes)
+            .any(|(leaf, &nodes)| leaf.depth != nodes * self.levels);
+        padded.then(|| {
+            paths
+                .iter()
+                .map(|l| u8::try_from(l.depth).unwrap_or(u8::MAX))
+                .collect()
+        })
+    }
 }
 
 impl Explicit {
+    /// The binary tree packed `levels` levels per node (at least 1): each node tests the
+    /// complete subtree of `2^levels - 1` tests below it, padded below leaves; the children
+    /// are the nodes (in preorder, as the binary tree's) and leaves below that subtree.
+    #[must_use]
+    pub fn pack(&self, levels: usize) -> Packed {
+        let levels = levels.max(1);
+        let mut packed = Packed {
+            levels,
+            nodes: Vec::new(),
+            depth: 0,
+            leaf_nodes: vec![0; self.paths.len()],
+        };
+        if !self.nodes.is_empty() {
+            self.pack_from(0, 1, &mut packed);
+        }
+        packed
+    }
+
+    /// Packs the subtree of binary node `root`, whose packed node is the `level`-th on its
+    /// paths, and those below it; returns its index.
+    fn pack_from(&self, root: usize, level: usize, packed: &mut Packed) -> usize {
+        let width = 1usize << packed.levels;
+        let id = packed.nodes.len();
+        packed.nodes.push(PackedNode {
+            tests: vec![(vec![0.0; self.n], 0.0); width - 1],
+            children: vec![Child::Leaf(0); width],
+        });
+        // Heap positions 0..width - 1 are tests, width - 1.. the children.
+        let mut children = vec![Child::Leaf(0); width];
+        let mut stack = vec![(0usize, Child::Node(root))];
+        while let Some((pos, child)) = stack.pop() {
+            if pos + 1 >= width {
+                children[pos + 1 - width] = child;
+                continue;
+            }
+            let below = match child {
+                Child::Node(i) => {
+                    let node = &self.nodes[i];
+                    packed.nodes[id].tests[pos] = (node.normal.clone(), node.offset);
+                    node.children
+                }
+                Child::Leaf(_) => [child, child],
+            };
+            stack.push((2 * pos + 2, below[1]));
+            stack.push((2 * pos + 1, below[0]));
+        }
+        for child in &mut children {
+            *child = match *child {
+                Child::Node(i) => Child::Node(self.pack_from(i, level + 1, packed)),
+                Child::Leaf(l) => {
+                    if let Some(nodes) = packed.leaf_nodes.get_mut(l) {
+                        *nodes = level;
+                    }
+                    packed.depth = packed.depth.max(level);
+                    Child::Leaf(l)
+                }
+            };
+        }
+        packed.nodes[id].children = children;
+        id
+    }
+
     /// Number of regions per face dimension, from 0 (vertices) to `n` (the interior).
     #[must_use]
     pub fn regions_by_dim(&self) -> Vec<usize> {
@@ -488,7 +639,7 @@ pub fn build(
             named.join("; ")
         ));
     }
-    Ok(Explicit {
+    let mut e = Explicit {
         n,
         regions,
         planes: planes.list,
@@ -501,7 +652,15 @@ pub fn build(
         merge_error,
         vertices: (vertices.len(), degenerate),
         near_norm: 0.0,
-    })
+        packed: Packed {
+            levels: 1,
+            nodes: Vec::new(),
+            depth: 0,
+            leaf_nodes: Vec::new(),
+        },
+    };
+    e.packed = e.pack(1);
+    Ok(e)
 }
 
 /// Slack of [`check_lists`], times `SCALE + |z|_inf` at a cell vertex `z`: the generator's own
