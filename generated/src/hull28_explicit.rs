@@ -8817,7 +8817,19 @@ pub mod hull28_explicit {
                                 let i = usize::from(i);
                                 Some((problem.normals.get(i)?, problem.offsets.get(i)?))
                             });
-                        problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                        let mut holds = tree.unchecked_norm < 0.0
+                            && z.iter().all(|v| v.is_finite());
+                        if holds {
+                            for (normal, offset) in rows.clone() {
+                                holds
+                                    &= row_violation(normal, *offset, &z) <= problem.feas_tol;
+                            }
+                        }
+                        if holds {
+                            Status::Solved
+                        } else {
+                            problem.make_feasible_on(&mut z, Status::Solved, None, rows)
+                        }
                     }
                     None => problem.make_feasible(&mut z, Status::Solved, None),
                 }

@@ -467,6 +467,19 @@ mod tests {
             "{:?}",
             sol.x
         );
+        // A map that overflows: not finite, so the safe point, whatever the rows listed.
+        let overflow = [region([f64::MAX, f64::MAX], [0.0, 0.0], [0, 0], 1); 9];
+        let unlisted = [Leaf {
+            region: 1,
+            checks: [0, 0, 0],
+        }; 9];
+        let infinite = Tree {
+            regions: &overflow,
+            leaves: &unlisted,
+            ..TREE
+        };
+        let lost = project(&p, &infinite, &[3.0, 0.5]);
+        assert_eq!((lost.x, lost.status), ([0.0, 0.0], Status::NumericalError));
         // Below `unchecked_norm` the map is trusted: no scan, so the broken map shows.
         let trusted = Tree {
             unchecked_norm: 4.0,
