@@ -239,6 +239,9 @@ pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options)
     if let Some(limit) = options.max_regions_override() {
         args.extend(["--max-regions".into(), limit.to_string()]);
     }
+    if let Some(levels) = options.node_levels_override() {
+        args.extend(["--node-levels".into(), levels.to_string()]);
+    }
     if let Some(points) = options.worst_case_points_override() {
         args.extend(["--worst-case-points".into(), points.to_string()]);
     }

@@ -58,6 +58,11 @@ struct GenerateArgs {
     /// error beyond it [default: 2000].
     #[arg(long, value_name = "N")]
     max_regions: Option<usize>,
+    /// Explicit method: levels of the binary point-location tree that one node tests at once,
+    /// 1 to 5 (its tests independent: faster on a superscalar host, slower on an in-order
+    /// core) [default: 1 for f32, 3 for f64].
+    #[arg(long, value_name = "N")]
+    node_levels: Option<u32>,
     /// Points of the worst-case search written into the header, e.g. 1000000 (opt-in: the
     /// header then says that no search ran) [default: 0].
     #[arg(long, value_name = "N")]
@@ -151,6 +156,9 @@ fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(limit) = args.max_regions {
         options = options.max_regions(limit);
+    }
+    if let Some(levels) = args.node_levels {
+        options = options.node_levels(levels);
     }
     if let Some(points) = args.worst_case_points {
         options = options.worst_case_points(points);

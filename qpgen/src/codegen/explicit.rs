@@ -666,6 +666,18 @@ mod tests {
     }
 
     #[test]
+    fn node_levels_beyond_the_range_are_an_error() {
+        let poly = polytope();
+        for levels in [0, crate::MAX_NODE_LEVELS + 1] {
+            let options = Options::default()
+                .method(Method::Explicit)
+                .node_levels(levels);
+            let err = crate::generate(&poly, &options).unwrap_err().to_string();
+            assert!(err.contains("--node-levels"), "{err}");
+        }
+    }
+
+    #[test]
     fn the_worst_case_is_the_costliest_path() {
         let (data, e) = solver(Scalar::F32);
         let unchecked = unchecked_norm(&data, &e);
