@@ -36,7 +36,8 @@ pub use error::{Error, Num, NumVec, ValidationError};
 pub use math::worst_case::WorstCase;
 pub use model::PolytopeFile;
 pub use options::{
-    Method, Options, Scalar, DEFAULT_WORST_CASE_POINTS, RECOMMENDED_WORST_CASE_POINTS,
+    Method, Options, Scalar, DEFAULT_NODE_LEVELS_F32, DEFAULT_NODE_LEVELS_F64,
+    DEFAULT_WORST_CASE_POINTS, MAX_NODE_LEVELS, RECOMMENDED_WORST_CASE_POINTS,
 };
 pub use render::{render, Header};
 pub use validate::{validate, Polytope};
@@ -237,6 +238,9 @@ pub fn regenerate_command(source: &str, output: Option<&str>, options: &Options)
     }
     if let Some(limit) = options.max_regions_override() {
         args.extend(["--max-regions".into(), limit.to_string()]);
+    }
+    if let Some(levels) = options.node_levels_override() {
+        args.extend(["--node-levels".into(), levels.to_string()]);
     }
     if let Some(points) = options.worst_case_points_override() {
         args.extend(["--worst-case-points".into(), points.to_string()]);
