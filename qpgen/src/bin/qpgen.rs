@@ -440,7 +440,7 @@ fn explicit_worst_case(poly: &qpgen::Polytope) -> String {
             format!(
                 "{}; f64 {}",
                 e.summary(),
-                accuracy_line(&data, Method::Explicit)
+                accuracy_line(&data.for_tree(&e), Method::Explicit)
             )
         })
     }) {

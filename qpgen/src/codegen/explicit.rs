@@ -6,7 +6,7 @@ use quote::quote;
 
 use super::{lit, matrix, show, vector};
 use crate::math::explicit::{Explicit, Leaf};
-use crate::math::solver_data::{location_tol, SolverData};
+use crate::math::solver_data::SolverData;
 use crate::options::{Method, Scalar};
 
 /// The largest `|z0|_inf` (solver coordinates) below which the explicit solver trusts its
@@ -248,7 +248,7 @@ pub(super) fn doc(data: &SolverData, e: &Explicit, module: &str) -> Vec<String> 
         format!(" [`MAX_ITERATIONS`]({module}::MAX_ITERATIONS) hyperplane tests and its affine map applied: the result is the projection up to"),
         format!(
             " `TOL_REL (SCALE + |z0|)` (`TOL_REL` = {}, `SCALE` = {}, `|z0|` the max-norm distance of the input from the safe point in",
-            show(data.scalar, location_tol(data.scalar)),
+            show(data.scalar, data.explicit_location_tol),
             show(data.scalar, data.scale)
         ),
         format!(
@@ -356,7 +356,7 @@ pub(super) fn solver(data: &SolverData, e: &Explicit) -> TokenStream {
     let (normals_item, normals_ident) = super::active_set::normals_table(data);
     let offsets = vector(s, &data.offsets);
     let scale = lit(s, data.scale);
-    let tol_rel = lit(s, location_tol(s));
+    let tol_rel = lit(s, data.explicit_location_tol);
     let input_limit = lit(s, data.input_limit);
     let depth = u32::try_from(e.depth).unwrap_or(u32::MAX);
     let packed = &e.packed;
@@ -504,7 +504,7 @@ mod tests {
         let options = Options::default().method(Method::Explicit).scalar(scalar);
         let data = super::super::method_data(&poly, &options).unwrap();
         let e = super::super::explicit_regions(&poly, &data, &options).unwrap();
-        (data, e)
+        (data.for_tree(&e), e)
     }
 
     /// The leaf each point (solver coordinates) walks to in the runtime's walk
@@ -716,11 +716,26 @@ mod tests {
         assert_eq!(e.paths.len(), e.leaves);
     }
 
+    /// In f64 the tight tolerances let inputs near the safe point skip every scan; the loose
+    /// ones (the fallback for rows at tiny angles) check every input.
     #[test]
-    fn f64_checks_every_input_and_states_no_instructions() {
+    fn f64_skips_scans_only_with_the_tight_tolerances_and_states_no_instructions() {
+        use crate::math::explicit::{build, solver_rows, Tolerances};
         let (data, e) = solver(Scalar::F64);
-        assert!(unchecked_norm(&data, &e) < 0.0);
+        assert_eq!(e.tolerances, Tolerances::TIGHT);
+        let unchecked = unchecked_norm(&data, &e);
+        assert!(unchecked > data.scale, "{unchecked}");
         assert!(m4f_worst_case(&data, &e).is_none());
         assert!(!second_scan_possible(&data, &e));
+        let (normals, offsets) = solver_rows(&polytope(), &data);
+        let loose = build(
+            &normals,
+            &offsets,
+            data.input_limit,
+            2000,
+            Tolerances::LOOSE,
+        )
+        .unwrap();
+        assert!(unchecked_norm(&data.for_tree(&loose), &loose) < 0.0);
     }
 }

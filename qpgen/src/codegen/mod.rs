@@ -23,6 +23,14 @@ use crate::validate::Polytope;
 pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
     let module = module_name(poly, options)?;
     let data = method_data(poly, options)?;
+    // The explicit method's tree, and the data with its location accuracy.
+    let (data, tree) = match options.method_kind() {
+        Method::Explicit => {
+            let e = explicit_regions(poly, &data, options)?;
+            (data.for_tree(&e), Some(e))
+        }
+        _ => (data, None),
+    };
     NON_FINITE_LITERAL.with(|flag| flag.set(false));
     let (method_doc, body) = match options.method_kind() {
         Method::ActiveSet => {
@@ -34,13 +42,10 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
             ));
             (doc, active_set::solver(&data))
         }
-        Method::Explicit => {
-            let e = explicit_regions(poly, &data, options)?;
-            (
-                explicit::doc(&data, &e, &module),
-                explicit::solver(&data, &e),
-            )
-        }
+        Method::Explicit => match &tree {
+            Some(e) => (explicit::doc(&data, e, &module), explicit::solver(&data, e)),
+            None => return Err(Error::Options("the explicit tree was not built".into())),
+        },
         Method::InteriorPoint => {
             let tables = crate::math::run::ipm_tables(&data).map_err(Error::Options)?;
             let with = crate::math::run::ipm_tables_with(&data).map_err(Error::Options)?;
@@ -154,14 +159,21 @@ pub fn explicit_regions(
     data: &SolverData,
     options: &Options,
 ) -> Result<crate::math::explicit::Explicit, Error> {
+    use crate::math::explicit::{build, Tolerances};
     let (normals, offsets) = crate::math::explicit::solver_rows(poly, data);
-    let mut e = crate::math::explicit::build(
-        &normals,
-        &offsets,
-        data.input_limit,
-        options.max_regions_limit(),
-    )
-    .map_err(Error::Options)?;
+    let limits = (data.input_limit, options.max_regions_limit());
+    // `f64`: the tight tolerances first (a location accurate enough that most inputs skip
+    // every row scan), the loose ones when that build fails (rows meeting at tiny angles need
+    // the larger merge budget); `f32`: the loose ones, its own rounding dominating.
+    let tight = match data.scalar {
+        Scalar::F64 => build(&normals, &offsets, limits.0, limits.1, Tolerances::TIGHT).ok(),
+        Scalar::F32 => None,
+    };
+    let mut e = match tight {
+        Some(e) => e,
+        None => build(&normals, &offsets, limits.0, limits.1, Tolerances::LOOSE)
+            .map_err(Error::Options)?,
+    };
     check_explicit(data.scalar, &e).map_err(Error::Options)?;
     if u16::try_from(data.m).is_err() {
         return Err(Error::Options(format!(

@@ -54,21 +54,43 @@ const VERTEX_TOL: f64 = 1e-11;
 const PIVOT_TOL: f64 = 1e-12;
 /// A row whose part orthogonal to the previous rows is shorter than this is dependent.
 const RANK_TOL: f64 = 1e-9;
-/// Side tolerance of the tree, times `SCALE + |v|_inf` at a piece vertex `v`.
-const SIDE_TOL: f64 = 1e-10;
 /// Deepest tree built; a node deeper than this becomes a leaf (its regions merged, see
-/// `MERGE_TOL`).
+/// `Tolerances::merge`).
 const MAX_DEPTH: usize = 64;
-/// Largest error of a merge, times `SCALE`: the most by which the map kept for regions that
-/// no hyperplane separates (faces of near-copies of rows, thinner than the side tolerance)
-/// may differ from the other regions' maps on their pieces of the leaf's cell.
+
+/// The tolerances of one build of the tree.
 ///
-/// It is the f64 [`location_tol`](crate::math::solver_data::location_tol): a query then gets, from a merged leaf, at most
-/// `2 SIDE_TOL + MERGE_TOL` (misplaced by `SIDE_TOL (SCALE + |z|)` across a boundary, the
-/// map 1-Lipschitz, then the merge error), which is below the `2 location_tol` that
-/// `ACCURACY` counts for the location in f64 (`1.2e-9` of `2e-9`), and far below it in f32
-/// (`2e-6`), so `ACCURACY` stays as stated.
-const MERGE_TOL: f64 = 1e-9;
+/// `side`: the side tolerance of the tree, times `SCALE + |v|_inf` at a piece vertex `v`.
+/// `merge`: the largest error of a merge, times `SCALE`: the most by which the map kept for
+/// regions that no hyperplane separates (faces of near-copies of rows, thinner than the side
+/// tolerance) may differ from the other regions' maps on their pieces of the leaf's cell.
+/// A query then gets, from a merged leaf, at most `2 side + merge` (misplaced by
+/// `side (SCALE + |z|)` across a boundary, the map 1-Lipschitz, then the merge error), which
+/// is at most `2 merge`: twice the location tolerance that `ACCURACY` counts
+/// ([`Explicit::location_tol`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// Side tolerance, relative to `SCALE + |v|_inf`.
+    pub side: f64,
+    /// Merge budget, relative to `SCALE`.
+    pub merge: f64,
+}
+
+impl Tolerances {
+    /// Tried first for `f64` solvers: a location accurate to `1e-12 (SCALE + |z0|)`, which
+    /// puts `ACCURACY` below `FEAS_TOL` for inputs up to a few `SCALE`, so that those skip
+    /// every row scan. Still far above the rounding of an `f64` test (`n eps |z|`).
+    pub const TIGHT: Tolerances = Tolerances {
+        side: 1e-13,
+        merge: 1e-12,
+    };
+    /// For `f32` solvers (whose own rounding, `2e-6`, dominates the location), and for `f64`
+    /// where the tight build fails: rows meeting at tiny angles need merges of up to `1e-9`.
+    pub const LOOSE: Tolerances = Tolerances {
+        side: 1e-10,
+        merge: 1e-9,
+    };
+}
 
 /// One region: a face of the polytope with its affine solution map `z* = map z + offset`.
 #[derive(Clone, Debug, PartialEq)]
@@ -148,14 +170,16 @@ pub struct Explicit {
     /// The leaves, in the order the tree was built (depth first, `<=` side first).
     pub paths: Vec<Leaf>,
     /// Leaves whose cell still held more than one region when no hyperplane could separate
-    /// them and one map for them would miss by more than `MERGE_TOL` (0 in a built solver:
+    /// them and one map for them would miss by more than `Tolerances::merge` (0 in a built solver:
     /// [`build`] then fails).
     pub inexact_leaves: usize,
     /// Leaves whose cell holds regions that no hyperplane separates, all answered by one
-    /// region's map (its error on the others' pieces at most `MERGE_TOL` `SCALE`).
+    /// region's map (its error on the others' pieces at most `Tolerances::merge` `SCALE`).
     pub merged_leaves: usize,
     /// The largest error of those merges, relative to `SCALE` (0 without merges).
     pub merge_error: f64,
+    /// The tolerances the tree was built with.
+    pub tolerances: Tolerances,
     /// Number of vertices, and of degenerate ones (more than `n` rows tight).
     pub vertices: (usize, usize),
     /// Inputs with `|z0|_inf` at most this use the leaves' near check lists (0 until
@@ -253,6 +277,20 @@ impl Packed {
 }
 
 impl Explicit {
+    /// Accuracy of the point location of a `scalar` solver with this tree, relative to
+    /// `SCALE + |z0|`: the merge budget of its tolerances (at least the side tolerance, see
+    /// [`Tolerances`]), and for `f32` at least the rounding of its hyperplane tests
+    /// ([`location_tol`](crate::math::solver_data::location_tol)).
+    #[must_use]
+    pub fn location_tol(&self, scalar: Scalar) -> f64 {
+        match scalar {
+            Scalar::F64 => self.tolerances.merge,
+            Scalar::F32 => {
+                crate::math::solver_data::location_tol(Scalar::F32).max(self.tolerances.merge)
+            }
+        }
+    }
+
     /// The binary tree packed `levels` levels per node (at least 1): each node tests the
     /// complete subtree of `2^levels - 1` tests below it, padded below leaves; the children
     /// are the nodes (in preorder, as the binary tree's) and leaves below that subtree.
@@ -404,6 +442,7 @@ pub fn build(
     offsets: &[f64],
     limit: f64,
     max_regions: usize,
+    tol: Tolerances,
 ) -> Result<Explicit, String> {
     let n = normals.first().map_or(0, Vec::len);
     let m = normals.len();
@@ -582,7 +621,14 @@ pub fn build(
         });
     }
 
-    let mut tree = Tree::new(n, scale, &planes.list, &regions, box_constraints(n, limit));
+    let mut tree = Tree::new(
+        n,
+        scale,
+        tol,
+        &planes.list,
+        &regions,
+        box_constraints(n, limit),
+    );
     let mut pieces = Vec::with_capacity(regions.len());
     for r in 0..regions.len() {
         let cons = tree.region_constraints(r);
@@ -634,8 +680,9 @@ pub fn build(
         return Err(format!(
             "--method explicit: {inexact} leaves of the point-location tree hold regions that could not be \
              separated to the tolerance (rows meeting at very small angles make the regions' boundaries \
-             ill-conditioned), nor merged within {MERGE_TOL:e} SCALE: {}{more} (rows of A after \
+             ill-conditioned), nor merged within {:e} SCALE: {}{more} (rows of A after \
              validation); the solver would not be exact; use --method active-set",
+            tol.merge,
             named.join("; ")
         ));
     }
@@ -650,6 +697,7 @@ pub fn build(
         inexact_leaves: inexact,
         merged_leaves,
         merge_error,
+        tolerances: tol,
         vertices: (vertices.len(), degenerate),
         near_norm: 0.0,
         packed: Packed {
@@ -666,7 +714,7 @@ pub fn build(
 /// Slack of [`check_lists`], times `SCALE + |z|_inf` at a cell vertex `z`: the generator's own
 /// `f64` error, that of the cells' vertices (kept, merged and placed to the side tolerance,
 /// and the bounds are at most 2-Lipschitz in the max norm) above all.
-const LIST_SLACK: f64 = 4.0 * SIDE_TOL;
+const LIST_SLACK: f64 = 4.0 * Tolerances::LOOSE.side;
 
 /// The near norm of the check lists, times `SCALE` plus the largest vertex norm (max norm).
 const NEAR_FACTOR: f64 = 1e3;
@@ -735,6 +783,7 @@ pub fn check_lists(
     let cells = Cells {
         n,
         scale,
+        tol: e.tolerances,
         nodes: &nodes,
         walk: gamma(n),
     };
@@ -806,6 +855,7 @@ pub fn check_lists(
 struct Cells<'a> {
     n: usize,
     scale: f64,
+    tol: Tolerances,
     /// The nodes' normals and offsets as the solver holds them, and the normals' 1-norms.
     nodes: &'a [(Vec<f64>, f64, f64)],
     /// `g_n`: a computed test errs by at most this times `|normal|_1 |z|_inf`.
@@ -815,7 +865,7 @@ struct Cells<'a> {
 impl Cells<'_> {
     /// The clipping of [`Tree`] with the tree's side tolerance.
     fn tree(&self) -> Tree<'static> {
-        Tree::new(self.n, self.scale, &[], &[], Vec::new())
+        Tree::new(self.n, self.scale, self.tol, &[], &[], Vec::new())
     }
 
     /// The box `|z|_inf <= radius` as a piece.
@@ -1117,6 +1167,7 @@ struct Piece {
 struct Tree<'a> {
     n: usize,
     scale: f64,
+    tol: Tolerances,
     planes: &'a [(Vec<f64>, f64)],
     regions: &'a [Region],
     nodes: Vec<Node>,
@@ -1150,6 +1201,7 @@ impl<'a> Tree<'a> {
     fn new(
         n: usize,
         scale: f64,
+        tol: Tolerances,
         planes: &'a [(Vec<f64>, f64)],
         regions: &'a [Region],
         bx: Vec<Constraint>,
@@ -1157,6 +1209,7 @@ impl<'a> Tree<'a> {
         Tree {
             n,
             scale,
+            tol,
             planes,
             regions,
             nodes: Vec::new(),
@@ -1190,7 +1243,7 @@ impl<'a> Tree<'a> {
     }
 
     fn tol(&self, v: &[f64]) -> f64 {
-        SIDE_TOL * (self.scale + v.iter().fold(0.0_f64, |a, x| a.max(x.abs())))
+        self.tol.side * (self.scale + v.iter().fold(0.0_f64, |a, x| a.max(x.abs())))
     }
 
     /// The piece with these constraints, or `None` when it is empty or thinner than the
@@ -1382,7 +1435,7 @@ impl<'a> Tree<'a> {
     /// `|(M_r - M_j) z + o_r - o_j|`, a convex function of `z`, so its largest value on the
     /// (convex) piece is at one of the piece's vertices: the measured error is exact for the
     /// pieces as clipped (their vertices are computed to the side tolerance). The merge is
-    /// kept when that error is at most `MERGE_TOL` `SCALE` on every piece; otherwise the
+    /// kept when that error is at most `Tolerances::merge` `SCALE` on every piece; otherwise the
     /// leaf counts as inexact and [`build`] names its rows.
     fn merge(&mut self, depth: usize, pieces: &[Piece]) -> Child {
         let gap = |r: &Region, j: &Region, v: &[f64]| -> f64 {
@@ -1395,7 +1448,7 @@ impl<'a> Tree<'a> {
         candidates.sort_unstable();
         candidates.dedup();
         // Each piece split where each `s z_k` is `|z|_inf`: on such a part the error less
-        // `MERGE_TOL s z_k` is convex, so the relative error's largest value is at a vertex.
+        // `merge s z_k` is convex, so the relative error's largest value is at a vertex.
         let parts: Vec<Piece> = pieces
             .iter()
             .flat_map(|p| self.by_max_coordinate(p))
@@ -1417,7 +1470,7 @@ impl<'a> Tree<'a> {
             .map(|&r| (error_of(r), r))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap_or((f64::INFINITY, 0));
-        if error <= MERGE_TOL {
+        if error <= self.tol.merge {
             self.merged += 1;
             self.merge_error = self.merge_error.max(error);
         } else {
@@ -1625,7 +1678,7 @@ mod tests {
     #[test]
     fn cube_has_one_region_per_face_and_clamps() {
         let (a, b) = cube(3);
-        let e = build(&a, &b, 1e6, 2000).unwrap();
+        let e = build(&a, &b, 1e6, 2000, Tolerances::LOOSE).unwrap();
         // 27 faces: 1 interior, 6 facets, 12 edges, 8 vertices.
         assert_eq!(e.regions_by_dim(), vec![8, 12, 6, 1]);
         assert_eq!(e.inexact_leaves, 0);
@@ -1655,7 +1708,7 @@ mod tests {
             vec![0.0, 0.0, -1.0],
         ];
         let b = vec![s, s, s, s, 1.0];
-        let e = build(&a, &b, 1e6, 2000).unwrap();
+        let e = build(&a, &b, 1e6, 2000, Tolerances::LOOSE).unwrap();
         assert_eq!(e.vertices, (5, 1));
         // Straight above the apex and inside its normal cone: the apex.
         for z in [[0.0, 0.0, 5.0], [0.3, -0.2, 3.0]] {
@@ -1667,7 +1720,7 @@ mod tests {
     #[test]
     fn too_many_regions_is_a_clear_error() {
         let (a, b) = cube(3);
-        let err = build(&a, &b, 1e6, 10).unwrap_err();
+        let err = build(&a, &b, 1e6, 10, Tolerances::LOOSE).unwrap_err();
         assert!(err.contains("more than 10 faces"), "{err}");
     }
 }
@@ -1687,7 +1740,7 @@ mod hull28 {
         let data = crate::math::solver_data::solver_data(&poly, crate::Scalar::F64, None).unwrap();
         let (a, b) = solver_rows(&poly, &data);
         let t0 = std::time::Instant::now();
-        let e = build(&a, &b, data.input_limit, 2000).unwrap();
+        let e = build(&a, &b, data.input_limit, 2000, Tolerances::LOOSE).unwrap();
         eprintln!("{} in {:?}", e.summary(), t0.elapsed());
         assert_eq!(e.inexact_leaves, 0);
         let mut rng = 12345u64;
@@ -1791,7 +1844,7 @@ mod ridge {
             vec![0.0, -1.0],
         ];
         let b = vec![1.0, t.cos(), 1.0, 1.0, 1.0];
-        let e = build(&a, &b, 1e15, 2000).unwrap();
+        let e = build(&a, &b, 1e15, 2000, Tolerances::LOOSE).unwrap();
         assert_eq!(e.inexact_leaves, 0);
         let z = [5.098253275108957e-7, 1.99999999999987];
         let x = project_tree(&e, &z);
@@ -1838,29 +1891,35 @@ mod near_copies {
         crate::validate(&file, Path::new("near_copies.json")).unwrap()
     }
 
-    /// The merge budget fits in the location term of `ACCURACY` (see `MERGE_TOL`).
+    /// The merge budget fits in the location term of `ACCURACY` (see `Tolerances::merge`).
     #[test]
     fn merge_tolerance_fits_in_the_stated_accuracy() {
-        assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F64));
-        assert!(2.0 * SIDE_TOL + MERGE_TOL <= 2.0 * location_tol(Scalar::F32));
+        for tol in [Tolerances::TIGHT, Tolerances::LOOSE] {
+            assert!(2.0 * tol.side + tol.merge <= 2.0 * tol.merge);
+            assert!(tol.merge <= location_tol(Scalar::F32));
+        }
+        assert!(Tolerances::LOOSE.merge <= location_tol(Scalar::F64));
     }
 
     /// Builds the explicit solution of [`pyramid`]`(angle)` and checks it, as the generated
     /// f64 solver runs it, on random inputs and on every leaf's witness: feasible to
     /// `FEAS_TOL`, within `ACCURACY` of an exact enumeration and of the active-set method.
-    /// Returns the number of merged leaves.
-    fn check(angle: f64) -> usize {
+    /// Returns the number of merged leaves and the tolerances of the build.
+    fn check(angle: f64) -> (usize, Tolerances) {
         let poly = pyramid(angle);
         // Nothing is redundant: every copy holds half of its facet.
         assert_eq!(poly.rows.len(), 9);
-        let data = crate::math::solver_data::solver_data(&poly, Scalar::F64, None).unwrap();
+        // As the generator builds it: the tight tolerances, else the loose ones.
+        let options = crate::Options::default().method(Method::Explicit);
+        let data = crate::codegen::method_data(&poly, &options).unwrap();
+        let e = crate::codegen::explicit_regions(&poly, &data, &options).unwrap();
+        let data = data.for_tree(&e);
         let (a, b) = solver_rows(&poly, &data);
-        let e = build(&a, &b, data.input_limit, 2000).unwrap();
         assert_eq!(e.inexact_leaves, 0);
         // The interior, 9 facets, 16 edges (8 of the base, 4 where a copy meets its
         // original, 4 between neighbouring sides), 9 vertices (the apex, 8 on the base).
         assert_eq!(e.regions_by_dim(), vec![9, 16, 9, 1]);
-        assert!(e.merge_error <= MERGE_TOL);
+        assert!(e.merge_error <= e.tolerances.merge);
         let accuracy = data.accuracy(Method::Explicit).unwrap();
         let active_accuracy = data.accuracy(Method::ActiveSet).unwrap();
         let runner = Runner::new(&data).unwrap();
@@ -1933,16 +1992,19 @@ mod near_copies {
             e.summary(),
             queries.len()
         );
-        e.merged_leaves
+        (e.merged_leaves, e.tolerances)
     }
 
     #[test]
     fn pyramid_with_near_copies_is_exact_to_its_accuracy() {
         // The case of the issue: no leaf needs a merge (the boundary planes are shared).
-        assert_eq!(check(1e-7), 0);
-        assert_eq!(check(1e-8), 0);
-        // At 1e-6 some cells hold slivers no plane separates: merged, within MERGE_TOL.
-        assert!(check(1e-6) > 0);
+        // The tight tolerances build them.
+        assert_eq!(check(1e-7), (0, Tolerances::TIGHT));
+        assert_eq!(check(1e-8), (0, Tolerances::TIGHT));
+        // At 1e-6 some cells hold slivers no plane separates: not within the tight merge
+        // budget, so the loose tolerances, merged within theirs.
+        let (merged, tol) = check(1e-6);
+        assert!(merged > 0 && tol == Tolerances::LOOSE, "{merged} {tol:?}");
     }
 
     #[test]
@@ -1952,7 +2014,7 @@ mod near_copies {
         let poly = pyramid(1e-9);
         let data = crate::math::solver_data::solver_data(&poly, Scalar::F64, None).unwrap();
         let (a, b) = solver_rows(&poly, &data);
-        let err = build(&a, &b, data.input_limit, 2000).unwrap_err();
+        let err = build(&a, &b, data.input_limit, 2000, Tolerances::LOOSE).unwrap_err();
         assert!(
             err.contains("nor merged within 1e-9 SCALE: the faces of rows ["),
             "{err}"
@@ -2132,7 +2194,7 @@ mod lists {
         let options = Options::default().method(Method::Explicit).scalar(scalar);
         let data = crate::codegen::method_data(&poly, &options).unwrap();
         let e = crate::codegen::explicit_regions(&poly, &data, &options).unwrap();
-        (data, e)
+        (data.for_tree(&e), e)
     }
 
     fn all_misses(data: &SolverData, e: &Explicit, z: &[Vec<f64>]) -> Vec<(usize, usize, f64)> {

@@ -59,6 +59,9 @@ pub struct SolverData {
     /// [`geometry::conditioning`]), computed from `normals` and `offsets`; `None` when the
     /// vertices could not be enumerated.
     pub conditioning: Option<f64>,
+    /// Accuracy of the explicit method's point location, relative to `scale + |z0|`:
+    /// [`location_tol`] until its tree is built, then the tree's ([`SolverData::for_tree`]).
+    pub explicit_location_tol: f64,
 }
 
 /// A row whose right-hand side is given at each call: `a . x <= b * inv_norm` in the
@@ -141,8 +144,9 @@ fn conditioning(normals: &[Vec<f64>], offsets: &[f64]) -> Option<f64> {
     value
 }
 
-/// Accuracy of the explicit method's point location, relative to `scale + |z0|`: the tree's
-/// side tolerance (f64) or the rounding of the hyperplane tests (f32).
+/// Accuracy of the explicit method's point location, relative to `scale + |z0|`, for a tree
+/// built with the loose tolerances ([`Tolerances::LOOSE`](crate::math::explicit::Tolerances)):
+/// the tree's merge budget (f64) or the rounding of the hyperplane tests (f32).
 #[must_use]
 pub fn location_tol(scalar: Scalar) -> f64 {
     match scalar {
@@ -152,6 +156,16 @@ pub fn location_tol(scalar: Scalar) -> f64 {
 }
 
 impl SolverData {
+    /// This data with the explicit method's location accuracy of the tree `e`
+    /// ([`Explicit::location_tol`](crate::math::explicit::Explicit::location_tol)).
+    #[must_use]
+    pub fn for_tree(&self, e: &crate::math::explicit::Explicit) -> SolverData {
+        SolverData {
+            explicit_location_tol: e.location_tol(self.scalar),
+            ..self.clone()
+        }
+    }
+
     /// The accuracy bound of the contract: with status `Solved`, the distance (2-norm, solver
     /// coordinates) from the returned point to the exact projection onto the rows as computed
     /// in `f64` is at most this times `scale + |z0|_inf`, plus the rounding of the output.
@@ -179,7 +193,7 @@ impl SolverData {
         };
         let loosened = |k: f64, v: f64| n.sqrt() * k * (v + 4.0 * n * eps);
         let bound = match method {
-            Method::Explicit => Some(2.0 * location_tol(self.scalar) + 4.0 * n * eps),
+            Method::Explicit => Some(2.0 * self.explicit_location_tol + 4.0 * n * eps),
             Method::ActiveSet => self.conditioning.map(|k| loosened(k, self.noise_rel)),
             Method::InteriorPoint => self.conditioning.map(|k| {
                 let crossover = loosened(k, self.noise_rel);
@@ -482,6 +496,7 @@ pub fn solver_data(
         rate_box,
         lp_iterations: active_set_iterations(n + 1, all_rows + 1),
         conditioning: None,
+        explicit_location_tol: location_tol(scalar),
     };
     let data = SolverData {
         conditioning: conditioning(&data.normals, &data.offsets),
