@@ -21,12 +21,12 @@
 /// `InvalidInput`; `NumericalError` only if a point that rounding left outside could not be pulled back
 /// towards [`SAFE_POINT`](hull28_explicit::SAFE_POINT); never `MaxIterations`). The region of the input is found by at most
 /// [`MAX_ITERATIONS`](hull28_explicit::MAX_ITERATIONS) hyperplane tests and its affine map applied: the result is the projection up to
-/// `TOL_REL (SCALE + |z0|)` (`TOL_REL` = 1e-12, `SCALE` = 37.985493055997885, `|z0|` the max-norm distance of the input from the safe point in
+/// `TOL_REL (SCALE + |z0|)` (`TOL_REL` = 2e-12, `SCALE` = 37.985493055997885, `|z0|` the max-norm distance of the input from the safe point in
 /// solver coordinates) plus rounding; inputs farther than 2532366203733192.5 are first moved towards the safe point to that distance.
 /// `Solution::iterations` is the number of hyperplane tests made (0 for `InvalidInput`).
 ///
 /// Accuracy: with status `Solved`, the 2-norm distance in solver coordinates from `x` to the exact projection of the input onto the validated rows (`f64`)
-/// is at most [`ACCURACY`](hull28_explicit::ACCURACY) `(SCALE + |z0|)` = 2.1e-12 `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.
+/// is at most [`ACCURACY`](hull28_explicit::ACCURACY) `(SCALE + |z0|)` = 4.1e-12 `(SCALE + |z0|)`, plus the rounding of `x` to `Real`; `Inside` returns the input itself.
 /// It is twice the point location's tolerance plus rounding: each region's affine map is computed in `f64` and moves no point farther than the point moved.
 #[allow(
     clippy::excessive_precision,
@@ -115,7 +115,7 @@ pub mod hull28_explicit {
     /// Accuracy guarantee: with status `Solved`, the returned point is within this times
     /// `SCALE + |z0|` of the exact projection, as the module doc states (`None`: no bound
     /// could be computed).
-    pub const ACCURACY: Option<Real> = Some(2.1e-12f64);
+    pub const ACCURACY: Option<Real> = Some(4.1e-12f64);
     /// What happened in a call to `Solver::project`.
     #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
     pub enum Status {
@@ -190,7 +190,7 @@ pub mod hull28_explicit {
     /// The polytope's length scale: the largest distance from the safe point to a facet plane (solver coordinates).
     pub const SCALE: Real = 37.985493055997885f64;
     /// Accuracy of the result relative to `SCALE + |z0|` (max norm, solver coordinates).
-    pub const TOL_REL: Real = 1e-12f64;
+    pub const TOL_REL: Real = 2e-12f64;
     /// Inputs farther than this (max norm, solver coordinates) are moved towards the safe point.
     pub const INPUT_LIMIT: Real = 2532366203733192.5f64;
     /// The exact worst case: the most hyperplane tests of one call (the depth of the tree).
@@ -212,7 +212,7 @@ pub mod hull28_explicit {
     /// Inputs with `|z0|_inf` at most this (max norm, solver coordinates) are answered
     /// without a row scan: the accuracy bound keeps them within `FEAS_TOL` (negative: every
     /// input is checked).
-    pub const UNCHECKED_NORM: Real = 142.72619835221505f64;
+    pub const UNCHECKED_NORM: Real = 54.592683271650706f64;
     /// Factor applied when pulling a point back into the polytope, to absorb rounding.
     const PULLBACK: Real = 0.9999999999999964f64;
     /// This module's polytope and constants, as the algorithm takes them (the tolerances of the dual active-set iterations, `noise_rel` and `tol_dep_sq`, are unused).

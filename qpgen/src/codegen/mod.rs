@@ -163,10 +163,18 @@ pub fn explicit_regions(
     let (normals, offsets) = crate::math::explicit::solver_rows(poly, data);
     let limits = (data.input_limit, options.max_regions_limit());
     // `f64`: the tight tolerances first (a location accurate enough that most inputs skip
-    // every row scan), the loose ones when that build fails (rows meeting at tiny angles need
-    // the larger merge budget); `f32`: the loose ones, its own rounding dominating.
+    // every row scan) where the rows' conditioning allows them, the loose ones otherwise and
+    // when that build fails (rows meeting at tiny angles need the larger merge budget);
+    // `f32`: the loose ones, its own rounding dominating.
     let tight = match data.scalar {
-        Scalar::F64 => build(&normals, &offsets, limits.0, limits.1, Tolerances::TIGHT).ok(),
+        Scalar::F64
+            if data
+                .conditioning
+                .is_some_and(|k| Tolerances::tight_fits(data.n, k)) =>
+        {
+            build(&normals, &offsets, limits.0, limits.1, Tolerances::TIGHT).ok()
+        }
+        Scalar::F64 => None,
         Scalar::F32 => None,
     };
     let mut e = match tight {

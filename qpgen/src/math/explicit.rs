@@ -74,22 +74,43 @@ pub struct Tolerances {
     pub side: f64,
     /// Merge budget, relative to `SCALE`.
     pub merge: f64,
+    /// The location accuracy that `ACCURACY` counts, relative to `SCALE + |z0|`: at least
+    /// `side + merge / 2`, and for the tight tolerances the rows' own geometry error too
+    /// ([`Tolerances::tight_fits`]).
+    pub location: f64,
 }
 
 impl Tolerances {
-    /// Tried first for `f64` solvers: a location accurate to `1e-12 (SCALE + |z0|)`, which
+    /// Tried first for `f64` solvers: a location accurate to `2e-12 (SCALE + |z0|)`, which
     /// puts `ACCURACY` below `FEAS_TOL` for inputs up to a few `SCALE`, so that those skip
     /// every row scan. Still far above the rounding of an `f64` test (`n eps |z|`).
     pub const TIGHT: Tolerances = Tolerances {
         side: 1e-13,
         merge: 1e-12,
+        location: 2e-12,
     };
     /// For `f32` solvers (whose own rounding, `2e-6`, dominates the location), and for `f64`
     /// where the tight build fails: rows meeting at tiny angles need merges of up to `1e-9`.
     pub const LOOSE: Tolerances = Tolerances {
         side: 1e-10,
         merge: 1e-9,
+        location: 1e-9,
     };
+
+    /// Whether the tight tolerances may be used for rows of conditioning `k`
+    /// ([`SolverData::conditioning`](crate::math::solver_data::SolverData::conditioning)) in
+    /// `n` variables: the generator's vertices and boundary planes are computed to about
+    /// `n eps k (SCALE + |z|)` (solves with the rows), which a query can meet on both sides of
+    /// a boundary, so `2 side + merge + 2 n eps k` must stay within `2 location`. A square
+    /// whose edge meets a second row at 1e-6 rad (`k` about 1e6) fails it, and its tight tree
+    /// missed the projection by 2.6e-10 (a property test's regression case); `hull28`
+    /// (`k` about 700) passes.
+    #[must_use]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn tight_fits(n: usize, k: f64) -> bool {
+        let t = Tolerances::TIGHT;
+        2.0 * t.side + t.merge + 2.0 * n as f64 * f64::EPSILON * k <= 2.0 * t.location
+    }
 }
 
 /// One region: a face of the polytope with its affine solution map `z* = map z + offset`.
@@ -284,9 +305,9 @@ impl Explicit {
     #[must_use]
     pub fn location_tol(&self, scalar: Scalar) -> f64 {
         match scalar {
-            Scalar::F64 => self.tolerances.merge,
+            Scalar::F64 => self.tolerances.location,
             Scalar::F32 => {
-                crate::math::solver_data::location_tol(Scalar::F32).max(self.tolerances.merge)
+                crate::math::solver_data::location_tol(Scalar::F32).max(self.tolerances.location)
             }
         }
     }
@@ -1895,10 +1916,10 @@ mod near_copies {
     #[test]
     fn merge_tolerance_fits_in_the_stated_accuracy() {
         for tol in [Tolerances::TIGHT, Tolerances::LOOSE] {
-            assert!(2.0 * tol.side + tol.merge <= 2.0 * tol.merge);
+            assert!(2.0 * tol.side + tol.merge <= 2.0 * tol.location);
             assert!(tol.merge <= location_tol(Scalar::F32));
         }
-        assert!(Tolerances::LOOSE.merge <= location_tol(Scalar::F64));
+        assert!((Tolerances::LOOSE.location - location_tol(Scalar::F64)).abs() < 1e-24);
     }
 
     /// Builds the explicit solution of [`pyramid`]`(angle)` and checks it, as the generated
@@ -1998,13 +2019,16 @@ mod near_copies {
     #[test]
     fn pyramid_with_near_copies_is_exact_to_its_accuracy() {
         // The case of the issue: no leaf needs a merge (the boundary planes are shared).
-        // The tight tolerances build them.
-        assert_eq!(check(1e-7), (0, Tolerances::TIGHT));
-        assert_eq!(check(1e-8), (0, Tolerances::TIGHT));
-        // At 1e-6 some cells hold slivers no plane separates: not within the tight merge
-        // budget, so the loose tolerances, merged within theirs.
+        // Rows at such angles are too ill-conditioned for the tight tolerances.
+        assert_eq!(check(1e-7), (0, Tolerances::LOOSE));
+        assert_eq!(check(1e-8), (0, Tolerances::LOOSE));
+        // At 1e-6 some cells hold slivers no plane separates: merged, within the merge budget.
         let (merged, tol) = check(1e-6);
         assert!(merged > 0 && tol == Tolerances::LOOSE, "{merged} {tol:?}");
+        // The rule: hull28's conditioning (about 700) fits, a row at 1e-6 rad (about 1e6)
+        // does not.
+        assert!(Tolerances::tight_fits(3, 700.0));
+        assert!(!Tolerances::tight_fits(2, 1e6));
     }
 
     #[test]
