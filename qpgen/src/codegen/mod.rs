@@ -174,8 +174,7 @@ pub fn explicit_regions(
         {
             build(&normals, &offsets, limits.0, limits.1, Tolerances::TIGHT).ok()
         }
-        Scalar::F64 => None,
-        Scalar::F32 => None,
+        Scalar::F64 | Scalar::F32 => None,
     };
     let mut e = match tight {
         Some(e) => e,
