@@ -516,7 +516,7 @@ pub mod hull28 {
         #[allow(clippy::inline_always)]
         #[inline(always)]
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
-            const LANES: usize = 4;
+            const ROWS_PER_PASS: usize = 4;
             let mut most = Violation {
                 index: 0,
                 violation: Real::NEG_INFINITY,
@@ -555,7 +555,7 @@ pub mod hull28 {
                 visit(base + 3, row_violation(n3, *o3, z));
                 normals = more_normals;
                 offsets = more_offsets;
-                base += LANES;
+                base += ROWS_PER_PASS;
             }
             for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
                 visit(base + j, row_violation(normal, *offset, z));

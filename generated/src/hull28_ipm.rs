@@ -839,7 +839,7 @@ pub mod hull28_ipm {
         #[allow(clippy::inline_always)]
         #[inline(always)]
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
-            const LANES: usize = 4;
+            const ROWS_PER_PASS: usize = 4;
             let mut most = Violation {
                 index: 0,
                 violation: Real::NEG_INFINITY,
@@ -878,7 +878,7 @@ pub mod hull28_ipm {
                 visit(base + 3, row_violation(n3, *o3, z));
                 normals = more_normals;
                 offsets = more_offsets;
-                base += LANES;
+                base += ROWS_PER_PASS;
             }
             for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
                 visit(base + j, row_violation(normal, *offset, z));
@@ -1359,10 +1359,12 @@ pub mod hull28_ipm {
         );
         match ipm.crossover_iterations {
             Some(limit) if status != Status::Solved || loose => {
+                let mut ws = WorkingSet::EMPTY;
                 z = *z0;
                 let active = active.get(..len).unwrap_or(&[]);
-                let (status, more, last) = crossover(
+                let (status, more, last) = solve_from(
                     problem,
+                    &mut ws,
                     &mut z,
                     (mag, first),
                     active,
@@ -1885,19 +1887,5 @@ pub mod hull28_ipm {
             }
             x[r] = acc;
         }
-    }
-    /// The crossover's active-set solve (`solve_from` from the empty working set), in a function of
-    /// its own: the dual iterations are inlined into the active-set method's calls, where the
-    /// rows are constants, but in an interior-point module they run only after the Newton steps;
-    /// the compiler decides whether a copy at each call site pays.
-    fn crossover(
-        problem: &Problem<'_>,
-        z: &mut [Real; N_VARS],
-        mag_first: (Real, Violation),
-        active: &[usize],
-        limit: u32,
-    ) -> (Status, u32, Option<Real>) {
-        let mut ws = WorkingSet::EMPTY;
-        solve_from(problem, &mut ws, z, mag_first, active, limit)
     }
 }

@@ -185,9 +185,11 @@ fn solve_outside(
         Some(limit) if status != Status::Solved || loose => {
             // Crossover: the active-set solver, warm-started from the rows the last iterate
             // points at, on the unscaled problem.
+            let mut ws = WorkingSet::EMPTY;
             z = *z0;
             let active = active.get(..len).unwrap_or(&[]);
-            let (status, more, last) = crossover(problem, &mut z, (mag, first), active, limit);
+            let (status, more, last) =
+                solve_from(problem, &mut ws, &mut z, (mag, first), active, limit);
             (status, steps.saturating_add(more), z, last)
         }
         _ => {
@@ -733,19 +735,4 @@ fn unit_back_substitute(u: &[[Real; N_VARS]; N_VARS], x: &mut [Real; N_VARS]) {
         }
         x[r] = acc;
     }
-}
-
-/// The crossover's active-set solve (`solve_from` from the empty working set), in a function of
-/// its own: the dual iterations are inlined into the active-set method's calls, where the
-/// rows are constants, but in an interior-point module they run only after the Newton steps;
-/// the compiler decides whether a copy at each call site pays.
-fn crossover(
-    problem: &Problem<'_>,
-    z: &mut [Real; N_VARS],
-    mag_first: (Real, Violation),
-    active: &[usize],
-    limit: u32,
-) -> (Status, u32, Option<Real>) {
-    let mut ws = WorkingSet::EMPTY;
-    solve_from(problem, &mut ws, z, mag_first, active, limit)
 }
