@@ -501,65 +501,91 @@ pub mod agile_wrist {
             Start::Iterate(z0, norm, first)
         }
         /// Finds the most violated row at `z`. Inlined, so that in a generated module, where the
-        /// problem is a constant, the rows' data are constants too; the rows go four to a loop
-        /// pass, in order (the first on ties), which halves the loop's own instructions per row.
-        /// The rows of an axis box (`Problem::axis_box`) come last, without products.
+        /// problem is a constant, the rows' data are constants too.
+        ///
+        /// The rows are scanned as two halves, each with its own running maximum (the first row
+        /// on ties), and the halves' maxima are compared at the end, the first half winning ties:
+        /// the row of the single running maximum over all rows in order. Two maxima are two
+        /// independent chains of comparisons, half as long, and a compiler can keep them in one
+        /// SIMD register; each loop pass takes two rows of each half, which halves the loop's own
+        /// instructions per row. The rows of an axis box (`Problem::axis_box`) come last, in the
+        /// second half, without products.
         #[allow(clippy::inline_always)]
         #[inline(always)]
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
-            const ROWS_PER_PASS: usize = 4;
-            let mut most = Violation {
+            /// Makes `most` the row `index` if it is more violated (the first on ties).
+            #[allow(clippy::inline_always)]
+            #[inline(always)]
+            fn visit(most: &mut Violation, index: usize, violation: Real) {
+                if violation > most.violation {
+                    *most = Violation { index, violation };
+                }
+            }
+            /// Rows of each half per loop pass (the slice patterns below).
+            const ROWS_PER_HALF_PASS: usize = 2;
+            const NONE: Violation = Violation {
                 index: 0,
                 violation: Real::NEG_INFINITY,
-            };
-            let mut visit = |index: usize, violation: Real| {
-                if violation > most.violation {
-                    most = Violation { index, violation };
-                }
             };
             let general = if self.axis_box {
                 self.offsets.len().saturating_sub(2 * N_VARS)
             } else {
                 self.offsets.len()
             };
-            let mut normals = self.normals.get(..general).unwrap_or(self.normals);
-            let mut offsets = self.offsets.get(..general).unwrap_or(self.offsets);
+            let normals = self.normals.get(..general).unwrap_or(self.normals);
+            let offsets = self.offsets.get(..general).unwrap_or(self.offsets);
             let mut box_offsets = self.offsets.get(general..).unwrap_or(&[]);
+            let half = general / 2;
+            let (mut first_normals, mut second_normals) = normals
+                .split_at_checked(half)
+                .unwrap_or((&[], normals));
+            let (mut first_offsets, mut second_offsets) = offsets
+                .split_at_checked(half)
+                .unwrap_or((&[], offsets));
+            let mut first = NONE;
+            let mut second = NONE;
             let mut base = 0;
             while let (
-                [n0,
-                n1,
-                n2,
-                n3,
-                more_normals @ ..,
-                ],
-                [o0,
-                o1,
-                o2,
-                o3,
-                more_offsets @ ..,
-                ],
-            ) = (normals, offsets) {
-                visit(base, row_violation(n0, *o0, z));
-                visit(base + 1, row_violation(n1, *o1, z));
-                visit(base + 2, row_violation(n2, *o2, z));
-                visit(base + 3, row_violation(n3, *o3, z));
-                normals = more_normals;
-                offsets = more_offsets;
-                base += ROWS_PER_PASS;
+                ([n0, n1, more_first_normals @ ..], [o0, o1, more_first_offsets @ ..]),
+                ([m0, m1, more_second_normals @ ..], [p0, p1, more_second_offsets @ ..]),
+            ) = ((first_normals, first_offsets), (second_normals, second_offsets)) {
+                visit(&mut first, base, row_violation(n0, *o0, z));
+                visit(&mut second, half + base, row_violation(m0, *p0, z));
+                visit(&mut first, base + 1, row_violation(n1, *o1, z));
+                visit(&mut second, half + base + 1, row_violation(m1, *p1, z));
+                (first_normals, first_offsets) = (
+                    more_first_normals,
+                    more_first_offsets,
+                );
+                (second_normals, second_offsets) = (
+                    more_second_normals,
+                    more_second_offsets,
+                );
+                base += ROWS_PER_HALF_PASS;
             }
-            for (j, (normal, offset)) in normals.iter().zip(offsets).enumerate() {
-                visit(base + j, row_violation(normal, *offset, z));
+            for (j, (normal, offset)) in first_normals
+                .iter()
+                .zip(first_offsets)
+                .enumerate()
+            {
+                visit(&mut first, base + j, row_violation(normal, *offset, z));
+            }
+            for (j, (normal, offset)) in second_normals
+                .iter()
+                .zip(second_offsets)
+                .enumerate()
+            {
+                visit(&mut second, half + base + j, row_violation(normal, *offset, z));
             }
             for (k, zk) in z.iter().enumerate() {
                 let [upper, lower, more @ ..] = box_offsets else {
                     break;
                 };
-                visit(general + 2 * k, zk - upper);
-                visit(general + 2 * k + 1, -zk - lower);
+                visit(&mut second, general + 2 * k, zk - upper);
+                visit(&mut second, general + 2 * k + 1, -zk - lower);
                 box_offsets = more;
             }
-            most
+            if second.violation > first.violation { second } else { first }
         }
     }
     /// `y += alpha x`.
