@@ -15,7 +15,7 @@ impl Solver {
                 return done;
             }
         };
-        let mut ws = WorkingSet::EMPTY;
+        let mut ws = WorkingSet::empty(first.index, &z0);
         let mut z = z0;
         let (status, iterations, last) = solve_from(
             problem,

@@ -139,7 +139,8 @@ fn axpy<const K: usize>(y: &mut [Real; K], alpha: Real, x: &[Real; K]) {
 
 /// Linearly independent working rows in `K` dimensions (the projection's `N_VARS`, or one more
 /// for the least-violation LP of runtime rows) with their multipliers and an orthogonal basis
-/// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`).
+/// of their span (Gram-Schmidt without normalisation: `v_i = basis_i + sum_{j<i} mu_ij basis_j`),
+/// kept with the reciprocals of the basis vectors' squared lengths.
 #[derive(Clone, Copy)]
 struct WorkingSet<const K: usize> {
     /// Number of rows.
@@ -154,8 +155,8 @@ struct WorkingSet<const K: usize> {
     lambda: [Real; K],
     /// Orthogonal basis of the span of the rows.
     basis: [[Real; K]; K],
-    /// Squared lengths of the basis vectors.
-    basis_sq: [Real; K],
+    /// Reciprocals of the squared lengths of the basis vectors.
+    basis_inv_sq: [Real; K],
     /// Gram-Schmidt coefficients `mu[i][j]`, `j < i`.
     mu: [[Real; K]; K],
 }
@@ -169,9 +170,26 @@ impl<const K: usize> WorkingSet<K> {
         offset: [0.0; K],
         lambda: [0.0; K],
         basis: [[0.0; K]; K],
-        basis_sq: [0.0; K],
+        basis_inv_sq: [0.0; K],
         mu: [[0.0; K]; K],
     };
+
+    /// No rows, like [`WorkingSet::EMPTY`], with `index` and `z` in every slot instead of
+    /// zeros: the values past `len` never matter, and filling them from values at hand is a
+    /// few stores where zeroing the set is a call of `memset` (160 bytes in `f32` for three
+    /// variables, 320 in `f64`).
+    fn empty(index: usize, z: &[Real; K]) -> Self {
+        WorkingSet {
+            len: 0,
+            index: [index; K],
+            normal: [*z; K],
+            offset: *z,
+            lambda: *z,
+            basis: [*z; K],
+            basis_inv_sq: *z,
+            mu: [*z; K],
+        }
+    }
 
     /// Splits `v` into `(d, h)`: `d` orthogonal to the rows, and `v - d = sum h_i basis_i`.
     fn split(&self, v: &[Real; K]) -> ([Real; K], [Real; K]) {
@@ -179,13 +197,13 @@ impl<const K: usize> WorkingSet<K> {
         let mut h = [0.0; K];
         // Twice is enough: the second pass removes what rounding left of the first.
         for _ in 0..2 {
-            for ((hi, b), bsq) in h
+            for ((hi, b), inv_sq) in h
                 .iter_mut()
                 .zip(&self.basis)
-                .zip(&self.basis_sq)
+                .zip(&self.basis_inv_sq)
                 .take(self.len)
             {
-                let c = dot(&d, b) / bsq;
+                let c = dot(&d, b) * inv_sq;
                 *hi += c;
                 axpy(&mut d, -c, b);
             }
@@ -228,7 +246,7 @@ impl<const K: usize> WorkingSet<K> {
         self.offset[k] = offset;
         self.lambda[k] = lambda;
         self.basis[k] = *d;
-        self.basis_sq[k] = dd;
+        self.basis_inv_sq[k] = 1.0 / dd;
         self.mu[k] = *h;
         self.len = k + 1;
         true
@@ -268,7 +286,7 @@ impl<const K: usize> WorkingSet<K> {
 
     /// Minimises `|z - z0|^2` on the rows' planes: sets the multipliers, returns `z`.
     fn solve_face(&mut self, z0: &[Real; K]) -> [Real; K] {
-        // Gram matrix G = M diag(basis_sq) M^T; solve G lambda = normal z0 - offset.
+        // Gram matrix G = M diag(|basis_i|^2) M^T; solve G lambda = normal z0 - offset.
         let mut q = [0.0; K];
         for i in 0..K {
             if i < self.len {
@@ -279,8 +297,8 @@ impl<const K: usize> WorkingSet<K> {
                 q[i] = acc;
             }
         }
-        for (qi, bsq) in q.iter_mut().zip(&self.basis_sq).take(self.len) {
-            *qi /= bsq;
+        for (qi, inv_sq) in q.iter_mut().zip(&self.basis_inv_sq).take(self.len) {
+            *qi *= inv_sq;
         }
         self.lambda = self.back_substitute(&q);
         let mut z = *z0;
@@ -398,12 +416,13 @@ fn dual_active_set(
         };
         // Multiplier of the row being added.
         let mut u: Real = 0.0;
+        // Its violation at `z`, as the scan computes it.
+        let mut violation = add.violation;
         loop {
             iterations += 1;
             let (d, h) = ws.split(normal);
             let r = ws.back_substitute(&h);
             let dd = dot(&d, &d);
-            let violation = dot(normal, z) - offset;
             let dependent = dd <= tol_dep_sq || dd.is_nan();
             let excess = violation - tol;
             if dependent && (violation <= noise || excess * excess <= dd * reach_sq) {
@@ -449,6 +468,7 @@ fn dual_active_set(
             if let Some(pos) = blocking {
                 ws.remove(tol_dep_sq, pos);
             }
+            violation = row_violation(normal, *offset, z);
             if iterations >= limit {
                 return (Status::MaxIterations, iterations, None);
             }

@@ -185,7 +185,7 @@ fn solve_outside(
         Some(limit) if status != Status::Solved || loose => {
             // Crossover: the active-set solver, warm-started from the rows the last iterate
             // points at, on the unscaled problem.
-            let mut ws = WorkingSet::EMPTY;
+            let mut ws = WorkingSet::empty(first.index, z0);
             z = *z0;
             let active = active.get(..len).unwrap_or(&[]);
             let (status, more, last) =

@@ -75,7 +75,7 @@ impl SolveRows for DualRows<'_> {
         mag_first: (Real, Violation),
         first_try: bool,
     ) -> (Status, u32, [Real; N_VARS], Option<Real>) {
-        let mut ws = WorkingSet::EMPTY;
+        let mut ws = WorkingSet::empty(mag_first.1.index, z0);
         let mut z = *z0;
         let active = if first_try {
             self.solver.active_set()
