@@ -627,21 +627,9 @@ pub mod hull28 {
         mu: [[Real; K]; K],
     }
     impl<const K: usize> WorkingSet<K> {
-        /// No rows.
-        const EMPTY: Self = WorkingSet {
-            len: 0,
-            index: [0; K],
-            normal: [[0.0; K]; K],
-            offset: [0.0; K],
-            lambda: [0.0; K],
-            basis: [[0.0; K]; K],
-            basis_inv_sq: [0.0; K],
-            mu: [[0.0; K]; K],
-        };
-        /// No rows, like [`WorkingSet::EMPTY`], with `index` and `z` in every slot instead of
-        /// zeros: the values past `len` never matter, and filling them from values at hand is a
-        /// few stores where zeroing the set is a call of `memset` (160 bytes in `f32` for three
-        /// variables, 320 in `f64`).
+        /// No rows, with `index` and `z` in every slot: the values past `len` never matter, and
+        /// filling them from values at hand is a few stores where zeroing the set is a call of
+        /// `memset` (160 bytes in `f32` for three variables, 320 in `f64`).
         fn empty(index: usize, z: &[Real; K]) -> Self {
             WorkingSet {
                 len: 0,
@@ -805,7 +793,7 @@ pub mod hull28 {
                 return;
             }
         }
-        *ws = WorkingSet::EMPTY;
+        ws.len = 0;
     }
     /// The active-set solve of the projection of `z`, the unconstrained minimiser (`z` becomes
     /// the result): warm-started in the empty `ws` from the rows `active` (none for a cold

@@ -252,7 +252,7 @@ macro_rules! instance {
                 active: &[usize],
                 limit: u32,
             ) -> (Status, u32, Option<Real>) {
-                let mut ws = WorkingSet::EMPTY;
+                let mut ws = WorkingSet::empty(first.0, z);
                 let first = Violation { index: first.0, violation: first.1 };
                 solve_from(problem, &mut ws, z, (mag, first), active, limit)
             }

@@ -196,7 +196,7 @@ fn least_violation(
         }
         *ct = 1.0;
     }
-    let mut ws = WorkingSet::<K>::EMPTY;
+    let mut ws = WorkingSet::<K>::empty(0, &c);
     let mut optimal = false;
     for _ in 0..limit {
         let (d, h) = ws.split(&c);
