@@ -421,11 +421,7 @@ pub mod arm6_velocity {
                 }
             }
             if norm > self.input_limit {
-                let shrink = self.input_limit / norm;
-                for v in &mut z {
-                    *v *= shrink;
-                }
-                norm = self.input_limit;
+                norm = shrink(&mut z, norm, self.input_limit);
             }
             Some((z, norm))
         }
@@ -555,6 +551,22 @@ pub mod arm6_velocity {
             }
         }
     }
+    /// Scales `z`, of max norm `norm`, to max norm `limit` (below `norm`); returns `limit`.
+    ///
+    /// Cold: inputs beyond the limit are rare. Without the hint the compiler divides for every
+    /// input and selects the result (seen on x86-64), which puts the division's latency before
+    /// the first use of `z`; inlined, not called, so that the caller's registers stay as they are
+    /// (out of line it cost the Cortex-M4F up to 8% more instructions per explicit call).
+    #[allow(clippy::inline_always)]
+    #[cold]
+    #[inline(always)]
+    fn shrink(z: &mut [Real; N_VARS], norm: Real, limit: Real) -> Real {
+        let factor = limit / norm;
+        for v in z {
+            *v *= factor;
+        }
+        limit
+    }
     /// The most violated row at a point (the first one on ties).
     #[derive(Clone, Copy, Debug)]
     struct Violation {
@@ -593,8 +605,8 @@ pub mod arm6_velocity {
         /// the row of the single running maximum over all rows in order. Two maxima are two
         /// independent chains of comparisons, half as long, and a compiler can keep them in one
         /// SIMD register; each loop pass takes two rows of each half, which halves the loop's own
-        /// instructions per row. The rows of an axis box (`Problem::axis_box`) come last, in the
-        /// second half, without products.
+        /// instructions per row. The rows of an axis box (`Problem::axis_box`) come last, with a
+        /// maximum of their own, without products.
         #[allow(clippy::inline_always)]
         #[inline(always)]
         fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
@@ -662,15 +674,17 @@ pub mod arm6_velocity {
             {
                 visit(&mut second, half + base + j, row_violation(normal, *offset, z));
             }
+            let mut boxed = NONE;
             for (k, zk) in z.iter().enumerate() {
                 let [upper, lower, more @ ..] = box_offsets else {
                     break;
                 };
-                visit(&mut second, general + 2 * k, zk - upper);
-                visit(&mut second, general + 2 * k + 1, -zk - lower);
+                visit(&mut boxed, general + 2 * k, zk - upper);
+                visit(&mut boxed, general + 2 * k + 1, -zk - lower);
                 box_offsets = more;
             }
-            if second.violation > first.violation { second } else { first }
+            let most = if second.violation > first.violation { second } else { first };
+            if boxed.violation > most.violation { boxed } else { most }
         }
     }
     /// `y += alpha x`.

@@ -133,11 +133,7 @@ impl Problem<'_> {
             }
         }
         if norm > self.input_limit {
-            let shrink = self.input_limit / norm;
-            for v in &mut z {
-                *v *= shrink;
-            }
-            norm = self.input_limit;
+            norm = shrink(&mut z, norm, self.input_limit);
         }
         Some((z, norm))
     }
@@ -264,4 +260,21 @@ impl Problem<'_> {
             Status::NumericalError
         }
     }
+}
+
+/// Scales `z`, of max norm `norm`, to max norm `limit` (below `norm`); returns `limit`.
+///
+/// Cold: inputs beyond the limit are rare. Without the hint the compiler divides for every
+/// input and selects the result (seen on x86-64), which puts the division's latency before
+/// the first use of `z`; inlined, not called, so that the caller's registers stay as they are
+/// (out of line it cost the Cortex-M4F up to 8% more instructions per explicit call).
+#[allow(clippy::inline_always)]
+#[cold]
+#[inline(always)]
+fn shrink(z: &mut [Real; N_VARS], norm: Real, limit: Real) -> Real {
+    let factor = limit / norm;
+    for v in z {
+        *v *= factor;
+    }
+    limit
 }

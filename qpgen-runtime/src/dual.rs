@@ -51,8 +51,8 @@ impl Problem<'_> {
     /// the row of the single running maximum over all rows in order. Two maxima are two
     /// independent chains of comparisons, half as long, and a compiler can keep them in one
     /// SIMD register; each loop pass takes two rows of each half, which halves the loop's own
-    /// instructions per row. The rows of an axis box (`Problem::axis_box`) come last, in the
-    /// second half, without products.
+    /// instructions per row. The rows of an axis box (`Problem::axis_box`) come last, with a
+    /// maximum of their own, without products.
     #[allow(clippy::inline_always)]
     #[inline(always)]
     fn most_violated(&self, z: &[Real; N_VARS]) -> Violation {
@@ -114,18 +114,28 @@ impl Problem<'_> {
                 row_violation(normal, *offset, z),
             );
         }
+        // The box rows, after both halves: a running maximum of their own, so that the halves'
+        // loop stays the same as without a box (a compiler pairs its two chains in one SIMD
+        // register only when they do the same operations).
+        let mut boxed = NONE;
         for (k, zk) in z.iter().enumerate() {
             let [upper, lower, more @ ..] = box_offsets else {
                 break;
             };
-            visit(&mut second, general + 2 * k, zk - upper);
-            visit(&mut second, general + 2 * k + 1, -zk - lower);
+            visit(&mut boxed, general + 2 * k, zk - upper);
+            visit(&mut boxed, general + 2 * k + 1, -zk - lower);
             box_offsets = more;
         }
-        if second.violation > first.violation {
+        // The earlier row on ties: the first half, then the second, then the box.
+        let most = if second.violation > first.violation {
             second
         } else {
             first
+        };
+        if boxed.violation > most.violation {
+            boxed
+        } else {
+            most
         }
     }
 }
