@@ -40,7 +40,13 @@ mod target {
         let mut watch = SysTickStopwatch::calibrate(&mut peripherals.SYST, &mut out)?;
         let verdict = report::run(&mut out, &mut watch)?;
         let rate = report::run_rate_limited(&mut out, &mut watch)?;
-        let passed = verdict.outside == 0 && rate.outside == 0 && rate.over == 0;
+        // Every command in the workspace, the timed copy agreeing with the controller, no
+        // projection over the stated worst case, no step over the rate limit.
+        let passed = verdict.outside == 0
+            && verdict.mismatched == 0
+            && verdict.over_bound == 0
+            && rate.outside == 0
+            && rate.over == 0;
         writeln!(out, "result {}", if passed { "pass" } else { "FAIL" })?;
         Ok(passed)
     }
