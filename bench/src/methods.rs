@@ -1,6 +1,7 @@
 //! Every method on hull28 (f64), same queries, one run: the generated solvers of each method,
 //! DAQP (when `build.rs` could build it), OSQP (feature `osqp`), Clarabel and the
-//! box-saturation floor.
+//! box-saturation floor, on each of the three query sets (random, the trajectory, the hard set
+//! of the worst-case search).
 //!
 //! The generated methods are a list ([`METHODS`]); a new solver of the `generated` crate is one
 //! more entry. OSQP (the `osqp` crate 0.6, OSQP 0.6 C code) is set up once with `P = I`, the rows
@@ -121,7 +122,18 @@ pub(super) fn run(cfg: &Config) -> String {
         .iter()
         .map(|(y, _)| core::array::from_fn(|k| y[k]))
         .collect();
+    let trajectory: Vec<[f64; N]> = sets
+        .trajectory
+        .iter()
+        .map(|y| core::array::from_fn(|k| y[k]))
+        .collect();
     let mut out = table(cfg, &poly, "random set", &random);
+    out.push_str(&table(
+        cfg,
+        &poly,
+        "trajectory (every call cold, the control loop's inputs in order)",
+        &trajectory,
+    ));
     match hard_set() {
         Ok(hard) => out.push_str(&table(
             cfg,
