@@ -23,16 +23,9 @@ use crate::validate::Polytope;
 pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error> {
     let module = module_name(poly, options)?;
     let data = method_data(poly, options)?;
-    // The explicit method's tree, and the data with its location accuracy.
-    let (data, tree) = match options.method_kind() {
-        Method::Explicit => {
-            let e = explicit_regions(poly, &data, options)?;
-            (data.for_tree(&e), Some(e))
-        }
-        _ => (data, None),
-    };
+    // Set by `lit` on a non-finite value; the tree's construction below emits no literal.
     NON_FINITE_LITERAL.with(|flag| flag.set(false));
-    let (method_doc, body) = match options.method_kind() {
+    let (data, method_doc, body) = match options.method_kind() {
         Method::ActiveSet => {
             let mut doc = active_set::method_doc(&data, &module);
             doc.extend(runtime_doc(
@@ -40,12 +33,17 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
                 &module,
                 &active_set::runtime_iterations(&data),
             ));
-            (doc, active_set::solver(&data))
+            let body = active_set::solver(&data);
+            (data, doc, body)
         }
-        Method::Explicit => match &tree {
-            Some(e) => (explicit::doc(&data, e, &module), explicit::solver(&data, e)),
-            None => return Err(Error::Options("the explicit tree was not built".into())),
-        },
+        Method::Explicit => {
+            // The tree, and the data with its location accuracy.
+            let tree = explicit_regions(poly, &data, options)?;
+            let data = data.for_tree(&tree);
+            let doc = explicit::doc(&data, &tree, &module);
+            let body = explicit::solver(&data, &tree);
+            (data, doc, body)
+        }
         Method::InteriorPoint => {
             let tables = crate::math::run::ipm_tables(&data).map_err(Error::Options)?;
             let with = crate::math::run::ipm_tables_with(&data).map_err(Error::Options)?;
@@ -55,7 +53,8 @@ pub fn generate(poly: &Polytope, options: &Options) -> Result<TokenStream, Error
                 &module,
                 &interior_point::runtime_iterations(&data, &module),
             ));
-            (doc, interior_point::solver(&data, &tables, with.as_ref()))
+            let body = interior_point::solver(&data, &tables, with.as_ref());
+            (data, doc, body)
         }
     };
     let mut method_doc = method_doc;
