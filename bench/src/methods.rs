@@ -23,7 +23,7 @@ use std::hint::black_box;
 use super::daqp::{self, Daqp, Start};
 use super::{
     calibrate, daqp_flag_counts, dist_inf, fmt_ns, make_queries, repeat, summarize, time_batched,
-    time_sweep, Clarabel, ClarabelSolve, Config, DaqpOut, Overhead, Subject, Summary,
+    time_sweep, Clarabel, ClarabelSolve, Config, DaqpOut, Hull28, Overhead, Subject, Summary,
 };
 
 /// Number of variables of hull28.
@@ -115,18 +115,10 @@ fn bounding_box(p: &super::Polytope) -> ([f64; N], [f64; N]) {
 
 /// Runs the comparison; returns the Markdown section.
 pub(super) fn run(cfg: &Config) -> String {
-    let poly = super::Hull28::polytope();
+    let poly = Hull28::polytope();
     let sets = make_queries(&poly, cfg.queries, cfg.seed);
-    let random: Vec<[f64; N]> = sets
-        .random
-        .iter()
-        .map(|(y, _)| core::array::from_fn(|k| y[k]))
-        .collect();
-    let trajectory: Vec<[f64; N]> = sets
-        .trajectory
-        .iter()
-        .map(|y| core::array::from_fn(|k| y[k]))
-        .collect();
+    let random: Vec<[f64; N]> = sets.random.iter().map(|(y, _)| Hull28::point(y)).collect();
+    let trajectory: Vec<[f64; N]> = sets.trajectory.iter().map(|y| Hull28::point(y)).collect();
     let mut out = table(cfg, &poly, "random set", &random);
     out.push_str(&table(
         cfg,
@@ -165,7 +157,7 @@ fn hard_set() -> Result<Vec<[f64; N]>, String> {
         .iter()
         .chain(&set.far)
         .chain(&set.near_degenerate)
-        .map(|y| core::array::from_fn(|k| y[k]))
+        .map(|y| Hull28::point(y))
         .collect())
 }
 

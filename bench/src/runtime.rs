@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 use super::daqp::{Daqp, Start};
 use super::{
     calibrate, fmt_ns, iteration_stats, make_queries, repeat, status_counts, summarize,
-    time_batched, time_streaming, time_sweep, Config, Overhead, Subject, Summary,
+    time_batched, time_streaming, time_sweep, Config, Hull28, Overhead, Subject, Summary,
 };
 
 #[allow(
@@ -88,7 +88,7 @@ fn query_sets(cfg: &Config, poly: &super::Polytope) -> [(&'static str, Vec<Query
         .iter()
         .map(|y| {
             let q = Query {
-                y: core::array::from_fn(|k| y[k]),
+                y: Hull28::point(y),
                 params: rate::Params {
                     center: previous,
                     delta,
@@ -104,9 +104,9 @@ fn query_sets(cfg: &Config, poly: &super::Polytope) -> [(&'static str, Vec<Query
         .iter()
         .zip(sets.random.iter().rev())
         .map(|((y, _), (c, _))| {
-            let c: [f64; N] = core::array::from_fn(|k| c[k]);
+            let c = Hull28::point(c);
             Query {
-                y: core::array::from_fn(|k| y[k]),
+                y: Hull28::point(y),
                 params: rate::Params {
                     center: generated::hull28::project(&c).x,
                     delta,
@@ -144,7 +144,7 @@ fn row(label: &str, timed: &mut [f64], sweep: Option<f64>, outside: usize, note:
 
 /// The section's tables, as Markdown.
 pub(super) fn run(cfg: &Config) -> String {
-    let poly = super::Hull28::polytope();
+    let poly = Hull28::polytope();
     let mut out = String::new();
     let _ = writeln!(
         out,

@@ -901,10 +901,10 @@ pub mod agile_wrist_f32 {
                 if let Some(pos) = blocking {
                     ws.remove(tol_dep_sq, pos);
                 }
-                violation = row_violation(normal, *offset, z);
                 if iterations >= limit {
                     return (Status::MaxIterations, iterations, None);
                 }
+                violation = row_violation(normal, *offset, z);
             }
         }
         (Status::MaxIterations, iterations, None)

@@ -986,10 +986,10 @@ pub mod arm6_velocity {
                 if let Some(pos) = blocking {
                     ws.remove(tol_dep_sq, pos);
                 }
-                violation = row_violation(normal, *offset, z);
                 if iterations >= limit {
                     return (Status::MaxIterations, iterations, None);
                 }
+                violation = row_violation(normal, *offset, z);
             }
         }
         (Status::MaxIterations, iterations, None)

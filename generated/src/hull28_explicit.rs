@@ -9058,8 +9058,7 @@ pub mod hull28_explicit {
                                 let i = usize::from(i);
                                 Some((problem.normals.get(i)?, problem.offsets.get(i)?))
                             });
-                        let mut holds = (C > 2 || tree.unchecked_norm < 0.0)
-                            && z.iter().all(|v| v.is_finite());
+                        let mut holds = C > 2 && z.iter().all(|v| v.is_finite());
                         if holds {
                             for (normal, offset) in rows.clone() {
                                 holds

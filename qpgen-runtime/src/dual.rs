@@ -466,10 +466,11 @@ fn dual_active_set(
             if let Some(pos) = blocking {
                 ws.remove(tol_dep_sq, pos);
             }
-            violation = row_violation(normal, *offset, z);
             if iterations >= limit {
                 return (Status::MaxIterations, iterations, None);
             }
+            // The drop moved `z`: the violation again, for the next step.
+            violation = row_violation(normal, *offset, z);
         }
     }
     (Status::MaxIterations, iterations, None)

@@ -232,18 +232,16 @@ impl Solver {
                         let i = usize::from(i);
                         Some((problem.normals.get(i)?, problem.offsets.get(i)?))
                     });
-                    // A module for a superscalar core (wide nodes, `C > 2`, the host layout) or
-                    // one that checks every input (as for the scan above) first checks the list
-                    // without a branch per row: the rows tight at the answer have violations of
-                    // either sign (rounding), which a predictor cannot guess (measured: a fifth
-                    // of the host's time per call with every input checked; hull28's sweep 67
-                    // -> 60 ns for the inputs beyond `unchecked_norm`). An in-order core gains
+                    // On a superscalar core (wide nodes, `C > 2`: the host layout) the list is
+                    // first checked without a branch per row: the rows tight at the answer have
+                    // violations of either sign (rounding), which a predictor cannot guess
+                    // (hull28's sweep 67 -> 60 ns). An in-order core (the binary tree) gains
                     // nothing and scans twice when a row fails (the Cortex-M4F's hard inputs:
-                    // 617 -> 841 instructions at most). When every listed row holds within
-                    // `FEAS_TOL` at a finite point, `make_feasible_on` would return `z`
-                    // unchanged with its status.
-                    let mut holds =
-                        (C > 2 || tree.unchecked_norm < 0.0) && z.iter().all(|v| v.is_finite());
+                    // 617 -> 841 instructions at most), so it makes the one scan of
+                    // `make_feasible_on`. When every listed row holds within `FEAS_TOL` at a
+                    // finite point, `make_feasible_on` would return `z` unchanged with its
+                    // status.
+                    let mut holds = C > 2 && z.iter().all(|v| v.is_finite());
                     if holds {
                         for (normal, offset) in rows.clone() {
                             holds &= row_violation(normal, *offset, &z) <= problem.feas_tol;
